@@ -1,0 +1,176 @@
+"""The ``bamax`` command line (SPEC section 7).
+
+Each subcommand's arguments are declared here (cheap to import: ``bamax --help`` never
+loads torch); its work lives in the module named in ``_COMMANDS``. Bad input of any
+kind ends with exit status 2 and one ``error: ...`` line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib import import_module
+
+from .errors import BamaxError
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one ``error:`` line (not usage + message)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse's hook
+        raise BamaxError(message)
+
+
+def positive_int(text: str) -> int:
+    value = _integer(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    value = _integer(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return value
+
+
+def _integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+
+
+def add_shape_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
+    """``--size D`` (square G_D) or ``--rows R --cols C``."""
+    parser.add_argument("--size", type=positive_int, help="square grid G_D (D x D cells)")
+    parser.add_argument("--rows", type=positive_int, help="rows of a rectangular grid")
+    parser.add_argument("--cols", type=positive_int, help="columns of a rectangular grid")
+
+
+def shape_from_args(args: argparse.Namespace, required: bool = True) -> tuple[int, int] | None:
+    """The ``(rows, cols)`` the shape flags name; a clear error when they conflict."""
+    if args.size is not None:
+        if args.rows is not None or args.cols is not None:
+            raise BamaxError("give either --size or --rows/--cols, not both")
+        return args.size, args.size
+    if (args.rows is None) != (args.cols is None):
+        raise BamaxError("--rows and --cols go together")
+    if args.rows is None:
+        if required:
+            raise BamaxError("give the grid as --size D or --rows R --cols C")
+        return None
+    return args.rows, args.cols
+
+
+# -- maze -------------------------------------------------------------------------------
+def _add_maze(sub) -> None:
+    p = sub.add_parser("maze", help="generate a maze file (bamax-maze/1)")
+    add_shape_arguments(p)
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="maze seed (default 0)")
+    p.add_argument("--out", required=True, help="output JSON file")
+    p.add_argument("--png", help="also draw the maze to this PNG file")
+
+
+def run_maze(args: argparse.Namespace) -> int:
+    from .maze import generate_maze
+
+    rows, cols = shape_from_args(args)
+    maze = generate_maze(rows, cols, args.seed)
+    maze.save(args.out)
+    if args.png:
+        from .render import save_maze_png
+
+        save_maze_png(maze, args.png)
+    print(f"wrote {args.out} ({rows}x{cols}, seed {args.seed})")
+    return 0
+
+
+# -- episode ----------------------------------------------------------------------------
+def _add_episode(sub) -> None:
+    p = sub.add_parser("episode", help="run one episode; write its file and/or an animation")
+    add_shape_arguments(p)
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="maze seed (default 0)")
+    p.add_argument("--maze", help="run on this maze file instead of a generated one")
+    p.add_argument("--method", required=True, help="explorer name (see `bamax benchmark --help`)")
+    p.add_argument("--agents", type=positive_int, default=4, help="number of agents (default 4)")
+    p.add_argument("--run-seed", type=nonnegative_int, default=0, help="tie-break seed (default 0)")
+    p.add_argument("--max-steps", type=positive_int, help="step cap (default 4 * cells)")
+    p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
+    p.add_argument("--fail", action="append", default=[], metavar="AGENT@STEP",
+                   help="agent AGENT fails at step STEP and stays as an obstacle (repeatable)")
+    p.add_argument("--out", help="episode JSON file (bamax-episode/1)")
+    p.add_argument("--gif", help="animation of the episode (GIF)")
+    p.add_argument("--png", help="picture of the final state (PNG)")
+
+
+# -- benchmark --------------------------------------------------------------------------
+def _add_benchmark(sub) -> None:
+    p = sub.add_parser("benchmark", help="run methods x sizes x mazes; write results, table and plots")
+    p.add_argument("--methods", help="comma-separated method names (default: all available)")
+    p.add_argument("--sizes", type=positive_int, nargs="+", default=[10, 20, 40, 60],
+                   help="square grid sizes (default 10 20 40 60)")
+    p.add_argument("--mazes", type=positive_int, default=100, help="mazes per size (default 100)")
+    p.add_argument("--agents", type=positive_int, default=4, help="agents per maze (default 4)")
+    p.add_argument("--seed", type=nonnegative_int,
+                   help="derive maze seeds from S (default: the documented evaluation set)")
+    p.add_argument("--out", default="results", help="output folder (default results/)")
+    p.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
+    p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
+    p.add_argument("--resume", action="store_true", help="skip episodes already in results.jsonl")
+    p.add_argument("--no-plots", action="store_true", help="skip the coverage plots")
+
+
+# -- train ------------------------------------------------------------------------------
+def _add_train(sub) -> None:
+    p = sub.add_parser("train", help="train a BAMAX policy (DQN, shared replay, centralized)")
+    p.add_argument("--size", type=positive_int, default=10, help="training grid G_D (default 10)")
+    p.add_argument("--episodes", type=positive_int, help="training episodes")
+    p.add_argument("--seed", type=nonnegative_int, default=1, help="training seed (default 1)")
+    p.add_argument("--out", required=True, help="run folder (checkpoints, config, TensorBoard logs)")
+    p.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint")
+    p.add_argument("--reward", help="reward function (see bamax.learner.rewards)")
+    p.add_argument("--agents", type=positive_int, help="agents per maze")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override any training hyperparameter (repeatable)")
+
+
+_COMMANDS = {
+    "maze": (_add_maze, "bamax.cli:run_maze"),
+    "episode": (_add_episode, "bamax.episode:main"),
+    "benchmark": (_add_benchmark, "bamax.experiments.benchmark:main"),
+    "train": (_add_train, "bamax.learner.train:main"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="bamax", description="Backtrack Assisted Multi-Agent Exploration in hexagonal mazes")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"bamax {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for add, _ in _COMMANDS.values():
+        add(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            raise BamaxError("give a command: " + ", ".join(_COMMANDS))
+        module, function = _COMMANDS[args.command][1].split(":")
+        return int(getattr(import_module(module), function)(args) or 0)
+    except BamaxError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Experiments: the benchmark sweep, the lower bound, the report and its plots."""

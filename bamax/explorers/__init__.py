@@ -1,0 +1,57 @@
+"""Explorers: classical baselines and the learned BAMAX policy, behind one interface.
+
+``make_explorer(name)`` builds any method of SPEC section 5 (plus this project's extra
+baselines). The registry maps names to ``module:Class`` so that heavy modules (torch,
+for ``bamax``) load only when used.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+from ..errors import BamaxError
+from .base import Explorer
+
+_REGISTRY = {
+    "dfs": "bamax.explorers.classical:DFSExplorer",
+    "bfs": "bamax.explorers.classical:BFSExplorer",
+    "collab-dfs": "bamax.explorers.classical:CollabDFSExplorer",
+    "collab-bfs": "bamax.explorers.classical:CollabBFSExplorer",
+    "nearest-frontier": "bamax.explorers.frontier:NearestFrontierExplorer",
+    "minpos": "bamax.explorers.frontier:MinPosExplorer",
+    "hungarian": "bamax.explorers.frontier:HungarianExplorer",
+    "bamax": "bamax.explorers.learned:BamaxExplorer",
+    "bamax-no-backtrack": "bamax.explorers.learned:BamaxNoBacktrackExplorer",
+    "random": "bamax.explorers.random:RandomExplorer",
+}
+
+
+def _load(name: str):
+    module, cls = _REGISTRY[name].split(":")
+    return getattr(import_module(module), cls)
+
+
+def available_methods() -> list[str]:
+    """Names whose implementation is present in this install, in registry order."""
+    names = []
+    for name in _REGISTRY:
+        try:
+            _load(name)
+        except (ImportError, AttributeError):
+            continue
+        names.append(name)
+    return names
+
+
+def make_explorer(name: str, **options) -> Explorer:
+    """A fresh explorer for ``name``; an unknown name is a :class:`BamaxError`."""
+    if name not in _REGISTRY:
+        raise BamaxError(f"unknown method {name!r}; choose from: {', '.join(available_methods())}")
+    try:
+        cls = _load(name)
+    except (ImportError, AttributeError) as exc:
+        raise BamaxError(f"method {name!r} is not available in this install ({exc})") from None
+    return cls(**options)
+
+
+__all__ = ["Explorer", "make_explorer", "available_methods"]

@@ -1,0 +1,1 @@
+"""The BAMAX learner: observation, Q-network, replay buffer, rewards and DQN training."""
