@@ -21,6 +21,15 @@ name               shape            meaning
 
 An action is a direction ``0..5`` or ``STAY`` (-1: no move, not a collision; used by
 finished explorers). Actions of finished mazes and failed agents are ignored.
+
+**Agent failures.** ``fail_at[b, i] = t`` makes agent ``i`` fail at step ``t``: it does
+not act in step ``t`` or after, and stays on its cell as an obstacle. A failed agent can
+cut the maze: the cells the survivors can still reach (``reachable``, through open sides
+of the true maze, never through a failed agent's cell) are recomputed at each failure,
+and the episode ends as soon as every reachable cell is explored. Each maze records why
+it ended (``end_reason``): ``complete`` (every cell explored; ``completed`` is true),
+``unreachable`` (every cell the survivors can reach is explored, the rest is cut off by
+failed agents; ``completed`` is false) or ``cap`` (``max_steps`` reached first).
 """
 
 from __future__ import annotations
@@ -30,11 +39,16 @@ from typing import Sequence
 
 import numpy as np
 
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
 from .errors import BamaxError
 from .hexgrid import neighbour_table, to_rowcol
 from .maze import Maze, check_agents, generate_maze, start_cells
 
 STAY = -1
+NEVER = np.iinfo(np.int64).max
+END_REASONS = ("running", "complete", "unreachable", "cap")
 
 
 @dataclass
@@ -55,6 +69,7 @@ class World:
         starts: np.ndarray,
         max_steps: int | None = None,
         record: bool = False,
+        fail_at: np.ndarray | None = None,
     ):
         if not mazes:
             raise BamaxError("a world needs at least one maze")
@@ -88,6 +103,12 @@ class World:
         self.visited[rows_b, np.arange(k)[None, :], starts] = True
         self.explored_count = self.explored.sum(1)
         self.failed = np.zeros((b, k), dtype=bool)
+        self.fail_at = np.full((b, k), NEVER, dtype=np.int64)
+        if fail_at is not None:
+            self.fail_at[:] = np.asarray(fail_at, dtype=np.int64).reshape(b, k)
+        self.reachable = np.ones((b, n), dtype=bool)
+        self.reachable_count = np.full(b, n, dtype=np.int64)
+        self.end_reason = np.zeros(b, dtype=np.int8)  # index into END_REASONS
         self.t = 0
         self.done = np.zeros(b, dtype=bool)
         self.completed = np.zeros(b, dtype=bool)
@@ -98,6 +119,7 @@ class World:
         self._in_trip = np.zeros((b, k), dtype=bool)
         self.coverage = [self.explored_count.copy()]
         self.history = [self.pos.copy()] if record else None
+        self._apply_failures()
         self._finish_if_complete()
 
     # -- construction helpers ----------------------------------------------------------
@@ -134,6 +156,8 @@ class World:
         if ((actions > 5) | (actions < STAY)).any():
             raise BamaxError("actions must be directions 0..5 or STAY (-1)")
         self.t += 1
+        if self._apply_failures():
+            acting &= ~self.failed
         b, k = self.num_mazes, self.num_agents
         moved = np.zeros((b, k), dtype=bool)
         new_cell = np.zeros((b, k), dtype=bool)
@@ -179,14 +203,51 @@ class World:
     def _finish_if_complete(self) -> None:
         running = ~self.done
         complete = running & (self.explored_count == self.num_cells)
-        capped = running & ~complete & (self.t >= self.max_steps)
+        cut_off = running & ~complete & (self._explored_reachable() == self.reachable_count)
+        capped = running & ~complete & ~cut_off & (self.t >= self.max_steps)
+        ended = complete | cut_off | capped
         self.completed |= complete
-        self.steps[complete | capped] = self.t
-        self.done |= complete | capped
+        self.steps[ended] = self.t
+        self.done |= ended
+        for reason, mask in (("complete", complete), ("unreachable", cut_off), ("cap", capped)):
+            self.end_reason[mask] = END_REASONS.index(reason)
+
+    def _explored_reachable(self) -> np.ndarray:
+        if (self.reachable_count == self.num_cells).all():
+            return self.explored_count
+        return (self.explored & self.reachable).sum(1)
+
+    # -- failures ----------------------------------------------------------------------
+    def _apply_failures(self) -> bool:
+        """Fail the agents scheduled for this step; recompute what survivors can reach."""
+        due = (self.fail_at <= self.t) & ~self.failed & ~self.done[:, None]
+        if not due.any():
+            return False
+        self.fail_agents(due)
+        return True
 
     def fail_agents(self, mask: np.ndarray) -> None:
         """Mark agents ``(B, k)`` as failed: from now on they stay put as obstacles."""
-        self.failed |= np.asarray(mask, dtype=bool)
+        mask = np.asarray(mask, dtype=bool).reshape(self.num_mazes, self.num_agents)
+        self.failed |= mask
+        for b in np.nonzero(mask.any(1))[0]:
+            self.reachable[b] = self._reachable_cells(b)
+            self.reachable_count[b] = self.reachable[b].sum()
+
+    def _reachable_cells(self, b: int) -> np.ndarray:
+        """Cells a surviving agent of maze ``b`` can still stand on (failed agents block)."""
+        n = self.num_cells
+        blocked = np.zeros(n, dtype=bool)
+        blocked[self.pos[b][self.failed[b]]] = True
+        cells, dirs = np.nonzero(self.open_sides[b])
+        other = self.nbr[cells, dirs]
+        keep = ~blocked[cells] & ~blocked[other]
+        graph = coo_matrix((np.ones(keep.sum()), (cells[keep], other[keep])), shape=(n, n))
+        _, label = connected_components(graph, directed=False)
+        survivors = self.pos[b][~self.failed[b]]
+        reachable = np.isin(label, label[survivors]) & ~blocked
+        # Cells explored before the failure stay explored; they count as reached.
+        return reachable | self.explored[b]
 
     # -- results -----------------------------------------------------------------------
     def metrics(self, maze: int) -> dict:
@@ -199,6 +260,8 @@ class World:
             "backtrack_moves": int(self.backtrack_moves[maze].sum()),
             "collisions": int(self.collisions[maze].sum()),
             "coverage": [int(c[maze]) for c in self.coverage[: steps + 1]],
+            "end_reason": END_REASONS[self.end_reason[maze]],
+            "unreachable_cells": int(self.num_cells - self.reachable_count[maze]),
         }
 
     def positions(self, maze: int) -> list:

@@ -1,0 +1,105 @@
+import numpy as np
+import pytest
+
+from bamax.hexgrid import direction_to, neighbour_table
+from bamax.maze import generate_maze, start_cells
+from bamax.runner import run_method
+from bamax.world import STAY, World
+
+
+def open_maze(rows, cols):
+    """A maze with every in-grid side open (valid: connected, enough open sides)."""
+    from bamax.maze import Maze
+
+    nbr = neighbour_table(rows, cols)
+    walls = ((nbr < 0) << np.arange(6)).sum(1).astype(np.uint8)
+    return Maze(rows, cols, walls.reshape(rows, cols), seed=0)
+
+
+def test_agents_act_in_index_order():
+    maze = open_maze(1, 3)  # cells 0 - 1 - 2 in a row
+    # agent 0 at cell 1 moves E into 2 while agent 1 at 2 moves W into 1: agent 0 acts
+    # first, finds 2 occupied and collides; agent 1 then also finds 1 occupied.
+    w = World([maze], np.array([[1, 2]]))
+    info = w.step(np.array([[0, 3]]))
+    assert info.collided.tolist() == [[True, True]]
+    # agent 1 moving away first lets agent 0 follow only if agent 1 acts first: it doesn't.
+    w = World([maze], np.array([[0, 1]]))
+    info = w.step(np.array([[0, 0]]))  # 0 -> 1 (occupied by agent 1 at that moment), 1 -> 2
+    assert info.moved.tolist() == [[False, True]]
+    w = World([maze], np.array([[1, 0]]))
+    info = w.step(np.array([[0, 0]]))  # agent 0: 1 -> 2, then agent 1: 0 -> 1 (just vacated)
+    assert info.moved.tolist() == [[True, True]]
+    assert w.pos.tolist() == [[2, 1]]
+
+
+def test_walls_and_border_are_collisions_and_stay_is_not():
+    maze = generate_maze(5, 5, 2)
+    w = World.from_mazes([maze], 1)
+    here = int(w.pos[0, 0])
+    closed = np.nonzero(~maze.open_sides[here])[0]
+    info = w.step(np.array([[closed[0]]]))
+    assert info.collided[0, 0] and w.pos[0, 0] == here and w.collisions.sum() == 1
+    info = w.step(np.array([[STAY]]))
+    assert not info.collided.any() and w.collisions.sum() == 1
+
+
+def test_backtrack_trips_and_moves_are_counted_from_the_trajectory():
+    maze = open_maze(1, 5)
+    w = World([maze], np.array([[0]]))
+    # Out to 2, back to 0 and over 1, 2 to 3 (trip 1: four moves through explored
+    # cells), then back to 2 and over 3 to 4 (trip 2: two moves).
+    for action in [0, 0, 3, 3, 0, 0, 0, 3, 0, 0]:
+        w.step(np.array([[action]]))
+    m = w.metrics(0)
+    assert m["completed"] and m["steps"] == 10
+    assert m["backtrack_moves"] == 6 and m["backtracks"] == 2
+    assert m["coverage"] == [1, 2, 3, 3, 3, 3, 3, 4, 4, 4, 5]
+
+
+def test_cap_makes_an_episode_incomplete():
+    w = run_method("random", 8, 8, [0], 4, max_steps=3)
+    m = w.metrics(0)
+    assert m["steps"] == 3 and not m["completed"] and m["end_reason"] == "cap"
+    assert len(m["coverage"]) == 4
+
+
+def test_lockstep_batch_equals_single_mazes():
+    seeds = [3, 4, 5]
+    batch = run_method("random", 9, 7, seeds, 3)
+    for i, s in enumerate(seeds):
+        alone = run_method("random", 9, 7, [s], 3)
+        assert alone.metrics(0) == batch.metrics(i)
+
+
+def test_failed_agent_blocks_and_episode_ends_when_reachable_cells_are_explored():
+    # 1x4 corridor 0-1-2-3; agent 0 at cell 1 fails at once and cuts cell 0 off from
+    # agent 1 (at 2), which explores 3 and then has nothing reachable left.
+    maze = open_maze(1, 4)
+    w = World([maze], np.array([[1, 2]]), fail_at=np.array([[0, 10**9]]))
+    assert w.failed[0, 0] and w.reachable_count[0] == 3
+    w.step(np.array([[3, 0]]))
+    m = w.metrics(0)
+    assert w.done[0] and not m["completed"] and m["end_reason"] == "unreachable"
+    assert m["unreachable_cells"] == 1 and m["steps"] == 1
+
+
+def test_all_agents_failed_ends_at_once():
+    maze = generate_maze(6, 6, 1)
+    w = World.from_mazes([maze], 2, fail_at=np.array([[2, 2]]))
+    w.step(np.array([[STAY, STAY]]))
+    assert not w.done[0]
+    w.step(np.array([[0, 0]]))
+    m = w.metrics(0)
+    assert w.done[0] and m["end_reason"] == "unreachable" and m["steps"] == 2 and m["coverage"][-1] == 2
+
+
+def test_bad_world_input():
+    maze = generate_maze(3, 3, 0)
+    with pytest.raises(ValueError):
+        World([maze], np.array([[0, 0]]))  # shared start
+    with pytest.raises(ValueError):
+        World([maze], np.array([[0, 99]]))
+    w = World.from_mazes([maze], 2)
+    with pytest.raises(ValueError):
+        w.step(np.array([[6, 0]]))
