@@ -1,0 +1,357 @@
+"""Graph search on the *known* graph: the backtrack planner of BAMAX and the frontier baselines.
+
+The known graph of a maze is what the agents have revealed together: every explored
+cell with its open sides (``World.known_open``). An unexplored cell adjacent to an
+explored cell through such an open side is a **frontier target**: it can be reached,
+but its own sides are unknown, so searches end there and never pass through it.
+
+Everything here works on flat arrays (``hexgrid.neighbour_table``) with numba kernels,
+so one call serves every agent of every maze of a lockstep :class:`~bamax.world.World`:
+
+- :func:`nearest_unexplored_step`: the first move of a shortest path to the nearest
+  unexplored cell (the paper's backtrack assistance; an early-exit BFS, which is A*
+  with every target at once - a hex-distance heuristic does not help a multi-target
+  search, and with unit edges BFS already expands the fewest cells).
+- :func:`path_step`: the first move of a shortest known path to one given cell per
+  agent (A* with the hex-distance heuristic), used by the BFS explorers' travel legs.
+- :func:`known_distances` / :func:`known_distances_batch`: full BFS distances from
+  source cells, for the frontier-assignment baselines (minpos, hungarian).
+
+Ties between equally short paths are broken deterministically: neighbours are expanded
+in direction order ``0..5`` (or, at the source cell, in a per-agent seeded order when
+``keys`` are given), and the first shortest path found wins.
+
+Only the known state is read: ``open_sides`` of a cell is looked at only when that
+cell is explored (the private variants pass an agent's own ``visited`` map instead).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .rng import tie_keys
+
+STAY = -1
+UNREACHABLE = -1
+
+
+# -- kernels ---------------------------------------------------------------------------
+@njit(cache=True)
+def _nearest_unexplored(nbr, open_sides, known, source, order, blocked, seen, queue, first):
+    """First move from ``source`` toward the nearest cell not in ``known``; -1 if none.
+
+    ``seen`` (all False on entry and on return), ``queue`` and ``first`` are scratch
+    arrays of size N. ``blocked`` cells are neither entered nor targeted. Stopping at
+    the first unknown cell *generated* is exact: cells leave the queue in order of
+    distance, so the first unknown neighbour found is a nearest one.
+    """
+    head, tail = 0, 0
+    seen[source] = True
+    for j in range(6):
+        d = order[j]
+        n = nbr[source, d]
+        if n < 0 or not open_sides[source, d] or seen[n] or blocked[n]:
+            continue
+        if not known[n]:
+            _clear(seen, queue, tail, source)
+            return d
+        seen[n] = True
+        queue[tail] = n
+        first[tail] = d
+        tail += 1
+    while head < tail:
+        c = queue[head]
+        f = first[head]
+        head += 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n < 0 or not open_sides[c, d] or seen[n] or blocked[n]:
+                continue
+            if not known[n]:
+                _clear(seen, queue, tail, source)
+                return f
+            seen[n] = True
+            queue[tail] = n
+            first[tail] = f
+            tail += 1
+    _clear(seen, queue, tail, source)
+    return -1
+
+
+@njit(cache=True)
+def _clear(seen, queue, tail, source):
+    """Reset the scratch ``seen`` flags touched by one search (keeps a search O(visited))."""
+    seen[source] = False
+    for i in range(tail):
+        seen[queue[i]] = False
+
+
+@njit(cache=True)
+def _nearest_batch(nbr, open_sides, known, pos, which, order, blocked):
+    """``_nearest_unexplored`` for every agent ``(b, i)`` with ``which[b, i]``.
+
+    ``known`` is ``(B, N)`` (shared map) or ``(B, k, N)`` flattened to ``(B*k, N)``
+    by the caller when private maps are used (``private`` layout: row ``b*k+i``).
+    """
+    b_count, k = pos.shape
+    n_cells = nbr.shape[0]
+    out = np.full((b_count, k), -1, dtype=np.int64)
+    seen = np.zeros(n_cells, dtype=np.bool_)
+    queue = np.empty(n_cells, dtype=np.int64)
+    first = np.empty(n_cells, dtype=np.int64)
+    private = known.shape[0] == b_count * k and known.shape[0] != b_count
+    for b in range(b_count):
+        for i in range(k):
+            if not which[b, i]:
+                continue
+            row = b * k + i if private else b
+            out[b, i] = _nearest_unexplored(
+                nbr, open_sides[b], known[row], pos[b, i], order[b, i], blocked[b], seen, queue, first
+            )
+    return out
+
+
+@njit(cache=True)
+def _bfs_distances(nbr, open_sides, known, source, dist, queue):
+    """Fill ``dist`` (pre-set to -1) with known-graph distances from ``source``.
+
+    Unknown cells get a distance (they are reachable targets) but are not expanded.
+    """
+    dist[source] = 0
+    queue[0] = source
+    head, tail = 0, 1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        if not known[c]:
+            continue
+        dc = dist[c] + 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n < 0 or not open_sides[c, d] or dist[n] >= 0:
+                continue
+            dist[n] = dc
+            queue[tail] = n
+            tail += 1
+
+
+@njit(cache=True)
+def _distances_batch(nbr, open_sides, known, sources):
+    """``(B, S, N)`` int32 distances from ``sources`` ``(B, S)`` (negative source: skipped)."""
+    b_count, s_count = sources.shape
+    n_cells = nbr.shape[0]
+    out = np.full((b_count, s_count, n_cells), -1, dtype=np.int32)
+    queue = np.empty(n_cells, dtype=np.int64)
+    for b in range(b_count):
+        for s in range(s_count):
+            if sources[b, s] >= 0:
+                _bfs_distances(nbr, open_sides[b], known[b], sources[b, s], out[b, s], queue)
+    return out
+
+
+@njit(cache=True)
+def _astar_first_move(nbr, cube, open_sides, known, source, target, blocked, g, first, heap_key, heap_cell, touched):
+    """First move of a shortest known path ``source -> target`` (A*, hex heuristic); -1 if none.
+
+    ``target`` itself may be unknown (a frontier cell): it is entered, never expanded.
+    The hex distance is consistent for unit edges, so the first time the target is
+    popped its ``g`` is optimal. Scratch: ``g`` (all -1 on entry and on return),
+    ``first``, ``touched`` of size N; the heap arrays of size 6N+1.
+    """
+    if source == target:
+        return -1
+    scale = nbr.shape[0] + 1
+    n_touched = 1
+    touched[0] = source
+    g[source] = 0
+    first[source] = -1
+    size = _heap_push(heap_key, heap_cell, 0, _hex(cube, source, target) * scale + scale - 1, source)
+    result = -1
+    while size > 0:
+        key, c, size = _heap_pop(heap_key, heap_cell, size)
+        if c == target:
+            result = first[c]
+            break
+        if key // scale - _hex(cube, c, target) > g[c] or not known[c]:  # stale entry / frontier
+            continue
+        gc = g[c] + 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n < 0 or not open_sides[c, d] or blocked[n] or (not known[n] and n != target):
+                continue
+            if g[n] >= 0 and g[n] <= gc:
+                continue
+            if g[n] < 0:
+                touched[n_touched] = n
+                n_touched += 1
+            g[n] = gc
+            first[n] = d if c == source else first[c]
+            # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
+            size = _heap_push(heap_key, heap_cell, size, (gc + _hex(cube, n, target)) * scale + scale - 1 - gc, n)
+    for i in range(n_touched):
+        g[touched[i]] = -1
+    return result
+
+
+@njit(cache=True)
+def _hex(cube, a, b):
+    return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
+
+
+@njit(cache=True)
+def _heap_push(heap_key, heap_cell, size, key, cell):
+    """Push onto a binary min-heap of int64 keys; returns the new size."""
+    i = size
+    heap_key[i] = key
+    heap_cell[i] = cell
+    while i > 0:
+        p = (i - 1) >> 1
+        if heap_key[p] <= heap_key[i]:
+            break
+        heap_key[p], heap_key[i] = heap_key[i], heap_key[p]
+        heap_cell[p], heap_cell[i] = heap_cell[i], heap_cell[p]
+        i = p
+    return size + 1
+
+
+@njit(cache=True)
+def _heap_pop(heap_key, heap_cell, size):
+    """Pop the smallest key: returns ``(key, cell, new size)``."""
+    key = heap_key[0]
+    cell = heap_cell[0]
+    size -= 1
+    heap_key[0] = heap_key[size]
+    heap_cell[0] = heap_cell[size]
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        if child + 1 < size and heap_key[child + 1] < heap_key[child]:
+            child += 1
+        if heap_key[i] <= heap_key[child]:
+            break
+        heap_key[i], heap_key[child] = heap_key[child], heap_key[i]
+        heap_cell[i], heap_cell[child] = heap_cell[child], heap_cell[i]
+        i = child
+    return key, cell, size
+
+
+@njit(cache=True)
+def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
+    """``_astar_first_move`` for every agent with ``target >= 0``; ``known`` rows as in ``_nearest_batch``."""
+    b_count, k = pos.shape
+    n_cells = nbr.shape[0]
+    out = np.full((b_count, k), -1, dtype=np.int64)
+    g = np.full(n_cells, -1, dtype=np.int64)
+    first = np.empty(n_cells, dtype=np.int64)
+    touched = np.empty(n_cells, dtype=np.int64)
+    heap_key = np.empty(6 * n_cells + 1, dtype=np.int64)
+    heap_cell = np.empty(6 * n_cells + 1, dtype=np.int64)
+    private = known.shape[0] == b_count * k and known.shape[0] != b_count
+    for b in range(b_count):
+        for i in range(k):
+            if target[b, i] < 0:
+                continue
+            row = b * k + i if private else b
+            out[b, i] = _astar_first_move(
+                nbr, cube, open_sides[b], known[row], pos[b, i], target[b, i], blocked[b],
+                g, first, heap_key, heap_cell, touched,
+            )
+    return out
+
+
+# -- public API ------------------------------------------------------------------------
+def direction_orders(keys: np.ndarray | None, step: int, batch: int, agents: int) -> np.ndarray:
+    """``(B, k, 6)`` int64 direction orders: ``0..5`` without keys, else a seeded permutation."""
+    if keys is None:
+        return np.broadcast_to(np.arange(6, dtype=np.int64), (batch, agents, 6)).copy()
+    draws = tie_keys(np.asarray(keys, dtype=np.uint64), step, (agents, 6))
+    return np.argsort(draws, axis=-1, kind="stable").astype(np.int64)
+
+
+def _known_rows(world, private: bool) -> np.ndarray:
+    """The map searches treat as known: shared ``explored`` or private ``visited`` rows."""
+    if private:
+        return world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
+    return world.explored
+
+
+def _blocked(world, blocked: np.ndarray | None) -> np.ndarray:
+    if blocked is None:
+        return np.zeros((world.num_mazes, world.num_cells), dtype=bool)
+    return np.ascontiguousarray(blocked, dtype=bool)
+
+
+def nearest_unexplored_step(
+    world,
+    which: np.ndarray,
+    keys: np.ndarray | None = None,
+    private: bool = False,
+    blocked: np.ndarray | None = None,
+) -> np.ndarray:
+    """``(B, k)`` int64: first move toward the nearest unexplored cell, ``STAY`` (-1) otherwise.
+
+    For each agent with ``which[b, i]``, a shortest path runs from its cell through
+    explored cells of the known graph to the nearest unexplored cell; the result is
+    its first direction. ``STAY`` where ``which`` is False or nothing unexplored is
+    reachable. Other agents are not obstacles (the world counts a collision if one is
+    in the way) unless their cells are passed in ``blocked`` ``(B, N)``: blocked cells
+    are neither entered nor targeted.
+
+    Ties: a BFS expanding neighbours in direction order ``0..5`` - at the agent's own
+    cell in a seeded order drawn from ``keys`` (``tie_keys(keys, world.t, (k, 6))``)
+    when given - returns the first nearest cell it reaches. With ``private`` the
+    known graph is each agent's own map (``world.visited``) instead of the shared one.
+    """
+    which = np.asarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
+    order = direction_orders(keys, world.t, world.num_mazes, world.num_agents)
+    return _nearest_batch(
+        world.nbr, world.open_sides, _known_rows(world, private), world.pos, which, order,
+        _blocked(world, blocked),
+    )
+
+
+def path_step(
+    world,
+    target: np.ndarray,
+    private: bool = False,
+    blocked: np.ndarray | None = None,
+) -> np.ndarray:
+    """``(B, k)`` int64: first move of a shortest known path to ``target[b, i]`` (-1: none).
+
+    A* with the hex-distance heuristic over the known graph (shared, or each agent's
+    own with ``private``); the target may be a frontier cell. ``STAY`` where the target
+    is negative, is the agent's own cell, or cannot be reached.
+    """
+    target = np.asarray(target, dtype=np.int64).reshape(world.num_mazes, world.num_agents)
+    from .hexgrid import cube_coords
+
+    cube = cube_coords(world.rows, world.cols).astype(np.int64)
+    return _path_step_batch(
+        world.nbr, cube, world.open_sides, _known_rows(world, private), world.pos, target,
+        _blocked(world, blocked),
+    )
+
+
+def known_distances(world, b: int, source_cells) -> np.ndarray:
+    """``(n_sources, N)`` int32 BFS distances on maze ``b``'s shared known graph (-1: unreachable)."""
+    sources = np.asarray(source_cells, dtype=np.int64).reshape(1, -1)
+    return _distances_batch(world.nbr, world.open_sides[b : b + 1], world.explored[b : b + 1], sources)[0]
+
+
+def known_distances_batch(world, sources: np.ndarray) -> np.ndarray:
+    """``(B, S, N)`` int32 distances from ``sources`` ``(B, S)`` on each maze's shared known graph."""
+    sources = np.asarray(sources, dtype=np.int64).reshape(world.num_mazes, -1)
+    return _distances_batch(world.nbr, world.open_sides, world.explored, sources)
+
+
+def frontier_mask(world) -> np.ndarray:
+    """``(B, N)`` bool: unexplored cells adjacent to an explored cell through a known open side."""
+    known = world.known_open  # (B, N, 6)
+    nbr = world.nbr
+    mask = np.zeros((world.num_mazes, world.num_cells + 1), dtype=bool)
+    b_idx, c_idx, d_idx = np.nonzero(known)
+    mask[b_idx, nbr[c_idx, d_idx]] = True
+    return mask[:, : world.num_cells] & ~world.explored

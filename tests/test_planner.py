@@ -1,0 +1,163 @@
+"""The planner against networkx as an oracle on random known graphs."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from bamax import planner
+from bamax.explorers.random import RandomExplorer
+from bamax.rng import method_keys
+from bamax.world import World
+
+SHAPES = [(1, 2), (2, 3), (5, 5), (7, 4), (10, 10), (12, 17)]
+
+
+def known_digraph(world: World, b: int, known: np.ndarray, blocked=None) -> nx.DiGraph:
+    """Directed known graph: an edge leaves every known cell through each of its open sides."""
+    g = nx.DiGraph()
+    g.add_nodes_from(range(world.num_cells))
+    for c in np.flatnonzero(known):
+        for d in range(6):
+            n = int(world.nbr[c, d])
+            if world.open_sides[b, c, d] and (blocked is None or not blocked[n]):
+                g.add_edge(int(c), n)
+    if blocked is not None:
+        g.remove_nodes_from(np.flatnonzero(blocked).tolist())
+    return g
+
+
+def random_world(rng: np.random.Generator, walk: bool) -> World:
+    """A world part-explored either by a random walk or by a random (disconnected) map."""
+    rows, cols = SHAPES[rng.integers(len(SHAPES))]
+    k = int(rng.integers(1, min(4, rows * cols - 1) + 1))
+    seeds = rng.integers(0, 10**6, size=3).tolist()
+    world = World.from_seeds(rows, cols, seeds, k)
+    if walk:
+        explorer = RandomExplorer()
+        explorer.reset(world, method_keys(0, np.array(seeds), "random"))
+        for _ in range(int(rng.integers(0, 3 * rows * cols))):
+            if world.done.all():
+                break
+            world.step(explorer.act(world))
+    else:
+        world.explored |= rng.random(world.explored.shape) < rng.random()
+        world.visited |= rng.random(world.visited.shape) < 0.5
+        world.visited[np.arange(world.num_mazes)[:, None], np.arange(k), world.pos] = True
+    return world
+
+
+def nearest_unknown_distance(g: nx.DiGraph, source: int, known: np.ndarray) -> float:
+    lengths = nx.single_source_shortest_path_length(g, source)
+    return min((d for c, d in lengths.items() if not known[c]), default=np.inf)
+
+
+def check_nearest_step(world, b, i, step, known, blocked=None):
+    g = known_digraph(world, b, known, blocked)
+    src = int(world.pos[b, i])
+    best = nearest_unknown_distance(g, src, known)
+    if np.isinf(best):
+        assert step == planner.STAY
+        return
+    assert 0 <= step < 6 and world.open_sides[b, src, step]
+    first = int(world.nbr[src, step])
+    assert blocked is None or not blocked[first]
+    rest = 0 if not known[first] else nearest_unknown_distance(g, first, known)
+    assert rest == best - 1, "the first move must lie on a shortest path to the nearest frontier"
+
+
+@pytest.mark.parametrize("walk", [True, False])
+def test_nearest_unexplored_step_matches_networkx(walk):
+    rng = np.random.default_rng(11 if walk else 12)
+    for _ in range(25):
+        world = random_world(rng, walk)
+        b_count, k = world.pos.shape
+        which = rng.random((b_count, k)) < 0.8
+        keys = np.arange(b_count, dtype=np.uint64) if rng.random() < 0.5 else None
+        steps = planner.nearest_unexplored_step(world, which, keys=keys)
+        for b in range(b_count):
+            for i in range(k):
+                if not which[b, i]:
+                    assert steps[b, i] == planner.STAY
+                else:
+                    check_nearest_step(world, b, i, steps[b, i], world.explored[b])
+
+
+def test_private_and_blocked_variants_match_networkx():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        world = random_world(rng, walk=bool(rng.integers(2)))
+        b_count, k = world.pos.shape
+        blocked = rng.random((b_count, world.num_cells)) < 0.15
+        blocked[np.arange(b_count)[:, None], world.pos] = False
+        which = np.ones((b_count, k), bool)
+        private = planner.nearest_unexplored_step(world, which, private=True)
+        avoiding = planner.nearest_unexplored_step(world, which, blocked=blocked)
+        for b in range(b_count):
+            for i in range(k):
+                check_nearest_step(world, b, i, private[b, i], world.visited[b, i])
+                check_nearest_step(world, b, i, avoiding[b, i], world.explored[b], blocked[b])
+
+
+def test_path_step_is_a_shortest_path_first_move():
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        world = random_world(rng, walk=bool(rng.integers(2)))
+        b_count, k = world.pos.shape
+        target = rng.integers(-1, world.num_cells, size=(b_count, k))
+        steps = planner.path_step(world, target)
+        for b in range(b_count):
+            g = known_digraph(world, b, world.explored[b])
+            for i in range(k):
+                src, dst = int(world.pos[b, i]), int(target[b, i])
+                reachable = dst >= 0 and nx.has_path(g, src, dst)
+                if dst < 0 or dst == src or not reachable:
+                    assert steps[b, i] == planner.STAY
+                    continue
+                first = int(world.nbr[src, steps[b, i]])
+                assert world.open_sides[b, src, steps[b, i]]
+                expected = nx.shortest_path_length(g, src, dst)
+                assert expected == 1 + (0 if first == dst else nx.shortest_path_length(g, first, dst))
+
+
+def test_known_distances_match_networkx():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        world = random_world(rng, walk=bool(rng.integers(2)))
+        sources = world.pos
+        batch = planner.known_distances_batch(world, sources)
+        for b in range(world.num_mazes):
+            single = planner.known_distances(world, b, sources[b])
+            np.testing.assert_array_equal(single, batch[b])
+            g = known_digraph(world, b, world.explored[b])
+            for s, src in enumerate(sources[b]):
+                lengths = nx.single_source_shortest_path_length(g, int(src))
+                expected = np.full(world.num_cells, planner.UNREACHABLE)
+                expected[list(lengths)] = list(lengths.values())
+                np.testing.assert_array_equal(single[s], expected)
+
+
+def test_frontier_mask_is_unexplored_cells_behind_known_open_sides():
+    rng = np.random.default_rng(9)
+    world = random_world(rng, walk=True)
+    mask = planner.frontier_mask(world)
+    for b in range(world.num_mazes):
+        expected = np.zeros(world.num_cells, bool)
+        for c in np.flatnonzero(world.explored[b]):
+            for d in np.flatnonzero(world.open_sides[b, c]):
+                expected[world.nbr[c, d]] = True
+        np.testing.assert_array_equal(mask[b], expected & ~world.explored[b])
+
+
+def test_nearest_step_ignores_walls_of_unexplored_cells():
+    """Changing sides between two unexplored cells never changes a planned move."""
+    rng = np.random.default_rng(21)
+    for _ in range(10):
+        world = random_world(rng, walk=True)
+        which = np.ones(world.pos.shape, bool)
+        before = planner.nearest_unexplored_step(world, which)
+        unknown = ~world.explored  # (B, N)
+        both_unknown = unknown[:, :, None] & np.where(world.nbr >= 0, unknown[:, world.nbr], False)
+        world.open_sides ^= both_unknown & (rng.random(both_unknown.shape) < 0.5)
+        np.testing.assert_array_equal(planner.nearest_unexplored_step(world, which), before)
