@@ -93,7 +93,8 @@ def run_maze(args: argparse.Namespace) -> int:
 def _add_episode(sub) -> None:
     p = sub.add_parser("episode", help="run one episode; write its file and/or an animation")
     add_shape_arguments(p)
-    p.add_argument("--seed", type=nonnegative_int, default=0, help="maze seed (default 0)")
+    # default None (meaning 0) so that --seed together with --maze can be refused
+    p.add_argument("--seed", type=nonnegative_int, help="maze seed (default 0)")
     p.add_argument("--maze", help="run on this maze file instead of a generated one")
     p.add_argument("--method", required=True, help="explorer name (see `bamax benchmark --help`)")
     p.add_argument("--agents", type=positive_int, default=4, help="number of agents (default 4)")
@@ -122,6 +123,11 @@ def _add_benchmark(sub) -> None:
     p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
     p.add_argument("--resume", action="store_true", help="skip episodes already in results.jsonl")
     p.add_argument("--no-plots", action="store_true", help="skip the coverage plots")
+    p.add_argument("--shard", metavar="I/N", help="run only the mazes whose index is I mod N (0 <= I < N)")
+    p.add_argument("--report-only", action="store_true",
+                   help="rebuild summary, table and plots from --out's results.jsonl; run nothing")
+    p.add_argument("--merge", nargs="+", metavar="PATH",
+                   help="merge these results.jsonl files (or folders) into --out, then report")
 
 
 # -- train ------------------------------------------------------------------------------
