@@ -1,0 +1,354 @@
+"""``bamax benchmark``: methods x sizes x mazes on the same mazes and starts (SPEC section 7).
+
+The sweep is cut into *work units*: one method on one grid size on a chunk of maze
+seeds, run in lockstep by :func:`bamax.runner.run_method`. Every episode's tie-break
+stream depends only on (run seed, maze seed, method), never on its batch, so how the
+sweep is chunked, how many ``--workers`` run it and in which order units finish do not
+change any result; ``results.jsonl`` is written in one canonical order at the end.
+
+Files in ``--out DIR``:
+
+``results.jsonl``
+    one JSON record per episode: ``method, rows, cols, maze_seed, agents, run_seed``
+    (the episode's key; ``bamax episode --rows R --cols C --seed maze_seed --agents k
+    --method m`` replays it), ``max_steps``, SPEC section 4's metrics (and whatever
+    else ``World.metrics`` reports), ``lower_bound`` (:mod:`.lower_bound`) and
+    ``wall_s`` — the run time of its work unit divided by the unit's mazes, the only
+    field that differs between two runs of one command (:data:`report.TIMING_FIELDS`).
+``results.jsonl.partial``
+    the run in progress: each finished unit's records are appended and flushed, so a
+    killed run loses at most the units in flight. A successful run merges it into
+    ``results.jsonl`` (atomically) and deletes it. Without ``--resume`` an existing
+    ``results.jsonl`` is therefore never touched until the new run has succeeded.
+``summary.json``, ``table.md``, ``coverage_g{d}.png``
+    rebuilt from ``results.jsonl`` alone by :mod:`.report` and :mod:`.plots`.
+
+``--resume`` reads ``results.jsonl`` and ``results.jsonl.partial``, drops a
+half-written last line, skips every episode already there and keeps all records it
+read (so it also extends an earlier sweep with new methods or sizes).
+
+Scaling past one machine: ``--shard I/N`` (0 <= I < N) runs only the mazes whose index
+in the seed list is ``I`` mod ``N`` (every method and size of those mazes, so paired
+comparisons hold within a shard). Then ``bamax benchmark --merge a/ b/ ... --out all/``
+(or ``cat a/results.jsonl b/results.jsonl > all/results.jsonl`` and
+``bamax benchmark --report-only --out all/``) combines them; merging checks that
+episodes present twice agree.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from multiprocessing import get_all_start_methods, get_context
+from pathlib import Path
+
+from ..errors import BamaxError
+from ..io import atomic_write_text, ensure_dir
+from ..maze import check_agents, check_shape
+from . import report
+from .seeds import evaluation_seeds
+
+RESULTS = "results.jsonl"
+PARTIAL = "results.jsonl.partial"
+#: Largest lockstep batch of one unit (more mazes per unit amortise the per-step cost).
+MAX_CHUNK = 100
+#: Methods whose explorer takes a policy checkpoint.
+LEARNED_PREFIX = "bamax"
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One lockstep batch: ``method`` on ``rows x cols`` mazes of ``maze_seeds``."""
+
+    method: str
+    rows: int
+    cols: int
+    agents: int
+    run_seed: int
+    maze_seeds: tuple
+    options: dict = field(default_factory=dict, hash=False, compare=False)
+
+    @property
+    def cost(self) -> float:
+        """Rough relative cost (cells x steps ~ cells^2), to start the longest units first."""
+        return (self.rows * self.cols) ** 2 * len(self.maze_seeds)
+
+
+def run_unit(unit: Unit) -> list[dict]:
+    """Run one unit and return its episode records (runs in a worker process)."""
+    from ..runner import run_method
+    from .lower_bound import lower_bounds
+
+    start = time.perf_counter()
+    world = run_method(unit.method, unit.rows, unit.cols, list(unit.maze_seeds), unit.agents,
+                       run_seed=unit.run_seed, **unit.options)
+    wall = (time.perf_counter() - start) / len(unit.maze_seeds)
+    bounds = lower_bounds(world)
+    records = []
+    for b, seed in enumerate(unit.maze_seeds):
+        metrics = world.metrics(b)
+        coverage = metrics.pop("coverage")
+        record = {"method": unit.method, "rows": unit.rows, "cols": unit.cols, "maze_seed": int(seed),
+                  "agents": unit.agents, "run_seed": unit.run_seed, "max_steps": world.max_steps}
+        record.update(metrics)
+        record.update(lower_bound=int(bounds[b]), wall_s=round(wall, 6), coverage=coverage)
+        records.append(record)
+    return records
+
+
+# -- reading results --------------------------------------------------------------------
+def read_results(path: Path, note=None) -> list[dict]:
+    """Records of a ``results.jsonl``; a broken *last* line (a killed writer) is dropped."""
+    if not path.exists():
+        return []
+    try:
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BamaxError(f"cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
+    records = []
+    for position, (number, line) in enumerate(numbered):
+        record = _parse_record(line)
+        if record is None:
+            if position == len(numbered) - 1:
+                if note:
+                    note(f"{path}: dropping a half-written last line ({number})")
+                break
+            raise BamaxError(f"{path} line {number} is not a benchmark record; fix or remove the file")
+        records.append(record)
+    return records
+
+
+def _parse_record(line: str) -> dict | None:
+    try:
+        record = json.loads(line)
+    except json.JSONDecodeError:
+        return None
+    if not isinstance(record, dict) or any(f not in record for f in report.REQUIRED_FIELDS):
+        return None
+    return record
+
+
+def merge_records(*sources: list[dict]) -> list[dict]:
+    """Union of record lists, canonical order; one episode recorded twice must agree."""
+    merged = {}
+    for records in sources:
+        for record in records:
+            key = report.episode_key(record)
+            old = merged.get(key)
+            if old is not None and report.without_timing(old) != report.without_timing(record):
+                raise BamaxError(f"conflicting records for episode {dict(zip(report.KEY_FIELDS, key))}")
+            merged[key] = record
+    return report.sort_records(merged.values())
+
+
+def write_results(path: Path, records: list[dict]) -> None:
+    atomic_write_text(path, "".join(report.record_line(r) for r in records))
+
+
+# -- the plan ---------------------------------------------------------------------------
+def note(message: str) -> None:
+    print(f"note: {message}", file=sys.stderr)
+
+
+def explorer_options(method: str, args) -> dict:
+    if method.startswith(LEARNED_PREFIX) and getattr(args, "checkpoint", None):
+        return {"checkpoint": args.checkpoint}
+    return {}
+
+
+def choose_methods(args) -> list[str]:
+    """The requested methods, each checked to build; default: every available one but random."""
+    from ..explorers import _REGISTRY, make_explorer
+
+    if args.methods:
+        names = list(dict.fromkeys(n.strip() for n in args.methods.split(",") if n.strip()))
+        if not names:
+            raise BamaxError("--methods names no method")
+        for name in names:
+            make_explorer(name, **explorer_options(name, args))  # unknown/unavailable -> BamaxError
+        return names
+    names = []
+    for name in _REGISTRY:
+        if name == "random":
+            continue
+        try:
+            make_explorer(name, **explorer_options(name, args))
+        except BamaxError as exc:
+            note(f"skipping {name}: {exc}")
+            continue
+        names.append(name)
+    if not names:
+        raise BamaxError("no benchmark methods are available in this install (try --methods random)")
+    return names
+
+
+def parse_shard(text: str | None) -> tuple[int, int]:
+    if text is None:
+        return 0, 1
+    try:
+        index, count = (int(part) for part in text.split("/"))
+    except ValueError:
+        raise BamaxError(f"--shard must be I/N with integers 0 <= I < N, got {text!r}") from None
+    if not 0 <= index < count:
+        raise BamaxError(f"--shard must be I/N with 0 <= I < N, got {text!r}")
+    return index, count
+
+
+def choose_sizes(sizes) -> list[int]:
+    sizes = list(dict.fromkeys(sizes))
+    for d in sizes:
+        check_shape(d, d)
+    return sizes
+
+
+def plan_units(methods, sizes, seeds, agents, run_seed, workers, done, options) -> list[Unit]:
+    """Units for every (method, size) episode not in ``done``, longest first."""
+    units = []
+    for method in methods:
+        for d in sizes:
+            todo = [s for s in seeds if (method, d, d, s, agents, run_seed) not in done]
+            if not todo:
+                continue
+            chunks = max(math.ceil(len(todo) / MAX_CHUNK), min(workers, len(todo)) if workers > 1 else 1)
+            size = math.ceil(len(todo) / chunks)
+            for i in range(0, len(todo), size):
+                units.append(Unit(method, d, d, agents, run_seed, tuple(todo[i:i + size]), options[method]))
+    return sorted(units, key=lambda u: -u.cost)
+
+
+# -- running ----------------------------------------------------------------------------
+def _worker_init() -> None:
+    # Several workers share the cores: keep each one's math libraries single-threaded.
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+
+
+def _process_context():
+    """``fork`` (instant start) unless torch is loaded: its thread pools do not survive fork."""
+    if "torch" in sys.modules or "fork" not in get_all_start_methods():
+        return get_context("spawn")
+    return get_context("fork")
+
+
+def execute(units: list[Unit], workers: int, on_done) -> None:
+    """Run ``units`` (inline, or on ``workers`` processes); ``on_done(records)`` as each ends."""
+    if workers <= 1:
+        for unit in units:
+            on_done(run_unit(unit))
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=_process_context(),
+                             initializer=_worker_init) as pool:
+        pending = {pool.submit(run_unit, u) for u in units}
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    on_done(future.result())
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+
+
+def run_sweep(args) -> list[dict]:
+    """Validate everything, run the missing episodes, and return all records to report."""
+    methods = choose_methods(args)
+    sizes = choose_sizes(args.sizes)
+    for d in sizes:
+        check_agents(args.agents, d * d)
+    shard_index, shard_count = parse_shard(getattr(args, "shard", None))
+    seeds = [s for i, s in enumerate(evaluation_seeds(args.mazes, args.seed)) if i % shard_count == shard_index]
+    run_seed = 0
+    out = ensure_dir(args.out)
+    results_path, partial_path = out / RESULTS, out / PARTIAL
+
+    kept = []
+    if args.resume:
+        kept = merge_records(read_results(results_path, note), read_results(partial_path, note))
+    elif partial_path.exists():
+        os.replace(partial_path, out / (PARTIAL + ".old"))
+        note(f"an unfinished run's records were moved to {PARTIAL}.old (use --resume to continue a run)")
+    done = {report.episode_key(r) for r in kept}
+    workers = args.workers or os.cpu_count() or 1
+    options = {m: explorer_options(m, args) for m in methods}
+    units = plan_units(methods, sizes, seeds, args.agents, run_seed, workers, done, options)
+    episodes = sum(len(u.maze_seeds) for u in units)
+    if done:
+        note(f"resuming: {len(done)} episodes already recorded, {episodes} to run")
+
+    new = []
+    # The partial file restarts from what was read, so a broken last line is gone for good.
+    write_results(partial_path, kept if args.resume else [])
+    from tqdm import tqdm
+
+    with open(partial_path, "a") as partial, tqdm(total=episodes, unit="episode", file=sys.stderr,
+                                                  desc="benchmark") as bar:
+        def on_done(records: list[dict]) -> None:
+            partial.write("".join(report.record_line(r) for r in records))
+            partial.flush()
+            os.fsync(partial.fileno())
+            new.extend(records)
+            bar.update(len(records))
+
+        try:
+            execute(units, min(workers, max(1, len(units))), on_done)
+        except KeyboardInterrupt:
+            note(f"interrupted: finished episodes are in {partial_path}; rerun with --resume")
+            raise
+    records = merge_records(kept, new)
+    write_results(results_path, records)
+    partial_path.unlink(missing_ok=True)
+    return records
+
+
+# -- reporting --------------------------------------------------------------------------
+def write_report(records: list[dict], out: Path, plots: bool = True) -> str:
+    """``summary.json``, ``table.md`` and the coverage plots of ``records``; returns the table."""
+    if not records:
+        raise BamaxError("no benchmark records to report")
+    summary = report.summarize(records)
+    table = report.to_markdown(summary)
+    atomic_write_text(out / "summary.json", report.summary_json(summary))
+    atomic_write_text(out / "table.md", table)
+    if plots:
+        from .plots import save_coverage_plots
+
+        save_coverage_plots(records, out)
+    return table
+
+
+def _results_file(path: str) -> Path:
+    path = Path(path)
+    if path.is_dir():
+        path = path / RESULTS
+    if not path.exists():
+        raise BamaxError(f"no results file at {path}")
+    return path
+
+
+def merge_main(args) -> list[dict]:
+    """``--merge A B ...``: union of results files (and ``--out``'s own) into ``--out``."""
+    out = ensure_dir(args.out)
+    sources = [read_results(_results_file(p), note) for p in args.merge]
+    records = merge_records(read_results(out / RESULTS, note), *sources)
+    write_results(out / RESULTS, records)
+    return records
+
+
+def main(args) -> int:
+    if getattr(args, "merge", None):
+        records = merge_main(args)
+    elif getattr(args, "report_only", False):
+        out = Path(args.out)
+        records = read_results(_results_file(str(out)), note)
+    else:
+        records = run_sweep(args)
+    table = write_report(records, Path(args.out), plots=not args.no_plots)
+    print(table, end="")
+    return 0

@@ -1,0 +1,92 @@
+"""A per-episode lower bound on simulation steps: the layered counting bound.
+
+For an episode with ``k`` agents on starts ``s_1..s_k`` let ``d(c)`` be the maze
+distance (moves through open sides of the *true* maze) from cell ``c`` to its nearest
+start, and ``N_r = #{c : d(c) > r}`` the cells farther than ``r`` from every start.
+Then every explorer, however clever and whatever it knows, needs at least
+
+    LB = max over 0 <= r < max_c d(c) of  r + ceil(N_r / k)
+
+simulation steps (``LB = 0`` when the starts already cover the maze).
+
+Why it is a lower bound. An agent moves at most one cell per step, so after ``t``
+steps it has stood only on cells within distance ``t`` of its own start; hence after
+``r`` steps every one of the ``N_r`` cells farther than ``r`` from *every* start is
+still unexplored. From then on each step explores at most ``k`` new cells (one per
+agent), so at least ``ceil(N_r / k)`` further steps are needed: ``T >= r + ceil(N_r/k)``
+for every ``r`` with ``N_r > 0``. (We stop at ``r < max d``: for larger ``r``, ``N_r = 0``
+and the term ``r`` would no longer be implied.) ``r = 0`` gives the plain counting
+bound ``ceil((N - k) / k)``; ``r = max d - 1`` gives the farthest-cell bound ``max d``.
+Failed agents or collisions only slow exploration down, so the bound holds for every
+method and every episode. Since ``N_r <= N - r - 1`` whenever ``N_r > 0``, the bound is
+at most ``N - 1``, below any step cap of ``4 N``: a capped episode never reports fewer
+steps than its bound either.
+
+Distances are a breadth-first search from a virtual source joined to every start
+(``scipy.sparse.csgraph``), for all mazes of a :class:`~bamax.world.World` at once (one
+block-diagonal graph).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
+
+from ..hexgrid import neighbour_table
+from ..maze import Maze
+
+
+def start_distances(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``(B, N)`` maze distance of every cell to its nearest start.
+
+    ``open_sides`` is ``(B, N, 6)`` bool (the true maze), ``nbr`` the ``(N, 6)``
+    neighbour table, ``starts`` ``(B, k)`` flat start cells.
+    """
+    b, n, _ = open_sides.shape
+    starts = np.asarray(starts, dtype=np.int64).reshape(b, -1)
+    maze_base = (np.arange(b, dtype=np.int64) * n)[:, None, None]
+    cells = np.broadcast_to(np.arange(n, dtype=np.int64)[None, :, None], open_sides.shape)
+    edge = open_sides & (nbr[None] >= 0)
+    src = (maze_base + cells)[edge]
+    dst = (maze_base + nbr[None].astype(np.int64))[edge]
+    source = b * n  # the virtual source, one step before every start
+    start_nodes = (np.arange(b, dtype=np.int64)[:, None] * n + starts).reshape(-1)
+    src = np.concatenate([src, np.full(start_nodes.size, source)])
+    dst = np.concatenate([dst, start_nodes])
+    graph = csr_matrix((np.ones(src.size, dtype=np.float64), (src, dst)), shape=(b * n + 1,) * 2)
+    dist = shortest_path(graph, directed=True, unweighted=True, indices=source)
+    dist = dist[:-1].reshape(b, n) - 1
+    if not np.isfinite(dist).all():
+        raise ValueError("a cell is unreachable from every start: the maze is not connected")
+    return dist.astype(np.int64)
+
+
+def layered_bound(distances: np.ndarray, num_agents: int) -> int:
+    """``max over 0 <= r < max d of r + ceil(N_r / k)`` for one maze's distances ``d``."""
+    far = int(distances.max(initial=0))
+    if far == 0:
+        return 0
+    counts = np.bincount(distances, minlength=far + 1)
+    beyond = counts.sum() - np.cumsum(counts)  # beyond[r] = N_r = #cells with d > r
+    r = np.arange(far)
+    return int((r + -(-beyond[:far] // num_agents)).max())
+
+
+def lower_bounds_of(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``(B,)`` layered bounds of mazes ``open_sides`` ``(B, N, 6)`` with starts ``(B, k)``."""
+    starts = np.asarray(starts).reshape(open_sides.shape[0], -1)
+    dist = start_distances(open_sides, nbr, starts)
+    return np.array([layered_bound(d, starts.shape[1]) for d in dist], dtype=np.int64)
+
+
+def lower_bound(maze: Maze, starts) -> int:
+    """The layered bound of one episode: ``maze`` with agents starting on flat cells ``starts``."""
+    nbr = neighbour_table(maze.rows, maze.cols)
+    starts = np.asarray(starts, dtype=np.int64).reshape(1, -1)
+    return int(lower_bounds_of(maze.open_sides[None], nbr, starts)[0])
+
+
+def lower_bounds(world) -> np.ndarray:
+    """``(B,)`` layered bounds of every maze of a :class:`~bamax.world.World` (from its starts)."""
+    return lower_bounds_of(world.open_sides, world.nbr, world.starts)

@@ -1,0 +1,331 @@
+"""Every number of ``summary.json`` and ``table.md``, recomputed from ``results.jsonl`` alone.
+
+A pure pipeline: ``records -> summarize(records) -> summary dict -> to_markdown(summary)``.
+Nothing here reads the clock, the environment or any state besides the records, and
+every bootstrap draws from a generator seeded by the name of what it measures, so the
+same records always give byte-identical outputs (``bamax benchmark --report-only``
+rebuilds them from a ``results.jsonl``, e.g. one merged from several machines).
+
+Statistics (documented choices):
+
+* per (method, grid, agents) group: mean of ``steps``, ``backtracks`` and
+  ``steps / lower_bound`` with a 95% bootstrap confidence interval
+  (``scipy.stats.bootstrap``, BCa, 9999 resamples; a constant sample gets the
+  degenerate interval ``[v, v]``, a single episode none); completion rate. A group
+  with incomplete (capped) episodes shows its mean as ``>mean``, as the paper does:
+  the capped ``steps`` make it a lower estimate.
+* paired comparison: for each method against ``collab-dfs`` and ``nearest-frontier``,
+  the mean of ``steps(method) - steps(reference)`` over the mazes both ran (paired on
+  maze seed and run seed), with a 95% bootstrap CI, and how often each was faster.
+"""
+
+from __future__ import annotations
+
+import json
+import zlib
+from collections import defaultdict
+
+import numpy as np
+from scipy.stats import bootstrap
+
+SUMMARY_FORMAT = "bamax-summary/1"
+#: Fields that identify an episode; a benchmark never holds two records with one key.
+KEY_FIELDS = ("method", "rows", "cols", "maze_seed", "agents", "run_seed")
+#: Fields that differ between two runs of the same command (excluded from determinism).
+TIMING_FIELDS = ("wall_s",)
+REQUIRED_FIELDS = KEY_FIELDS + ("steps", "completed", "backtracks", "coverage", "lower_bound")
+REFERENCES = ("collab-dfs", "nearest-frontier")
+CONFIDENCE = 0.95
+RESAMPLES = 9999
+DIGITS = 4
+
+#: Display order and names: the paper's methods first, then this project's baselines.
+METHOD_LABELS = {
+    "dfs": "DFS",
+    "bfs": "BFS",
+    "collab-dfs": "Collaborative DFS",
+    "collab-bfs": "Collaborative BFS",
+    "bamax": "BAMAX",
+    "nearest-frontier": "Nearest frontier (BAMAX without network)",
+    "minpos": "MinPos",
+    "hungarian": "Hungarian",
+    "bamax-no-backtrack": "BAMAX without backtracking",
+    "random": "Random",
+}
+
+#: The paper's Table 1 (4 agents, 100 mazes), for reference beside our numbers.
+PAPER_TABLE1 = {
+    "dfs": {"steps": ["149", "620", "2496", ">5900"], "backtracks": ["27", "117", "490", "803"]},
+    "bfs": {"steps": ["290", ">1600", ">5900", ">6100"], "backtracks": ["55", "228", "844", "1022"]},
+    "collab-dfs": {"steps": ["64", "276", "1061", "2383"], "backtracks": ["8", "36", "150", "345"]},
+    "collab-bfs": {"steps": ["182", "710", "2902", ">5900"], "backtracks": ["17", "78", "320", "712"]},
+    "bamax": {"steps": ["51", "187", "644", "1458"], "backtracks": ["17", "35", "152", "327"]},
+}
+PAPER_SIZES = (10, 20, 40, 60)
+PAPER_AGENTS = 4
+
+
+# -- records ----------------------------------------------------------------------------
+def episode_key(record: dict) -> tuple:
+    return tuple(record[f] for f in KEY_FIELDS)
+
+
+def without_timing(record: dict) -> dict:
+    return {k: v for k, v in record.items() if k not in TIMING_FIELDS}
+
+
+def method_rank(method: str) -> tuple:
+    order = list(METHOD_LABELS)
+    return (order.index(method), "") if method in order else (len(order), method)
+
+
+def sort_records(records) -> list[dict]:
+    """The canonical order of ``results.jsonl``: grid, agents, method, maze, run seed."""
+    return sorted(
+        records,
+        key=lambda r: (r["rows"] * r["cols"], r["rows"], r["agents"], method_rank(r["method"]),
+                       r["maze_seed"], r["run_seed"]),
+    )
+
+
+def record_line(record: dict) -> str:
+    return json.dumps(record, separators=(",", ":")) + "\n"
+
+
+# -- statistics -------------------------------------------------------------------------
+def _seed(label: str) -> int:
+    return zlib.crc32(label.encode())
+
+
+def _round(x: float) -> float:
+    return round(float(x), DIGITS)
+
+
+def mean_ci(values, label: str) -> dict:
+    """Mean with a seeded 95% bootstrap CI (``ci_low``/``ci_high`` None for one value)."""
+    x = np.asarray(values, dtype=np.float64)
+    mean = float(x.mean())
+    if x.size < 2:
+        low = high = None
+    elif np.all(x == x[0]):
+        low = high = mean
+    else:
+        low, high = _bootstrap(x, label)
+    return {"mean": _round(mean), "ci_low": None if low is None else _round(low),
+            "ci_high": None if high is None else _round(high)}
+
+
+def _bootstrap(x: np.ndarray, label: str) -> tuple[float, float]:
+    for method in ("BCa", "percentile"):  # BCa can be undefined on near-constant samples
+        with np.errstate(all="ignore"):
+            ci = bootstrap((x,), np.mean, confidence_level=CONFIDENCE, n_resamples=RESAMPLES,
+                           method=method, vectorized=True, rng=np.random.default_rng(_seed(label))
+                           ).confidence_interval
+        if np.isfinite(ci.low) and np.isfinite(ci.high):
+            return float(ci.low), float(ci.high)
+    return float(x.mean()), float(x.mean())
+
+
+def ratio_to_bound(record: dict) -> float:
+    """``steps / lower_bound``; 1 when both are 0 (the starts cover the maze)."""
+    bound = record["lower_bound"]
+    return record["steps"] / bound if bound > 0 else 1.0
+
+
+# -- summary ----------------------------------------------------------------------------
+def _groups(records) -> dict:
+    groups = defaultdict(list)
+    for r in sort_records(records):
+        groups[(r["agents"], r["rows"], r["cols"], r["method"])].append(r)
+    return groups
+
+
+def _tag(method: str, rows: int, cols: int, agents: int) -> str:
+    return f"{method}|{rows}x{cols}|k{agents}"
+
+
+def _paper_value(method: str, rows: int, cols: int, agents: int, metric: str):
+    if rows != cols or rows not in PAPER_SIZES or agents != PAPER_AGENTS or method not in PAPER_TABLE1:
+        return None
+    return PAPER_TABLE1[method][metric][PAPER_SIZES.index(rows)]
+
+
+def summarize_group(method: str, rows: int, cols: int, agents: int, recs: list[dict]) -> dict:
+    tag = _tag(method, rows, cols, agents)
+    return {
+        "method": method,
+        "rows": rows,
+        "cols": cols,
+        "agents": agents,
+        "episodes": len(recs),
+        "completion_rate": _round(np.mean([r["completed"] for r in recs])),
+        "steps": mean_ci([r["steps"] for r in recs], "steps|" + tag),
+        "backtracks": mean_ci([r["backtracks"] for r in recs], "backtracks|" + tag),
+        "ratio_to_lower_bound": mean_ci([ratio_to_bound(r) for r in recs], "ratio|" + tag),
+        "lower_bound": _round(np.mean([r["lower_bound"] for r in recs])),
+        "backtrack_moves": _round(np.mean([r.get("backtrack_moves", 0) for r in recs])),
+        "collisions": _round(np.mean([r.get("collisions", 0) for r in recs])),
+        "paper": {m: _paper_value(method, rows, cols, agents, m) for m in ("steps", "backtracks")},
+    }
+
+
+def paired_comparison(method: str, reference: str, mine: list[dict], theirs: list[dict]) -> dict | None:
+    """Mean of ``steps(method) - steps(reference)`` over the mazes both ran, with a bootstrap CI."""
+    ref_steps = {(r["maze_seed"], r["run_seed"]): r["steps"] for r in theirs}
+    pairs = [(r["steps"], ref_steps[(r["maze_seed"], r["run_seed"])])
+             for r in mine if (r["maze_seed"], r["run_seed"]) in ref_steps]
+    if not pairs:
+        return None
+    a, b = np.array(pairs, dtype=np.float64).T
+    first = mine[0]
+    tag = _tag(method, first["rows"], first["cols"], first["agents"])
+    diff = mean_ci(a - b, f"paired|{reference}|{tag}")
+    return {
+        "method": method,
+        "reference": reference,
+        "rows": first["rows"],
+        "cols": first["cols"],
+        "agents": first["agents"],
+        "pairs": len(pairs),
+        "mean_difference": diff["mean"],
+        "ci_low": diff["ci_low"],
+        "ci_high": diff["ci_high"],
+        "faster": int((a < b).sum()),
+        "slower": int((a > b).sum()),
+    }
+
+
+def summarize(records) -> dict:
+    """The whole summary of a benchmark's records (a pure function of them)."""
+    records = list(records)
+    groups = _groups(records)
+    summary_groups = [summarize_group(m, rows, cols, k, recs) for (k, rows, cols, m), recs in groups.items()]
+    paired = []
+    for (k, rows, cols, method), recs in groups.items():
+        for reference in REFERENCES:
+            theirs = groups.get((k, rows, cols, reference))
+            if theirs is None or reference == method:
+                continue
+            result = paired_comparison(method, reference, recs, theirs)
+            if result is not None:
+                paired.append(result)
+    return {
+        "format": SUMMARY_FORMAT,
+        "episodes": len(records),
+        "confidence_level": CONFIDENCE,
+        "bootstrap": {"method": "BCa", "n_resamples": RESAMPLES},
+        "groups": summary_groups,
+        "paired": paired,
+    }
+
+
+def summary_json(summary: dict) -> str:
+    return json.dumps(summary, indent=1) + "\n"
+
+
+# -- markdown ---------------------------------------------------------------------------
+def grid_label(rows: int, cols: int) -> str:
+    return f"G{rows}" if rows == cols else f"{rows}x{cols}"
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.1f}" if abs(x) >= 10 else f"{x:.2f}"
+
+
+def _cell(stat: dict, capped: bool = False) -> str:
+    text = (">" if capped else "") + _fmt(stat["mean"])
+    if stat["ci_low"] is not None:
+        text += f" [{_fmt(stat['ci_low'])}, {_fmt(stat['ci_high'])}]"
+    return text
+
+
+def _row(cells) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    return [_row(header), _row(["---"] * len(header))] + [_row(r) for r in rows]
+
+
+def _label(method: str) -> str:
+    return METHOD_LABELS.get(method, method)
+
+
+def _agent_section(agents: int, groups: list[dict], paired: list[dict]) -> list[str]:
+    shapes = sorted({(g["rows"], g["cols"]) for g in groups}, key=lambda s: (s[0] * s[1], s[0]))
+    methods = sorted({g["method"] for g in groups}, key=method_rank)
+    by = {(g["method"], g["rows"], g["cols"]): g for g in groups}
+    labels = [grid_label(*s) for s in shapes]
+    n_mazes = sorted({g["episodes"] for g in groups})
+    out = [f"## {agents} agents ({'/'.join(map(str, n_mazes))} mazes per method and grid)", ""]
+
+    out += ["### Table 1: Simulation Steps and Backtrack Count", "",
+            "Mean [95% bootstrap CI]; `>` marks a mean that includes capped (incomplete) episodes. "
+            "*paper* rows: the paper's Table 1, for reference (its mazes, not ours).", ""]
+    header = ["Method"] + [f"Steps {s}" for s in labels] + [f"Backtracks {s}" for s in labels]
+    rows = []
+    for m in methods:
+        cells = [_label(m)]
+        for metric in ("steps", "backtracks"):
+            for s in shapes:
+                g = by.get((m,) + s)
+                cells.append("—" if g is None else _cell(g[metric], metric == "steps" and g["completion_rate"] < 1))
+        rows.append(cells)
+        paper = [by.get((m,) + s, {}).get("paper", {}) for s in shapes]
+        if any(p.get("steps") for p in paper):
+            rows.append([f"*{_label(m)} (paper)*"] + [p.get("steps") or "—" for p in paper]
+                        + [p.get("backtracks") or "—" for p in paper])
+    bounds = {s: next(g["lower_bound"] for g in groups if (g["rows"], g["cols"]) == s) for s in shapes}
+    rows.append(["Lower bound (mean)"] + [_fmt(bounds[s]) for s in shapes] + ["—"] * len(shapes))
+    out += _table(header, rows) + [""]
+
+    out += ["### Completion rate and ratio to the lower bound", "",
+            "Ratio: mean over episodes of steps / layered lower bound "
+            "(`bamax.experiments.lower_bound`), with its 95% bootstrap CI.", ""]
+    header = ["Method"] + [f"Completed {s}" for s in labels] + [f"Steps/LB {s}" for s in labels]
+    rows = []
+    for m in methods:
+        cells = [_label(m)]
+        for s in shapes:
+            g = by.get((m,) + s)
+            cells.append("—" if g is None else f"{100 * g['completion_rate']:.0f}%")
+        for s in shapes:
+            g = by.get((m,) + s)
+            cells.append("—" if g is None else _cell(g["ratio_to_lower_bound"]))
+        rows.append(cells)
+    out += _table(header, rows) + [""]
+
+    for reference in REFERENCES:
+        mine = {(p["method"], p["rows"], p["cols"]): p for p in paired if p["reference"] == reference}
+        if not mine:
+            continue
+        out += [f"### Paired comparison with {_label(reference)}", "",
+                f"Mean of steps(method) − steps({reference}) over the same mazes [95% bootstrap CI]; "
+                "negative = faster; in parentheses how often faster / slower.", ""]
+        rows = []
+        for m in methods:
+            if m == reference or not any((m,) + s in mine for s in shapes):
+                continue
+            cells = [_label(m)]
+            for s in shapes:
+                p = mine.get((m,) + s)
+                if p is None:
+                    cells.append("—")
+                    continue
+                stat = {"mean": p["mean_difference"], "ci_low": p["ci_low"], "ci_high": p["ci_high"]}
+                cells.append(f"{_cell(stat)} ({p['faster']}/{p['slower']})")
+            rows.append(cells)
+        out += _table(["Method"] + labels, rows) + [""]
+    return out
+
+
+def to_markdown(summary: dict) -> str:
+    """``table.md``: the paper's Table 1 layout per agent count, then the extra tables."""
+    lines = ["# bamax benchmark", "", f"{summary['episodes']} episodes.", ""]
+    by_agents = defaultdict(list)
+    for g in summary["groups"]:
+        by_agents[g["agents"]].append(g)
+    for agents in sorted(by_agents):
+        paired = [p for p in summary["paired"] if p["agents"] == agents]
+        lines += _agent_section(agents, by_agents[agents], paired)
+    return "\n".join(lines).rstrip() + "\n"

@@ -1,0 +1,194 @@
+"""`bamax benchmark`: outputs recomputable from results.jsonl, deterministic, resumable, safe."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from bamax.cli import main
+from bamax.errors import BamaxError
+from bamax.experiments import benchmark, report
+from bamax.explorers import make_explorer
+
+CLASSICAL = ["dfs", "collab-dfs", "nearest-frontier"]
+
+
+def methods() -> str:
+    found = ["random"]
+    for name in CLASSICAL:
+        try:
+            make_explorer(name)
+        except BamaxError:
+            continue
+        found.append(name)
+    return ",".join(found)
+
+
+def bench(out, *extra, mazes=3, sizes=("6", "8"), workers="1"):
+    argv = ["benchmark", "--methods", methods(), "--sizes", *sizes, "--mazes", str(mazes),
+            "--agents", "3", "--out", str(out), "--workers", workers, *extra]
+    return main(argv)
+
+
+def load(path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def untimed(path) -> list[dict]:
+    return [report.without_timing(r) for r in load(path)]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """One uninterrupted run, with plots: the result the other runs must reproduce."""
+    out = tmp_path_factory.mktemp("reference")
+    assert bench(out) == 0
+    return out
+
+
+def test_writes_every_episode_and_recomputable_report(reference, capsys):
+    records = load(reference / "results.jsonl")
+    names = methods().split(",")
+    assert len(records) == len(names) * 2 * 3
+    assert {(r["method"], r["rows"]) for r in records} == {(m, d) for m in names for d in (6, 8)}
+    for r in records:
+        assert r["agents"] == 3 and r["run_seed"] == 0
+        assert r["lower_bound"] <= r["steps"] == len(r["coverage"]) - 1
+        assert r["coverage"][0] == 3 and r["wall_s"] >= 0
+    # Every number of summary.json and table.md follows from the records alone.
+    summary = report.summarize(records)
+    assert summary == json.loads((reference / "summary.json").read_text())
+    assert report.to_markdown(summary) == (reference / "table.md").read_text()
+    assert (reference / "coverage_g6.png").stat().st_size > 0
+    assert (reference / "coverage_g8.png").stat().st_size > 0
+    assert not (reference / benchmark.PARTIAL).exists()
+
+
+def test_summary_numbers_match_a_direct_computation(reference):
+    records = load(reference / "results.jsonl")
+    summary = json.loads((reference / "summary.json").read_text())
+    group = next(g for g in summary["groups"] if g["method"] == "random" and g["rows"] == 8)
+    mine = [r for r in records if r["method"] == "random" and r["rows"] == 8]
+    assert group["episodes"] == 3
+    assert group["steps"]["mean"] == round(sum(r["steps"] for r in mine) / 3, 4)
+    assert group["completion_rate"] == round(sum(r["completed"] for r in mine) / 3, 4)
+    low, high = group["steps"]["ci_low"], group["steps"]["ci_high"]
+    assert low <= group["steps"]["mean"] <= high
+
+
+def test_report_only_rebuilds_the_same_files(reference, tmp_path):
+    shutil.copy(reference / "results.jsonl", tmp_path / "results.jsonl")
+    assert main(["benchmark", "--report-only", "--out", str(tmp_path), "--no-plots"]) == 0
+    assert (tmp_path / "summary.json").read_text() == (reference / "summary.json").read_text()
+    assert (tmp_path / "table.md").read_text() == (reference / "table.md").read_text()
+
+
+def test_same_result_for_any_workers_and_twice_in_one_folder(reference, tmp_path):
+    assert bench(tmp_path, "--no-plots", workers="2") == 0
+    assert untimed(tmp_path / "results.jsonl") == untimed(reference / "results.jsonl")
+    assert bench(tmp_path, "--no-plots", workers="2") == 0  # again, replacing the first run
+    assert untimed(tmp_path / "results.jsonl") == untimed(reference / "results.jsonl")
+
+
+def test_resume_after_a_half_written_last_line(reference, tmp_path):
+    # An interrupted run: some episodes done, the last line cut mid-record.
+    lines = (reference / "results.jsonl").read_text().splitlines(keepends=True)
+    kept = [json.loads(line) for line in lines[:4]]
+    for r in kept:
+        r["wall_s"] = -1.0  # marks episodes that a resume must not run again
+    text = "".join(report.record_line(r) for r in kept) + lines[4][: len(lines[4]) // 2]
+    (tmp_path / "results.jsonl").write_text(text)
+    assert bench(tmp_path, "--no-plots", "--resume") == 0
+    resumed = load(tmp_path / "results.jsonl")
+    assert [report.without_timing(r) for r in resumed] == untimed(reference / "results.jsonl")
+    assert sum(r["wall_s"] == -1.0 for r in resumed) == 4
+
+
+def test_resume_of_a_killed_run_from_its_partial_file(reference, tmp_path):
+    # A killed run leaves only results.jsonl.partial (one smaller sweep's worth, cut mid-line).
+    assert bench(tmp_path, "--no-plots", mazes=2) == 0
+    text = (tmp_path / "results.jsonl").read_text()
+    (tmp_path / "results.jsonl").unlink()
+    (tmp_path / benchmark.PARTIAL).write_text(text + text.splitlines()[0][:30])
+    assert bench(tmp_path, "--no-plots", "--resume") == 0
+    assert untimed(tmp_path / "results.jsonl") == untimed(reference / "results.jsonl")
+    assert not (tmp_path / benchmark.PARTIAL).exists()
+
+
+def test_a_failed_run_loses_nothing_already_written(reference, tmp_path, monkeypatch):
+    shutil.copy(reference / "results.jsonl", tmp_path / "results.jsonl")
+    before = (tmp_path / "results.jsonl").read_bytes()
+    calls = []
+    real_run_unit = benchmark.run_unit
+
+    def crash_on_second_unit(unit):
+        calls.append(unit)
+        if len(calls) == 2:
+            raise RuntimeError("simulated crash")
+        return real_run_unit(unit)
+
+    monkeypatch.setattr(benchmark, "run_unit", crash_on_second_unit)
+    with pytest.raises(RuntimeError):
+        bench(tmp_path, "--no-plots", sizes=("10",))
+    assert (tmp_path / "results.jsonl").read_bytes() == before
+    partial = load(tmp_path / benchmark.PARTIAL)
+    assert len(partial) == 3 and {r["rows"] for r in partial} == {10}  # the first unit, flushed
+
+
+def test_shards_merge_into_the_full_run(reference, tmp_path):
+    for i in range(2):
+        assert bench(tmp_path / f"s{i}", "--no-plots", "--shard", f"{i}/2") == 0
+    sizes = [len(load(tmp_path / f"s{i}" / "results.jsonl")) for i in range(2)]
+    assert sizes[0] > sizes[1] > 0  # mazes 0, 2 and maze 1
+    assert main(["benchmark", "--merge", str(tmp_path / "s0"), str(tmp_path / "s1" / "results.jsonl"),
+                 "--out", str(tmp_path / "all"), "--no-plots"]) == 0
+    assert untimed(tmp_path / "all" / "results.jsonl") == untimed(reference / "results.jsonl")
+    assert (tmp_path / "all" / "table.md").read_text() == (reference / "table.md").read_text()
+
+
+def test_merge_refuses_conflicting_records(reference, tmp_path):
+    records = load(reference / "results.jsonl")
+    records[0]["steps"] += 1
+    (tmp_path / "other.jsonl").write_text("".join(report.record_line(r) for r in records))
+    with pytest.raises(BamaxError, match="conflicting"):
+        benchmark.merge_records(load(reference / "results.jsonl"), records)
+    code = main(["benchmark", "--merge", str(reference), str(tmp_path / "other.jsonl"),
+                 "--out", str(tmp_path / "m"), "--no-plots"])
+    assert code == 2
+
+
+def test_corrupt_line_inside_results_is_an_error(reference, tmp_path):
+    lines = (reference / "results.jsonl").read_text().splitlines(keepends=True)
+    (tmp_path / "results.jsonl").write_text(lines[0] + "{oops\n" + "".join(lines[1:]))
+    assert bench(tmp_path, "--no-plots", "--resume") == 2
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--methods", "no-such-method"],
+        ["--methods", " , "],
+        ["--sizes", "0"],
+        ["--sizes", "1"],  # a 1x1 grid has one cell
+        ["--sizes", "201"],
+        ["--sizes", "2", "--agents", "5"],
+        ["--mazes", "0"],
+        ["--shard", "2/2"],
+        ["--shard", "x"],
+        ["--workers", "0"],
+    ],
+)
+def test_bad_input_is_refused_before_any_work(tmp_path, capsys, argv):
+    out = tmp_path / "out"
+    base = ["benchmark", "--methods", "random", "--sizes", "4", "--mazes", "2", "--out", str(out)]
+    assert main(base + argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ")
+    assert not out.exists()
+
+
+def test_report_only_without_results_is_an_error(tmp_path, capsys):
+    assert main(["benchmark", "--report-only", "--out", str(tmp_path)]) == 2
+    assert "no results file" in capsys.readouterr().err
