@@ -16,6 +16,9 @@ so one call serves every agent of every maze of a lockstep :class:`~bamax.world.
   agent (A* with the hex-distance heuristic), used by the BFS explorers' travel legs.
 - :func:`known_distances` / :func:`known_distances_batch`: full BFS distances from
   source cells, for the frontier-assignment baselines (minpos, hungarian).
+- :func:`frontier_mask`: the frontier cells of every maze.
+- :func:`give_way`: the project's rule against agents blocking each other forever
+  (idle blockers and cycles of wanted cells step aside), shared by every explorer.
 
 Ties between equally short paths are broken deterministically: neighbours are expanded
 in direction order ``0..5`` (or, at the source cell, in a per-agent seeded order when
@@ -151,27 +154,29 @@ def _distances_batch(nbr, open_sides, known, sources):
 
 
 @njit(cache=True)
-def _astar_first_move(nbr, cube, open_sides, known, source, target, blocked, g, first, heap_key, heap_cell, touched):
-    """First move of a shortest known path ``source -> target`` (A*, hex heuristic); -1 if none.
+def _astar_path(nbr, cube, open_sides, known, source, target, blocked, g, parent, heap_key, heap_cell, touched, path):
+    """Shortest known path ``source -> target`` (A*, hex heuristic) written into ``path``.
 
+    Returns the number of moves ``L`` (``path[:L]`` are the cells after ``source``,
+    ending at ``target``), 0 when ``source == target``, -1 when unreachable.
     ``target`` itself may be unknown (a frontier cell): it is entered, never expanded.
     The hex distance is consistent for unit edges, so the first time the target is
     popped its ``g`` is optimal. Scratch: ``g`` (all -1 on entry and on return),
-    ``first``, ``touched`` of size N; the heap arrays of size 6N+1.
+    ``parent``, ``touched`` of size N; the heap arrays of size 6N+1.
     """
     if source == target:
-        return -1
+        return 0
     scale = nbr.shape[0] + 1
     n_touched = 1
     touched[0] = source
     g[source] = 0
-    first[source] = -1
+    parent[source] = -1
     size = _heap_push(heap_key, heap_cell, 0, _hex(cube, source, target) * scale + scale - 1, source)
-    result = -1
+    length = -1
     while size > 0:
         key, c, size = _heap_pop(heap_key, heap_cell, size)
         if c == target:
-            result = first[c]
+            length = g[c]
             break
         if key // scale - _hex(cube, c, target) > g[c] or not known[c]:  # stale entry / frontier
             continue
@@ -186,12 +191,35 @@ def _astar_first_move(nbr, cube, open_sides, known, source, target, blocked, g, 
                 touched[n_touched] = n
                 n_touched += 1
             g[n] = gc
-            first[n] = d if c == source else first[c]
+            parent[n] = c
             # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
             size = _heap_push(heap_key, heap_cell, size, (gc + _hex(cube, n, target)) * scale + scale - 1 - gc, n)
+    if length > 0:
+        c = target
+        for j in range(length - 1, -1, -1):
+            path[j] = c
+            c = parent[c]
     for i in range(n_touched):
         g[touched[i]] = -1
-    return result
+    return length
+
+
+@njit(cache=True)
+def _direction(nbr, src, dst):
+    """Direction from ``src`` to the adjacent cell ``dst``; -1 if not adjacent."""
+    for d in range(6):
+        if nbr[src, d] == dst:
+            return d
+    return -1
+
+
+@njit(cache=True)
+def _astar_first_move(nbr, cube, open_sides, known, source, target, blocked, g, parent, heap_key, heap_cell, touched, path):
+    """First move of a shortest known path ``source -> target``; -1 if none or already there."""
+    length = _astar_path(nbr, cube, open_sides, known, source, target, blocked, g, parent, heap_key, heap_cell, touched, path)
+    if length <= 0:
+        return -1
+    return _direction(nbr, source, path[0])
 
 
 @njit(cache=True)
@@ -245,8 +273,9 @@ def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
     n_cells = nbr.shape[0]
     out = np.full((b_count, k), -1, dtype=np.int64)
     g = np.full(n_cells, -1, dtype=np.int64)
-    first = np.empty(n_cells, dtype=np.int64)
+    parent = np.empty(n_cells, dtype=np.int64)
     touched = np.empty(n_cells, dtype=np.int64)
+    path = np.empty(n_cells, dtype=np.int64)
     heap_key = np.empty(6 * n_cells + 1, dtype=np.int64)
     heap_cell = np.empty(6 * n_cells + 1, dtype=np.int64)
     private = known.shape[0] == b_count * k and known.shape[0] != b_count
@@ -257,9 +286,96 @@ def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
             row = b * k + i if private else b
             out[b, i] = _astar_first_move(
                 nbr, cube, open_sides[b], known[row], pos[b, i], target[b, i], blocked[b],
-                g, first, heap_key, heap_cell, touched,
+                g, parent, heap_key, heap_cell, touched, path,
             )
     return out
+
+
+# -- the give-way rule (shared by every explorer that moves agents through each other) -----
+@njit(cache=True)
+def _best_direction(draws, allowed):
+    """Direction with the largest tie draw among ``allowed`` (6 bools); -1 if none."""
+    best, best_d = np.uint64(0), -1
+    for d in range(6):
+        if allowed[d] and (best_d < 0 or draws[d] > best):
+            best, best_d = draws[d], d
+    return best_d
+
+
+@njit(cache=True)
+def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_b):
+    """Apply the give-way rule to one maze's chosen moves ``out_b`` (in place).
+
+    ``yielded_b[i]`` is set for each agent that steps aside. In a cycle the members
+    try in decreasing index order; the first that has a free cell steps aside.
+    """
+    k = pos_b.shape[0]
+    wanted = np.full(k, -1, dtype=np.int64)
+    for i in range(k):
+        if active_b[i] and out_b[i] >= 0:
+            wanted[i] = nbr[pos_b[i], out_b[i]]
+    blocker = np.full(k, -1, dtype=np.int64)
+    for i in range(k):
+        if wanted[i] < 0:
+            continue
+        for j in range(k):
+            if j != i and pos_b[j] == wanted[i] and active_b[j]:
+                blocker[i] = j
+    idle_blocks = np.zeros(k, dtype=np.bool_)
+    in_cycle = np.zeros(k, dtype=np.bool_)
+    for i in range(k):
+        j = blocker[i]
+        if j < 0:
+            continue
+        if out_b[j] < 0:
+            idle_blocks[j] = True
+            continue
+        c, steps = j, 0
+        while c >= 0 and c != i and steps < k:
+            c = blocker[c]
+            steps += 1
+        in_cycle[i] = c == i
+    for g in range(k):
+        if idle_blocks[g]:
+            _step_aside(g, nbr, open_b, occupied_b, pos_b, out_b, draws_b, wanted, yielded_b)
+    done = np.zeros(k, dtype=np.bool_)  # cycles already broken (or tried)
+    for top in range(k - 1, -1, -1):
+        if not in_cycle[top] or done[top]:
+            continue
+        members = [top]
+        c = blocker[top]
+        while c != top:
+            members.append(c)
+            c = blocker[c]
+        for c in members:
+            done[c] = True
+        members.sort()
+        for m in range(len(members) - 1, -1, -1):
+            if _step_aside(members[m], nbr, open_b, occupied_b, pos_b, out_b, draws_b, wanted, yielded_b):
+                break
+
+
+@njit(cache=True)
+def _step_aside(g, nbr, open_b, occupied_b, pos_b, out_b, draws_b, wanted, yielded_b):
+    """Move agent ``g`` to a free cell nobody else wants (by tie draws); False if none."""
+    k = pos_b.shape[0]
+    here = pos_b[g]
+    allowed = np.zeros(6, dtype=np.bool_)
+    for d in range(6):
+        n = nbr[here, d]
+        ok = n >= 0 and open_b[here, d] and not occupied_b[n]
+        if ok:
+            for i in range(k):
+                if i != g and wanted[i] == n:
+                    ok = False
+        allowed[d] = ok
+    d = _best_direction(draws_b[g], allowed)
+    if d < 0:
+        return False
+    out_b[g] = d
+    wanted[g] = nbr[here, d]
+    yielded_b[g] = True
+    return True
 
 
 # -- public API ------------------------------------------------------------------------
@@ -355,3 +471,27 @@ def frontier_mask(world) -> np.ndarray:
     b_idx, c_idx, d_idx = np.nonzero(known)
     mask[b_idx, nbr[c_idx, d_idx]] = True
     return mask[:, : world.num_cells] & ~world.explored
+
+
+def give_way(world, actions: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """``actions`` ``(B, k)`` with the give-way rule applied (a new array).
+
+    1. An agent that stays (finished or idle) on a cell another agent wants to enter
+       steps aside. 2. Agents whose wanted cells form a cycle (two facing each other
+       in a corridor, three in a triangle): the highest-index member that can steps
+       aside. Stepping aside = moving through an open side of one's own cell into a
+       cell that is neither occupied nor wanted by another agent this step, chosen by
+       the largest ``tie_keys(keys, world.t, (k, 6))`` draw; nobody moves if there
+       is no such cell. Failed agents never move.
+    """
+    out = np.array(actions, dtype=np.int64).reshape(world.num_mazes, world.num_agents)
+    draws = tie_keys(np.asarray(keys, dtype=np.uint64), world.t, (world.num_agents, 6))
+    _give_way_batch(world.nbr, world.open_sides, world.occupied, world.pos, world.active, out, draws)
+    return out
+
+
+@njit(cache=True)
+def _give_way_batch(nbr, open_sides, occupied, pos, active, out, draws):
+    yielded = np.zeros(pos.shape[1], dtype=np.bool_)
+    for b in range(pos.shape[0]):
+        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded)

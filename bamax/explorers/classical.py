@@ -1,0 +1,328 @@
+"""The paper's four baselines (SPEC section 5): DFS, BFS and their collaborative versions.
+
+Each explorer keeps its per-agent state in arrays with leading ``(B, k)`` axes and
+decides for every agent of every maze in one numba kernel call per step, so a
+100-maze benchmark batch costs one kernel call, not 400 Python decisions.
+
+What an agent knows
+    ``dfs`` / ``bfs`` agents use their **private** map: the cells they stood on
+    themselves (``world.visited[:, i]``) and the sides of those cells. ``collab-*``
+    agents use the **shared** map (``world.explored``, ``world.known_open``). All
+    agents see where the other agents stand (``world.occupied``) - a move into an
+    agent's cell would be a collision anyway.
+
+Ties
+    A choice among several cells (which unexplored neighbour a DFS enters, in which
+    order a BFS enqueues a cell's neighbours, where a yielding agent steps) takes
+    the candidate with the largest draw of ``tie_keys(keys, world.t, (k, 6))``,
+    indexed by direction: per-maze streams, so a maze alone or inside a batch of 100
+    makes the same choices.
+
+Collisions and the give-way rule (this project's, the paper is silent)
+    A move that fails (the target cell is held by another agent) is simply retried
+    next step and counted as a collision by the world. To keep the baselines from
+    blocking each other forever, after all agents of a maze have chosen:
+
+    1. *Idle blocker*: an agent that is finished (or waiting) and stands on the
+       cell another agent wants to enter steps aside.
+    2. *Cycle*: agents whose wanted cells form a cycle (two agents facing each
+       other in a corridor, three in a triangle of cells) - the highest-index agent
+       of the cycle that can steps aside; the others keep their moves.
+
+    "Stepping aside" means moving through an open side of one's own cell (always
+    known) into a cell that is neither occupied nor wanted by another agent this
+    step, the choice by tie draws; if there is none the agent keeps its move.
+    A DFS agent that steps aside *pushes* the new cell on its stack, so it later
+    walks back along the stack and no branch of its search is lost; a BFS agent
+    simply re-plans its travel leg. Each step aside lets another agent move, and
+    each agent's search is finite, so the rule removes these deadlocks without
+    changing what a search visits.
+
+Failed agents (issue 5) are permanent obstacles: their cells are never targets and
+BFS travel avoids them. The classical baselines promise nothing more under failures
+(a DFS whose stack runs through a failed agent waits there); full coverage under
+failures is the job of the backtrack-assisted methods.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..hexgrid import cube_coords
+from ..planner import _astar_path, _best_direction, _direction, _give_way
+from ..rng import tie_keys
+from ..world import STAY, StepInfo, World
+from .base import Explorer
+
+# DFS move kinds, remembered between ``act`` and the next ``act``.
+_NONE, _PUSH, _POP = 0, 1, 2
+
+
+# -- DFS ---------------------------------------------------------------------------------
+@njit(cache=True)
+def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws):
+    """One DFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
+    b_count, k = pos.shape
+    out = np.full((b_count, k), -1, dtype=np.int64)
+    allowed = np.zeros(6, dtype=np.bool_)
+    free = np.zeros(6, dtype=np.bool_)
+    yielded = np.zeros(k, dtype=np.bool_)
+    for b in range(b_count):
+        for i in range(k):
+            if not active[b, i] or finished[b, i]:
+                continue
+            here = pos[b, i]
+            # Learn what the last move did: a pop reached stack[depth-2]; anything else is a push.
+            if here != stack[b, i, depth[b, i] - 1]:
+                if kind[b, i] == _POP:
+                    depth[b, i] -= 1
+                else:
+                    stack[b, i, depth[b, i]] = here
+                    depth[b, i] += 1
+            kind[b, i] = _NONE
+            row = b * k + i if private else b
+            any_free = False
+            for d in range(6):
+                n = nbr[here, d]
+                allowed[d] = n >= 0 and open_sides[b, here, d] and not known[row, n]
+                if allowed[d]:
+                    for j in range(k):  # a failed agent's cell is a wall from now on
+                        if failed[b, j] and pos[b, j] == n:
+                            allowed[d] = False
+                free[d] = allowed[d] and not occupied[b, n]
+                any_free = any_free or free[d]
+            d = _best_direction(draws[b, i], free if any_free else allowed)
+            if d >= 0:
+                out[b, i] = d
+                kind[b, i] = _PUSH
+            elif depth[b, i] >= 2:
+                out[b, i] = _direction(nbr, here, stack[b, i, depth[b, i] - 2])
+                kind[b, i] = _POP
+            else:
+                finished[b, i] = True
+        yielded[:] = False
+        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded)
+        for i in range(k):
+            if yielded[i] and not finished[b, i]:
+                kind[b, i] = _PUSH
+    return out
+
+
+class _DFSBase(Explorer):
+    """Depth-first search with an explicit per-agent stack of cells (see subclasses)."""
+
+    private = True
+
+    def reset(self, world: World, keys: np.ndarray) -> None:
+        super().reset(world, keys)
+        b, k = world.num_mazes, world.num_agents
+        # Every push follows a successful move, so max_steps + 1 entries always suffice.
+        self.stack = np.zeros((b, k, world.max_steps + 1), dtype=np.int32)
+        self.stack[:, :, 0] = world.pos
+        self.depth = np.ones((b, k), dtype=np.int64)
+        self.kind = np.zeros((b, k), dtype=np.int8)
+        self.finished = np.zeros((b, k), dtype=bool)
+
+    def act(self, world: World) -> np.ndarray:
+        known = (
+            world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
+            if self.private
+            else world.explored
+        )
+        draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
+        return _dfs_act(
+            world.nbr, world.open_sides, known, self.private, world.pos, world.occupied,
+            world.active, world.failed, self.stack, self.depth, self.kind, self.finished, draws,
+        )
+
+
+class DFSExplorer(_DFSBase):
+    """``dfs``: each agent runs its own depth-first search on its own private map.
+
+    DFS as in Putri et al. (2011) [putri2011implementation]: from the current cell,
+    enter an open neighbour the agent has not stood on itself (the choice among
+    several by seeded tie draws, preferring cells no agent stands on) and push it;
+    when there is none, pop and walk back to the previous cell of the stack - the
+    backtracking. An agent whose stack is empty again (back at its start with
+    nothing left) is finished and stays. Agents share nothing: each may re-explore
+    what others have explored; the episode ends when their union covers the maze.
+    """
+
+    name = "dfs"
+    private = True
+
+
+class CollabDFSExplorer(_DFSBase):
+    """``collab-dfs``: distributed DFS on the shared map, each agent with its own stack.
+
+    The distributed DFS of Makki & Havas (1996) [MAKKI19967] as the paper extends it:
+    the same DFS as ``dfs``, but a cell explored by *any* agent is no target - an
+    agent enters only open neighbours nobody has explored, and backtracks along its
+    own stack when there are none. The stacks of different agents are then disjoint
+    (each holds the cells its agent explored first), so two agents never want each
+    other's cells in a backtrack.
+    """
+
+    name = "collab-dfs"
+    private = False
+
+
+# -- BFS ---------------------------------------------------------------------------------
+@njit(cache=True)
+def _bfs_act(
+    nbr, cube, open_sides, known, private, pos, occupied, active, failed, fresh, expanded,
+    queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, draws,
+):
+    """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
+    b_count, k = pos.shape
+    n_cells = nbr.shape[0]
+    out = np.full((b_count, k), -1, dtype=np.int64)
+    g = np.full(n_cells, -1, dtype=np.int64)
+    parent = np.empty(n_cells, dtype=np.int64)
+    touched = np.empty(n_cells, dtype=np.int64)
+    heap_key = np.empty(6 * n_cells + 1, dtype=np.int64)
+    heap_cell = np.empty(6 * n_cells + 1, dtype=np.int64)
+    blocked = np.zeros(n_cells, dtype=np.bool_)
+    order = np.empty(6, dtype=np.int64)
+    yielded = np.zeros(k, dtype=np.bool_)
+    for b in range(b_count):
+        for j in range(k):
+            if failed[b, j]:
+                blocked[pos[b, j]] = True
+        for i in range(k):
+            if not active[b, i]:
+                continue
+            here = pos[b, i]
+            row = b * k + i if private else b
+            # Discovery: a cell seen for the first time enqueues its unknown open neighbours.
+            if (private and not expanded[b, i, here]) or (not private and fresh[b, i]):
+                expanded[b, i, here] = True
+                fresh[b, i] = False
+                _draw_order(draws[b, i], order)
+                for j in range(6):
+                    d = order[j]
+                    n = nbr[here, d]
+                    if n >= 0 and open_sides[b, here, d] and not known[row, n] and not enqueued[b, i, n]:
+                        enqueued[b, i, n] = True
+                        queue[b, i, tail[b, i]] = n
+                        tail[b, i] += 1
+            # The next target: the first queued cell still unknown (to me / to anyone).
+            while head[b, i] < tail[b, i] and (known[row, queue[b, i, head[b, i]]] or blocked[queue[b, i, head[b, i]]]):
+                head[b, i] += 1
+            if head[b, i] == tail[b, i]:
+                continue  # finished: stays
+            target = queue[b, i, head[b, i]]
+            # Follow the current leg; plan a new one when the target changed or we left it.
+            if path_idx[b, i] < path_len[b, i] and here == path[b, i, path_idx[b, i]]:
+                path_idx[b, i] += 1
+            on_leg = leg_target[b, i] == target and path_idx[b, i] < path_len[b, i]
+            if on_leg:
+                expected = leg_from[b, i] if path_idx[b, i] == 0 else path[b, i, path_idx[b, i] - 1]
+                on_leg = here == expected
+            if not on_leg:
+                length = _astar_path(
+                    nbr, cube, open_sides[b], known[row], here, target, blocked,
+                    g, parent, heap_key, heap_cell, touched, path[b, i],
+                )
+                if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
+                    head[b, i] += 1
+                    leg_target[b, i] = -1
+                    continue
+                path_len[b, i] = length
+                path_idx[b, i] = 0
+                leg_target[b, i] = target
+                leg_from[b, i] = here
+            out[b, i] = _direction(nbr, here, path[b, i, path_idx[b, i]])
+        yielded[:] = False
+        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded)
+        for j in range(k):
+            if failed[b, j]:
+                blocked[pos[b, j]] = False
+    return out
+
+
+@njit(cache=True)
+def _draw_order(draws, order):
+    """Directions sorted by decreasing tie draw (insertion sort of six)."""
+    for d in range(6):
+        order[d] = d
+    for a in range(1, 6):
+        j = a
+        while j > 0 and draws[order[j]] > draws[order[j - 1]]:
+            order[j], order[j - 1] = order[j - 1], order[j]
+            j -= 1
+
+
+class _BFSBase(Explorer):
+    """Breadth-first search with physical travel between consecutive targets (see subclasses)."""
+
+    private = True
+
+    def reset(self, world: World, keys: np.ndarray) -> None:
+        super().reset(world, keys)
+        b, k, n = world.num_mazes, world.num_agents, world.num_cells
+        self.cube = cube_coords(world.rows, world.cols).astype(np.int64)
+        self.queue = np.zeros((b, k, n), dtype=np.int32)
+        self.head = np.zeros((b, k), dtype=np.int64)
+        self.tail = np.zeros((b, k), dtype=np.int64)
+        self.enqueued = np.zeros((b, k, n), dtype=bool)
+        self.enqueued[np.arange(b)[:, None], np.arange(k)[None, :], world.pos] = True
+        self.expanded = np.zeros((b, k, n), dtype=bool)
+        self.fresh = np.ones((b, k), dtype=bool)  # collab: the start cell is the agent's own discovery
+        self.path = np.zeros((b, k, n), dtype=np.int64)
+        self.path_len = np.zeros((b, k), dtype=np.int64)
+        self.path_idx = np.zeros((b, k), dtype=np.int64)
+        self.leg_target = np.full((b, k), -1, dtype=np.int64)
+        self.leg_from = np.full((b, k), -1, dtype=np.int64)
+
+    def act(self, world: World) -> np.ndarray:
+        known = (
+            world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
+            if self.private
+            else world.explored
+        )
+        draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
+        return _bfs_act(
+            world.nbr, self.cube, world.open_sides, known, self.private, world.pos, world.occupied,
+            world.active, world.failed, self.fresh, self.expanded, self.queue, self.head, self.tail,
+            self.enqueued, self.path, self.path_len, self.path_idx, self.leg_target, self.leg_from, draws,
+        )
+
+    def update(self, world: World, info: StepInfo) -> None:
+        # Collaborative discovery: only the agent that explores a cell first enqueues from it.
+        self.fresh |= info.new_cell
+
+
+class BFSExplorer(_BFSBase):
+    """``bfs``: each agent visits cells in breadth-first order of its own private discovery.
+
+    BFS as in Rahim et al. (2018) [Rahim_2018], walked by a robot: each agent keeps a
+    FIFO queue. When it stands on a cell for the first time it enqueues that cell's
+    open neighbours it has neither stood on nor queued (in seeded tie order). Its
+    target is the first queued cell it has not stood on; it travels there along a
+    shortest path through the cells it knows (its private known graph, A*), planned
+    when the leg starts and re-planned only if it is pushed off it. An agent with an
+    empty queue has covered everything reachable and stays. Nothing is shared.
+    """
+
+    name = "bfs"
+    private = True
+
+
+class CollabBFSExplorer(_BFSBase):
+    """``collab-bfs``: BFS with the shared map; targets explored by others are skipped.
+
+    The paper's collaborative extension of BFS (after Beamer et al. 2012
+    [beamer2012direction]): as ``bfs``, but an agent enqueues the unexplored open
+    neighbours of the cells *it* explores first, skips queued cells that anyone has
+    explored meanwhile (also mid-leg: the leg is dropped), and travels along shortest
+    paths of the *shared* known graph. An agent whose queue runs dry stays (and steps
+    aside when it blocks someone, the give-way rule).
+    """
+
+    name = "collab-bfs"
+    private = False
+
+
+__all__ = ["DFSExplorer", "BFSExplorer", "CollabDFSExplorer", "CollabBFSExplorer", "STAY"]
