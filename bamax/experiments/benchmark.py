@@ -42,7 +42,6 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
@@ -242,18 +241,16 @@ def execute(units: list[Unit], workers: int, on_done) -> None:
         for unit in units:
             on_done(run_unit(unit))
         return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=_process_context(),
-                             initializer=_worker_init) as pool:
-        pending = {pool.submit(run_unit, u) for u in units}
-        try:
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    on_done(future.result())
-        except BaseException:
-            for future in pending:
-                future.cancel()
-            raise
+    pool = _process_context().Pool(workers, initializer=_worker_init)
+    try:
+        for records in pool.imap_unordered(run_unit, units, chunksize=1):
+            on_done(records)
+        pool.close()
+    except BaseException:
+        pool.terminate()  # an error or Ctrl-C: stop the units in flight at once
+        raise
+    finally:
+        pool.join()
 
 
 def run_sweep(args) -> list[dict]:

@@ -3,8 +3,8 @@
 Drawn from ``results.jsonl`` records alone. Each episode's coverage curve is held at
 its final value after the episode ends (a finished maze stays explored), so curves of
 different lengths average step by step. The band is a 95% percentile bootstrap over
-mazes (seeded; resampled as one weight matrix times the curves, so it is cheap even
-for G60's thousands of steps). Uses matplotlib's Agg canvas directly: no display, no
+mazes (seeded; resampled as one weight matrix times the curves), evaluated at no more
+than 1500 evenly spaced steps so that G60's long capped curves stay cheap. Uses matplotlib's Agg canvas directly: no display, no
 global backend switch.
 """
 
@@ -19,18 +19,23 @@ import numpy as np
 from .report import grid_label, method_rank, METHOD_LABELS
 
 BAND_RESAMPLES = 500
+MAX_POINTS = 1500
 _CHUNK = 2048  # steps per slice of the bootstrap (bounds memory at G60)
 
 
-def coverage_matrix(records: list[dict], length: int) -> np.ndarray:
-    """``(episodes, length)`` explored fraction, each curve padded with its last value."""
+def coverage_matrix(records: list[dict], steps: np.ndarray) -> np.ndarray:
+    """``(episodes, len(steps))`` explored fraction at ``steps``; a curve holds its last value."""
     cells = records[0]["rows"] * records[0]["cols"]
-    out = np.empty((len(records), length), dtype=np.float64)
+    out = np.empty((len(records), steps.size), dtype=np.float64)
     for i, r in enumerate(records):
-        curve = np.asarray(r["coverage"][:length], dtype=np.float64)
-        out[i, : curve.size] = curve
-        out[i, curve.size:] = curve[-1]
+        curve = np.asarray(r["coverage"], dtype=np.float64)
+        out[i] = curve[np.minimum(steps, curve.size - 1)]
     return out / cells
+
+
+def plot_steps(length: int) -> np.ndarray:
+    """At most :data:`MAX_POINTS` steps of ``0..length-1`` (a curve's plot needs no more)."""
+    return np.unique(np.linspace(0, length - 1, min(length, MAX_POINTS)).round().astype(np.int64))
 
 
 def coverage_band(curves: np.ndarray, label: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -70,10 +75,10 @@ def save_coverage_plots(records: list[dict], out_dir: str | Path) -> list[Path]:
         fig = Figure(figsize=(7, 4.5), dpi=120)
         FigureCanvasAgg(fig)
         ax = fig.add_subplot()
-        steps = np.arange(length)
+        steps = plot_steps(length)
         for method in sorted(by_method, key=method_rank):
             recs = sorted(by_method[method], key=lambda r: (r["maze_seed"], r["run_seed"]))
-            mean, low, high = coverage_band(coverage_matrix(recs, length), f"{method}|{rows}x{cols}|k{agents}")
+            mean, low, high = coverage_band(coverage_matrix(recs, steps), f"{method}|{rows}x{cols}|k{agents}")
             (line,) = ax.plot(steps, mean, lw=1.5, label=f"{METHOD_LABELS.get(method, method)} (n={len(recs)})")
             ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2, lw=0)
         ax.set_xlabel("simulation step")
