@@ -42,8 +42,11 @@ AGENT_COLOURS = [
     (120, 200, 30),  # lime
     (20, 40, 120),  # navy
 ]
-#: Size of the agent token relative to its cell (hexagon radius ratio).
+#: Size of the agent token relative to its cell (hexagon radius ratio); below
+#: ``_SMALL_RADIUS`` pixels an agent fills its whole cell and the faint outline of open
+#: sides is left out, so that walls and agents stay legible on big mazes.
 _AGENT_SCALE = 0.62
+_SMALL_RADIUS = 8
 
 
 def agent_colour(i: int) -> tuple[int, int, int]:
@@ -76,7 +79,8 @@ class MazeCanvas:
         # 2n+2 the faint outline of open sides (so that the hexagons show everywhere).
         slot = np.where(inside_core, cell + n, cell)
         slot = np.where(cell < 0, 2 * n + 1, slot)
-        slot[self._side_mask(np.ones_like(maze.open_sides), thin=True) & (cell >= 0)] = 2 * n + 2
+        if r >= _SMALL_RADIUS:
+            slot[self._side_mask(np.ones_like(maze.open_sides), thin=True) & (cell >= 0)] = 2 * n + 2
         slot[self._side_mask(~maze.open_sides)] = 2 * n
         self.slot = slot.astype(np.int32)
 
@@ -106,7 +110,8 @@ class MazeCanvas:
         inside = (row >= 0) & (row < self.maze.rows) & (col >= 0) & (col < self.maze.cols)
         cell = np.where(inside, row * self.maze.cols + col, -1)
         centre = self.centres()[np.maximum(cell, 0)]
-        core = _inside_hexagon(xs - centre[..., 0], ys - centre[..., 1], r * _AGENT_SCALE)
+        scale = _AGENT_SCALE if r >= _SMALL_RADIUS else 1.0
+        core = _inside_hexagon(xs - centre[..., 0], ys - centre[..., 1], r * scale)
         return cell, core & inside
 
     def _side_mask(self, which: np.ndarray, thin: bool = False) -> np.ndarray:
@@ -125,7 +130,7 @@ class MazeCanvas:
         samples = max(2, int(np.ceil(r)) + 1)
         u = np.linspace(0.0, 1.0, samples)[None, :, None]
         points = (start[:, None, :] * (1 - u) + end[:, None, :] * u).reshape(-1, 2)
-        half = 0.5 if thin else max(0.75, r / 9.0)
+        half = 0.5 if thin else max(1.0, r / 9.0)
         stamp = _disc_offsets(half)
         px = np.floor(points[:, None, 0] + stamp[None, :, 0]).astype(np.int64).ravel()
         py = np.floor(points[:, None, 1] + stamp[None, :, 1]).astype(np.int64).ravel()

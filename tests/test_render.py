@@ -25,7 +25,7 @@ from bamax.render import (
 SQRT3 = np.sqrt(3)
 
 
-@pytest.fixture(scope="module", params=[(10, 10), (7, 5), (1, 6)])
+@pytest.fixture(scope="module", params=[(10, 10), (7, 5), (1, 6), (60, 60)])
 def canvas(request):
     return MazeCanvas(generate_maze(*request.param, seed=4))
 
