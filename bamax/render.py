@@ -229,9 +229,9 @@ def save_png(image: np.ndarray, path: str | Path) -> None:
 
 
 def save_maze_png(maze, path: str | Path) -> None:
-    """The bare maze: every cell unexplored, no agents."""
+    """The bare maze as a map: every cell in the pale (explored) colour, no agents."""
     canvas = canvas_for(maze)
-    save_png(canvas.frame(np.zeros(maze.num_cells, bool), np.zeros(0, np.int64)), path)
+    save_png(canvas.frame(np.ones(maze.num_cells, bool), np.zeros(0, np.int64)), path)
 
 
 def explored_over_time(num_cells: int, cells: np.ndarray) -> np.ndarray:

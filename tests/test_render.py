@@ -108,6 +108,7 @@ def test_png_files(tmp_path):
     image = iio.imread(tmp_path / "m.png")
     canvas = MazeCanvas(maze)
     assert image.shape[:2] == (canvas.height, canvas.width)
+    assert np.array_equal(image[..., :3], canvas.frame(np.ones(maze.num_cells, bool), np.zeros(0, np.int64)))
     cells = np.array([[0, 50], [1, 50], [13, 51]])
     save_episode_png(maze, cells, tmp_path / "e.png")
     final = iio.imread(tmp_path / "e.png")[..., :3]
