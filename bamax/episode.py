@@ -307,7 +307,12 @@ def _check_writable(path: str | None) -> None:
 
 def run_episode(maze: Maze, method: str, num_agents: int, run_seed: int = 0,
                 max_steps: int | None = None, **explorer_options):
-    """Run ``method`` on one maze exactly as the benchmark does; the recording world."""
+    """Run ``method`` on one maze exactly as the benchmark does; the recording world.
+
+    Starts and tie-break keys come from the maze's seed (0 for a seedless maze file),
+    so a benchmark episode ``(rows, cols, maze_seed, k, method, run_seed)`` is rebuilt
+    exactly: tie streams are per maze, so running it alone changes nothing.
+    """
     from .runner import run_method
 
     check_agents(num_agents, maze.num_cells)
