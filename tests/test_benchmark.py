@@ -177,6 +177,7 @@ def test_corrupt_line_inside_results_is_an_error(reference, tmp_path):
         ["--mazes", "0"],
         ["--shard", "2/2"],
         ["--shard", "x"],
+        ["--shard", "2/3"],  # two mazes: shard 2 of 3 holds none
         ["--workers", "0"],
     ],
 )

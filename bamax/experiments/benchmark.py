@@ -261,6 +261,8 @@ def run_sweep(args) -> list[dict]:
         check_agents(args.agents, d * d)
     shard_index, shard_count = parse_shard(getattr(args, "shard", None))
     seeds = [s for i, s in enumerate(evaluation_seeds(args.mazes, args.seed)) if i % shard_count == shard_index]
+    if not seeds:
+        raise BamaxError(f"--shard {shard_index}/{shard_count} selects none of the {args.mazes} mazes")
     run_seed = 0
     out = ensure_dir(args.out)
     results_path, partial_path = out / RESULTS, out / PARTIAL
