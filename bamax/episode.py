@@ -306,7 +306,8 @@ def _check_writable(path: str | None) -> None:
 
 
 def run_episode(maze: Maze, method: str, num_agents: int, run_seed: int = 0,
-                max_steps: int | None = None, **explorer_options):
+                max_steps: int | None = None, failures: dict[int, list[int]] | None = None,
+                **explorer_options):
     """Run ``method`` on one maze exactly as the benchmark does; the recording world.
 
     Starts and tie-break keys come from the maze's seed (0 for a seedless maze file),
@@ -318,8 +319,20 @@ def run_episode(maze: Maze, method: str, num_agents: int, run_seed: int = 0,
     check_agents(num_agents, maze.num_cells)
     return run_method(
         method, maze.rows, maze.cols, [maze.start_seed], num_agents,
-        run_seed=run_seed, record=True, max_steps=max_steps, mazes=[maze], **explorer_options,
+        run_seed=run_seed, record=True, max_steps=max_steps, mazes=[maze],
+        fail_at=failure_schedule(failures or {}, num_agents), **explorer_options,
     )
+
+
+def failure_schedule(failures: dict[int, list[int]], num_agents: int) -> np.ndarray:
+    """``{step: [agents]}`` -> ``(1, k)`` fail-at steps for :class:`~bamax.world.World`."""
+    from .world import NEVER
+
+    fail_at = np.full((1, num_agents), NEVER, dtype=np.int64)
+    for step, agents in failures.items():
+        for agent in agents:
+            fail_at[0, agent] = min(fail_at[0, agent], step)
+    return fail_at
 
 
 def main(args: argparse.Namespace) -> int:
@@ -328,15 +341,17 @@ def main(args: argparse.Namespace) -> int:
         _check_writable(path)
     maze = _maze_from_args(args)
     check_agents(args.agents, maze.num_cells)
-    if args.fail:
-        parse_failures(args.fail, args.agents)
-        raise BamaxError("agent failures are not supported yet")
+    failures = parse_failures(args.fail, args.agents)
     options = {} if args.checkpoint is None else {"checkpoint": args.checkpoint}
-    world = run_episode(maze, args.method, args.agents, args.run_seed, args.max_steps, **options)
+    world = run_episode(maze, args.method, args.agents, args.run_seed, args.max_steps, failures, **options)
     record = episode_record(world, 0, args.method)
+    if failures:
+        record["metrics"]["failures"] = sorted([a, s] for s, agents in failures.items() for a in agents)
     written = _write_outputs(record, maze, args)
     m = record["metrics"]
     state = f"completed in {m['steps']} steps" if m["completed"] else f"incomplete after {m['steps']} steps"
+    if m.get("end_reason") == "unreachable":
+        state += f" ({m['unreachable_cells']} cells cut off by failed agents; every reachable cell explored)"
     print(
         f"{args.method} on {maze.rows}x{maze.cols} maze (seed {maze.start_seed}), {args.agents} agents: {state}; "
         f"coverage {m['coverage'][-1]}/{maze.num_cells}, collisions {m['collisions']}, "

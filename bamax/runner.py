@@ -37,13 +37,18 @@ def run_method(
     record: bool = False,
     max_steps: int | None = None,
     mazes=None,
+    fail_at: np.ndarray | None = None,
     **explorer_options,
 ) -> World:
-    """One batch: ``method`` on the mazes (and starts) of ``maze_seeds``, all in lockstep."""
+    """One batch: ``method`` on the mazes (and starts) of ``maze_seeds``, all in lockstep.
+
+    ``fail_at`` ``(B, k)``: the step at which each agent fails (see :class:`World`).
+    """
     explorer = make_explorer(method, **explorer_options) if isinstance(method, str) else method
+    options = dict(record=record, max_steps=max_steps, fail_at=fail_at)
     if mazes is None:
-        world = World.from_seeds(rows, cols, maze_seeds, num_agents, record=record, max_steps=max_steps)
+        world = World.from_seeds(rows, cols, maze_seeds, num_agents, **options)
     else:
-        world = World.from_mazes(mazes, num_agents, record=record, max_steps=max_steps)
+        world = World.from_mazes(mazes, num_agents, **options)
     keys = method_keys(run_seed, np.asarray(maze_seeds), explorer.name)
     return run_world(world, explorer, keys)

@@ -105,7 +105,7 @@ BAD_EPISODE_ARGS = [
     ["--size", "5", "--seed", "-1"],
     ["--size", "5", "--max-steps", "0"],
     ["--size", "5", "--run-seed", "x"],
-    ["--size", "5", "--fail", "0@3"],
+    ["--size", "5", "--fail", "0@0"],
     ["--size", "5", "--fail", "zero@3"],
     ["--size", "5", "--fail", "9@3"],
     ["--size", "5", "--method", "no-such-method"],
@@ -164,7 +164,7 @@ def test_a_failed_run_leaves_existing_outputs_intact(tmp_path, capsys):
     out, gif = tmp_path / "e.json", tmp_path / "e.gif"
     assert main(["episode", "--size", "6", "--method", "random", "--out", str(out), "--gif", str(gif)]) == 0
     before = out.read_bytes(), gif.read_bytes()
-    for args in (["--agents", "0"], ["--agents", "99"], ["--method", "nope"], ["--fail", "1@2"]):
+    for args in (["--agents", "0"], ["--agents", "99"], ["--method", "nope"], ["--fail", "9@2"]):
         full = ["episode", "--size", "6", "--method", "random", *args, "--out", str(out), "--gif", str(gif)]
         _fails_cleanly(capsys, full)
         assert (out.read_bytes(), gif.read_bytes()) == before
@@ -177,3 +177,15 @@ def test_seed_defaults_to_zero(tmp_path):
     assert main(["episode", "--size", "5", "--seed", "0", "--method", "random", "--out", str(b)]) == 0
     assert a.read_bytes() == b.read_bytes()
     assert np.array(load_episode(a)["maze"]["walls"]).shape == (5, 5)
+
+
+def test_failed_agent_episode_ends_cleanly_and_replays(tmp_path):
+    from bamax.episode import check_episode, load_episode
+
+    out = tmp_path / "e.json"
+    assert main(["episode", "--size", "8", "--seed", "2", "--method", "collab-dfs",
+                 "--fail", "0@4", "--fail", "2@1", "--out", str(out)]) == 0
+    record = load_episode(out)
+    check_episode(record)
+    assert record["metrics"]["failures"] == [[0, 4], [2, 1]]
+    assert record["positions"][-1][2] == record["positions"][0][2]  # failed at step 1: never moved
