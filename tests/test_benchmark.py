@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import json
 import shutil
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -135,6 +139,34 @@ def test_a_failed_run_loses_nothing_already_written(reference, tmp_path, monkeyp
     assert (tmp_path / "results.jsonl").read_bytes() == before
     partial = load(tmp_path / benchmark.PARTIAL)
     assert len(partial) == 3 and {r["rows"] for r in partial} == {10}  # the first unit, flushed
+
+    # Resuming runs only what is missing and ends as an uninterrupted run would.
+    monkeypatch.setattr(benchmark, "run_unit", real_run_unit)
+    assert bench(tmp_path, "--no-plots", "--resume", sizes=("10",)) == 0
+    assert bench(tmp_path / "g10", "--no-plots", sizes=("10",)) == 0
+    expected = report.sort_records(load(reference / "results.jsonl") + load(tmp_path / "g10" / "results.jsonl"))
+    assert untimed(tmp_path / "results.jsonl") == [report.without_timing(r) for r in expected]
+
+
+def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path):
+    argv = ["benchmark", "--methods", methods(), "--sizes", *map(str, range(5, 13)), "--mazes", "2",
+            "--agents", "2", "--workers", "1", "--no-plots"]
+    process = subprocess.Popen([sys.executable, "-m", "bamax.cli", *argv, "--out", str(tmp_path / "killed")],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    partial = tmp_path / "killed" / benchmark.PARTIAL
+    deadline = time.monotonic() + 60
+    while process.poll() is None and time.monotonic() < deadline:
+        if partial.exists() and partial.stat().st_size > 0:
+            process.send_signal(signal.SIGKILL)
+            break
+        time.sleep(0.002)
+    process.wait()
+    if process.returncode == 0:
+        pytest.skip("the run finished before it could be killed")
+    assert not (tmp_path / "killed" / "results.jsonl").exists()
+    assert main(argv + ["--out", str(tmp_path / "killed"), "--resume"]) == 0
+    assert main(argv + ["--out", str(tmp_path / "whole")]) == 0
+    assert untimed(tmp_path / "killed" / "results.jsonl") == untimed(tmp_path / "whole" / "results.jsonl")
 
 
 def test_shards_merge_into_the_full_run(reference, tmp_path):
