@@ -235,13 +235,17 @@ def _process_context():
     return get_context("fork")
 
 
-def execute(units: list[Unit], workers: int, on_done) -> None:
-    """Run ``units`` (inline, or on ``workers`` processes); ``on_done(records)`` as each ends."""
-    if workers <= 1:
+def start_pool(workers: int):
+    """``workers`` processes, or None to run inline. Started before any thread exists (tqdm's)."""
+    return _process_context().Pool(workers, initializer=_worker_init) if workers > 1 else None
+
+
+def execute(units: list[Unit], pool, on_done) -> None:
+    """Run ``units`` (inline, or on ``pool``); ``on_done(records)`` as each ends; closes the pool."""
+    if pool is None:
         for unit in units:
             on_done(run_unit(unit))
         return
-    pool = _process_context().Pool(workers, initializer=_worker_init)
     try:
         for records in pool.imap_unordered(run_unit, units, chunksize=1):
             on_done(records)
@@ -286,6 +290,7 @@ def run_sweep(args) -> list[dict]:
     write_results(partial_path, kept if args.resume else [])
     from tqdm import tqdm
 
+    pool = start_pool(min(workers, len(units)))
     with open(partial_path, "a") as partial, tqdm(total=episodes, unit="episode", file=sys.stderr,
                                                   desc="benchmark") as bar:
         def on_done(records: list[dict]) -> None:
@@ -296,7 +301,7 @@ def run_sweep(args) -> list[dict]:
             bar.update(len(records))
 
         try:
-            execute(units, min(workers, max(1, len(units))), on_done)
+            execute(units, pool, on_done)
         except KeyboardInterrupt:
             note(f"interrupted: finished episodes are in {partial_path}; rerun with --resume")
             raise
