@@ -116,11 +116,14 @@ def _nearest_batch(nbr, open_sides, known, pos, which, order, blocked):
 
 
 @njit(cache=True)
-def _bfs_distances(nbr, open_sides, known, source, dist, queue):
+def _bfs_distances(nbr, open_sides, known, source, blocked, dist, queue, stop_after):
     """Fill ``dist`` (pre-set to -1) with known-graph distances from ``source``.
 
     Unknown cells get a distance (they are reachable targets) but are not expanded.
+    With ``stop_after >= 0`` the search ends once that many unknown cells are reached
+    (all frontier cells: farther explored cells then keep -1).
     """
+    found = 0
     dist[source] = 0
     queue[0] = source
     head, tail = 0, 1
@@ -132,15 +135,19 @@ def _bfs_distances(nbr, open_sides, known, source, dist, queue):
         dc = dist[c] + 1
         for d in range(6):
             n = nbr[c, d]
-            if n < 0 or not open_sides[c, d] or dist[n] >= 0:
+            if n < 0 or not open_sides[c, d] or dist[n] >= 0 or blocked[n]:
                 continue
             dist[n] = dc
             queue[tail] = n
             tail += 1
+            if not known[n]:
+                found += 1
+                if found == stop_after:
+                    return
 
 
 @njit(cache=True)
-def _distances_batch(nbr, open_sides, known, sources):
+def _distances_batch(nbr, open_sides, known, sources, blocked, stop_after):
     """``(B, S, N)`` int32 distances from ``sources`` ``(B, S)`` (negative source: skipped)."""
     b_count, s_count = sources.shape
     n_cells = nbr.shape[0]
@@ -149,7 +156,7 @@ def _distances_batch(nbr, open_sides, known, sources):
     for b in range(b_count):
         for s in range(s_count):
             if sources[b, s] >= 0:
-                _bfs_distances(nbr, open_sides[b], known[b], sources[b, s], out[b, s], queue)
+                _bfs_distances(nbr, open_sides[b], known[b], sources[b, s], blocked[b], out[b, s], queue, stop_after[b])
     return out
 
 
@@ -303,11 +310,13 @@ def _best_direction(draws, allowed):
 
 
 @njit(cache=True)
-def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_b):
+def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_b, jammed_b):
     """Apply the give-way rule to one maze's chosen moves ``out_b`` (in place).
 
     ``yielded_b[i]`` is set for each agent that steps aside. In a cycle the members
     try in decreasing index order; the first that has a free cell steps aside.
+    A ``jammed_b`` agent (blocked several steps running) whose wanted cell is held
+    steps aside too - the last resort when a cycle is walled in by other agents.
     """
     k = pos_b.shape[0]
     wanted = np.full(k, -1, dtype=np.int64)
@@ -336,7 +345,7 @@ def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_
             steps += 1
         in_cycle[i] = c == i
     for g in range(k):
-        if idle_blocks[g]:
+        if idle_blocks[g] or (jammed_b[g] and blocker[g] >= 0):
             _step_aside(g, nbr, open_b, occupied_b, pos_b, out_b, draws_b, wanted, yielded_b)
     done = np.zeros(k, dtype=np.bool_)  # cycles already broken (or tried)
     for top in range(k - 1, -1, -1):
@@ -357,7 +366,9 @@ def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_
 
 @njit(cache=True)
 def _step_aside(g, nbr, open_b, occupied_b, pos_b, out_b, draws_b, wanted, yielded_b):
-    """Move agent ``g`` to a free cell nobody else wants (by tie draws); False if none."""
+    """Move agent ``g`` to a free cell, one nobody else wants if possible (by tie draws).
+
+    False if every neighbour is walled or held."""
     k = pos_b.shape[0]
     here = pos_b[g]
     allowed = np.zeros(6, dtype=np.bool_)
@@ -370,6 +381,11 @@ def _step_aside(g, nbr, open_b, occupied_b, pos_b, out_b, draws_b, wanted, yield
                     ok = False
         allowed[d] = ok
     d = _best_direction(draws_b[g], allowed)
+    if d < 0:  # no free cell nobody wants: settle for a free cell someone wants
+        for e in range(6):
+            n = nbr[here, e]
+            allowed[e] = n >= 0 and open_b[here, e] and not occupied_b[n]
+        d = _best_direction(draws_b[g], allowed)
     if d < 0:
         return False
     out_b[g] = d
@@ -451,47 +467,116 @@ def path_step(
     )
 
 
-def known_distances(world, b: int, source_cells) -> np.ndarray:
-    """``(n_sources, N)`` int32 BFS distances on maze ``b``'s shared known graph (-1: unreachable)."""
+def known_distances(world, b: int, source_cells, blocked: np.ndarray | None = None) -> np.ndarray:
+    """``(n_sources, N)`` int32 BFS distances on maze ``b``'s shared known graph (-1: unreachable).
+
+    Unexplored cells behind known open sides get distances (they are reachable
+    targets) but are never passed through; ``blocked`` ``(N,)`` cells are avoided.
+    """
     sources = np.asarray(source_cells, dtype=np.int64).reshape(1, -1)
-    return _distances_batch(world.nbr, world.open_sides[b : b + 1], world.explored[b : b + 1], sources)[0]
+    mask = np.zeros((1, world.num_cells), bool) if blocked is None else np.asarray(blocked, bool).reshape(1, -1)
+    never = np.full(1, -1, dtype=np.int64)
+    return _distances_batch(world.nbr, world.open_sides[b : b + 1], world.explored[b : b + 1], sources, mask, never)[0]
 
 
-def known_distances_batch(world, sources: np.ndarray) -> np.ndarray:
-    """``(B, S, N)`` int32 distances from ``sources`` ``(B, S)`` on each maze's shared known graph."""
+def known_distances_batch(
+    world, sources: np.ndarray, blocked: np.ndarray | None = None, frontier: np.ndarray | None = None
+) -> np.ndarray:
+    """``(B, S, N)`` int32 distances from ``sources`` ``(B, S)`` (negative: skipped, all -1).
+
+    Given ``frontier`` ``(B, N)`` (:func:`frontier_mask`), each search stops once it has
+    reached every frontier cell: the distances *to frontier cells* stay exact, those
+    of explored cells beyond stay -1 (what the frontier baselines need, much cheaper).
+    """
     sources = np.asarray(sources, dtype=np.int64).reshape(world.num_mazes, -1)
-    return _distances_batch(world.nbr, world.open_sides, world.explored, sources)
+    if frontier is None:
+        stop_after = np.full(world.num_mazes, -1, dtype=np.int64)
+    else:
+        stop_after = np.asarray(frontier, bool).sum(1).astype(np.int64)
+    return _distances_batch(world.nbr, world.open_sides, world.explored, sources, _blocked(world, blocked), stop_after)
 
 
 def frontier_mask(world) -> np.ndarray:
     """``(B, N)`` bool: unexplored cells adjacent to an explored cell through a known open side."""
-    known = world.known_open  # (B, N, 6)
-    nbr = world.nbr
-    mask = np.zeros((world.num_mazes, world.num_cells + 1), dtype=bool)
-    b_idx, c_idx, d_idx = np.nonzero(known)
-    mask[b_idx, nbr[c_idx, d_idx]] = True
-    return mask[:, : world.num_cells] & ~world.explored
+    return _frontier_kernel(world.nbr, world.open_sides, world.explored)
 
 
-def give_way(world, actions: np.ndarray, keys: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def _frontier_kernel(nbr, open_sides, explored):
+    b_count, n_cells = explored.shape
+    out = np.zeros((b_count, n_cells), dtype=np.bool_)
+    for b in range(b_count):
+        for c in range(n_cells):
+            if not explored[b, c]:
+                continue
+            for d in range(6):
+                n = nbr[c, d]
+                if n >= 0 and open_sides[b, c, d] and not explored[b, n]:
+                    out[b, n] = True
+    return out
+
+
+@njit(cache=True)
+def splitmix64_scalar(x):
+    """:func:`bamax.rng.splitmix64` of one uint64, for use inside kernels (same values)."""
+    z = x + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def tie_draw(mixed_key, step, slots, slot):
+    """``tie_keys(keys, step, (slots,)).reshape(B, -1)[b, slot]`` where ``mixed_key = splitmix64(keys[b])``.
+
+    Lets a kernel draw only the tie values it needs instead of a full ``(B, slots)`` array.
+    """
+    counter = np.uint64(step) * np.uint64(slots + 1) + np.uint64(slot)
+    return splitmix64_scalar(mixed_key ^ counter)
+
+
+#: Consecutive blocked steps after which an agent counts as jammed (see :func:`give_way`).
+JAM_STEPS = 3
+
+
+def give_way(world, actions: np.ndarray, keys: np.ndarray, jammed: np.ndarray | None = None) -> np.ndarray:
     """``actions`` ``(B, k)`` with the give-way rule applied (a new array).
 
     1. An agent that stays (finished or idle) on a cell another agent wants to enter
        steps aside. 2. Agents whose wanted cells form a cycle (two facing each other
        in a corridor, three in a triangle): the highest-index member that can steps
        aside. Stepping aside = moving through an open side of one's own cell into a
-       cell that is neither occupied nor wanted by another agent this step, chosen by
-       the largest ``tie_keys(keys, world.t, (k, 6))`` draw; nobody moves if there
-       is no such cell. Failed agents never move.
+       cell that is neither occupied nor wanted by another agent this step (failing
+       that, any free cell), chosen by the largest ``tie_keys(keys, world.t, (k, 6))``
+       draw; nobody moves if every neighbour is walled or held. Failed agents never move. 3. A ``jammed`` ``(B, k)`` agent
+       (its moves failed ``JAM_STEPS`` steps running, see :class:`JamTracker`) whose
+       wanted cell is held steps aside as well: a cycle walled in by other agents
+       cannot step aside itself, but the seeded side-steps around it free a cell.
     """
     out = np.array(actions, dtype=np.int64).reshape(world.num_mazes, world.num_agents)
     draws = tie_keys(np.asarray(keys, dtype=np.uint64), world.t, (world.num_agents, 6))
-    _give_way_batch(world.nbr, world.open_sides, world.occupied, world.pos, world.active, out, draws)
+    if jammed is None:
+        jammed = np.zeros(out.shape, dtype=bool)
+    _give_way_batch(world.nbr, world.open_sides, world.occupied, world.pos, world.active, out, draws, jammed)
     return out
 
 
+class JamTracker:
+    """Counts each agent's consecutive failed moves; ``jammed`` after ``JAM_STEPS``."""
+
+    def __init__(self, shape):
+        self.streak = np.zeros(shape, dtype=np.int64)
+
+    def update(self, collided: np.ndarray) -> None:
+        self.streak = np.where(collided, self.streak + 1, 0)
+
+    @property
+    def jammed(self) -> np.ndarray:
+        return self.streak >= JAM_STEPS
+
+
 @njit(cache=True)
-def _give_way_batch(nbr, open_sides, occupied, pos, active, out, draws):
+def _give_way_batch(nbr, open_sides, occupied, pos, active, out, draws, jammed):
     yielded = np.zeros(pos.shape[1], dtype=np.bool_)
     for b in range(pos.shape[0]):
-        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded)
+        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])

@@ -161,3 +161,23 @@ def test_nearest_step_ignores_walls_of_unexplored_cells():
         both_unknown = unknown[:, :, None] & np.where(world.nbr >= 0, unknown[:, world.nbr], False)
         world.open_sides ^= both_unknown & (rng.random(both_unknown.shape) < 0.5)
         np.testing.assert_array_equal(planner.nearest_unexplored_step(world, which), before)
+
+
+def test_distances_stopped_at_the_frontier_keep_frontier_distances_exact():
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        world = random_world(rng, walk=True)
+        frontier = planner.frontier_mask(world)
+        full = planner.known_distances_batch(world, world.pos)
+        early = planner.known_distances_batch(world, world.pos, frontier=frontier)
+        np.testing.assert_array_equal(np.where(frontier[:, None, :], full, 0), np.where(frontier[:, None, :], early, 0))
+
+
+def test_tie_draw_equals_tie_keys():
+    from bamax.rng import splitmix64, tie_keys
+
+    keys = np.array([5, 2**63 + 7, 123456789], dtype=np.uint64)
+    expected = tie_keys(keys, 37, (4, 10)).reshape(3, -1)
+    mixed = splitmix64(keys)
+    got = [[planner.tie_draw(mixed[b], 37, 40, s) for s in range(40)] for b in range(3)]
+    np.testing.assert_array_equal(np.array(got, dtype=np.uint64), expected)

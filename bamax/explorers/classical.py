@@ -28,6 +28,9 @@ Collisions and the give-way rule (this project's, the paper is silent)
     2. *Cycle*: agents whose wanted cells form a cycle (two agents facing each
        other in a corridor, three in a triangle of cells) - the highest-index agent
        of the cycle that can steps aside; the others keep their moves.
+    3. *Jam*: an agent whose moves failed ``planner.JAM_STEPS`` (3) steps running
+       and whose wanted cell is held steps aside as well (a cycle walled in by
+       other agents cannot step aside itself; the side-steps around it free a cell).
 
     "Stepping aside" means moving through an open side of one's own cell (always
     known) into a cell that is neither occupied nor wanted by another agent this
@@ -50,7 +53,7 @@ import numpy as np
 from numba import njit
 
 from ..hexgrid import cube_coords
-from ..planner import _astar_path, _best_direction, _direction, _give_way
+from ..planner import JamTracker, _astar_path, _best_direction, _direction, _give_way
 from ..rng import tie_keys
 from ..world import STAY, StepInfo, World
 from .base import Explorer
@@ -61,7 +64,7 @@ _NONE, _PUSH, _POP = 0, 1, 2
 
 # -- DFS ---------------------------------------------------------------------------------
 @njit(cache=True)
-def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws):
+def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws, jammed):
     """One DFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
@@ -102,7 +105,7 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
             else:
                 finished[b, i] = True
         yielded[:] = False
-        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded)
+        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded, jammed[b])
         for i in range(k):
             if yielded[i] and not finished[b, i]:
                 kind[b, i] = _PUSH
@@ -123,6 +126,10 @@ class _DFSBase(Explorer):
         self.depth = np.ones((b, k), dtype=np.int64)
         self.kind = np.zeros((b, k), dtype=np.int8)
         self.finished = np.zeros((b, k), dtype=bool)
+        self.jam = JamTracker((b, k))
+
+    def update(self, world: World, info: StepInfo) -> None:
+        self.jam.update(info.collided)
 
     def act(self, world: World) -> np.ndarray:
         known = (
@@ -134,6 +141,7 @@ class _DFSBase(Explorer):
         return _dfs_act(
             world.nbr, world.open_sides, known, self.private, world.pos, world.occupied,
             world.active, world.failed, self.stack, self.depth, self.kind, self.finished, draws,
+            self.jam.jammed,
         )
 
 
@@ -172,7 +180,7 @@ class CollabDFSExplorer(_DFSBase):
 @njit(cache=True)
 def _bfs_act(
     nbr, cube, open_sides, known, private, pos, occupied, active, failed, fresh, expanded,
-    queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, draws,
+    queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, draws, jammed,
 ):
     """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
@@ -235,7 +243,7 @@ def _bfs_act(
                 leg_from[b, i] = here
             out[b, i] = _direction(nbr, here, path[b, i, path_idx[b, i]])
         yielded[:] = False
-        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded)
+        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded, jammed[b])
         for j in range(k):
             if failed[b, j]:
                 blocked[pos[b, j]] = False
@@ -275,6 +283,7 @@ class _BFSBase(Explorer):
         self.path_idx = np.zeros((b, k), dtype=np.int64)
         self.leg_target = np.full((b, k), -1, dtype=np.int64)
         self.leg_from = np.full((b, k), -1, dtype=np.int64)
+        self.jam = JamTracker((b, k))
 
     def act(self, world: World) -> np.ndarray:
         known = (
@@ -287,11 +296,13 @@ class _BFSBase(Explorer):
             world.nbr, self.cube, world.open_sides, known, self.private, world.pos, world.occupied,
             world.active, world.failed, self.fresh, self.expanded, self.queue, self.head, self.tail,
             self.enqueued, self.path, self.path_len, self.path_idx, self.leg_target, self.leg_from, draws,
+            self.jam.jammed,
         )
 
     def update(self, world: World, info: StepInfo) -> None:
         # Collaborative discovery: only the agent that explores a cell first enqueues from it.
         self.fresh |= info.new_cell
+        self.jam.update(info.collided)
 
 
 class BFSExplorer(_BFSBase):
