@@ -1,0 +1,194 @@
+"""``bamax`` and ``bamax-no-backtrack``: the learned Q-network, with and without A* assistance.
+
+``bamax`` (SPEC section 5, the paper's method): while an agent has an open side onto an
+unexplored cell, the Q-network picks its move; otherwise **backtrack assistance** takes
+over: :func:`bamax.planner.nearest_unexplored_step`, a shortest path over the shared
+known graph to the nearest unexplored cell (the paper's A*), failed agents' cells treated
+as walls; then the project's give-way rule (:func:`bamax.planner.give_way`, with its jam
+counter) breaks head-on blocks and moves idle agents aside -- exactly the machinery of
+``nearest-frontier``, so the two differ only in who picks among unexplored neighbours
+(the key ablation), and BAMAX inherits its termination guarantee.
+
+``bamax-no-backtrack``: the network decides every move (the paper's argument for the
+assistance made measurable; it may loop and hit the step cap).
+
+**Action masking (the paper is silent).** ``mask="unexplored"`` (the default) restricts
+the network's argmax to open sides onto unexplored cells, so the network only chooses
+*which* unexplored neighbour to take; every move it makes then explores a new cell (or
+bumps into an agent that took the cell first in the same step), which is also what makes
+full coverage certain for any weights. ``mask="open"`` restricts it to open sides
+(walls are visible: the agent stands on an explored cell), ``mask="none"`` is the raw
+argmax over all six. Where the chosen mask allows nothing (no-backtrack variant with no
+unexplored neighbour), the open sides are used. docs/learner.md gives the measurements.
+
+Inference is one batched forward pass per step over every deciding agent of every maze
+(``torch.inference_mode``); the resized images are built per maze once (explored,
+unexplored, walls are shared by a maze's agents) plus cheap per-agent position images
+(:meth:`~bamax.learner.network.ImageReshape.point_images`).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .. import planner
+from ..planner import STAY, nearest_unexplored_step
+from .base import Explorer
+
+MASKS = ("unexplored", "open", "none")
+SHIPPED_MODEL = Path(__file__).resolve().parent.parent / "models" / "bamax_g10.safetensors"
+
+
+@lru_cache(maxsize=8)
+def _cached_policy(path: str, mtime: float):
+    from ..learner.checkpoint import load_policy
+
+    return load_policy(path)
+
+
+def load_network(checkpoint=None):
+    """``(network, config)`` of ``checkpoint`` (default: the shipped model), cached per file."""
+    from ..errors import CheckpointError
+
+    path = Path(checkpoint) if checkpoint is not None else SHIPPED_MODEL
+    if not path.exists():
+        what = "the shipped model" if checkpoint is None else "checkpoint"
+        raise CheckpointError(f"{what} {path} does not exist")
+    return _cached_policy(str(path.resolve()), path.stat().st_mtime)
+
+
+def action_mask(world, mask: str) -> np.ndarray:
+    """``(B, k, 6) bool``: the moves the network may choose under ``mask``."""
+    from ..learner.observation import open_sides, open_unexplored
+
+    sides = open_sides(world)
+    if mask == "none":
+        return np.ones_like(sides)
+    if mask == "open":
+        return sides
+    unexplored = open_unexplored(world)
+    return np.where(unexplored.any(-1, keepdims=True), unexplored, sides)
+
+
+def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None = None):
+    """Inputs of :meth:`BamaxQNetwork.forward_parts` for agents ``which`` ``(B, k)``.
+
+    ``shared (b, 8, S, S)`` for the mazes with a deciding agent, ``positions (n, 2, S, S)``
+    (own, others), ``local (n, 18)`` and ``maze (n,)`` (row of ``shared``), agents in
+    row-major order of ``which``.
+    """
+    import torch
+
+    from ..learner.observation import known_walls, local_observation, shared_images
+
+    mazes = np.nonzero(which.any(1))[0]
+    sub_which = which[mazes]
+    shared = shared_images(world.explored[mazes], known_walls(world, wall_bytes)[mazes], world.rows, world.cols)
+    shared = net.reshape(torch.from_numpy(shared))
+    b_index, agent = np.nonzero(sub_which)
+    pos = torch.from_numpy(world.pos[mazes].astype(np.int64))
+    own_all = net.reshape.point_images(pos, world.rows, world.cols)  # (b, k, S, S)
+    b_t, a_t = torch.from_numpy(b_index), torch.from_numpy(agent)
+    own = own_all[b_t, a_t]
+    other = own_all.sum(1)[b_t] - own
+    positions = torch.stack([own, other], dim=1)
+    local = torch.from_numpy(local_observation(world)[mazes][sub_which])
+    return shared, positions, local, b_t
+
+
+def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None) -> np.ndarray:
+    """``(n,)`` the masked argmax of Q for agents ``which`` (row-major order of ``which``)."""
+    import torch
+
+    if not which.any():
+        return np.zeros(0, dtype=np.int64)
+    with torch.inference_mode():
+        q = net.forward_parts(*network_inputs(net, world, which, wall_bytes)).numpy()
+    allowed = action_mask(world, mask)[which]
+    return np.where(allowed, q, -np.inf).argmax(-1)
+
+
+def backtrack_steps(world, which: np.ndarray, keys) -> np.ndarray:
+    """Planner moves used while *training*: around other agents if possible, else through them.
+
+    (Training predates the shared give-way rule; it is kept so that the documented
+    command re-creates the shipped model exactly. Evaluation uses :meth:`BamaxExplorer.act`.)
+    """
+    around = nearest_unexplored_step(world, which, keys=keys, blocked=world.occupied)
+    through = nearest_unexplored_step(world, which & (around == STAY), keys=keys)
+    return np.where(around != STAY, around, through)
+
+
+class BamaxExplorer(Explorer):
+    """The paper's BAMAX: the network explores, backtrack assistance gets agents unstuck."""
+
+    name = "bamax"
+    backtrack = True
+
+    def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1):
+        from ..errors import BamaxError
+
+        self.checkpoint = checkpoint
+        self.network = network
+        self.config: dict = {}
+        if network is None:
+            self.network, self.config = load_network(checkpoint)
+        stored_mask = self.config.get("config", {}).get("mask", "unexplored")
+        self.mask = mask or stored_mask
+        if self.mask not in MASKS:
+            raise BamaxError(f"unknown action mask {self.mask!r}; choose from: {', '.join(MASKS)}")
+        if threads is not None:
+            import torch
+
+            torch.set_num_threads(threads)
+
+    def reset(self, world, keys) -> None:
+        from ..learner.observation import maze_wall_bytes
+
+        super().reset(world, keys)
+        self.wall_bytes = maze_wall_bytes(world)
+        self.jam = planner.JamTracker((world.num_mazes, world.num_agents))
+
+    def update(self, world, info) -> None:
+        self.jam.update(info.collided)
+
+    def deciders(self, world) -> np.ndarray:
+        """``(B, k)``: agents whose move the network picks this step."""
+        from ..learner.observation import open_unexplored
+
+        active = world.active
+        if not self.backtrack:
+            return active
+        return active & open_unexplored(world).any(-1)
+
+    def act(self, world) -> np.ndarray:
+        network_turn = self.deciders(world)
+        actions = np.full((world.num_mazes, world.num_agents), STAY, dtype=np.int64)
+        actions[network_turn] = greedy_actions(self.network, world, network_turn, self.mask, self.wall_bytes)
+        if not self.backtrack:
+            return actions
+        stuck = world.active & ~network_turn
+        if stuck.any():
+            assist = nearest_unexplored_step(world, stuck, keys=self.keys, blocked=_failed_cells(world))
+            actions = np.where(stuck, assist, actions)
+        return planner.give_way(world, actions, self.keys, self.jam.jammed)
+
+
+def _failed_cells(world) -> np.ndarray | None:
+    """``(B, N)`` cells of failed agents (permanent obstacles), or None when nobody failed."""
+    if not world.failed.any():
+        return None
+    blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
+    b, i = np.nonzero(world.failed)
+    blocked[b, world.pos[b, i]] = True
+    return blocked
+
+
+class BamaxNoBacktrackExplorer(BamaxExplorer):
+    """BAMAX without the A* assistance: the network decides every move (capped)."""
+
+    name = "bamax-no-backtrack"
+    backtrack = False
