@@ -580,3 +580,59 @@ def _give_way_batch(nbr, open_sides, occupied, pos, active, out, draws, jammed):
     yielded = np.zeros(pos.shape[1], dtype=np.bool_)
     for b in range(pos.shape[0]):
         _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
+
+
+# -- whole paths for the convoy rule (bamax.explorers.assisted) ----------------------------
+@njit(cache=True)
+def _nearest_path(nbr, open_sides, known, source, blocked, parent, queue, path):
+    """Shortest known path ``source -> nearest cell not in known``, written into ``path``.
+
+    Returns the number of cells ``L`` in ``path[:L]`` (``path[0] = source``, ``path[L-1]``
+    the unexplored target), 0 when no unexplored cell is reachable. Same search and
+    tie order (directions ``0..5``) as :func:`_nearest_unexplored` without ``order``;
+    ``blocked`` cells are neither entered nor targeted. ``parent`` (all -2 on entry and
+    on return), ``queue``, ``path``: scratch of size N.
+    """
+    parent[source] = -1
+    queue[0] = source
+    head, tail, found = 0, 1, -1
+    while head < tail and found < 0:
+        c = queue[head]
+        head += 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n < 0 or not open_sides[c, d] or parent[n] != -2 or blocked[n]:
+                continue
+            parent[n] = c
+            queue[tail] = n
+            tail += 1
+            if not known[n]:
+                found = n
+                break
+    length = 0
+    if found >= 0:
+        c = found
+        while c >= 0:
+            path[length] = c
+            length += 1
+            c = parent[c]
+        path[:length] = path[:length][::-1].copy()
+    for i in range(tail):
+        parent[queue[i]] = -2
+    return length
+
+
+def nearest_unexplored_path(world, b: int, agent: int, blocked: np.ndarray | None = None) -> np.ndarray:
+    """Cells of a shortest known path from agent ``agent``'s cell in maze ``b`` to the
+    nearest unexplored cell (first entry: its own cell; last: the unexplored cell);
+    empty when none is reachable. ``blocked`` ``(N,)`` cells are avoided (failed agents).
+    Other agents are not obstacles: the convoy rule pushes them along the path.
+    """
+    n = world.num_cells
+    mask = np.zeros(n, dtype=bool) if blocked is None else np.ascontiguousarray(blocked, dtype=bool).reshape(n)
+    parent = np.full(n, -2, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    path = np.empty(n, dtype=np.int64)
+    length = _nearest_path(world.nbr, world.open_sides[b], world.explored[b], int(world.pos[b, agent]),
+                           mask, parent, queue, path)
+    return path[:length].copy()

@@ -21,6 +21,7 @@ from scipy.optimize import linear_sum_assignment
 from .. import planner
 from ..rng import splitmix64, tie_keys
 from ..world import STAY, World
+from .assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
 from .base import Explorer
 
 #: Cost of an unreachable frontier cell in an assignment (larger than any path).
@@ -50,37 +51,56 @@ def unexplored_neighbour_step(world: World, draws: np.ndarray) -> np.ndarray:
 
 
 class _FrontierBase(Explorer):
-    """Shared state: the jam counter of the give-way rule."""
+    """Shared state: the jam counter of the give-way rule, and the convoy rule.
+
+    Every subclass's ``act`` is wrapped (``__init_subclass__``) so that its actions pass
+    through :class:`~bamax.explorers.assisted.ConvoyRule`: a maze that explores nothing
+    new for ``stall_limit`` steps runs in convoy mode until it does, which guarantees
+    that every reachable cell gets explored (docs/guarantees.md).
+    """
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "act" in cls.__dict__ and not getattr(cls.__dict__["act"], "_convoyed", False):
+            cls.act = _with_convoy(cls.__dict__["act"])
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
         self.jam = planner.JamTracker((world.num_mazes, world.num_agents))
+        self.convoy = ConvoyRule()
+        self.convoy.reset(world)
 
     def update(self, world: World, info) -> None:
         self.jam.update(info.collided)
+        self.convoy.update(world)
 
 
-class NearestFrontierExplorer(_FrontierBase):
+def _with_convoy(act):
+    def act_with_convoy(self, world: World) -> np.ndarray:
+        return self.convoy.apply(world, act(self, world))
+
+    act_with_convoy._convoyed = True
+    act_with_convoy.__doc__ = act.__doc__
+    return act_with_convoy
+
+
+class NearestFrontierExplorer(AssistedExplorer):
     """``nearest-frontier``: BAMAX with the network taken out (the "no learning" ablation).
 
-    Each step, an agent with an open side into an unexplored cell takes it - among
-    several, the one with the largest seeded tie draw (a fixed rule standing in for
-    the Q-network). Otherwise it takes backtrack assistance: the first move of a
-    shortest path through the shared known graph to the nearest unexplored cell
+    :class:`~bamax.explorers.assisted.AssistedExplorer` with a fixed rule as the policy:
+    an agent with an open side into an unexplored cell takes it - among several, the
+    one with the largest seeded tie draw (standing in for the Q-network). Otherwise it
+    takes backtrack assistance: the first move of a shortest path through the shared
+    known graph to the nearest unexplored cell
     (:func:`bamax.planner.nearest_unexplored_step`, ties by a seeded direction order
     at the agent's cell), which is the frontier-based exploration of Yamauchi (1997).
+    The assisted explorer's stuck, give-way and convoy rules make it finish.
     """
 
     name = "nearest-frontier"
 
-    def act(self, world: World) -> np.ndarray:
-        draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
-        step = unexplored_neighbour_step(world, draws)
-        stuck = (step == STAY) & world.active
-        if stuck.any():
-            assist = planner.nearest_unexplored_step(world, stuck, keys=self.keys, blocked=_failed_cells(world))
-            step = np.where(stuck, assist, step)
-        return planner.give_way(world, step, self.keys, self.jam.jammed)
+    def __init__(self, **options):
+        super().__init__(first_unexplored_policy(), **options)
 
 
 @njit(cache=True)

@@ -1,0 +1,327 @@
+"""Backtrack assistance for *any* policy, with a proof that exploration ends.
+
+:class:`AssistedExplorer` wraps a pluggable **policy** - ``policy(world, deciding)``
+returning ``(B, k)`` actions, any direction ``0..5`` (walls included) or ``STAY`` - in
+the rules below. Whatever the policy does (random moves, always a wall, always back
+into explored cells, an untrained network), every cell the surviving agents can reach
+gets explored, within the bound proved at the end. ``nearest-frontier`` is this
+explorer with a fixed rule as the policy; the frontier baselines (``minpos``,
+``hungarian``) and ``bamax`` carry the same last-resort rule (:class:`ConvoyRule`).
+docs/guarantees.md restates all of it.
+
+The rules, applied every step to every active agent (not failed, maze not finished)
+----------------------------------------------------------------------------------
+1. **Policy turn.** The agent has an open side onto an unexplored cell (sides of its
+   own cell are always known) and is not *assisted*: the policy picks its move.
+2. **Stuck rule (patience).** ``idle[b, i]`` counts the agent's *idle* policy turns
+   since it last entered a new cell (a cell nobody had explored): turns where the
+   policy chose anything but an open side onto an unexplored cell (a wall, an explored
+   cell, ``STAY``). A turn on an open unexplored side is never idle: the agent enters
+   a new cell, or an agent acting before it entered that cell in the same step. When
+   ``idle`` reaches ``patience`` the agent becomes *assisted*; entering a new cell
+   resets it to 0, which ends the assistance.
+3. **Backtrack assistance.** An agent with no open unexplored neighbour, or an assisted
+   one, takes the first move of a shortest path over the shared known graph to the
+   nearest unexplored cell (:func:`bamax.planner.nearest_unexplored_step`); the cells
+   of failed agents are walls for this search.
+4. **Give way** (:func:`bamax.planner.give_way` with a :class:`~bamax.planner.JamTracker`):
+   idle agents on a wanted cell step aside, a cycle of agents wanting each other's
+   cells (two face to face in a corridor) is broken by one member stepping aside,
+   agents blocked ``JAM_STEPS`` steps running step aside. This removes the everyday
+   blocks cheaply but proves nothing by itself (agents may swap targets forever).
+5. **Convoy rule** (:class:`ConvoyRule`, the guarantee). ``stall[b]`` counts the steps
+   since maze ``b`` last explored a new cell. When it reaches ``stall_limit`` the maze
+   runs in *convoy mode*: the lowest-index active agent that can reach an unexplored
+   cell is the leader, ``P`` a shortest known path from its cell to the nearest
+   unexplored cell avoiding failed agents (:func:`bamax.planner.nearest_unexplored_path`).
+   Every active agent standing on ``P`` moves one cell forward along ``P``; every other
+   agent stays. The path is kept until the maze explores a new cell (convoy mode ends,
+   ``stall`` restarts from 0) or an agent fails (the path is planned again).
+
+Why it terminates, and what it costs
+------------------------------------
+*Convoy steps always progress.* All cells of ``P`` but the last are explored and free
+of failed agents; the last is unexplored, so nobody stands on it (standing on a cell
+explores it). Let ``f`` be the agent farthest along ``P``. The cell after it on ``P``
+is free: no agent on ``P`` is ahead of ``f``, agents off ``P`` stay off ``P``, and no
+failed agent is on ``P``. So ``f``'s move succeeds whatever the index order, and the
+farthest position along ``P`` grows by one every convoy step; after at most
+``len(P) - 1 <= E`` steps (``E`` explored cells) an agent enters the unexplored end of
+``P``. (An agent failing during the convoy only forces a new plan, at most once per
+agent.)
+
+*A convoy can always be formed while reachable cells remain.* If a surviving agent
+``s`` can reach an unexplored cell ``u`` in the true maze avoiding failed agents
+(what :class:`~bamax.world.World` calls reachable), the first unexplored cell on such a
+path is adjacent, through a known open side, to explored cells joined to ``s``: the
+known-graph search from ``s`` finds it.
+
+*Bound.* Between two consecutive newly explored cells a maze spends at most
+``stall_limit`` steps before the convoy and ``E <= N - 1`` convoy steps, so an episode
+with ``U`` initially unexplored reachable cells and ``F`` agent failures ends within
+
+    ``T <= U * (stall_limit + N - 1) + F * (N - 1)``   (``N`` = cells)
+
+steps, for any policy and any positions of the other agents. With the defaults
+(``stall_limit = 2 * (rows + cols) + k``) that is ``O(N^2)``: a worst-case certificate,
+not the typical cost. The typical cost of rules 1-3 is what the patience bounds: a
+policy wastes at most ``patience`` of an agent's turns per new cell before the
+planner takes it there (``patience + d`` steps for a cell at known distance ``d``),
+and an agent whose policy enters a new cell every turn is never overridden.
+benchmarks/stress.py measures both on random and adversarial policies.
+
+Policies shipped here (the stress test's adversaries): :func:`random_policy` (any of
+the six directions, walls included), :func:`worst_policy` (back into explored cells,
+else a wall), :func:`wall_policy` (always a wall, else toward an explored cell) and
+:func:`first_unexplored_policy` (nearest-frontier's fixed rule).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .. import planner
+from ..rng import tie_keys
+from ..world import STAY, World
+from .base import Explorer
+
+#: ``policy(world, deciding) -> (B, k) actions``; ``deciding`` is ``(B, k)`` bool.
+Policy = Callable[[World, np.ndarray], np.ndarray]
+
+#: Policy turns without a new cell before backtrack assistance takes over (rule 2).
+PATIENCE = 2
+
+
+def default_stall_limit(world: World) -> int:
+    """Steps a maze may go without a new cell before the convoy rule (rule 5).
+
+    Longer than any ordinary backtrack trip of the frontier methods on the project's
+    mazes (measured in benchmarks/stress.py), so the convoy is a last resort only.
+    """
+    return 2 * (world.rows + world.cols) + world.num_agents
+
+
+def failed_cells(world: World) -> np.ndarray | None:
+    """``(B, N)`` cells of failed agents (permanent obstacles), or None when nobody failed."""
+    if not world.failed.any():
+        return None
+    blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
+    b, i = np.nonzero(world.failed)
+    blocked[b, world.pos[b, i]] = True
+    return blocked
+
+
+def open_unexplored_sides(world: World) -> np.ndarray:
+    """``(B, k, 6)``: open sides of each agent's cell onto unexplored cells."""
+    rows = np.arange(world.num_mazes)[:, None]
+    sides = world.open_sides[rows, world.pos]  # the agent's own cell: explored, so known
+    nbr = world.nbr[world.pos]
+    return sides & ~world.explored[rows[..., None], np.maximum(nbr, 0)]
+
+
+# -- rule 5: the convoy ----------------------------------------------------------------
+class ConvoyRule:
+    """The last-resort rule that makes exploration end (module docstring, rule 5).
+
+    ``reset`` with the world, ``apply`` to the chosen actions each step (overrides the
+    actions of stalled mazes), ``update`` after the step.
+    """
+
+    def __init__(self, stall_limit: int | None = None):
+        self.stall_limit = stall_limit
+
+    def reset(self, world: World) -> None:
+        self.limit = default_stall_limit(world) if self.stall_limit is None else int(self.stall_limit)
+        self.stall = np.zeros(world.num_mazes, dtype=np.int64)
+        self.last_count = world.explored_count.copy()
+        self.paths: dict[int, np.ndarray] = {}
+        self.failed_seen = world.failed.sum(1)
+        self.convoy_steps = 0  # how many maze-steps ran in convoy mode (for reports)
+
+    def apply(self, world: World, actions: np.ndarray) -> np.ndarray:
+        stalled = np.flatnonzero((self.stall >= self.limit) & ~world.done)
+        if stalled.size == 0:
+            return actions
+        actions = np.array(actions, dtype=np.int64)
+        blocked = failed_cells(world)
+        for b in stalled:
+            actions[b] = self._convoy_moves(world, int(b), None if blocked is None else blocked[b])
+            self.convoy_steps += 1
+        return actions
+
+    def _convoy_moves(self, world: World, b: int, blocked) -> np.ndarray:
+        path = self.paths.get(b)
+        if path is None or world.failed[b].sum() != self.failed_seen[b]:
+            path = self._plan(world, b, blocked)
+            self.paths[b] = path
+            self.failed_seen[b] = world.failed[b].sum()
+        moves = np.full(world.num_agents, STAY, dtype=np.int64)
+        index = {int(c): j for j, c in enumerate(path[:-1])}
+        for i in np.flatnonzero(world.active[b]):
+            j = index.get(int(world.pos[b, i]))
+            if j is not None:
+                moves[i] = planner_direction(world, path[j], path[j + 1])
+        return moves
+
+    @staticmethod
+    def _plan(world: World, b: int, blocked) -> np.ndarray:
+        for i in np.flatnonzero(world.active[b]):
+            path = planner.nearest_unexplored_path(world, b, int(i), blocked)
+            if path.size:
+                return path
+        return np.zeros(0, dtype=np.int64)
+
+    def update(self, world: World) -> None:
+        progress = world.explored_count > self.last_count
+        self.stall = np.where(progress, 0, self.stall + 1)
+        self.last_count = world.explored_count.copy()
+        for b in np.flatnonzero(progress):
+            self.paths.pop(int(b), None)
+
+
+def _onto_unexplored(world: World, actions: np.ndarray) -> np.ndarray:
+    """``(B, k)``: the action is an open side of the agent's cell onto an unexplored cell."""
+    sides = open_unexplored_sides(world)
+    chosen = np.take_along_axis(sides, np.clip(actions, 0, 5)[..., None], -1)[..., 0]
+    return chosen & (actions >= 0)
+
+
+def planner_direction(world: World, here: int, there: int) -> int:
+    """Direction from cell ``here`` to its neighbour ``there``."""
+    return int(np.flatnonzero(world.nbr[here] == there)[0])
+
+
+# -- the explorer ----------------------------------------------------------------------
+class AssistedExplorer(Explorer):
+    """A policy with backtrack assistance, the stuck rule, give-way and the convoy rule.
+
+    ``policy`` may also be an object with ``reset(world, keys)`` (called on each reset,
+    e.g. to keep the tie-break keys) and ``__call__(world, deciding)``.
+    """
+
+    name = "assisted"
+
+    def __init__(self, policy: Policy | None = None, patience: int = PATIENCE,
+                 stall_limit: int | None = None, name: str | None = None):
+        if patience < 1:
+            raise ValueError(f"patience must be at least 1, got {patience}")
+        self.policy = policy if policy is not None else first_unexplored_policy()
+        self.patience = int(patience)
+        self.convoy = ConvoyRule(stall_limit)
+        if name is not None:
+            self.name = name
+
+    def reset(self, world: World, keys: np.ndarray) -> None:
+        super().reset(world, keys)
+        shape = (world.num_mazes, world.num_agents)
+        self.jam = planner.JamTracker(shape)
+        self.idle = np.zeros(shape, dtype=np.int64)
+        self.idle_turn = np.zeros(shape, dtype=bool)
+        self.convoy.reset(world)
+        if hasattr(self.policy, "reset"):
+            self.policy.reset(world, self.keys)
+
+    def act(self, world: World) -> np.ndarray:
+        active = world.active
+        deciding = active & open_unexplored_sides(world).any(-1) & (self.idle < self.patience)
+        actions = np.full(deciding.shape, STAY, dtype=np.int64)
+        if deciding.any():
+            chosen = np.asarray(self.policy(world, deciding), dtype=np.int64).reshape(deciding.shape)
+            actions = np.where(deciding, chosen, actions)
+        assisted = active & ~deciding
+        if assisted.any():
+            assist = planner.nearest_unexplored_step(world, assisted, keys=self.keys, blocked=failed_cells(world))
+            actions = np.where(assisted, assist, actions)
+        # a turn spent on an open side onto an unexplored cell is never idle: the agent
+        # enters a new cell, or another agent entered it first this step (team progress)
+        self.idle_turn = deciding & ~_onto_unexplored(world, actions)
+        actions = planner.give_way(world, actions, self.keys, self.jam.jammed)
+        return self.convoy.apply(world, actions)
+
+    def update(self, world: World, info) -> None:
+        self.jam.update(info.collided)
+        self.idle = np.where(info.new_cell, 0, self.idle + self.idle_turn)
+        self.convoy.update(world)
+
+
+# -- policies --------------------------------------------------------------------------
+class _SeededPolicy:
+    """A policy that breaks ties with the explorer's per-maze streams."""
+
+    def reset(self, world: World, keys: np.ndarray) -> None:
+        self.keys = keys
+
+    def draws(self, world: World) -> np.ndarray:
+        # a stream apart from the explorer's own tie draws (step offset by 2**40)
+        return tie_keys(self.keys, world.t + (1 << 40), (world.num_agents, 6))
+
+
+def _pick(draws: np.ndarray, allowed: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
+    """Per agent, the allowed direction with the largest draw (``fallback`` where none)."""
+    score = np.where(allowed, (draws >> np.uint64(1)) + np.uint64(1), np.uint64(0))
+    best = score.argmax(-1)
+    if fallback is None:
+        return best
+    return np.where(allowed.any(-1), best, fallback)
+
+
+class first_unexplored_policy(_SeededPolicy):
+    """nearest-frontier's fixed rule: the open unexplored side with the largest tie draw
+    of ``tie_keys(keys, t, (k, 6))`` (the explorer's own stream, as before the rules)."""
+
+    def draws(self, world: World) -> np.ndarray:
+        return tie_keys(self.keys, world.t, (world.num_agents, 6))
+
+    def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
+        unexplored = open_unexplored_sides(world)
+        return _pick(self.draws(world), unexplored, np.full(deciding.shape, STAY))
+
+
+class random_policy(_SeededPolicy):
+    """Any of the six directions, uniformly - walls and other agents included."""
+
+    def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
+        return (self.draws(world)[..., 0] % np.uint64(6)).astype(np.int64)
+
+
+class worst_policy(_SeededPolicy):
+    """The worst legal move: back into an explored cell (occupied or not), else a wall."""
+
+    def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
+        rows = np.arange(world.num_mazes)[:, None]
+        sides = world.open_sides[rows, world.pos]
+        nbr = world.nbr[world.pos]
+        explored = sides & world.explored[rows[..., None], np.maximum(nbr, 0)]
+        return _pick(self.draws(world), explored, _pick(self.draws(world), ~sides))
+
+
+class wall_policy(_SeededPolicy):
+    """Always a wall (a side that is closed); a cell open all round: an explored cell."""
+
+    def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
+        rows = np.arange(world.num_mazes)[:, None]
+        sides = world.open_sides[rows, world.pos]
+        nbr = world.nbr[world.pos]
+        explored = sides & world.explored[rows[..., None], np.maximum(nbr, 0)]
+        return _pick(self.draws(world), ~sides, _pick(self.draws(world), explored))
+
+
+POLICIES = {
+    "random": random_policy,
+    "worst": worst_policy,
+    "wall": wall_policy,
+    "first-unexplored": first_unexplored_policy,
+}
+
+
+def adversarial_explorer(kind: str, **options) -> AssistedExplorer:
+    """``AssistedExplorer`` with the named policy of :data:`POLICIES`, named ``assisted-KIND``."""
+    return AssistedExplorer(POLICIES[kind](), name=f"assisted-{kind}", **options)
+
+
+__all__ = [
+    "AssistedExplorer", "ConvoyRule", "PATIENCE", "POLICIES", "adversarial_explorer",
+    "failed_cells", "open_unexplored_sides", "default_stall_limit",
+]
