@@ -1,0 +1,268 @@
+"""Numba kernels of the frontier-assignment baselines (``minpos``, ``hungarian``).
+
+Both baselines used to run, every step, a full BFS from every agent over the whole
+explored region: ``O(k * explored)`` per maze and step, which made them 10-20x slower
+than ``nearest-frontier``. These kernels avoid most of that work, each exactly:
+
+- :func:`minpos_targets`: an agent next to a frontier cell that no lower-index agent
+  is also next to has MinPos's best possible score (0 agents ahead, distance 1), so
+  its choice is local and needs no search. Any other agent scores the frontier cells
+  in order of its distance, its BFS advanced one level at a time, and stops at the
+  first level holding a cell with nobody ahead; another agent's BFS is advanced (only
+  as far as that level) when the hex-distance lower bound cannot rule it out of being
+  ahead. The targets are identical to a full computation at every step
+  (``tests/test_frontier_speedups.py`` checks it against a brute-force reference).
+- :func:`assignment_candidates`: by an exchange argument, some minimum-cost matching
+  of ``a`` agents to frontier cells gives every agent one of its own ``a`` nearest
+  cells (if agent ``i``'s cell is not among them, one of them is free - the other
+  ``a - 1`` agents hold at most ``a - 1`` - and is no farther). So each agent's BFS
+  stops after its ``a`` nearest frontier cells, the columns are their union (at most
+  ``a * a`` cells, in cell order), and a pair the BFS did not reach costs ``FAR``:
+  the matching found is still of minimum total distance.
+
+Everything reads only the known state: ``open_sides`` of explored cells.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .planner import tie_draw
+
+#: Cost of a pair whose distance is unknown or infinite (larger than any path).
+FAR = 1 << 30
+
+
+@njit(cache=True)
+def _adjacent(nbr, open_b, blocked_b, here, cell):
+    """True when ``cell`` is one known open move from the (explored) cell ``here``."""
+    for d in range(6):
+        if nbr[here, d] == cell and open_b[here, d] and not blocked_b[cell]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots, n):
+    """MinPos target of agent ``i`` when decided by its own neighbours alone, else -1.
+
+    A frontier cell ``f`` next to agent ``i`` has ``d_i(f) = 1``, the least possible
+    (``f`` is unexplored, so no agent stands on it); agents ahead of ``i`` there are
+    exactly the active lower-index agents also next to ``f``. If there is such an ``f``
+    with nobody ahead, the best score is (0 ahead, distance 1): among those cells the
+    largest tie draw wins (equal draws: the lower cell), as in the full scoring.
+    """
+    here = pos_b[i]
+    best, best_draw = -1, np.uint64(0)
+    for d in range(6):
+        f = nbr[here, d]
+        if f < 0 or not open_b[here, d] or explored_b[f] or blocked_b[f]:
+            continue
+        ahead = False
+        for j in range(i):
+            if active_b[j] and _adjacent(nbr, open_b, blocked_b, pos_b[j], f):
+                ahead = True
+                break
+        if ahead:
+            continue
+        draw = tie_draw(mixed_key, step, n_slots, i * n + f)
+        if best < 0 or draw > best_draw or (draw == best_draw and f < best):
+            best, best_draw = f, draw
+    return best
+
+
+@njit(cache=True)
+def _advance(nbr, open_b, explored_b, blocked_b, dist, queue, state, radius):
+    """Resume a BFS until every cell at distance ``<= radius`` has its distance.
+
+    ``state`` = ``[head, tail]``; the search is ``bamax.planner._bfs_distances`` run
+    level by level (unexplored cells get a distance but are not expanded). On return
+    ``queue[state[0]:state[1]]`` are the cells at distance ``radius`` (or nothing)."""
+    head, tail = state[0], state[1]
+    while head < tail and dist[queue[head]] < radius:
+        c = queue[head]
+        head += 1
+        if not explored_b[c]:
+            continue
+        dc = dist[c] + 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n < 0 or not open_b[c, d] or dist[n] >= 0 or blocked_b[n]:
+                continue
+            dist[n] = dc
+            queue[tail] = n
+            tail += 1
+    state[0], state[1] = head, tail
+
+
+@njit(cache=True)
+def _hex(cube, a, b):
+    return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
+
+
+@njit(cache=True)
+def _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, i, dist, queue, state,
+                     mixed_key, step, n_slots, n):
+    """MinPos target of agent ``i`` by searches that stop as soon as the answer is known.
+
+    Frontier cells are scored in order of ``i``'s distance ``r`` (its BFS advanced one
+    level at a time); once a level holds a cell with nobody ahead, no farther cell can
+    score better. Agent ``j`` can be ahead at ``f`` only if ``d_j(f) <= r``; the hex
+    distance is a lower bound of ``d_j``, so ``j``'s BFS is advanced (to radius ``r``)
+    only when that bound does not already rule ``j`` out. Equal to the full scoring.
+    """
+    k = pos_b.shape[0]
+    best, best_rank, best_d, best_draw = -1, k + 1, 1 << 30, np.uint64(0)
+    radius, scan = 0, 1  # queue[i][scan:] are the cells not yet scored (the source is not a frontier cell)
+    while True:
+        radius += 1
+        # i's search may be ahead already (advanced as another agent's rival): scan by distance
+        _advance(nbr, open_b, explored_b, blocked_b, dist[i], queue[i], state[i], radius)
+        level_end = scan
+        while level_end < state[i, 1] and dist[i, queue[i, level_end]] == radius:
+            level_end += 1
+        if level_end == scan:
+            break
+        for q in range(scan, level_end):
+            f = queue[i, q]
+            if explored_b[f]:
+                continue
+            rank = 0
+            for j in range(k):
+                if j == i or not active_b[j]:
+                    continue
+                bound = _hex(cube, pos_b[j], f)
+                if bound > radius or (bound == radius and j > i):
+                    continue
+                _advance(nbr, open_b, explored_b, blocked_b, dist[j], queue[j], state[j], radius)
+                dj = dist[j, f]
+                if dj >= 0 and (dj < radius or (dj == radius and j < i)):
+                    rank += 1
+            if rank > best_rank or (rank == best_rank and radius > best_d):
+                continue  # (cells come in order of distance: a farther equal rank is worse)
+            draw = tie_draw(mixed_key, step, n_slots, i * n + f)
+            if rank < best_rank or draw > best_draw or (draw == best_draw and f < best):
+                best, best_rank, best_d, best_draw = f, rank, radius, draw
+        scan = level_end
+        if best_rank == 0:
+            break
+    return best
+
+
+@njit(cache=True)
+def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_keys, step):
+    """``(B, k)`` MinPos targets (-1: none) for the active agents of every maze.
+
+    Agent ``i`` picks the frontier cell minimising (active agents ahead of it, its own
+    known-graph distance, then the largest ``tie_draw(mixed_keys[b], step, k*N, i*N+f)``,
+    equal draws: the lower cell); agent ``j`` is ahead at ``f`` when ``d_j(f) < d_i(f)``
+    or equal with ``j < i``. ``cube`` are the cells' cube coordinates (hex bound).
+    """
+    b_count, k = pos.shape
+    n = nbr.shape[0]
+    n_slots = k * n
+    out = np.full((b_count, k), -1, dtype=np.int64)
+    dist = np.full((k, n), -1, dtype=np.int32)
+    queue = np.empty((k, n), dtype=np.int64)
+    state = np.zeros((k, 2), dtype=np.int64)
+    for b in range(b_count):
+        for i in range(k):
+            if active[b, i]:
+                out[b, i] = _local_minpos(
+                    nbr, open_sides[b], explored[b], blocked[b], pos[b], active[b], i, mixed_keys[b], step, n_slots, n
+                )
+        for j in range(k):  # fresh searches, started only where needed
+            state[j, 0], state[j, 1] = 0, 1
+            queue[j, 0] = pos[b, j]
+            dist[j, pos[b, j]] = 0
+        for i in range(k):
+            if active[b, i] and out[b, i] < 0:
+                out[b, i] = _searched_minpos(
+                    nbr, cube, open_sides[b], explored[b], blocked[b], pos[b], active[b], i, dist, queue, state,
+                    mixed_keys[b], step, n_slots, n,
+                )
+        for j in range(k):
+            for q in range(state[j, 1]):
+                dist[j, queue[j, q]] = -1
+    return out
+
+
+@njit(cache=True)
+def assignment_candidates(nbr, open_sides, explored, pos, active, blocked):
+    """Cost matrices of the frontier assignment, restricted to each agent's nearest cells.
+
+    Returns ``cost`` ``(B, k, k*k)`` int64, ``columns`` ``(B, k*k)`` and ``n_columns``
+    ``(B,)``: with ``a`` active agents in maze ``b``, each one's BFS stops after its ``a``
+    nearest frontier cells; the columns are the union of those cells in cell order and
+    ``cost[b, i, c]`` is agent ``i``'s distance to ``columns[b, c]``, ``FAR`` where its
+    search did not reach it (or ``i`` is inactive).
+    """
+    b_count, k = pos.shape
+    n = nbr.shape[0]
+    width = k * k
+    cost = np.full((b_count, k, width), FAR, dtype=np.int64)
+    columns = np.full((b_count, width), -1, dtype=np.int64)
+    n_columns = np.zeros(b_count, dtype=np.int64)
+    dist = np.full((k, n), -1, dtype=np.int32)
+    queue = np.empty((k, n), dtype=np.int64)
+    reached = np.zeros(k, dtype=np.int64)  # queue length of each agent's search
+    flag = np.zeros(n, dtype=np.bool_)
+    for b in range(b_count):
+        agents = 0
+        for i in range(k):
+            agents += active[b, i]
+        if agents == 0:
+            continue
+        count = 0
+        for i in range(k):
+            reached[i] = 0
+            if not active[b, i]:
+                continue
+            reached[i] = _bfs_queue_length(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i], queue[i], agents)
+            for q in range(reached[i]):
+                c = queue[i, q]
+                if not explored[b, c] and not flag[c]:
+                    flag[c] = True
+                    columns[b, count] = c
+                    count += 1
+        columns[b, :count].sort()
+        n_columns[b] = count
+        for col in range(count):
+            c = columns[b, col]
+            flag[c] = False
+            for i in range(k):
+                if dist[i, c] >= 0:
+                    cost[b, i, col] = dist[i, c]
+        for i in range(k):  # reset the touched distances (keeps the reset O(visited))
+            for q in range(reached[i]):
+                dist[i, queue[i, q]] = -1
+    return cost, columns, n_columns
+
+
+@njit(cache=True)
+def _bfs_queue_length(nbr, open_b, explored_b, source, blocked_b, dist, queue, stop_after):
+    """:func:`bamax.planner._bfs_distances` (same distances, same early stop) returning how
+    many cells it queued: ``queue[:count]`` are exactly the cells given a distance."""
+    found = 0
+    dist[source] = 0
+    queue[0] = source
+    head, tail = 0, 1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        if not explored_b[c]:
+            continue
+        dc = dist[c] + 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n < 0 or not open_b[c, d] or dist[n] >= 0 or blocked_b[n]:
+                continue
+            dist[n] = dc
+            queue[tail] = n
+            tail += 1
+            if not explored_b[n]:
+                found += 1
+                if found == stop_after:
+                    return tail
+    return tail
