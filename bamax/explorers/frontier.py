@@ -18,7 +18,8 @@ import numpy as np
 from numba import njit
 from scipy.optimize import linear_sum_assignment
 
-from .. import planner
+from .. import frontier_kernels, planner
+from ..hexgrid import cube_coords
 from ..rng import splitmix64, tie_keys
 from ..world import STAY, World
 from .assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
@@ -103,56 +104,23 @@ class NearestFrontierExplorer(AssistedExplorer):
         super().__init__(first_unexplored_policy(), **options)
 
 
-@njit(cache=True)
-def _minpos_targets(dist, frontier, mixed_keys, step):
-    """MinPos target per agent: the frontier cell with the fewest agents ahead of it.
-
-    ``dist`` ``(B, k, N)`` known-graph distances (-1 unreachable), ``frontier`` ``(B, N)``;
-    tie draws are ``tie_keys(keys, step, (k, N))`` computed only where needed. Agent ``j`` is *ahead of* ``i`` at ``f`` when
-    ``d_j(f) < d_i(f)``, or equal with ``j < i`` (so two agents at the same distance
-    do not both count the other as behind). Minimise (agents ahead, own distance,
-    draw - the largest draw wins).
-    """
-    b_count, k, n = dist.shape
-    out = np.full((b_count, k), -1, dtype=np.int64)
-    for b in range(b_count):
-        for i in range(k):
-            best_rank, best_d, best_draw = k + 1, 1 << 30, np.uint64(0)
-            for f in range(n):
-                di = dist[b, i, f]
-                if not frontier[b, f] or di < 0:
-                    continue
-                rank = 0
-                for j in range(k):
-                    dj = dist[b, j, f]
-                    if j != i and dj >= 0 and (dj < di or (dj == di and j < i)):
-                        rank += 1
-                better = rank < best_rank or (rank == best_rank and di < best_d)
-                if not better and (rank != best_rank or di != best_d):
-                    continue
-                draw = planner.tie_draw(mixed_keys[b], step, k * n, i * n + f)
-                if better or draw > best_draw:
-                    best_rank, best_d, best_draw = rank, di, draw
-                    out[b, i] = f
-    return out
-
-
 class _AssignmentExplorer(_FrontierBase):
-    """Targets from an assignment of frontier cells to agents, recomputed every step."""
+    """Targets from an assignment of frontier cells to agents, recomputed every step.
+
+    Subclasses choose the targets from the known state (:meth:`targets`); the agents
+    then move along shortest known paths (A*) and the give-way rule applies. Cells of
+    failed agents are walls and never targets.
+    """
 
     def act(self, world: World) -> np.ndarray:
-        blocked = _failed_cells(world)
-        sources = np.where(world.active, world.pos, -1)
-        frontier = planner.frontier_mask(world)
-        if blocked is not None:
-            frontier &= ~blocked
-        dist = planner.known_distances_batch(world, sources, blocked=blocked, frontier=frontier)
-        target = self.targets(world, dist, frontier)
+        blocked = planner._blocked(world, _failed_cells(world))
+        target = self.targets(world, blocked)
         target = np.where(world.active, target, -1)
         step = planner.path_step(world, target, blocked=blocked)
         return planner.give_way(world, step, self.keys, self.jam.jammed)
 
-    def targets(self, world: World, dist: np.ndarray, frontier: np.ndarray) -> np.ndarray:
+    def targets(self, world: World, blocked: np.ndarray) -> np.ndarray:
+        """``(B, k)`` int64 target cell of each active agent (-1: none)."""
         raise NotImplementedError
 
 
@@ -165,12 +133,22 @@ class MinPosExplorer(_AssignmentExplorer):
     distance, then by seeded tie draws; it moves along a shortest known path
     (A*). Agents thus spread over the frontier instead of all chasing the nearest
     cell.
+
+    Speed (:func:`bamax.frontier_kernels.minpos_targets`): an agent next to a
+    frontier cell that no lower-index agent is next to already has the best score
+    (nobody ahead, distance 1), so it is decided without a search; distances are
+    computed only in mazes where some agent is not so decided. The targets are the
+    same as those of the full computation at every step.
     """
 
     name = "minpos"
 
-    def targets(self, world, dist, frontier):
-        return _minpos_targets(dist, frontier, splitmix64(self.keys), world.t)
+    def targets(self, world, blocked):
+        cube = cube_coords(world.rows, world.cols).astype(np.int64)
+        return frontier_kernels.minpos_targets(
+            world.nbr, cube, world.open_sides, world.explored, world.pos, world.active, blocked,
+            splitmix64(self.keys), world.t,
+        )
 
 
 class HungarianExplorer(_AssignmentExplorer):
@@ -178,28 +156,35 @@ class HungarianExplorer(_AssignmentExplorer):
 
     Every step, per maze, ``scipy.optimize.linear_sum_assignment`` matches the active
     agents to distinct frontier cells minimising the sum of known-graph path
-    distances (unreachable pairs cost ``2**30``); the frontier cells are the
-    columns in cell order, so equal-cost optima are resolved by SciPy's
-    deterministic solver. With fewer frontier cells than agents the unmatched
-    agents head to their nearest frontier cell. Agents move along shortest known
-    paths (A*).
+    distances. Candidate columns (:func:`bamax.frontier_kernels.assignment_candidates`):
+    with ``a`` active agents, the union of each agent's ``a`` nearest frontier cells
+    (BFS order), in cell order; a pair whose distance that search did not reach costs
+    ``2**30``. Some minimum-cost matching over *all* frontier cells uses only such
+    candidates, so the matching found has the minimum total distance; among equal-cost
+    optima, SciPy's deterministic solver on this candidate matrix decides (before the
+    speed-up the columns were every frontier cell, which resolved such ties
+    differently). With fewer candidate cells than agents (then every reachable
+    frontier cell is a candidate) the unmatched agents head to their nearest one.
+    Agents move along shortest known paths (A*).
     """
 
     name = "hungarian"
 
-    def targets(self, world, dist, frontier):
+    def targets(self, world, blocked):
+        cost, columns, n_columns = frontier_kernels.assignment_candidates(
+            world.nbr, world.open_sides, world.explored, world.pos, world.active, blocked,
+        )
         target = np.full((world.num_mazes, world.num_agents), -1, dtype=np.int64)
-        for b in np.flatnonzero(~world.done):
-            cells = np.flatnonzero(frontier[b])
-            agents = np.flatnonzero(world.active[b])
-            if cells.size == 0 or agents.size == 0:
-                continue
-            cost = dist[b][agents][:, cells].astype(np.int64)
-            cost[cost < 0] = _FAR
-            rows, cols = linear_sum_assignment(cost)
+        active = world.active
+        for b in np.flatnonzero(n_columns > 0):
+            agents = np.flatnonzero(active[b])
+            cells = columns[b, : n_columns[b]]
+            matrix = cost[b, agents, : n_columns[b]]
+            rows, cols = linear_sum_assignment(matrix)
             target[b, agents[rows]] = cells[cols]
-            unmatched = np.setdiff1d(np.arange(agents.size), rows)
-            target[b, agents[unmatched]] = cells[cost[unmatched].argmin(1)]
+            if rows.size < agents.size:
+                unmatched = np.setdiff1d(np.arange(agents.size), rows)
+                target[b, agents[unmatched]] = cells[matrix[unmatched].argmin(1)]
         return target
 
 
