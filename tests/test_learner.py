@@ -286,27 +286,32 @@ def tiny_config(**overrides):
     return TrainConfig(**base)
 
 
-def greedy_coverage(net, mask="none"):
+def greedy_scores(net):
+    """Mean steps of ``bamax`` (with the guarantee rules) and mean cells the network alone
+    explores before the cap (``bamax-no-backtrack``) on 32 held-out 4x4 mazes, one agent."""
     from bamax.experiments.seeds import validation_seeds
-    from bamax.explorers.learned import BamaxExplorer
+    from bamax.explorers.learned import BamaxExplorer, BamaxNoBacktrackExplorer
     from bamax.runner import run_method
 
-    world = run_method(BamaxExplorer(network=net, mask=mask, threads=None), 4, 4, validation_seeds(32), 1)
-    return world.explored_count.mean()
+    seeds = validation_seeds(32)
+    assisted = run_method(BamaxExplorer(network=net, mask="none", threads=None), 4, 4, seeds, 1)
+    alone = run_method(BamaxNoBacktrackExplorer(network=net, mask="none", threads=None), 4, 4, seeds, 1)
+    return assisted.steps.mean(), alone.explored_count.mean()
 
 
 def test_short_training_run_improves_over_the_untrained_network(tmp_path):
-    """Unmasked (mask=none) on 4x4 with one agent: the untrained net dithers between explored
-    cells or bumps into walls until the step cap; a short deterministic training run
-    (96 episodes) must explore clearly more of the 16 cells of held-out mazes (measured:
-    about 1.9 -> 7.0 cells)."""
+    """Unmasked (mask=none) on 4x4 with one agent: the untrained net bumps into walls and
+    dithers between explored cells; a short deterministic training run (96 episodes)
+    must finish held-out mazes in clearly fewer steps and, without assistance, explore
+    clearly more of the 16 cells (measured: 50.3 -> 28.9 steps, 1.9 -> 7.0 cells)."""
     from bamax.learner.train import Trainer, train
 
     config = tiny_config()
-    untrained = greedy_coverage(Trainer(config, tmp_path / "u").net)
+    untrained_steps, untrained_cells = greedy_scores(Trainer(config, tmp_path / "u").net)
     trainer = train(config, tmp_path / "run", progress=False)
-    trained = greedy_coverage(trainer.net)
-    assert trained > untrained + 3, (untrained, trained)
+    trained_steps, trained_cells = greedy_scores(trainer.net)
+    assert trained_steps < 0.8 * untrained_steps, (untrained_steps, trained_steps)
+    assert trained_cells > untrained_cells + 3, (untrained_cells, trained_cells)
     for name in ("best.safetensors", "best.json", "model.safetensors", "config.json", "summary.json"):
         assert (tmp_path / "run" / name).exists()
 
@@ -323,3 +328,19 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     for a, b in zip(full.net.state_dict().values(), resumed.net.state_dict().values()):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
     assert full.counters.updates == resumed.counters.updates
+
+
+def test_extended_local_observation_counts_unexplored_cells_around_each_neighbour():
+    world = small_world(7, 8)
+    ext = obs.local_observation(world, extended=True)
+    np.testing.assert_array_equal(ext[..., :18], obs.local_observation(world))
+    for m in range(2):
+        for i in range(3):
+            for d in range(6):
+                n = world.nbr[world.pos[m, i], d]
+                expected = 0 if n < 0 else sum(1 for x in world.nbr[n] if x >= 0 and not world.explored[m, x])
+                assert ext[m, i, 18 + d] == expected
+    net = BamaxQNetwork(local_size=24)
+    from bamax.explorers.learned import greedy_actions
+
+    assert greedy_actions(net, world, world.active, "unexplored").shape == (6,)

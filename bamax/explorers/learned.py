@@ -3,11 +3,11 @@
 ``bamax`` (SPEC section 5, the paper's method): while an agent has an open side onto an
 unexplored cell, the Q-network picks its move; otherwise **backtrack assistance** takes
 over: :func:`bamax.planner.nearest_unexplored_step`, a shortest path over the shared
-known graph to the nearest unexplored cell (the paper's A*), failed agents' cells treated
-as walls; then the project's give-way rule (:func:`bamax.planner.give_way`, with its jam
-counter) breaks head-on blocks and moves idle agents aside -- exactly the machinery of
-``nearest-frontier``, so the two differ only in who picks among unexplored neighbours
-(the key ablation), and BAMAX inherits its termination guarantee.
+known graph to the nearest unexplored cell (the paper's A*). ``bamax`` is
+:class:`~bamax.explorers.assisted.AssistedExplorer` with the network as its policy:
+the same stuck rule, give-way and convoy rules as ``nearest-frontier``, so the two
+differ only in who picks among unexplored neighbours (the key ablation), and BAMAX
+inherits the project's coverage guarantee for any weights.
 
 ``bamax-no-backtrack``: the network decides every move (the paper's argument for the
 assistance made measurable; it may loop and hit the step cap).
@@ -36,6 +36,8 @@ import numpy as np
 
 from .. import planner
 from ..planner import STAY, nearest_unexplored_step
+from .assisted import AssistedExplorer
+from .assisted import PATIENCE, AssistedExplorer
 from .base import Explorer
 
 MASKS = ("unexplored", "open", "none")
@@ -95,7 +97,7 @@ def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None 
     own = own_all[b_t, a_t]
     other = own_all.sum(1)[b_t] - own
     positions = torch.stack([own, other], dim=1)
-    local = torch.from_numpy(local_observation(world)[mazes][sub_which])
+    local = torch.from_numpy(local_observation(world, net.local_size > 18)[mazes][sub_which])
     return shared, positions, local, b_t
 
 
@@ -122,73 +124,67 @@ def backtrack_steps(world, which: np.ndarray, keys) -> np.ndarray:
     return np.where(around != STAY, around, through)
 
 
-class BamaxExplorer(Explorer):
-    """The paper's BAMAX: the network explores, backtrack assistance gets agents unstuck."""
+class NetworkPolicy:
+    """The Q-network as a policy of :class:`AssistedExplorer`: masked argmax for ``deciding``."""
 
-    name = "bamax"
-    backtrack = True
-
-    def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1):
-        from ..errors import BamaxError
-
-        self.checkpoint = checkpoint
-        self.network = network
-        self.config: dict = {}
-        if network is None:
-            self.network, self.config = load_network(checkpoint)
-        stored_mask = self.config.get("config", {}).get("mask", "unexplored")
-        self.mask = mask or stored_mask
-        if self.mask not in MASKS:
-            raise BamaxError(f"unknown action mask {self.mask!r}; choose from: {', '.join(MASKS)}")
-        if threads is not None:
-            import torch
-
-            torch.set_num_threads(threads)
+    def __init__(self, network, mask: str):
+        self.network, self.mask = network, mask
 
     def reset(self, world, keys) -> None:
         from ..learner.observation import maze_wall_bytes
 
-        super().reset(world, keys)
         self.wall_bytes = maze_wall_bytes(world)
-        self.jam = planner.JamTracker((world.num_mazes, world.num_agents))
 
-    def update(self, world, info) -> None:
-        self.jam.update(info.collided)
-
-    def deciders(self, world) -> np.ndarray:
-        """``(B, k)``: agents whose move the network picks this step."""
-        from ..learner.observation import open_unexplored
-
-        active = world.active
-        if not self.backtrack:
-            return active
-        return active & open_unexplored(world).any(-1)
-
-    def act(self, world) -> np.ndarray:
-        network_turn = self.deciders(world)
-        actions = np.full((world.num_mazes, world.num_agents), STAY, dtype=np.int64)
-        actions[network_turn] = greedy_actions(self.network, world, network_turn, self.mask, self.wall_bytes)
-        if not self.backtrack:
-            return actions
-        stuck = world.active & ~network_turn
-        if stuck.any():
-            assist = nearest_unexplored_step(world, stuck, keys=self.keys, blocked=_failed_cells(world))
-            actions = np.where(stuck, assist, actions)
-        return planner.give_way(world, actions, self.keys, self.jam.jammed)
+    def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
+        actions = np.full(deciding.shape, STAY, dtype=np.int64)
+        actions[deciding] = greedy_actions(self.network, world, deciding, self.mask, self.wall_bytes)
+        return actions
 
 
-def _failed_cells(world) -> np.ndarray | None:
-    """``(B, N)`` cells of failed agents (permanent obstacles), or None when nobody failed."""
-    if not world.failed.any():
-        return None
-    blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
-    b, i = np.nonzero(world.failed)
-    blocked[b, world.pos[b, i]] = True
-    return blocked
+def _policy_setup(checkpoint, network, mask, threads):
+    from ..errors import BamaxError
+
+    config: dict = {}
+    if network is None:
+        network, config = load_network(checkpoint)
+    mask = mask or config.get("config", {}).get("mask", "unexplored")
+    if mask not in MASKS:
+        raise BamaxError(f"unknown action mask {mask!r}; choose from: {', '.join(MASKS)}")
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
+    return NetworkPolicy(network, mask), config
 
 
-class BamaxNoBacktrackExplorer(BamaxExplorer):
+class BamaxExplorer(AssistedExplorer):
+    """The paper's BAMAX: the network explores, backtrack assistance gets agents unstuck.
+
+    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g10.safetensors``),
+    ``network=`` uses an in-memory :class:`~bamax.learner.network.BamaxQNetwork`.
+    """
+
+    name = "bamax"
+
+    def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1,
+                 patience: int = PATIENCE, stall_limit: int | None = None):
+        policy, self.config = _policy_setup(checkpoint, network, mask, threads)
+        super().__init__(policy, patience=patience, stall_limit=stall_limit)
+        self.network, self.mask = policy.network, policy.mask
+
+
+class BamaxNoBacktrackExplorer(Explorer):
     """BAMAX without the A* assistance: the network decides every move (capped)."""
 
     name = "bamax-no-backtrack"
-    backtrack = False
+
+    def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1):
+        self.policy, self.config = _policy_setup(checkpoint, network, mask, threads)
+        self.network, self.mask = self.policy.network, self.policy.mask
+
+    def reset(self, world, keys) -> None:
+        super().reset(world, keys)
+        self.policy.reset(world, self.keys)
+
+    def act(self, world) -> np.ndarray:
+        return self.policy(world, world.active)

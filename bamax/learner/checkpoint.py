@@ -112,7 +112,10 @@ def _build(path: Path, arch_text: str) -> BamaxQNetwork:
         size = arch["image_size"]
         if not isinstance(size, int) or not 16 <= size <= 256:
             raise ValueError(f"image_size {size!r}")
-        return BamaxQNetwork(image_size=size)
+        local = arch.get("local_size", 18)
+        if local not in (18, 24):
+            raise ValueError(f"local_size {local!r}")
+        return BamaxQNetwork(image_size=size, local_size=local)
     except (ValueError, TypeError, KeyError, AttributeError) as exc:
         raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({exc})") from None
 

@@ -89,7 +89,7 @@ class ImageReshape(nn.Module):
 class BamaxQNetwork(nn.Module):
     """Q(s, .) for the six moves from the paper's six sub-states (see the module table)."""
 
-    def __init__(self, image_size: int = DEFAULT_IMAGE_SIZE):
+    def __init__(self, image_size: int = DEFAULT_IMAGE_SIZE, local_size: int = LOCAL_OBS_SIZE):
         super().__init__()
         if image_size < 16 or image_size % 2:
             raise ValueError(f"image_size must be an even number >= 16, got {image_size}")
@@ -99,7 +99,8 @@ class BamaxQNetwork(nn.Module):
         self.maps = nn.Conv2d(4, 4 * 32, kernel_size=1, groups=4)
         self.walls1 = nn.Conv2d(6, 32, kernel_size=5, padding=2)
         self.walls2 = nn.Conv2d(32, 64, kernel_size=5, padding=2)
-        self.local1 = nn.Linear(LOCAL_OBS_SIZE, 62)
+        self.local_size = local_size  # 18 (the paper) or 24 (extended, see observation)
+        self.local1 = nn.Linear(local_size, 62)
         self.local2 = nn.Linear(62, 32)
         self.flat_size = 4 * 32 * (s // 2) ** 2 + 64 * (s // 4 // 4) ** 2
         self.aggregate = nn.Linear(self.flat_size + 32, 32)
@@ -157,4 +158,9 @@ def pointwise_conv_relu_pool(x: torch.Tensor, weight: torch.Tensor, bias: torch.
 
 def architecture(net: BamaxQNetwork) -> dict:
     """What a checkpoint must say to rebuild ``net`` (checked on load)."""
-    return {"name": "bamax-q", "image_size": net.image_size, "image_channels": NUM_IMAGE_CHANNELS}
+    return {
+        "name": "bamax-q",
+        "image_size": net.image_size,
+        "image_channels": NUM_IMAGE_CHANNELS,
+        "local_size": net.local_size,
+    }

@@ -25,6 +25,12 @@ order, ``[wall on side d, another agent on that neighbour, that neighbour explor
 (indices ``d``, ``6 + d``, ``12 + d``). A side facing outside the grid is a wall with no
 agent and "explored" 1 (there is nothing there to explore).
 
+**Extended local observation (this project's option, not the paper's).** With
+``extended=True`` six more numbers follow: for each direction ``d``, how many in-grid
+neighbours of that neighbour are unexplored (0..6; 0 off-grid) -- what an agent needs to
+tell an isolated unexplored pocket (take it now, or someone must come back for it) from
+the mouth of a large unexplored region. docs/learner.md gives the measurements.
+
 A compact form (:class:`CompactState`: explored bits, known wall bytes, agent cells) is
 what the replay buffer stores; :func:`images` turns any batch of it into the ten images.
 """
@@ -38,6 +44,8 @@ import numpy as np
 NUM_IMAGE_CHANNELS = 10
 NUM_SHARED_CHANNELS = 8  # explored, unexplored, six walls: the same for every agent of a maze
 LOCAL_OBS_SIZE = 18
+EXTENDED_LOCAL_OBS_SIZE = 24
+LOCAL_OBS_SIZES = {"paper": LOCAL_OBS_SIZE, "extended": EXTENDED_LOCAL_OBS_SIZE}
 CHANNELS = ("explored", "unexplored", "own", "other") + tuple(
     f"wall_{d}" for d in ("E", "NE", "NW", "W", "SW", "SE")
 )
@@ -72,8 +80,11 @@ def known_walls(world, wall_bytes: np.ndarray | None = None) -> np.ndarray:
     return np.where(world.explored, walls, 0).astype(np.uint8)
 
 
-def local_observation(world) -> np.ndarray:
-    """``(B, k, 18) float32``: per direction, wall / other agent there / neighbour explored."""
+def local_observation(world, extended: bool = False) -> np.ndarray:
+    """``(B, k, 18) float32``: per direction, wall / other agent there / neighbour explored.
+
+    ``extended``: ``(B, k, 24)``, plus per direction the unexplored neighbours of that neighbour.
+    """
     b_index = np.arange(world.num_mazes)[:, None]
     here = world.pos  # (B, k)
     nbr = world.nbr[here]  # (B, k, 6), -1 off-grid
@@ -82,7 +93,13 @@ def local_observation(world) -> np.ndarray:
     wall = ~world.open_sides[b_index, here]  # own cell is explored: its sides are known
     agent_there = world.occupied[b_index[..., None], safe] & inside
     explored = world.explored[b_index[..., None], safe] | ~inside
-    return np.concatenate([wall, agent_there, explored], axis=-1).astype(np.float32)
+    parts = [wall, agent_there, explored]
+    if extended:
+        second = world.nbr[safe]  # (B, k, 6, 6)
+        b_second = np.arange(world.num_mazes)[:, None, None, None]
+        unexplored = (second >= 0) & ~world.explored[b_second, np.maximum(second, 0)]
+        parts.append(np.where(inside, unexplored.sum(-1), 0))
+    return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
 def open_unexplored(world) -> np.ndarray:

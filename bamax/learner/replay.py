@@ -22,7 +22,7 @@ _STATE_FIELDS = ("explored", "walls", "pos", "agent", "local", "mask")
 class ReplayBuffer:
     """Ring buffer of ``capacity`` transitions on a grid of ``num_cells`` cells, ``k`` agents."""
 
-    def __init__(self, capacity: int, num_cells: int, num_agents: int):
+    def __init__(self, capacity: int, num_cells: int, num_agents: int, local_size: int = LOCAL_OBS_SIZE):
         if capacity < 1:
             raise ValueError("replay capacity must be positive")
         self.capacity = capacity
@@ -34,7 +34,7 @@ class ReplayBuffer:
             self.arrays[prefix + "walls"] = np.zeros((capacity, num_cells), dtype=np.uint8)
             self.arrays[prefix + "pos"] = np.zeros((capacity, num_agents), dtype=np.int32)
             self.arrays[prefix + "agent"] = np.zeros(capacity, dtype=np.int16)
-            self.arrays[prefix + "local"] = np.zeros((capacity, LOCAL_OBS_SIZE), dtype=np.uint8)
+            self.arrays[prefix + "local"] = np.zeros((capacity, local_size), dtype=np.uint8)
             self.arrays[prefix + "mask"] = np.zeros((capacity, 6), dtype=bool)
         self.arrays["action"] = np.zeros(capacity, dtype=np.int64)
         self.arrays["reward"] = np.zeros(capacity, dtype=np.float32)

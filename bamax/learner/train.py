@@ -64,6 +64,8 @@ class TrainConfig:
     """Which moves the network may choose: ``unexplored`` (open sides onto unexplored cells), ``open``, ``none``."""
     image_size: int = 16
     """S of the Image Reshape Layer (maps resized to S x S)."""
+    local_obs: str = "paper"
+    """Local observation: ``paper`` (18 values) or ``extended`` (24: plus unexplored cells around each neighbour)."""
     num_envs: int = 16
     """Training mazes stepped in lockstep (one round = ``num_envs`` episodes)."""
     buffer_size: int = 50_000
@@ -109,6 +111,8 @@ class TrainConfig:
                 raise BamaxError(f"{name} must be positive, got {getattr(self, name)}")
         if not 0 < self.gamma <= 1:
             raise BamaxError(f"gamma must be in (0, 1], got {self.gamma}")
+        if self.local_obs not in ("paper", "extended"):
+            raise BamaxError(f"unknown local_obs {self.local_obs!r}; choose paper or extended")
         if self.image_size < 16 or self.image_size % 2:
             raise BamaxError(f"image_size must be an even number >= 16, got {self.image_size}")
 
@@ -153,6 +157,7 @@ class Trainer:
         import torch
 
         from .network import BamaxQNetwork
+        from .observation import LOCAL_OBS_SIZES
         from .replay import ReplayBuffer
         from .rewards import get_reward
 
@@ -161,12 +166,13 @@ class Trainer:
         torch.set_num_threads(config.threads)
         torch.manual_seed(config.seed)
         torch.use_deterministic_algorithms(True)
-        self.net = BamaxQNetwork(config.image_size)
-        self.target = BamaxQNetwork(config.image_size)
+        local_size = LOCAL_OBS_SIZES[config.local_obs]
+        self.net = BamaxQNetwork(config.image_size, local_size)
+        self.target = BamaxQNetwork(config.image_size, local_size)
         self.target.load_state_dict(self.net.state_dict())
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.learning_rate)
         n = config.size * config.size
-        self.buffer = ReplayBuffer(config.buffer_size, n, config.agents)
+        self.buffer = ReplayBuffer(config.buffer_size, n, config.agents, local_size)
         self.rng = np.random.default_rng(config.seed)
         self.reward_fn = get_reward(config.reward)
         self.counters = Counters()
@@ -214,7 +220,7 @@ class Trainer:
                 "walls": np.repeat(known_walls(world, wall_bytes)[:, None], k, axis=1),
                 "pos": np.repeat(world.pos[:, None], k, axis=1),
                 "agent": np.broadcast_to(np.arange(k), (b, k)),
-                "local": local_observation(world).astype(np.uint8),
+                "local": local_observation(world, c.local_obs == "extended").astype(np.uint8),
                 "mask": action_mask(world, c.mask),
             }
 
