@@ -137,8 +137,10 @@ class Maze:
     def load(cls, path: str | Path) -> Maze:
         try:
             text = Path(path).read_text()
-        except (OSError, UnicodeDecodeError) as exc:
+        except OSError as exc:
             raise MazeError(f"cannot read maze file {path}: {exc.strerror or exc}") from None
+        except UnicodeDecodeError:
+            raise MazeError(f"maze file {path} is not text (not UTF-8 JSON)") from None
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

@@ -1,0 +1,198 @@
+"""Stress test of the coverage guarantee (issue 5): many random episodes, every method.
+
+A **case** is one batch: ``B`` mazes of one shape, ``k`` agents, one method, optional
+random agent failures, stepped in lockstep in one :class:`~bamax.world.World`. Each
+episode of a case is checked twice, independently of the code under test:
+
+1. **Replay**: its ``bamax-episode/1`` record passes :func:`bamax.episode.check_episode`
+   (legal moves, no shared cells, coverage and counted metrics).
+2. **Coverage**: every cell a surviving agent can reach in the true maze (a plain BFS
+   here, not the world's) is explored, and the episode did not end on the cap.
+
+Backtrack-assisted methods (:data:`GUARANTEED`) must pass both; the classical paper
+baselines and ``bamax-no-backtrack`` (:data:`BEST_EFFORT`) promise nothing under
+failures, so their capped episodes are counted, not failed (replay must still pass).
+
+Caps: the SPEC default ``4 * cells`` for the real methods; ``10 * cells`` for the
+adversarial policies and the untrained network (:data:`ADVERSARIES`), whose every
+new cell may cost ``patience`` wasted turns plus the walk back (docs/guarantees.md);
+``cells`` for ``bamax-no-backtrack``, which loops by design (its episodes are only
+replay-checked, and a long cap would only burn network inference).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..world import NEVER
+
+GUARANTEED = ["nearest-frontier", "minpos", "hungarian", "bamax", "bamax-untrained",
+              "assisted-random", "assisted-worst", "assisted-wall"]
+BEST_EFFORT = ["dfs", "bfs", "collab-dfs", "collab-bfs", "bamax-no-backtrack"]
+ADVERSARIES = {"assisted-random", "assisted-worst", "assisted-wall", "bamax-untrained",
+               "bamax-no-backtrack"}
+
+
+@dataclass(frozen=True)
+class Case:
+    rows: int
+    cols: int
+    agents: int
+    method: str
+    seeds: tuple
+    failures: bool
+    fail_seed: int
+
+    @property
+    def cells(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def cap(self) -> int:
+        if self.method == "bamax-no-backtrack":  # loops by design; replay-checked only
+            return self.cells
+        return (10 if self.method in ADVERSARIES else 4) * self.cells
+
+
+def available(methods) -> list[str]:
+    """The methods of ``methods`` this install can run (``bamax`` needs the shipped model)."""
+    out = []
+    for name in methods:
+        try:
+            make_stress_explorer(name)
+        except Exception:  # noqa: BLE001 - a missing model or torch: skip the method
+            continue
+        out.append(name)
+    return out
+
+
+def make_stress_explorer(name: str):
+    """The explorer behind a stress method name (adversaries are not in the registry)."""
+    from ..explorers import make_explorer
+
+    if name.startswith("assisted-"):
+        from ..explorers.assisted import adversarial_explorer
+
+        return adversarial_explorer(name.removeprefix("assisted-"))
+    if name in ("bamax-untrained", "bamax-no-backtrack"):
+        import torch
+
+        from ..explorers.learned import BamaxExplorer, BamaxNoBacktrackExplorer
+        from ..learner.network import BamaxQNetwork
+
+        torch.manual_seed(12345)  # the untrained network: fixed random weights
+        cls = BamaxExplorer if name == "bamax-untrained" else BamaxNoBacktrackExplorer
+        explorer = cls(network=BamaxQNetwork(), mask="none")
+        explorer.name = name
+        return explorer
+    return make_explorer(name)
+
+
+def failure_schedule(case: Case) -> np.ndarray | None:
+    """``(B, k)`` fail-at steps: half the mazes get failures, each agent with p = 0.35."""
+    if not case.failures:
+        return None
+    rng = np.random.default_rng([case.fail_seed, case.rows, case.cols, case.agents])
+    b, k = len(case.seeds), case.agents
+    horizon = max(2, 2 * case.cells // k)
+    steps = rng.integers(1, horizon, (b, k))
+    fails = (rng.random((b, k)) < 0.35) & (rng.random((b, 1)) < 0.5)
+    return np.where(fails, steps, NEVER)
+
+
+def reachable_cells(world, b: int) -> np.ndarray:
+    """Cells a survivor of maze ``b`` can reach at the end (BFS on the true maze, failed
+    agents' cells are walls) plus every explored cell."""
+    n = world.num_cells
+    blocked = np.zeros(n, dtype=bool)
+    blocked[world.pos[b][world.failed[b]]] = True
+    seen = np.zeros(n, dtype=bool)
+    queue = deque(int(c) for c in world.pos[b][~world.failed[b]])
+    for c in queue:
+        seen[c] = True
+    while queue:
+        c = queue.popleft()
+        for d in range(6):
+            m = int(world.nbr[c, d])
+            if m >= 0 and world.open_sides[b, c, d] and not seen[m] and not blocked[m]:
+                seen[m] = True
+                queue.append(m)
+    return seen | world.explored[b]
+
+
+def run_case(case: Case) -> dict:
+    """Run one case; returns counts and the problems found (empty = all good)."""
+    from ..episode import EpisodeCheckError, check_episode, episode_record
+    from ..runner import run_method
+
+    explorer = make_stress_explorer(case.method)
+    world = run_method(explorer, case.rows, case.cols, list(case.seeds), case.agents,
+                       record=True, max_steps=case.cap, fail_at=failure_schedule(case))
+    guaranteed = case.method in GUARANTEED
+    result = {"method": case.method, "episodes": 0, "complete": 0, "unreachable": 0, "capped": 0,
+              "failed_agents": int(world.failed.sum()), "problems": []}
+    for b, seed in enumerate(case.seeds):
+        where = f"{case.method} {case.rows}x{case.cols} k={case.agents} seed={seed}"
+        metrics = world.metrics(b)
+        result["episodes"] += 1
+        result[{"complete": "complete", "unreachable": "unreachable"}.get(metrics["end_reason"], "capped")] += 1
+        try:
+            check_episode(episode_record(world, b, case.method))
+        except EpisodeCheckError as exc:
+            result["problems"].append(f"{where}: replay: {exc}")
+        if not guaranteed:
+            continue
+        missing = int((reachable_cells(world, b) & ~world.explored[b]).sum())
+        if missing or metrics["end_reason"] == "cap":
+            result["problems"].append(
+                f"{where}: {metrics['end_reason']} after {metrics['steps']} steps, {missing} reachable cells unexplored")
+    return result
+
+
+def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6) -> list[Case]:
+    """``count`` episodes' worth of cases: random shapes 1x2..60x60 (square and not),
+    k = 1..min(8, cells), every method on the same shapes, mazes and failure draws."""
+    rng = np.random.default_rng(seed)
+    cases: list[Case] = []
+    group = 0
+    while len(cases) * batch < count:
+        rows, cols = _shape(rng)
+        k = int(rng.integers(1, min(8, rows * cols) + 1))
+        seeds = tuple(int(s) for s in rng.integers(0, 2**31, batch))
+        failures = bool(rng.random() < 0.6)
+        for method in methods:
+            cases.append(Case(rows, cols, k, method, seeds, failures, fail_seed=seed * 100_003 + group))
+        group += 1
+    return cases
+
+
+def _shape(rng: np.random.Generator) -> tuple[int, int]:
+    """Mostly small grids (cheap, crowded: where the corner cases are), some up to 60x60."""
+    kind = rng.random()
+    if kind < 0.05:
+        return (1, int(rng.integers(2, 12))) if rng.random() < 0.5 else (int(rng.integers(2, 12)), 1)
+    if kind < 0.1:
+        return 60, 60
+    top = 12 if kind < 0.75 else 61
+    rows = int(rng.integers(1, top))
+    cols = rows if rng.random() < 0.4 else int(rng.integers(1, top))
+    if rows * cols < 2:
+        cols = 2
+    return rows, cols
+
+
+def summarise(results: list[dict]) -> dict:
+    """Per-method totals and the list of all problems."""
+    table: dict[str, dict] = {}
+    for r in results:
+        row = table.setdefault(r["method"], {"episodes": 0, "complete": 0, "unreachable": 0,
+                                             "capped": 0, "failed_agents": 0, "failures": 0})
+        for key in ("episodes", "complete", "unreachable", "capped", "failed_agents"):
+            row[key] += r[key]
+        row["failures"] += len(r["problems"])
+    problems = [p for r in results for p in r["problems"]]
+    return {"methods": table, "problems": problems,
+            "episodes": sum(r["episodes"] for r in results)}

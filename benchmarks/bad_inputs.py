@@ -1,0 +1,264 @@
+"""Every bad input we know of, fed to the real ``bamax`` command: the table of docs/errors.md.
+
+    python benchmarks/bad_inputs.py            # prints the markdown table
+    python benchmarks/bad_inputs.py --check    # also exit 1 unless every case is clean
+
+Each case runs ``bamax ...`` in a subprocess inside a scratch folder holding the crafted
+files (:func:`make_files`), and must end with exit status 2, exactly one stderr line
+``error: ...`` and no traceback; files that were there before (``keep.*``) must be
+unchanged afterwards, and the code-running pickle's marker file must never appear.
+tests/test_bad_input.py runs the same cases in-process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+MARKER = "pwned.marker"
+
+
+class _Exploit:
+    """Unpickling this creates ``MARKER`` in the current folder: it must never happen."""
+
+    def __reduce__(self):
+        return (open, (MARKER, "w"))
+
+
+def _maze(rows=3, cols=3, seed=1) -> dict:
+    from bamax.maze import generate_maze
+
+    return generate_maze(rows, cols, seed).to_dict()
+
+
+def _with_walls(edit) -> dict:
+    data = _maze()
+    edit(data["walls"])
+    return data
+
+
+def make_files(folder: Path) -> None:
+    """The crafted inputs (and the files a failed run must not damage)."""
+    from bamax.learner.checkpoint import save_policy
+    from bamax.learner.network import BamaxQNetwork
+
+    f = folder
+    (f / "garbage.json").write_text("{not json")
+    (f / "binary.json").write_bytes(os.urandom(64) + b"\xff\xfe")
+    (f / "empty.json").write_text("")
+    (f / "list.json").write_text("[1, 2, 3]")
+    (f / "tag.json").write_text(json.dumps({**_maze(), "format": "bamax-maze/9"}))
+    (f / "nokey.json").write_text(json.dumps({k: v for k, v in _maze().items() if k != "walls"}))
+    (f / "shape.json").write_text(json.dumps({**_maze(), "rows": 4}))
+    (f / "ragged.json").write_text(json.dumps(_with_walls(lambda w: w[1].pop())))
+    (f / "bits.json").write_text(json.dumps(_with_walls(lambda w: w[0].__setitem__(0, 64))))
+    (f / "negative.json").write_text(json.dumps(_with_walls(lambda w: w[0].__setitem__(0, -1))))
+    (f / "string.json").write_text(json.dumps(_with_walls(lambda w: w[0].__setitem__(0, "7"))))
+    (f / "outside.json").write_text(json.dumps(_with_walls(lambda w: w[0].__setitem__(0, w[0][0] & ~8))))
+    asym = _maze()
+    asym["walls"][1][1] |= 1  # side 0 (E) of (1,1) closed, side 3 of (1,2) left open
+    asym["walls"][1][2] &= ~8
+    (f / "asym.json").write_text(json.dumps(asym))
+    (f / "disconnected.json").write_text(json.dumps(_disconnected()))
+    (f / "big.json").write_text(json.dumps({"format": "bamax-maze/1", "rows": 500, "cols": 2,
+                                            "walls": [[63, 63]] * 500}))
+    data = os.urandom(4096)
+    (f / "random.safetensors").write_bytes(data)
+    save_policy(f / "good.safetensors", BamaxQNetwork())
+    good = (f / "good.safetensors").read_bytes()
+    (f / "truncated.safetensors").write_bytes(good[: len(good) // 2])
+    _wrong_architecture(f / "good.safetensors", f / "wrongarch.safetensors")
+    (f / "exploit.pkl").write_bytes(pickle.dumps(_Exploit()))
+    _torch_exploit(f / "exploit.pt")
+    (f / "keep.json").write_text(json.dumps(_maze()))
+    (f / "results").mkdir()
+    (f / "results" / "results.jsonl").write_text('{"kept": true}\n')
+    (f / "afile").write_text("a file, not a folder\n")
+    (f / "adir").mkdir()
+
+
+def _disconnected() -> dict:
+    """A fully open 7x7 grid with a walled-off island of 7 cells (every cell keeps at
+    least three open sides, so only the connectivity rule is broken)."""
+    from bamax.hexgrid import neighbour_table
+
+    rows = cols = 7
+    nbr = neighbour_table(rows, cols)
+    centre = 3 * cols + 3
+    island = {centre} | {int(n) for n in nbr[centre] if n >= 0}
+    walls = [[63] * cols for _ in range(rows)]
+    for cell in range(rows * cols):
+        for d in range(6):
+            n = int(nbr[cell, d])
+            if n >= 0 and (cell in island) == (n in island):
+                walls[cell // cols][cell % cols] &= ~(1 << d)
+    return {"format": "bamax-maze/1", "rows": rows, "cols": cols, "walls": walls, "seed": 0}
+
+
+def _wrong_architecture(source: Path, target: Path) -> None:
+    """A valid safetensors file whose header claims the default architecture but whose
+    tensors do not fit it (one layer twice as wide)."""
+    import torch
+
+    from bamax.learner.checkpoint import read_safetensors, tensors_to_bytes
+
+    tensors, meta = read_safetensors(source)
+    name = sorted(tensors)[0]
+    tensors[name] = torch.zeros((2 * tensors[name].shape[0],) + tuple(tensors[name].shape[1:]))
+    target.write_bytes(tensors_to_bytes(tensors, meta))
+
+
+def _torch_exploit(path: Path) -> None:
+    import torch
+
+    torch.save({"weights": _Exploit()}, path)
+
+
+#: (what is wrong, argv) - ``{d}`` is the scratch folder.
+CASES: list[tuple[str, list[str]]] = [
+    ("no command", []),
+    ("unknown command", ["fly"]),
+    ("unknown flag", ["maze", "--size", "5", "--out", "m.json", "--colour", "red"]),
+    ("size 0", ["maze", "--size", "0", "--out", "keep.json"]),
+    ("negative size", ["maze", "--size", "-3", "--out", "keep.json"]),
+    ("size too large (> 200)", ["maze", "--size", "201", "--out", "keep.json"]),
+    ("non-integer size", ["maze", "--size", "ten", "--out", "keep.json"]),
+    ("fractional size", ["maze", "--size", "2.5", "--out", "keep.json"]),
+    ("1x1 grid", ["maze", "--rows", "1", "--cols", "1", "--out", "keep.json"]),
+    ("--size with --rows", ["maze", "--size", "4", "--rows", "3", "--cols", "3", "--out", "keep.json"]),
+    ("--rows without --cols", ["maze", "--rows", "3", "--out", "keep.json"]),
+    ("negative seed", ["maze", "--size", "5", "--seed", "-1", "--out", "keep.json"]),
+    ("maze --out missing", ["maze", "--size", "5"]),
+    ("maze --out in a missing folder", ["maze", "--size", "5", "--out", "nowhere/m.json"]),
+    ("maze --out is a folder", ["maze", "--size", "5", "--out", "adir"]),
+    ("unknown method", ["episode", "--size", "5", "--method", "teleport"]),
+    ("0 agents", ["episode", "--size", "5", "--method", "nearest-frontier", "--agents", "0"]),
+    ("more agents than cells", ["episode", "--size", "3", "--method", "nearest-frontier", "--agents", "10"]),
+    ("non-integer agents", ["episode", "--size", "5", "--method", "nearest-frontier", "--agents", "two"]),
+    ("--max-steps 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--max-steps", "0"]),
+    ("--fail not AGENT@STEP", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "zero@one"]),
+    ("--fail agent out of range", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "4@3"]),
+    ("--fail at step 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "0@0"]),
+    ("--maze with --size", ["episode", "--maze", "keep.json", "--size", "5", "--method", "nearest-frontier"]),
+    ("maze file missing", ["episode", "--maze", "absent.json", "--method", "nearest-frontier"]),
+    ("maze file is a folder", ["episode", "--maze", "adir", "--method", "nearest-frontier"]),
+    ("maze file: malformed JSON", ["episode", "--maze", "garbage.json", "--method", "nearest-frontier"]),
+    ("maze file: binary bytes", ["episode", "--maze", "binary.json", "--method", "nearest-frontier"]),
+    ("maze file: empty", ["episode", "--maze", "empty.json", "--method", "nearest-frontier"]),
+    ("maze file: not an object", ["episode", "--maze", "list.json", "--method", "nearest-frontier"]),
+    ("maze file: wrong format tag", ["episode", "--maze", "tag.json", "--method", "nearest-frontier"]),
+    ("maze file: missing key", ["episode", "--maze", "nokey.json", "--method", "nearest-frontier"]),
+    ("maze file: rows disagree with walls", ["episode", "--maze", "shape.json", "--method", "nearest-frontier"]),
+    ("maze file: ragged walls row", ["episode", "--maze", "ragged.json", "--method", "nearest-frontier"]),
+    ("maze file: wall value 64", ["episode", "--maze", "bits.json", "--method", "nearest-frontier"]),
+    ("maze file: wall value -1", ["episode", "--maze", "negative.json", "--method", "nearest-frontier"]),
+    ("maze file: wall value a string", ["episode", "--maze", "string.json", "--method", "nearest-frontier"]),
+    ("maze file: opening to the outside", ["episode", "--maze", "outside.json", "--method", "nearest-frontier"]),
+    ("maze file: asymmetric walls", ["episode", "--maze", "asym.json", "--method", "nearest-frontier"]),
+    ("maze file: disconnected", ["episode", "--maze", "disconnected.json", "--method", "nearest-frontier"]),
+    ("maze file: 500 rows (> 200)", ["episode", "--maze", "big.json", "--method", "nearest-frontier"]),
+    ("episode --out in a missing folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--out", "nowhere/e.json"]),
+    ("episode --out is a folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--out", "adir"]),
+    ("episode --gif in a missing folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--gif", "nowhere/e.gif"]),
+    ("checkpoint missing", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "absent.safetensors", "--out", "keep.json"]),
+    ("checkpoint is a folder", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "adir", "--out", "keep.json"]),
+    ("checkpoint: random bytes", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "random.safetensors", "--out", "keep.json"]),
+    ("checkpoint: truncated", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "truncated.safetensors", "--out", "keep.json"]),
+    ("checkpoint: wrong architecture", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "wrongarch.safetensors", "--out", "keep.json"]),
+    ("checkpoint: code-running pickle", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "exploit.pkl", "--out", "keep.json"]),
+    ("checkpoint: code-running torch.save file", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "exploit.pt", "--out", "keep.json"]),
+    ("benchmark: unknown method", ["benchmark", "--methods", "dfs,teleport", "--out", "results"]),
+    ("benchmark: empty --methods", ["benchmark", "--methods", ",", "--out", "results"]),
+    ("benchmark: size 0", ["benchmark", "--sizes", "0", "--out", "results"]),
+    ("benchmark: size 201", ["benchmark", "--methods", "dfs", "--sizes", "201", "--out", "results"]),
+    ("benchmark: 0 mazes", ["benchmark", "--mazes", "0", "--out", "results"]),
+    ("benchmark: 0 agents", ["benchmark", "--agents", "0", "--out", "results"]),
+    ("benchmark: more agents than cells", ["benchmark", "--methods", "dfs", "--sizes", "3", "--agents", "10", "--mazes", "2", "--out", "results"]),
+    ("benchmark: 0 workers", ["benchmark", "--workers", "0", "--out", "results"]),
+    ("benchmark: bad --shard", ["benchmark", "--methods", "dfs", "--shard", "3/2", "--out", "results"]),
+    ("benchmark: --out is a file", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--out", "afile"]),
+    ("benchmark: --out cannot be created", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--out", "/proc/bamax-results"]),
+    ("benchmark: checkpoint is a code-running pickle", ["benchmark", "--methods", "bamax", "--sizes", "4", "--mazes", "2", "--checkpoint", "exploit.pkl", "--out", "results"]),
+    ("benchmark: checkpoint random bytes", ["benchmark", "--methods", "bamax", "--sizes", "4", "--mazes", "2", "--checkpoint", "random.safetensors", "--out", "results"]),
+    ("train: size 0", ["train", "--size", "0", "--episodes", "2", "--out", "run"]),
+    ("train: size 201", ["train", "--size", "201", "--episodes", "2", "--out", "run"]),
+    ("train: 0 episodes", ["train", "--size", "4", "--episodes", "0", "--out", "run"]),
+    ("train: non-integer episodes", ["train", "--size", "4", "--episodes", "many", "--out", "run"]),
+    ("train: 0 agents", ["train", "--size", "4", "--episodes", "2", "--agents", "0", "--out", "run"]),
+    ("train: more agents than cells", ["train", "--size", "2", "--episodes", "2", "--agents", "9", "--out", "run"]),
+    ("train: unknown reward", ["train", "--size", "4", "--episodes", "2", "--reward", "gold", "--out", "run"]),
+    ("train: unknown --set field", ["train", "--size", "4", "--episodes", "2", "--set", "warp=9", "--out", "run"]),
+    ("train: --set bad value", ["train", "--size", "4", "--episodes", "2", "--set", "lr=fast", "--out", "run"]),
+    ("train: --set without =", ["train", "--size", "4", "--episodes", "2", "--set", "lr", "--out", "run"]),
+    ("train: --resume with nothing to resume", ["train", "--size", "4", "--episodes", "2", "--resume", "--out", "adir"]),
+    ("train: --out is a file", ["train", "--size", "4", "--episodes", "2", "--out", "afile"]),
+    ("train: --out missing", ["train", "--size", "4", "--episodes", "2"]),
+]
+
+
+def fingerprint(folder: Path) -> dict[str, str]:
+    """Hashes of the files that a failed run must leave alone."""
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        if path.is_file() and path.name != MARKER:
+            out[str(path.relative_to(folder))] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+def verdict(code: int, stderr: str, before: dict, after: dict, folder: Path) -> str:
+    """'' if the case was handled as promised, else what went wrong."""
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    problems = []
+    if code != 2:
+        problems.append(f"exit {code}")
+    if len(lines) != 1 or not lines[0].startswith("error: "):
+        problems.append(f"{len(lines)} stderr lines")
+    if "Traceback" in stderr:
+        problems.append("traceback")
+    changed = [name for name, digest in before.items() if after.get(name) != digest]
+    if changed:
+        problems.append(f"changed {', '.join(changed)}")
+    if (folder / MARKER).exists():
+        problems.append("PICKLE RAN CODE")
+    return "; ".join(problems)
+
+
+def run_case(argv: list[str], folder: Path) -> tuple[int, str]:
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    proc = subprocess.run([sys.executable, "-m", "bamax.cli", *argv], cwd=folder, capture_output=True,
+                          text=True, env=env, timeout=300)
+    return proc.returncode, proc.stderr
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="exit 1 unless every case is clean")
+    args = parser.parse_args(argv)
+    rows, bad = [], 0
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        make_files(folder)
+        for what, case in CASES:
+            before = fingerprint(folder)
+            code, stderr = run_case(case, folder)
+            problem = verdict(code, stderr, before, fingerprint(folder), folder)
+            bad += bool(problem)
+            message = stderr.strip().splitlines()[-1] if stderr.strip() else "(nothing on stderr)"
+            command = "bamax " + " ".join(case)
+            rows.append(f"| {what} | `{command}` | {code} | `{message.replace('|', '/')}` | {problem or 'ok'} |")
+    print("| bad input | command | exit | stderr | verdict |")
+    print("|---|---|---:|---|---|")
+    print("\n".join(rows))
+    print(f"\n{len(CASES)} cases, {bad} not handled as promised")
+    return 1 if (args.check and bad) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""Stress test of the coverage guarantee: >= 10 000 random episodes, every method.
+
+    python benchmarks/stress.py [--episodes 10000] [--workers 2] [--seed 0]
+
+Shapes 1x2..60x60 (square and rectangular), k = 1..8, random agent failures, every
+method (``bamax`` with the shipped model when present, and an untrained network),
+random and adversarial policies under :class:`bamax.explorers.assisted.AssistedExplorer`.
+Every episode is replay-checked; every episode of a backtrack-assisted method must
+explore every reachable cell before its cap (see :mod:`bamax.experiments.stress`).
+Prints a summary table; exit status 1 if anything failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import sys
+import time
+
+from bamax.experiments import stress
+
+
+def _init_worker():
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=10_000)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--batch", type=int, default=6, help="mazes per case (one lockstep World)")
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    methods = stress.available(stress.GUARANTEED + stress.BEST_EFFORT)
+    skipped = sorted(set(stress.GUARANTEED + stress.BEST_EFFORT) - set(methods))
+    cases = stress.random_cases(args.episodes, methods, seed=args.seed, batch=args.batch)
+    cases.sort(key=lambda c: -c.cells * c.cap)  # biggest first: the pool ends evenly
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(args.workers, initializer=_init_worker) as pool:
+        results = list(pool.imap_unordered(stress.run_case, cases, chunksize=1))
+    summary = stress.summarise(results)
+    wall = time.perf_counter() - start
+    print(report(summary, wall, args, skipped))
+    return 1 if summary["problems"] else 0
+
+
+def report(summary: dict, wall: float, args, skipped) -> str:
+    lines = ["| method | guarantee | episodes | complete | unreachable (cut off) | capped | failed agents | failures |",
+             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for name, row in summary["methods"].items():
+        kind = "full coverage" if name in stress.GUARANTEED else "none (best effort)"
+        lines.append(f"| {name} | {kind} | {row['episodes']} | {row['complete']} | {row['unreachable']} | "
+                     f"{row['capped']} | {row['failed_agents']} | {row['failures']} |")
+    total = summary["episodes"]
+    lines.append("")
+    lines.append(f"{total} episodes, {len(summary['problems'])} failures, {wall:.1f} s wall "
+                 f"({args.workers} workers, seed {args.seed})" + (f"; skipped (not available): {', '.join(skipped)}" if skipped else ""))
+    for problem in summary["problems"][:20]:
+        lines.append(f"FAIL {problem}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
