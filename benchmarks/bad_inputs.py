@@ -251,6 +251,7 @@ def main(argv=None) -> int:
             problem = verdict(code, stderr, before, fingerprint(folder), folder)
             bad += bool(problem)
             message = stderr.strip().splitlines()[-1] if stderr.strip() else "(nothing on stderr)"
+            message = message.replace(str(folder) + os.sep, "")  # the scratch folder varies
             command = "bamax " + " ".join(case)
             rows.append(f"| {what} | `{command}` | {code} | `{message.replace('|', '/')}` | {problem or 'ok'} |")
     print("| bad input | command | exit | stderr | verdict |")

@@ -53,12 +53,12 @@ def main(argv=None) -> int:
 
 
 def report(summary: dict, wall: float, args, skipped) -> str:
-    lines = ["| method | guarantee | episodes | complete | unreachable (cut off) | capped | failed agents | failures |",
-             "|---|---|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| method | guarantee | episodes | complete | unreachable (cut off) | capped | failed agents | failures | CPU s |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for name, row in summary["methods"].items():
         kind = "full coverage" if name in stress.GUARANTEED else "none (best effort)"
         lines.append(f"| {name} | {kind} | {row['episodes']} | {row['complete']} | {row['unreachable']} | "
-                     f"{row['capped']} | {row['failed_agents']} | {row['failures']} |")
+                     f"{row['capped']} | {row['failed_agents']} | {row['failures']} | {row['seconds']:.0f} |")
     total = summary["episodes"]
     lines.append("")
     lines.append(f"{total} episodes, {len(summary['problems'])} failures, {wall:.1f} s wall "

@@ -128,12 +128,15 @@ def run_case(case: Case) -> dict:
     from ..episode import EpisodeCheckError, check_episode, episode_record
     from ..runner import run_method
 
+    import time
+
+    start = time.perf_counter()
     explorer = make_stress_explorer(case.method)
     world = run_method(explorer, case.rows, case.cols, list(case.seeds), case.agents,
                        record=True, max_steps=case.cap, fail_at=failure_schedule(case))
     guaranteed = case.method in GUARANTEED
     result = {"method": case.method, "episodes": 0, "complete": 0, "unreachable": 0, "capped": 0,
-              "failed_agents": int(world.failed.sum()), "problems": []}
+              "failed_agents": int(world.failed.sum()), "problems": [], "seconds": 0.0}
     for b, seed in enumerate(case.seeds):
         where = f"{case.method} {case.rows}x{case.cols} k={case.agents} seed={seed}"
         metrics = world.metrics(b)
@@ -149,6 +152,7 @@ def run_case(case: Case) -> dict:
         if missing or metrics["end_reason"] == "cap":
             result["problems"].append(
                 f"{where}: {metrics['end_reason']} after {metrics['steps']} steps, {missing} reachable cells unexplored")
+    result["seconds"] = time.perf_counter() - start
     return result
 
 
@@ -189,8 +193,8 @@ def summarise(results: list[dict]) -> dict:
     table: dict[str, dict] = {}
     for r in results:
         row = table.setdefault(r["method"], {"episodes": 0, "complete": 0, "unreachable": 0,
-                                             "capped": 0, "failed_agents": 0, "failures": 0})
-        for key in ("episodes", "complete", "unreachable", "capped", "failed_agents"):
+                                             "capped": 0, "failed_agents": 0, "failures": 0, "seconds": 0.0})
+        for key in ("episodes", "complete", "unreachable", "capped", "failed_agents", "seconds"):
             row[key] += r[key]
         row["failures"] += len(r["problems"])
     problems = [p for r in results for p in r["problems"]]
