@@ -344,3 +344,14 @@ def test_extended_local_observation_counts_unexplored_cells_around_each_neighbou
     from bamax.explorers.learned import greedy_actions
 
     assert greedy_actions(net, world, world.active, "unexplored").shape == (6,)
+
+
+def test_the_shipped_model_loads_by_default_and_completes_mazes():
+    from bamax.explorers.learned import SHIPPED_MODEL, BamaxExplorer
+    from bamax.runner import run_method
+
+    assert SHIPPED_MODEL.exists() and SHIPPED_MODEL.with_suffix(".json").exists()
+    explorer = BamaxExplorer()
+    assert explorer.config["config"]["size"] == 10 and explorer.mask == "unexplored"
+    world = run_method(explorer, 12, 9, [20_000_000, 20_000_001, 20_000_002], 4)
+    assert world.completed.all()

@@ -56,8 +56,8 @@ class TrainConfig:
     """Training episodes in all (rounded up to whole rounds of ``num_envs``)."""
     seed: int = 1
     """Seed of everything: network init (torch), training maze seeds, epsilon draws, replay sampling."""
-    reward: str = "team"
-    """Reward function name (``bamax.learner.rewards``): ``team`` or ``paper``."""
+    reward: str = "paper"
+    """Reward function name (``bamax.learner.rewards``): ``paper`` (default: it won on the validation mazes, docs/learner.md) or ``team``."""
     reward_scale: float = 0.0
     """Multiplier on rewards before learning (0: per reward, 1 for team, 1/50 for paper)."""
     mask: str = "unexplored"
