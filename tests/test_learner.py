@@ -355,3 +355,44 @@ def test_the_shipped_model_loads_by_default_and_completes_mazes():
     assert explorer.config["config"]["size"] == 10 and explorer.mask == "unexplored"
     world = run_method(explorer, 12, 9, [20_000_000, 20_000_001, 20_000_002], 4)
     assert world.completed.all()
+
+
+TINY_CLI = ["--size", "4", "--agents", "1", "--episodes", "64", "--seed", "0", "--reward", "team"] + [
+    arg
+    for item in ("num_envs=16", "checkpoint_interval=16", "eval_interval=0", "buffer_size=2000", "batch_size=32",
+                 "learning_starts=16", "mask=none", "updates_per_step=2", "target_update_interval=50",
+                 "eval_mazes=8")
+    for arg in ("--set", item)
+]
+
+
+def _train_cli(out, *extra):
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-m", "bamax.cli", "train", "--out", str(out), *TINY_CLI, *extra],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def test_sigkilled_training_resumes_to_the_uninterrupted_result(tmp_path):
+    import signal
+    import time
+
+    from bamax.learner.checkpoint import read_safetensors
+
+    assert _train_cli(tmp_path / "full").wait(timeout=300) == 0
+    rng = np.random.default_rng(0)
+    killed = _train_cli(tmp_path / "killed")
+    deadline = time.time() + 120
+    while not (tmp_path / "killed" / "state" / "latest.json").exists() and killed.poll() is None:
+        assert time.time() < deadline
+        time.sleep(0.05)
+    time.sleep(rng.uniform(0.0, 1.0))
+    killed.send_signal(signal.SIGKILL)
+    killed.wait()
+    assert _train_cli(tmp_path / "killed", "--resume").wait(timeout=300) == 0
+    a, _ = read_safetensors(tmp_path / "full" / "model.safetensors")
+    b, _ = read_safetensors(tmp_path / "killed" / "model.safetensors")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    summary = __import__("json").loads((tmp_path / "killed" / "summary.json").read_text())
+    assert summary["episodes"] == 64

@@ -410,6 +410,8 @@ def train(
 
     out = ensure_dir(out)
     trainer = Trainer(config, out)
+    if resume and not (out / "state" / "latest.json").exists():
+        resume = False  # killed before its first checkpoint: nothing to keep, start afresh
     if resume:
         load_state(trainer)
     else:
