@@ -138,7 +138,7 @@ def _add_train(sub) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=1, help="training seed (default 1)")
     p.add_argument("--out", required=True, help="run folder (checkpoints, config, TensorBoard logs)")
     p.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint")
-    p.add_argument("--reward", help="reward function (see bamax.learner.rewards)")
+    p.add_argument("--reward", help="reward function: paper (default) or team (see bamax.learner.rewards)")
     p.add_argument("--agents", type=positive_int, help="agents per maze")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override any training hyperparameter (repeatable)")

@@ -52,8 +52,8 @@ class TrainConfig:
     """Training grid G_D (the paper trains on G10 only)."""
     agents: int = 4
     """Agents per maze."""
-    episodes: int = 3000
-    """Training episodes in all (rounded up to whole rounds of ``num_envs``)."""
+    episodes: int = 2400
+    """Training episodes in all (the last round may be smaller; the shipped model used 2400)."""
     seed: int = 1
     """Seed of everything: network init (torch), training maze seeds, epsilon draws, replay sampling."""
     reward: str = "paper"
