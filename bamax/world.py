@@ -148,6 +148,25 @@ class World:
         """``(B, k)``: agents that still act (maze not finished, agent not failed)."""
         return ~self.done[:, None] & ~self.failed
 
+    def own_open_sides(self) -> np.ndarray:
+        """``(B, k, 6)``: open sides of each agent's cell (explored, so known to it)."""
+        return self.open_sides[np.arange(self.num_mazes)[:, None], self.pos]
+
+    def open_unexplored_sides(self) -> np.ndarray:
+        """``(B, k, 6)``: open sides of each agent's cell that lead to an unexplored cell."""
+        rows = np.arange(self.num_mazes)[:, None, None]
+        behind = self.explored[rows, np.maximum(self.nbr[self.pos], 0)]
+        return self.own_open_sides() & ~behind  # open sides never face outside the grid
+
+    def failed_cells(self) -> np.ndarray | None:
+        """``(B, N)`` cells of failed agents (permanent obstacles); None while nobody failed."""
+        if not self.failed.any():
+            return None
+        cells = np.zeros((self.num_mazes, self.num_cells), dtype=bool)
+        b, i = np.nonzero(self.failed)
+        cells[b, self.pos[b, i]] = True
+        return cells
+
     # -- the step rule -----------------------------------------------------------------
     def step(self, actions: np.ndarray) -> StepInfo:
         """Advance every unfinished maze by one simulation step (SPEC section 3)."""

@@ -13,8 +13,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 from bamax.experiments.seeds import evaluation_seeds
 from bamax.runner import run_method
 

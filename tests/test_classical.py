@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from bamax.explorers import make_explorer
-from bamax.hexgrid import neighbour_table
 from bamax.rng import method_keys
 from bamax.runner import run_method
 from bamax.world import World

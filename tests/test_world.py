@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from bamax.hexgrid import direction_to, neighbour_table
-from bamax.maze import generate_maze, start_cells
+from bamax.hexgrid import neighbour_table
+from bamax.maze import generate_maze
 from bamax.runner import run_method
 from bamax.world import STAY, World
 

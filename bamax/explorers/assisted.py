@@ -103,24 +103,6 @@ def default_stall_limit(world: World) -> int:
     return 2 * (world.rows + world.cols) + world.num_agents
 
 
-def failed_cells(world: World) -> np.ndarray | None:
-    """``(B, N)`` cells of failed agents (permanent obstacles), or None when nobody failed."""
-    if not world.failed.any():
-        return None
-    blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
-    b, i = np.nonzero(world.failed)
-    blocked[b, world.pos[b, i]] = True
-    return blocked
-
-
-def open_unexplored_sides(world: World) -> np.ndarray:
-    """``(B, k, 6)``: open sides of each agent's cell onto unexplored cells."""
-    rows = np.arange(world.num_mazes)[:, None]
-    sides = world.open_sides[rows, world.pos]  # the agent's own cell: explored, so known
-    nbr = world.nbr[world.pos]
-    return sides & ~world.explored[rows[..., None], np.maximum(nbr, 0)]
-
-
 # -- rule 5: the convoy ----------------------------------------------------------------
 class ConvoyRule:
     """The last-resort rule that makes exploration end (module docstring, rule 5).
@@ -145,7 +127,7 @@ class ConvoyRule:
         if stalled.size == 0:
             return actions
         actions = np.array(actions, dtype=np.int64)
-        blocked = failed_cells(world)
+        blocked = world.failed_cells()
         for b in stalled:
             actions[b] = self._convoy_moves(world, int(b), None if blocked is None else blocked[b])
             self.convoy_steps += 1
@@ -183,7 +165,7 @@ class ConvoyRule:
 
 def _onto_unexplored(world: World, actions: np.ndarray) -> np.ndarray:
     """``(B, k)``: the action is an open side of the agent's cell onto an unexplored cell."""
-    sides = open_unexplored_sides(world)
+    sides = world.open_unexplored_sides()
     chosen = np.take_along_axis(sides, np.clip(actions, 0, 5)[..., None], -1)[..., 0]
     return chosen & (actions >= 0)
 
@@ -225,14 +207,14 @@ class AssistedExplorer(Explorer):
 
     def act(self, world: World) -> np.ndarray:
         active = world.active
-        deciding = active & open_unexplored_sides(world).any(-1) & (self.idle < self.patience)
+        deciding = active & world.open_unexplored_sides().any(-1) & (self.idle < self.patience)
         actions = np.full(deciding.shape, STAY, dtype=np.int64)
         if deciding.any():
             chosen = np.asarray(self.policy(world, deciding), dtype=np.int64).reshape(deciding.shape)
             actions = np.where(deciding, chosen, actions)
         assisted = active & ~deciding
         if assisted.any():
-            assist = planner.nearest_unexplored_step(world, assisted, keys=self.keys, blocked=failed_cells(world))
+            assist = planner.nearest_unexplored_step(world, assisted, keys=self.keys, blocked=world.failed_cells())
             actions = np.where(assisted, assist, actions)
         # a turn spent on an open side onto an unexplored cell is never idle: the agent
         # enters a new cell, or another agent entered it first this step (team progress)
@@ -275,7 +257,7 @@ class first_unexplored_policy(_SeededPolicy):
         return tie_keys(self.keys, world.t, (world.num_agents, 6))
 
     def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
-        unexplored = open_unexplored_sides(world)
+        unexplored = world.open_unexplored_sides()
         return _pick(self.draws(world), unexplored, np.full(deciding.shape, STAY))
 
 
@@ -291,7 +273,7 @@ class worst_policy(_SeededPolicy):
 
     def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
         rows = np.arange(world.num_mazes)[:, None]
-        sides = world.open_sides[rows, world.pos]
+        sides = world.own_open_sides()
         nbr = world.nbr[world.pos]
         explored = sides & world.explored[rows[..., None], np.maximum(nbr, 0)]
         return _pick(self.draws(world), explored, _pick(self.draws(world), ~sides))
@@ -302,7 +284,7 @@ class wall_policy(_SeededPolicy):
 
     def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
         rows = np.arange(world.num_mazes)[:, None]
-        sides = world.open_sides[rows, world.pos]
+        sides = world.own_open_sides()
         nbr = world.nbr[world.pos]
         explored = sides & world.explored[rows[..., None], np.maximum(nbr, 0)]
         return _pick(self.draws(world), ~sides, _pick(self.draws(world), explored))
@@ -323,5 +305,5 @@ def adversarial_explorer(kind: str, **options) -> AssistedExplorer:
 
 __all__ = [
     "AssistedExplorer", "ConvoyRule", "PATIENCE", "POLICIES", "adversarial_explorer",
-    "failed_cells", "open_unexplored_sides", "default_stall_limit",
+    "default_stall_limit",
 ]

@@ -15,74 +15,14 @@ deterministic and a maze alone behaves as inside a batch.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from scipy.optimize import linear_sum_assignment
 
 from .. import frontier_kernels, planner
 from ..hexgrid import cube_coords
-from ..rng import splitmix64, tie_keys
-from ..world import STAY, World
+from ..rng import splitmix64
+from ..world import World
 from .assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
 from .base import Explorer
-
-#: Cost of an unreachable frontier cell in an assignment (larger than any path).
-_FAR = 1 << 30
-
-
-def _failed_cells(world: World) -> np.ndarray | None:
-    """``(B, N)`` cells of failed agents (permanent obstacles), or None when nobody failed."""
-    if not world.failed.any():
-        return None
-    blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
-    b, i = np.nonzero(world.failed)
-    blocked[b, world.pos[b, i]] = True
-    return blocked
-
-
-def unexplored_neighbour_step(world: World, draws: np.ndarray) -> np.ndarray:
-    """``(B, k)``: the open side of the agent's cell leading to an unexplored cell with the
-    largest tie draw, ``STAY`` if there is none (only sides of the agent's own cell are read)."""
-    rows = np.arange(world.num_mazes)[:, None]
-    sides = world.open_sides[rows, world.pos]  # (B, k, 6): the agent's own cell is explored
-    nbr = world.nbr[world.pos]  # (B, k, 6)
-    unexplored = sides & ~world.explored[rows[..., None], np.maximum(nbr, 0)]
-    score = np.where(unexplored, draws >> np.uint64(1), 0) + unexplored
-    best = score.argmax(-1)
-    return np.where(unexplored.any(-1), best, STAY)
-
-
-class _FrontierBase(Explorer):
-    """Shared state: the jam counter of the give-way rule, and the convoy rule.
-
-    Every subclass's ``act`` is wrapped (``__init_subclass__``) so that its actions pass
-    through :class:`~bamax.explorers.assisted.ConvoyRule`: a maze that explores nothing
-    new for ``stall_limit`` steps runs in convoy mode until it does, which guarantees
-    that every reachable cell gets explored (docs/guarantees.md).
-    """
-
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        if "act" in cls.__dict__ and not getattr(cls.__dict__["act"], "_convoyed", False):
-            cls.act = _with_convoy(cls.__dict__["act"])
-
-    def reset(self, world: World, keys: np.ndarray) -> None:
-        super().reset(world, keys)
-        self.jam = planner.JamTracker((world.num_mazes, world.num_agents))
-        self.convoy = ConvoyRule()
-        self.convoy.reset(world)
-
-    def update(self, world: World, info) -> None:
-        self.jam.update(info.collided)
-        self.convoy.update(world)
-
-
-def _with_convoy(act):
-    def act_with_convoy(self, world: World) -> np.ndarray:
-        return self.convoy.apply(world, act(self, world))
-
-    act_with_convoy._convoyed = True
-    act_with_convoy.__doc__ = act.__doc__
-    return act_with_convoy
 
 
 class NearestFrontierExplorer(AssistedExplorer):
@@ -104,20 +44,33 @@ class NearestFrontierExplorer(AssistedExplorer):
         super().__init__(first_unexplored_policy(), **options)
 
 
-class _AssignmentExplorer(_FrontierBase):
+class _AssignmentExplorer(Explorer):
     """Targets from an assignment of frontier cells to agents, recomputed every step.
 
     Subclasses choose the targets from the known state (:meth:`targets`); the agents
     then move along shortest known paths (A*) and the give-way rule applies. Cells of
-    failed agents are walls and never targets.
+    failed agents are walls and never targets. The actions finally pass through
+    :class:`~bamax.explorers.assisted.ConvoyRule`: a maze that explores nothing new for
+    ``stall_limit`` steps runs in convoy mode until it does, which guarantees that every
+    reachable cell gets explored (docs/guarantees.md).
     """
 
+    def reset(self, world: World, keys: np.ndarray) -> None:
+        super().reset(world, keys)
+        self.jam = planner.JamTracker((world.num_mazes, world.num_agents))
+        self.convoy = ConvoyRule()
+        self.convoy.reset(world)
+
+    def update(self, world: World, info) -> None:
+        self.jam.update(info.collided)
+        self.convoy.update(world)
+
     def act(self, world: World) -> np.ndarray:
-        blocked = planner._blocked(world, _failed_cells(world))
-        target = self.targets(world, blocked)
-        target = np.where(world.active, target, -1)
+        failed = world.failed_cells()
+        blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool) if failed is None else failed
+        target = np.where(world.active, self.targets(world, blocked), -1)
         step = planner.path_step(world, target, blocked=blocked)
-        return planner.give_way(world, step, self.keys, self.jam.jammed)
+        return self.convoy.apply(world, planner.give_way(world, step, self.keys, self.jam.jammed))
 
     def targets(self, world: World, blocked: np.ndarray) -> np.ndarray:
         """``(B, k)`` int64 target cell of each active agent (-1: none)."""
