@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .planner import tie_draw
+from .planner import _bfs_distances, tie_draw
 
 #: Cost of a pair whose distance is unknown or infinite (larger than any path).
 FAR = 1 << 30
@@ -219,7 +219,7 @@ def assignment_candidates(nbr, open_sides, explored, pos, active, blocked):
             reached[i] = 0
             if not active[b, i]:
                 continue
-            reached[i] = _bfs_queue_length(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i], queue[i], agents)
+            reached[i] = _bfs_distances(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i], queue[i], agents)
             for q in range(reached[i]):
                 c = queue[i, q]
                 if not explored[b, c] and not flag[c]:
@@ -238,31 +238,3 @@ def assignment_candidates(nbr, open_sides, explored, pos, active, blocked):
             for q in range(reached[i]):
                 dist[i, queue[i, q]] = -1
     return cost, columns, n_columns
-
-
-@njit(cache=True)
-def _bfs_queue_length(nbr, open_b, explored_b, source, blocked_b, dist, queue, stop_after):
-    """:func:`bamax.planner._bfs_distances` (same distances, same early stop) returning how
-    many cells it queued: ``queue[:count]`` are exactly the cells given a distance."""
-    found = 0
-    dist[source] = 0
-    queue[0] = source
-    head, tail = 0, 1
-    while head < tail:
-        c = queue[head]
-        head += 1
-        if not explored_b[c]:
-            continue
-        dc = dist[c] + 1
-        for d in range(6):
-            n = nbr[c, d]
-            if n < 0 or not open_b[c, d] or dist[n] >= 0 or blocked_b[n]:
-                continue
-            dist[n] = dc
-            queue[tail] = n
-            tail += 1
-            if not explored_b[n]:
-                found += 1
-                if found == stop_after:
-                    return tail
-    return tail

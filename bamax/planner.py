@@ -121,7 +121,8 @@ def _bfs_distances(nbr, open_sides, known, source, blocked, dist, queue, stop_af
 
     Unknown cells get a distance (they are reachable targets) but are not expanded.
     With ``stop_after >= 0`` the search ends once that many unknown cells are reached
-    (all frontier cells: farther explored cells then keep -1).
+    (all frontier cells: farther explored cells then keep -1). Returns how many cells
+    were queued: ``queue[:count]`` are exactly the cells given a distance.
     """
     found = 0
     dist[source] = 0
@@ -143,7 +144,8 @@ def _bfs_distances(nbr, open_sides, known, source, blocked, dist, queue, stop_af
             if not known[n]:
                 found += 1
                 if found == stop_after:
-                    return
+                    return tail
+    return tail
 
 
 @njit(cache=True)
