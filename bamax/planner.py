@@ -405,7 +405,7 @@ def direction_orders(keys: np.ndarray | None, step: int, batch: int, agents: int
     return np.argsort(draws, axis=-1, kind="stable").astype(np.int64)
 
 
-def _known_rows(world, private: bool) -> np.ndarray:
+def known_rows(world, private: bool) -> np.ndarray:
     """The map searches treat as known: shared ``explored`` or private ``visited`` rows."""
     if private:
         return world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
@@ -442,7 +442,7 @@ def nearest_unexplored_step(
     which = np.asarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
     order = direction_orders(keys, world.t, world.num_mazes, world.num_agents)
     return _nearest_batch(
-        world.nbr, world.open_sides, _known_rows(world, private), world.pos, which, order,
+        world.nbr, world.open_sides, known_rows(world, private), world.pos, which, order,
         _blocked(world, blocked),
     )
 
@@ -464,7 +464,7 @@ def path_step(
 
     cube = cube_coords(world.rows, world.cols).astype(np.int64)
     return _path_step_batch(
-        world.nbr, cube, world.open_sides, _known_rows(world, private), world.pos, target,
+        world.nbr, cube, world.open_sides, known_rows(world, private), world.pos, target,
         _blocked(world, blocked),
     )
 

@@ -53,7 +53,7 @@ import numpy as np
 from numba import njit
 
 from ..hexgrid import cube_coords
-from ..planner import JamTracker, _astar_path, _best_direction, _direction, _give_way
+from ..planner import JamTracker, _astar_path, _best_direction, _direction, _give_way, known_rows
 from ..rng import tie_keys
 from ..world import STAY, StepInfo, World
 from .base import Explorer
@@ -132,11 +132,7 @@ class _DFSBase(Explorer):
         self.jam.update(info.collided)
 
     def act(self, world: World) -> np.ndarray:
-        known = (
-            world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
-            if self.private
-            else world.explored
-        )
+        known = known_rows(world, self.private)
         draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
         return _dfs_act(
             world.nbr, world.open_sides, known, self.private, world.pos, world.occupied,
@@ -286,11 +282,7 @@ class _BFSBase(Explorer):
         self.jam = JamTracker((b, k))
 
     def act(self, world: World) -> np.ndarray:
-        known = (
-            world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
-            if self.private
-            else world.explored
-        )
+        known = known_rows(world, self.private)
         draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
         return _bfs_act(
             world.nbr, self.cube, world.open_sides, known, self.private, world.pos, world.occupied,
