@@ -225,3 +225,15 @@ def test_bad_input_is_refused_before_any_work(tmp_path, capsys, argv):
 def test_report_only_without_results_is_an_error(tmp_path, capsys):
     assert main(["benchmark", "--report-only", "--out", str(tmp_path)]) == 2
     assert "no results file" in capsys.readouterr().err
+
+
+def test_default_methods_are_every_explorer_but_the_opt_in_ones():
+    from argparse import Namespace
+
+    from bamax.experiments.benchmark import OPT_IN_METHODS, choose_methods
+
+    names = choose_methods(Namespace(methods=None, checkpoint=None))
+    assert not set(names) & set(OPT_IN_METHODS)
+    for paper_method in ("dfs", "bfs", "collab-dfs", "collab-bfs", "bamax"):
+        assert paper_method in names
+    assert {"nearest-frontier", "minpos", "hungarian"} <= set(names)

@@ -161,8 +161,14 @@ def explorer_options(method: str, args) -> dict:
     return {}
 
 
+#: Methods run only when named: ``random`` is no explorer, and ``bamax-no-backtrack``
+#: never finishes (it runs to the 4 x cells cap: minutes at G60 for a row of ">cap").
+OPT_IN_METHODS = ("random", "bamax-no-backtrack")
+
+
 def choose_methods(args) -> list[str]:
-    """The requested methods, each checked to build; default: every available one but random."""
+    """The requested methods, each checked to build; default: every available one but
+    :data:`OPT_IN_METHODS`."""
     from ..explorers import _REGISTRY, make_explorer
 
     if args.methods:
@@ -174,7 +180,7 @@ def choose_methods(args) -> list[str]:
         return names
     names = []
     for name in _REGISTRY:
-        if name == "random":
+        if name in OPT_IN_METHODS:
             continue
         try:
             make_explorer(name, **explorer_options(name, args))
