@@ -24,10 +24,6 @@ _SPEC = importlib.util.spec_from_file_location(
 bad_inputs = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(bad_inputs)
 
-#: Gaps in ``bamax train`` (its module is another helper's; see the issue-5 report).
-KNOWN_GAPS = {"train: size 201", "train: more agents than cells"}
-
-
 @pytest.fixture(scope="module")
 def scratch(tmp_path_factory):
     folder = tmp_path_factory.mktemp("bad")
@@ -37,8 +33,6 @@ def scratch(tmp_path_factory):
 
 @pytest.mark.parametrize("what,argv", bad_inputs.CASES, ids=[c[0] for c in bad_inputs.CASES])
 def test_cli_rejects_bad_input_with_one_error_line(what, argv, scratch, capsys, monkeypatch):
-    if what in KNOWN_GAPS:
-        pytest.xfail("bamax train validates the grid only after starting (learner module)")
     monkeypatch.chdir(scratch)
     before = bad_inputs.fingerprint(scratch)
     capsys.readouterr()

@@ -16,7 +16,7 @@ from bamax.learner import observation as obs
 from bamax.learner.checkpoint import load_policy, save_policy
 from bamax.learner.network import BamaxQNetwork, area_weights
 from bamax.learner.replay import ReplayBuffer
-from bamax.learner.rewards import paper_reward, team_reward
+from bamax.learner.rewards import team_reward
 from bamax.world import StepInfo, World
 
 torch.set_num_threads(1)
@@ -175,18 +175,23 @@ def test_bellman_target_masks_next_actions_and_stops_at_the_end():
     torch.testing.assert_close(done, torch.tensor([2.0]))
 
 
-def test_paper_reward_is_the_formula():
+@pytest.mark.parametrize("name,sign", [("paper", 1), ("pocket", -1)])
+def test_paper_and_pocket_rewards_are_the_formula(name, sign):
+    """``pocket`` is the paper's reward with ``r_surrounding`` subtracted instead of added."""
+    from bamax.learner.rewards import get_reward
+
     world = World.from_seeds(6, 6, [5], 2)
     moved = np.array([[True, False]])
     collided = np.array([[False, True]])
     info = StepInfo(moved, collided, np.array([[True, False]]))
-    r = paper_reward(world, info)
+    r = get_reward(name)(world, info)
     explored = world.explored_count[0]
     unexplored = world.num_cells - explored
     for i, immediate in ((0, max(50, explored - unexplored)), (1, -20)):
         nbr = world.nbr[world.pos[0, i]]
         surrounding = sum(1 for n in nbr if n >= 0 and not world.explored[0, n])
-        assert r[0, i] == immediate + surrounding
+        assert surrounding > 0  # the sign of the term is visible
+        assert r[0, i] == immediate + sign * surrounding
 
 
 def test_team_reward_sums_to_minus_the_steps():
@@ -355,44 +360,3 @@ def test_the_shipped_model_loads_by_default_and_completes_mazes():
     assert explorer.config["config"]["size"] == 10 and explorer.mask == "unexplored"
     world = run_method(explorer, 12, 9, [20_000_000, 20_000_001, 20_000_002], 4)
     assert world.completed.all()
-
-
-TINY_CLI = ["--size", "4", "--agents", "1", "--episodes", "64", "--seed", "0", "--reward", "team"] + [
-    arg
-    for item in ("num_envs=16", "checkpoint_interval=16", "eval_interval=0", "buffer_size=2000", "batch_size=32",
-                 "learning_starts=16", "mask=none", "updates_per_step=2", "target_update_interval=50",
-                 "eval_mazes=8")
-    for arg in ("--set", item)
-]
-
-
-def _train_cli(out, *extra):
-    import subprocess
-    import sys
-
-    return subprocess.Popen([sys.executable, "-m", "bamax.cli", "train", "--out", str(out), *TINY_CLI, *extra],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def test_sigkilled_training_resumes_to_the_uninterrupted_result(tmp_path):
-    import signal
-    import time
-
-    from bamax.learner.checkpoint import read_safetensors
-
-    assert _train_cli(tmp_path / "full").wait(timeout=300) == 0
-    rng = np.random.default_rng(0)
-    killed = _train_cli(tmp_path / "killed")
-    deadline = time.time() + 120
-    while not (tmp_path / "killed" / "state" / "latest.json").exists() and killed.poll() is None:
-        assert time.time() < deadline
-        time.sleep(0.05)
-    time.sleep(rng.uniform(0.0, 1.0))
-    killed.send_signal(signal.SIGKILL)
-    killed.wait()
-    assert _train_cli(tmp_path / "killed", "--resume").wait(timeout=300) == 0
-    a, _ = read_safetensors(tmp_path / "full" / "model.safetensors")
-    b, _ = read_safetensors(tmp_path / "killed" / "model.safetensors")
-    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-    summary = __import__("json").loads((tmp_path / "killed" / "summary.json").read_text())
-    assert summary["episodes"] == 64

@@ -36,7 +36,6 @@ import numpy as np
 
 from .. import planner
 from ..planner import STAY, nearest_unexplored_step
-from .assisted import AssistedExplorer
 from .assisted import PATIENCE, AssistedExplorer
 from .base import Explorer
 

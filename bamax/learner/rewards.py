@@ -17,6 +17,13 @@ returns ``(B, k) float32``: what each agent earned in the step.
     it (undiscounted) is minimising the simulation steps ``T``; the team term makes the
     agents share credit (an agent that leaves a cell for another gains as much), and
     ``-5`` more for a collision discourages bumping.
+
+``pocket`` -- the paper's reward with the sign of ``r_surrounding`` flipped:
+    ``r_immediate - (unexplored cells among the six neighbours after the step)``. The
+    paper's term pays for stepping next to *many* unexplored cells; measured as fixed
+    rules, the opposite ("enter the neighbour with the fewest unexplored cells around it:
+    clear isolated pockets first, so nobody has to come back for them") is the better
+    one (docs/learner.md). This credits exactly that choice, in the paper's form.
 """
 
 from __future__ import annotations
@@ -46,13 +53,21 @@ def paper_reward(world, info) -> np.ndarray:
     return (immediate + unexplored_neighbours(world)).astype(np.float32)
 
 
+def pocket_reward(world, info) -> np.ndarray:
+    explored = world.explored_count.astype(np.float32)
+    unexplored = world.num_cells - explored
+    valid = np.maximum(MIN_VALID_REWARD, explored - unexplored)[:, None]
+    immediate = np.where(info.moved, valid, np.where(info.collided, COLLISION_PENALTY, 0.0))
+    return (immediate - unexplored_neighbours(world)).astype(np.float32)
+
+
 def team_reward(world, info) -> np.ndarray:
     new_cells = info.new_cell.sum(1, keepdims=True).astype(np.float32)
     reward = np.broadcast_to(new_cells - TEAM_STEP_COST, info.moved.shape)
     return (reward - TEAM_COLLISION_COST * info.collided).astype(np.float32)
 
 
-REWARDS = {"paper": paper_reward, "team": team_reward}
+REWARDS = {"paper": paper_reward, "team": team_reward, "pocket": pocket_reward}
 
 
 def get_reward(name: str):

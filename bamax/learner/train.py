@@ -57,9 +57,9 @@ class TrainConfig:
     seed: int = 1
     """Seed of everything: network init (torch), training maze seeds, epsilon draws, replay sampling."""
     reward: str = "paper"
-    """Reward function name (``bamax.learner.rewards``): ``paper`` (default: it won on the validation mazes, docs/learner.md) or ``team``."""
+    """Reward function name (``bamax.learner.rewards``): ``paper`` (default), ``team`` or ``pocket`` (the shipped model's, with explicit flags: docs/learner.md)."""
     reward_scale: float = 0.0
-    """Multiplier on rewards before learning (0: per reward, 1 for team, 1/50 for paper)."""
+    """Multiplier on rewards before learning (0: per reward, 1 for team, 1/50 for paper and pocket)."""
     mask: str = "unexplored"
     """Which moves the network may choose: ``unexplored`` (open sides onto unexplored cells), ``open``, ``none``."""
     image_size: int = 16
@@ -100,8 +100,11 @@ class TrainConfig:
     """torch intra-op threads (the nets are small; 1 avoids fighting other processes)."""
 
     def check(self) -> None:
+        from ..maze import check_agents, check_shape
         from .rewards import REWARDS
 
+        check_shape(self.size, self.size)
+        check_agents(self.agents, self.size * self.size)
         if self.reward not in REWARDS:
             raise BamaxError(f"unknown reward {self.reward!r}; choose from: {', '.join(REWARDS)}")
         if self.mask not in ("unexplored", "open", "none"):
@@ -120,7 +123,7 @@ class TrainConfig:
     def scale(self) -> float:
         if self.reward_scale:
             return self.reward_scale
-        return 1.0 / 50.0 if self.reward == "paper" else 1.0
+        return 1.0 / 50.0 if self.reward in ("paper", "pocket") else 1.0
 
 
 def parse_overrides(config: TrainConfig, items: list[str]) -> TrainConfig:
@@ -494,6 +497,7 @@ def main(args) -> int:
     if args.agents is not None:
         config.agents = args.agents
     parse_overrides(config, args.set)
+    config.check()  # bad input fails here, before the progress bar or any file under OUT
     trainer = train(config, out, resume=args.resume)
     c = trainer.counters
     print(
