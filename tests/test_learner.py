@@ -286,7 +286,8 @@ def tiny_config(**overrides):
     base = dict(size=4, agents=1, episodes=96, seed=0, num_envs=16, learning_starts=16, batch_size=32,
                 buffer_size=2000, eval_interval=48, eval_mazes=16, checkpoint_interval=48, mask="none",
                 reward="team", eps_start=1.0, eps_end=0.05, exploration_fraction=0.5,
-                target_update_interval=50, learning_rate=1e-3, updates_per_step=2)
+                target_update_interval=50, learning_rate=1e-3, updates_per_step=2,
+                gamma=0.98, local_obs="paper", reward_scale=0.0)
     base.update(overrides)
     return TrainConfig(**base)
 

@@ -56,15 +56,15 @@ class TrainConfig:
     """Training episodes in all (the last round may be smaller; the shipped model used 2400)."""
     seed: int = 1
     """Seed of everything: network init (torch), training maze seeds, epsilon draws, replay sampling."""
-    reward: str = "paper"
-    """Reward function name (``bamax.learner.rewards``): ``paper`` (default), ``team`` or ``pocket`` (the shipped model's, with explicit flags: docs/learner.md)."""
-    reward_scale: float = 0.0
+    reward: str = "pocket"
+    """Reward function name (``bamax.learner.rewards``): ``pocket`` (default: it won on the validation mazes, docs/learner.md), ``paper`` or ``team``."""
+    reward_scale: float = 0.2
     """Multiplier on rewards before learning (0: per reward, 1 for team, 1/50 for paper and pocket)."""
     mask: str = "unexplored"
     """Which moves the network may choose: ``unexplored`` (open sides onto unexplored cells), ``open``, ``none``."""
     image_size: int = 16
     """S of the Image Reshape Layer (maps resized to S x S)."""
-    local_obs: str = "paper"
+    local_obs: str = "extended"
     """Local observation: ``paper`` (18 values) or ``extended`` (24: plus unexplored cells around each neighbour)."""
     num_envs: int = 16
     """Training mazes stepped in lockstep (one round = ``num_envs`` episodes)."""
@@ -72,7 +72,7 @@ class TrainConfig:
     """Replay buffer capacity (transitions)."""
     batch_size: int = 128
     """Transitions per gradient update."""
-    gamma: float = 0.98
+    gamma: float = 0.9
     """Discount factor per simulation step."""
     learning_rate: float = 5e-4
     """Adam learning rate."""
