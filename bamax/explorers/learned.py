@@ -34,7 +34,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import planner
 from ..planner import STAY, nearest_unexplored_step
 from .assisted import PATIENCE, AssistedExplorer
 from .base import Explorer
@@ -63,14 +62,12 @@ def load_network(checkpoint=None):
 
 def action_mask(world, mask: str) -> np.ndarray:
     """``(B, k, 6) bool``: the moves the network may choose under ``mask``."""
-    from ..learner.observation import open_sides, open_unexplored
-
-    sides = open_sides(world)
+    sides = world.own_open_sides()
     if mask == "none":
         return np.ones_like(sides)
     if mask == "open":
         return sides
-    unexplored = open_unexplored(world)
+    unexplored = world.open_unexplored_sides()
     return np.where(unexplored.any(-1, keepdims=True), unexplored, sides)
 
 

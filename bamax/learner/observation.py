@@ -102,20 +102,6 @@ def local_observation(world, extended: bool = False) -> np.ndarray:
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
 
-def open_unexplored(world) -> np.ndarray:
-    """``(B, k, 6) bool``: sides of each agent's cell that are open onto an unexplored cell."""
-    b_index = np.arange(world.num_mazes)[:, None]
-    nbr = world.nbr[world.pos]
-    safe = np.where(nbr >= 0, nbr, 0)
-    sides = world.open_sides[b_index, world.pos]  # open sides never face outside the grid
-    return sides & ~world.explored[b_index[..., None], safe]
-
-
-def open_sides(world) -> np.ndarray:
-    """``(B, k, 6) bool``: open sides of each agent's own (explored, so known) cell."""
-    return world.open_sides[np.arange(world.num_mazes)[:, None], world.pos]
-
-
 def compact_state(world) -> CompactState:
     """Every agent's state of the world, ``B * k`` rows in (maze, agent) order."""
     b, k = world.num_mazes, world.num_agents

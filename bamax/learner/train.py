@@ -203,7 +203,7 @@ class Trainer:
         from ..experiments.seeds import training_seeds
         from ..rng import method_keys
         from ..world import STAY, World
-        from .observation import known_walls, local_observation, maze_wall_bytes, open_unexplored
+        from .observation import known_walls, local_observation, maze_wall_bytes
 
         c = self.config
         seeds = training_seeds(self.rng, n_envs)
@@ -241,7 +241,7 @@ class Trainer:
 
         while not world.done.all():
             active = world.active
-            deciders = active & open_unexplored(world).any(-1)
+            deciders = active & world.open_unexplored_sides().any(-1)
             actions = np.full((b, k), STAY, dtype=np.int64)
             if deciders.any():
                 now = snapshot()
