@@ -237,3 +237,23 @@ def test_default_methods_are_every_explorer_but_the_opt_in_ones():
     for paper_method in ("dfs", "bfs", "collab-dfs", "collab-bfs", "bamax"):
         assert paper_method in names
     assert {"nearest-frontier", "minpos", "hungarian"} <= set(names)
+
+
+def test_resume_refuses_episodes_of_another_checkpoint(tmp_path, capsys):
+    from bamax.cli import main
+    from bamax.explorers.learned import SHIPPED_MODEL
+
+    out = tmp_path / "r"
+    base = ["benchmark", "--methods", "bamax", "--sizes", "4", "--mazes", "2", "--workers", "1", "--no-plots",
+            "--out", str(out)]
+    assert main(base) == 0
+    records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert all(len(r["policy"]) == 16 for r in records)
+    other = tmp_path / "other.safetensors"
+    other.write_bytes(SHIPPED_MODEL.read_bytes())  # same weights: same fingerprint, resume is fine
+    assert main(base + ["--resume", "--checkpoint", str(other)]) == 0
+    records[0]["policy"] = "0" * 16  # as if made by another checkpoint
+    (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    capsys.readouterr()
+    assert main(base + ["--resume"]) == 2
+    assert "another checkpoint" in capsys.readouterr().err

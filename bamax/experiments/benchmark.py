@@ -25,7 +25,9 @@ Files in ``--out DIR``:
 
 ``--resume`` reads ``results.jsonl`` and ``results.jsonl.partial``, drops a
 half-written last line, skips every episode already there and keeps all records it
-read (so it also extends an earlier sweep with new methods or sizes).
+read (so it also extends an earlier sweep with new methods or sizes). Episodes of a
+learned method carry ``policy``, a fingerprint of their checkpoint: resuming with a
+different checkpoint is refused rather than mixing two policies under one name.
 
 Scaling past one machine: ``--shard I/N`` (0 <= I < N) runs only the mazes whose index
 in the seed list is ``I`` mod ``N`` (every method and size of those mazes, so paired
@@ -37,6 +39,7 @@ episodes present twice agree.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -71,6 +74,7 @@ class Unit:
     run_seed: int
     maze_seeds: tuple
     options: dict = field(default_factory=dict, hash=False, compare=False)
+    policy: str | None = None  # fingerprint of a learned method's checkpoint
 
     @property
     def cost(self) -> float:
@@ -95,6 +99,8 @@ def run_unit(unit: Unit) -> list[dict]:
         record = {"method": unit.method, "rows": unit.rows, "cols": unit.cols, "maze_seed": int(seed),
                   "agents": unit.agents, "run_seed": unit.run_seed, "max_steps": world.max_steps}
         record.update(metrics)
+        if unit.policy is not None:
+            record["policy"] = unit.policy
         record.update(lower_bound=int(bounds[b]), wall_s=round(wall, 6), coverage=coverage)
         records.append(record)
     return records
@@ -155,6 +161,31 @@ def note(message: str) -> None:
     print(f"note: {message}", file=sys.stderr)
 
 
+def policy_fingerprint(method: str, args) -> str | None:
+    """First 16 hex digits of the SHA-256 of a learned method's checkpoint, else None.
+
+    Recorded with each episode so that ``--resume`` and ``--merge`` never mix episodes
+    of two different policies under one method name.
+    """
+    if not method.startswith(LEARNED_PREFIX):
+        return None
+    from ..explorers.learned import SHIPPED_MODEL
+
+    path = Path(args.checkpoint) if getattr(args, "checkpoint", None) else SHIPPED_MODEL
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+def check_same_policies(records: list[dict], policies: dict[str, str | None]) -> None:
+    """Refuse to resume when recorded episodes of a learned method used another checkpoint."""
+    for record in records:
+        wanted = policies.get(record["method"])
+        if wanted is not None and record.get("policy") != wanted:
+            raise BamaxError(
+                f"the results in this folder hold {record['method']} episodes of another checkpoint "
+                f"(policy {record.get('policy')}, this run's is {wanted}); use a new --out or the same --checkpoint"
+            )
+
+
 def explorer_options(method: str, args) -> dict:
     if method.startswith(LEARNED_PREFIX) and getattr(args, "checkpoint", None):
         return {"checkpoint": args.checkpoint}
@@ -212,7 +243,7 @@ def choose_sizes(sizes) -> list[int]:
     return sizes
 
 
-def plan_units(methods, sizes, seeds, agents, run_seed, workers, done, options) -> list[Unit]:
+def plan_units(methods, sizes, seeds, agents, run_seed, workers, done, options, policies=None) -> list[Unit]:
     """Units for every (method, size) episode not in ``done``, longest first."""
     units = []
     for method in methods:
@@ -223,7 +254,8 @@ def plan_units(methods, sizes, seeds, agents, run_seed, workers, done, options) 
             chunks = max(math.ceil(len(todo) / MAX_CHUNK), min(workers, len(todo)) if workers > 1 else 1)
             size = math.ceil(len(todo) / chunks)
             for i in range(0, len(todo), size):
-                units.append(Unit(method, d, d, agents, run_seed, tuple(todo[i:i + size]), options[method]))
+                units.append(Unit(method, d, d, agents, run_seed, tuple(todo[i:i + size]), options[method],
+                                  (policies or {}).get(method)))
     return sorted(units, key=lambda u: -u.cost)
 
 
@@ -283,10 +315,12 @@ def run_sweep(args) -> list[dict]:
     elif partial_path.exists():
         os.replace(partial_path, out / (PARTIAL + ".old"))
         note(f"an unfinished run's records were moved to {PARTIAL}.old (use --resume to continue a run)")
+    policies = {m: policy_fingerprint(m, args) for m in methods}
+    check_same_policies(kept, policies)
     done = {report.episode_key(r) for r in kept}
     workers = args.workers or os.cpu_count() or 1
     options = {m: explorer_options(m, args) for m in methods}
-    units = plan_units(methods, sizes, seeds, args.agents, run_seed, workers, done, options)
+    units = plan_units(methods, sizes, seeds, args.agents, run_seed, workers, done, options, policies)
     episodes = sum(len(u.maze_seeds) for u in units)
     if done:
         note(f"resuming: {len(done)} episodes already recorded, {episodes} to run")
