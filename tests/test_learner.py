@@ -318,6 +318,11 @@ def test_short_training_run_improves_over_the_untrained_network(tmp_path):
     trained_steps, trained_cells = greedy_scores(trainer.net)
     assert trained_steps < 0.8 * untrained_steps, (untrained_steps, trained_steps)
     assert trained_cells > untrained_cells + 3, (untrained_cells, trained_cells)
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    logged = EventAccumulator(str(tmp_path / "run" / "tb")).Reload().Tags()["scalars"]
+    for tag in ("losses/td_loss", "charts/epsilon", "charts/episode_steps", "charts/coverage", "eval/steps"):
+        assert tag in logged, (tag, logged)
     for name in ("best.safetensors", "best.json", "model.safetensors", "config.json", "summary.json"):
         assert (tmp_path / "run" / name).exists()
 
