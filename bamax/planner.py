@@ -276,17 +276,23 @@ def _heap_pop(heap_key, heap_cell, size):
 
 
 @njit(cache=True)
+def astar_scratch(n_cells):
+    """Scratch arrays of the A* kernels, reused across searches (``g`` starts all -1):
+    ``g, parent, touched, path, heap_key, heap_cell``."""
+    return (
+        np.full(n_cells, -1, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
+        np.empty(n_cells, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
+        np.empty(6 * n_cells + 1, dtype=np.int64), np.empty(6 * n_cells + 1, dtype=np.int64),
+    )
+
+
+@njit(cache=True)
 def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
     """``_astar_first_move`` for every agent with ``target >= 0``; ``known`` rows as in ``_nearest_batch``."""
     b_count, k = pos.shape
     n_cells = nbr.shape[0]
     out = np.full((b_count, k), -1, dtype=np.int64)
-    g = np.full(n_cells, -1, dtype=np.int64)
-    parent = np.empty(n_cells, dtype=np.int64)
-    touched = np.empty(n_cells, dtype=np.int64)
-    path = np.empty(n_cells, dtype=np.int64)
-    heap_key = np.empty(6 * n_cells + 1, dtype=np.int64)
-    heap_cell = np.empty(6 * n_cells + 1, dtype=np.int64)
+    g, parent, touched, path, heap_key, heap_cell = astar_scratch(n_cells)
     private = known.shape[0] == b_count * k and known.shape[0] != b_count
     for b in range(b_count):
         for i in range(k):

@@ -53,7 +53,7 @@ import numpy as np
 from numba import njit
 
 from ..hexgrid import cube_coords
-from ..planner import JamTracker, _astar_path, _best_direction, _direction, _give_way, known_rows
+from ..planner import JamTracker, _astar_path, _best_direction, _direction, _give_way, astar_scratch, known_rows
 from ..rng import tie_keys
 from ..world import STAY, StepInfo, World
 from .base import Explorer
@@ -182,11 +182,7 @@ def _bfs_act(
     b_count, k = pos.shape
     n_cells = nbr.shape[0]
     out = np.full((b_count, k), -1, dtype=np.int64)
-    g = np.full(n_cells, -1, dtype=np.int64)
-    parent = np.empty(n_cells, dtype=np.int64)
-    touched = np.empty(n_cells, dtype=np.int64)
-    heap_key = np.empty(6 * n_cells + 1, dtype=np.int64)
-    heap_cell = np.empty(6 * n_cells + 1, dtype=np.int64)
+    g, parent, touched, _, heap_key, heap_cell = astar_scratch(n_cells)
     blocked = np.zeros(n_cells, dtype=np.bool_)
     order = np.empty(6, dtype=np.int64)
     yielded = np.zeros(k, dtype=np.bool_)
