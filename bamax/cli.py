@@ -132,13 +132,15 @@ def _add_benchmark(sub) -> None:
 
 # -- train ------------------------------------------------------------------------------
 def _add_train(sub) -> None:
-    p = sub.add_parser("train", help="train a BAMAX policy (DQN, shared replay, centralized)")
+    p = sub.add_parser("train", help="train a learned policy: bamax (rollouts) or bamax-paper (the paper's DQN)")
+    p.add_argument("--recipe", choices=("bamax", "paper"), default="bamax",
+                   help="bamax: the move scorer, counterfactual rollouts (default); paper: the paper's DQN")
     p.add_argument("--size", type=positive_int, default=10, help="training grid G_D (default 10)")
-    p.add_argument("--episodes", type=positive_int, help="training episodes")
+    p.add_argument("--episodes", type=positive_int, help="training episodes (paper recipe)")
     p.add_argument("--seed", type=nonnegative_int, default=1, help="training seed (default 1)")
     p.add_argument("--out", required=True, help="run folder (checkpoints, config, TensorBoard logs)")
-    p.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint")
-    p.add_argument("--reward", help="reward function: paper (default) or team (see bamax.learner.rewards)")
+    p.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint (paper recipe)")
+    p.add_argument("--reward", help="reward function of the paper recipe: paper (default), pocket or team")
     p.add_argument("--agents", type=positive_int, help="agents per maze")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override any training hyperparameter (repeatable)")

@@ -343,6 +343,10 @@ def main(args: argparse.Namespace) -> int:
     check_agents(args.agents, maze.num_cells)
     failures = parse_failures(args.fail, args.agents)
     options = {} if args.checkpoint is None else {"checkpoint": args.checkpoint}
+    from .explorers.learned import LEARNED
+
+    if args.checkpoint is not None and args.method not in LEARNED:
+        raise BamaxError(f"--checkpoint is for learned methods ({', '.join(LEARNED)}), not {args.method}")
     world = run_episode(maze, args.method, args.agents, args.run_seed, args.max_steps, failures, **options)
     record = episode_record(world, 0, args.method)
     if failures:

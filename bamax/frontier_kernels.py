@@ -238,3 +238,96 @@ def assignment_candidates(nbr, open_sides, explored, pos, active, blocked):
             for q in range(reached[i]):
                 dist[i, queue[i, q]] = -1
     return cost, columns, n_columns
+
+
+@njit(cache=True)
+def assisted_candidates(nbr, open_sides, explored, pos, assisted, blocked, reserved, penalty):
+    """Cost matrices of ``bamax``'s coordinated assistance, restricted to the cells that matter.
+
+    Like :func:`assignment_candidates`, for the ``a`` *assisted* agents of each maze, with
+    cost ``distance + penalty`` for a ``reserved`` frontier cell. Each agent's BFS runs
+    until it has met ``a`` unreserved frontier cells and then finishes that distance
+    level ``D``: its ``a`` cheapest cells all cost at most ``D``, and a reserved cell of
+    cost at most ``D`` lies nearer still, so by the exchange argument the matching over
+    these candidates has the minimum total cost over all frontier cells. Columns are the
+    union of the cells met, in cell order; ``FAR`` where an agent's search did not reach.
+    At most ``width`` columns fit; a maze that meets more gets ``n_columns = -1`` (the
+    caller then computes it in full: it needs the rare maze with many cells at one distance).
+    """
+    b_count, k = pos.shape
+    n = nbr.shape[0]
+    width = min(n, 8 * k * k + 16)
+    cost = np.full((b_count, k, width), FAR, dtype=np.int64)
+    columns = np.full((b_count, width), -1, dtype=np.int64)
+    n_columns = np.zeros(b_count, dtype=np.int64)
+    dist = np.full((k, n), -1, dtype=np.int32)
+    queue = np.empty((k, n), dtype=np.int64)
+    reached = np.zeros(k, dtype=np.int64)
+    flag = np.zeros(n, dtype=np.bool_)
+    for b in range(b_count):
+        agents = 0
+        for i in range(k):
+            agents += assisted[b, i]
+        if agents == 0:
+            continue
+        count = 0
+        for i in range(k):
+            reached[i] = 0
+            if not assisted[b, i]:
+                continue
+            reached[i] = _bfs_levels(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], reserved[b],
+                                     dist[i], queue[i], agents)
+            for q in range(reached[i]):
+                c = queue[i, q]
+                if not explored[b, c] and not flag[c]:
+                    flag[c] = True
+                    if count < width:
+                        columns[b, count] = c
+                    count += 1
+        if count > width:  # too many to hold: reset and let the caller do this maze in full
+            for i in range(k):
+                for q in range(reached[i]):
+                    flag[queue[i, q]] = False
+                    dist[i, queue[i, q]] = -1
+            n_columns[b] = -1
+            continue
+        columns[b, :count].sort()
+        n_columns[b] = count
+        for col in range(count):
+            c = columns[b, col]
+            flag[c] = False
+            for i in range(k):
+                if dist[i, c] >= 0:
+                    cost[b, i, col] = dist[i, c] + penalty * reserved[b, c]
+        for i in range(k):
+            for q in range(reached[i]):
+                dist[i, queue[i, q]] = -1
+    return cost, columns, n_columns
+
+
+@njit(cache=True)
+def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, queue, wanted):
+    """BFS from ``source`` until ``wanted`` unreserved frontier cells are met, to the end of that level."""
+    dist[source] = 0
+    queue[0] = source
+    head, tail, found, stop_level = 0, 1, 0, -1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        if stop_level >= 0 and dist[c] >= stop_level:
+            break
+        if not explored_b[c]:
+            continue
+        dc = dist[c] + 1
+        for d in range(6):
+            m = nbr[c, d]
+            if m < 0 or not open_b[c, d] or dist[m] >= 0 or blocked_b[m]:
+                continue
+            dist[m] = dc
+            queue[tail] = m
+            tail += 1
+            if not explored_b[m] and not reserved_b[m]:
+                found += 1
+                if found == wanted:
+                    stop_level = dc
+    return tail

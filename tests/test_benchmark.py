@@ -234,9 +234,9 @@ def test_default_methods_are_every_explorer_but_the_opt_in_ones():
 
     names = choose_methods(Namespace(methods=None, checkpoint=None))
     assert not set(names) & set(OPT_IN_METHODS)
-    for paper_method in ("dfs", "bfs", "collab-dfs", "collab-bfs", "bamax"):
+    for paper_method in ("dfs", "bfs", "collab-dfs", "collab-bfs", "bamax-paper"):
         assert paper_method in names
-    assert {"nearest-frontier", "minpos", "hungarian"} <= set(names)
+    assert {"nearest-frontier", "minpos", "hungarian", "pocket", "bamax"} <= set(names)
 
 
 def test_resume_refuses_episodes_of_another_checkpoint(tmp_path, capsys):

@@ -212,8 +212,8 @@ def test_saved_checkpoint_reproduces_decisions_exactly(tmp_path):
     torch.manual_seed(3)
     net = BamaxQNetwork()
     path = save_policy(tmp_path / "p.safetensors", net, {"mask": "unexplored"})
-    a = run_method("bamax", 10, 10, [20_000_000, 20_000_001], 4, network=net, record=True)
-    b = run_method("bamax", 10, 10, [20_000_000, 20_000_001], 4, checkpoint=path, record=True)
+    a = run_method("bamax-paper", 10, 10, [20_000_000, 20_000_001], 4, network=net, record=True)
+    b = run_method("bamax-paper", 10, 10, [20_000_000, 20_000_001], 4, checkpoint=path, record=True)
     assert [a.positions(m) for m in range(2)] == [b.positions(m) for m in range(2)]
     assert a.completed.all()
 
@@ -295,12 +295,12 @@ def tiny_config(**overrides):
 def greedy_scores(net):
     """Mean steps of ``bamax`` (with the guarantee rules) and mean cells the network alone
     explores before the cap (``bamax-no-backtrack``) on 32 held-out 4x4 mazes, one agent."""
-    from bamax.experiments.seeds import validation_seeds
-    from bamax.explorers.learned import BamaxExplorer, BamaxNoBacktrackExplorer
+    from bamax.seeds import validation_seeds
+    from bamax.explorers.learned import BamaxNoBacktrackExplorer, BamaxPaperExplorer
     from bamax.runner import run_method
 
     seeds = validation_seeds(32)
-    assisted = run_method(BamaxExplorer(network=net, mask="none", threads=None), 4, 4, seeds, 1)
+    assisted = run_method(BamaxPaperExplorer(network=net, mask="none", threads=None), 4, 4, seeds, 1)
     alone = run_method(BamaxNoBacktrackExplorer(network=net, mask="none", threads=None), 4, 4, seeds, 1)
     return assisted.steps.mean(), alone.explored_count.mean()
 
@@ -357,12 +357,24 @@ def test_extended_local_observation_counts_unexplored_cells_around_each_neighbou
     assert greedy_actions(net, world, world.active, "unexplored").shape == (6,)
 
 
-def test_the_shipped_model_loads_by_default_and_completes_mazes():
-    from bamax.explorers.learned import SHIPPED_MODEL, BamaxExplorer
+def test_the_shipped_models_load_by_default_and_complete_mazes():
+    from bamax.explorers.learned import PAPER_MODEL, SHIPPED_MODEL, BamaxExplorer, BamaxPaperExplorer
     from bamax.runner import run_method
 
-    assert SHIPPED_MODEL.exists() and SHIPPED_MODEL.with_suffix(".json").exists()
-    explorer = BamaxExplorer()
-    assert explorer.config["config"]["size"] == 10 and explorer.mask == "unexplored"
-    world = run_method(explorer, 12, 9, [20_000_000, 20_000_001, 20_000_002], 4)
-    assert world.completed.all()
+    for path, cls in ((SHIPPED_MODEL, BamaxExplorer), (PAPER_MODEL, BamaxPaperExplorer)):
+        assert path.exists() and path.with_suffix(".json").exists()
+        explorer = cls()
+        assert explorer.config["config"]["size"] == 10
+        world = run_method(explorer, 12, 9, [20_000_000, 20_000_001, 20_000_002], 4)
+        assert world.completed.all()
+    paper = BamaxPaperExplorer().config["config"]
+    assert (paper["reward"], paper["local_obs"], paper["mask"]) == ("paper", "paper", "unexplored")
+
+
+def test_a_checkpoint_of_the_other_method_is_refused_with_a_clear_error():
+    from bamax.explorers.learned import PAPER_MODEL, SHIPPED_MODEL, BamaxExplorer, BamaxPaperExplorer
+
+    with pytest.raises(CheckpointError, match="bamax-paper policy"):
+        BamaxExplorer(checkpoint=PAPER_MODEL)
+    with pytest.raises(CheckpointError, match="a bamax policy"):
+        BamaxPaperExplorer(checkpoint=SHIPPED_MODEL)

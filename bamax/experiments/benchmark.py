@@ -53,14 +53,12 @@ from ..errors import BamaxError
 from ..io import atomic_write_text, ensure_dir
 from ..maze import check_agents, check_shape
 from . import report
-from .seeds import evaluation_seeds
+from ..seeds import evaluation_seeds
 
 RESULTS = "results.jsonl"
 PARTIAL = "results.jsonl.partial"
 #: Largest lockstep batch of one unit (more mazes per unit amortise the per-step cost).
 MAX_CHUNK = 100
-#: Methods whose explorer takes a policy checkpoint.
-LEARNED_PREFIX = "bamax"
 
 
 @dataclass(frozen=True)
@@ -167,12 +165,10 @@ def policy_fingerprint(method: str, args) -> str | None:
     Recorded with each episode so that ``--resume`` and ``--merge`` never mix episodes
     of two different policies under one method name.
     """
-    if not method.startswith(LEARNED_PREFIX):
-        return None
-    from ..explorers.learned import SHIPPED_MODEL
+    from ..explorers.learned import checkpoint_for
 
-    path = Path(args.checkpoint) if getattr(args, "checkpoint", None) else SHIPPED_MODEL
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    path = checkpoint_for(method, getattr(args, "checkpoint", None))
+    return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()[:16]
 
 
 def check_same_policies(records: list[dict], policies: dict[str, str | None]) -> None:
@@ -186,15 +182,26 @@ def check_same_policies(records: list[dict], policies: dict[str, str | None]) ->
             )
 
 
+def check_checkpoint_used(methods: list[str], args) -> None:
+    """``--checkpoint`` must fit at least one learned method of the run (else it is a mistake)."""
+    from ..explorers.learned import checkpoint_for
+
+    given = getattr(args, "checkpoint", None)
+    if given and not any(checkpoint_for(m, given) == Path(given) for m in methods):
+        raise BamaxError(f"--checkpoint {given} fits none of the methods run ({', '.join(methods)})")
+
+
 def explorer_options(method: str, args) -> dict:
-    if method.startswith(LEARNED_PREFIX) and getattr(args, "checkpoint", None):
-        return {"checkpoint": args.checkpoint}
-    return {}
+    from ..explorers.learned import checkpoint_for
+
+    path = checkpoint_for(method, getattr(args, "checkpoint", None))
+    return {} if path is None else {"checkpoint": str(path)}
 
 
-#: Methods run only when named: ``random`` is no explorer, and ``bamax-no-backtrack``
-#: never finishes (it runs to the 4 x cells cap: minutes at G60 for a row of ">cap").
-OPT_IN_METHODS = ("random", "bamax-no-backtrack")
+#: Methods run only when named: ``random`` is no explorer, ``bamax-no-backtrack`` never
+#: finishes (it runs to the 4 x cells cap: minutes at G60 for a row of ">cap"), and
+#: ``pocket-assigned`` / ``random-assigned`` are ``bamax``'s ablations (docs/learner.md).
+OPT_IN_METHODS = ("random", "bamax-no-backtrack", "pocket-assigned", "random-assigned")
 
 
 def choose_methods(args) -> list[str]:
@@ -298,6 +305,7 @@ def execute(units: list[Unit], pool, on_done) -> None:
 def run_sweep(args) -> list[dict]:
     """Validate everything, run the missing episodes, and return all records to report."""
     methods = choose_methods(args)
+    check_checkpoint_used(methods, args)
     sizes = choose_sizes(args.sizes)
     for d in sizes:
         check_agents(args.agents, d * d)

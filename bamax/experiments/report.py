@@ -35,6 +35,8 @@ KEY_FIELDS = ("method", "rows", "cols", "maze_seed", "agents", "run_seed")
 TIMING_FIELDS = ("wall_s",)
 REQUIRED_FIELDS = KEY_FIELDS + ("steps", "completed", "backtracks", "coverage", "lower_bound")
 REFERENCES = ("collab-dfs", "nearest-frontier")
+#: The method compared, paired, with every other method of the run (its own table).
+FOCUS = "bamax"
 CONFIDENCE = 0.95
 RESAMPLES = 9999
 DIGITS = 4
@@ -45,10 +47,14 @@ METHOD_LABELS = {
     "bfs": "BFS",
     "collab-dfs": "Collaborative DFS",
     "collab-bfs": "Collaborative BFS",
-    "bamax": "BAMAX",
+    "bamax-paper": "BAMAX (the paper's system)",
     "nearest-frontier": "Nearest frontier (BAMAX without network)",
+    "pocket": "Pocket rule",
     "minpos": "MinPos",
     "hungarian": "Hungarian",
+    "bamax": "BAMAX (this project's)",
+    "pocket-assigned": "BAMAX with the pocket rule for its network",
+    "random-assigned": "BAMAX with a random choice for its network",
     "bamax-no-backtrack": "BAMAX without backtracking",
     "random": "Random",
 }
@@ -59,7 +65,7 @@ PAPER_TABLE1 = {
     "bfs": {"steps": ["290", ">1600", ">5900", ">6100"], "backtracks": ["55", "228", "844", "1022"]},
     "collab-dfs": {"steps": ["64", "276", "1061", "2383"], "backtracks": ["8", "36", "150", "345"]},
     "collab-bfs": {"steps": ["182", "710", "2902", ">5900"], "backtracks": ["17", "78", "320", "712"]},
-    "bamax": {"steps": ["51", "187", "644", "1458"], "backtracks": ["17", "35", "152", "327"]},
+    "bamax-paper": {"steps": ["51", "187", "644", "1458"], "backtracks": ["17", "35", "152", "327"]},
 }
 PAPER_SIZES = (10, 20, 40, 60)
 PAPER_AGENTS = 4
@@ -202,7 +208,9 @@ def summarize(records) -> dict:
     summary_groups = [summarize_group(m, rows, cols, k, recs) for (k, rows, cols, m), recs in groups.items()]
     paired = []
     for (k, rows, cols, method), recs in groups.items():
-        for reference in REFERENCES:
+        references = [m for (k2, r2, c2, m) in groups if (k2, r2, c2) == (k, rows, cols)] \
+            if method == FOCUS else REFERENCES
+        for reference in references:
             theirs = groups.get((k, rows, cols, reference))
             if theirs is None or reference == method:
                 continue
@@ -316,7 +324,29 @@ def _agent_section(agents: int, groups: list[dict], paired: list[dict]) -> list[
                 cells.append(f"{_cell(stat)} ({p['faster']}/{p['slower']})")
             rows.append(cells)
         out += _table(["Method"] + labels, rows) + [""]
+    out += _focus_table(paired, methods, shapes, labels)
     return out
+
+
+def _focus_table(paired: list[dict], methods: list[str], shapes: list, labels: list[str]) -> list[str]:
+    """``FOCUS`` against every other method: steps(FOCUS) - steps(method), paired."""
+    mine = {(p["reference"], p["rows"], p["cols"]): p for p in paired if p["method"] == FOCUS}
+    if not mine:
+        return []
+    out = [f"### {_label(FOCUS)} against every method", "",
+           f"Mean of steps({FOCUS}) − steps(method) over the same mazes [95% bootstrap CI]; "
+           f"negative = {FOCUS} faster; in parentheses how often {FOCUS} is faster / slower.", ""]
+    rows = []
+    for m in methods:
+        if not any((m,) + s in mine for s in shapes):
+            continue
+        cells = [_label(m)]
+        for s in shapes:
+            p = mine.get((m,) + s)
+            stat = None if p is None else {"mean": p["mean_difference"], "ci_low": p["ci_low"], "ci_high": p["ci_high"]}
+            cells.append("—" if p is None else f"{_cell(stat)} ({p['faster']}/{p['slower']})")
+        rows.append(cells)
+    return out + _table(["Method"] + labels, rows) + [""]
 
 
 def to_markdown(summary: dict) -> str:

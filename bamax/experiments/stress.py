@@ -29,8 +29,8 @@ import numpy as np
 
 from ..world import NEVER
 
-GUARANTEED = ["nearest-frontier", "minpos", "hungarian", "bamax", "bamax-untrained",
-              "assisted-random", "assisted-worst", "assisted-wall"]
+GUARANTEED = ["nearest-frontier", "pocket", "minpos", "hungarian", "bamax-paper", "bamax", "pocket-assigned",
+              "random-assigned", "bamax-untrained", "assisted-random", "assisted-worst", "assisted-wall"]
 BEST_EFFORT = ["dfs", "bfs", "collab-dfs", "collab-bfs", "bamax-no-backtrack"]
 ADVERSARIES = {"assisted-random", "assisted-worst", "assisted-wall", "bamax-untrained",
                "bamax-no-backtrack"}
@@ -80,11 +80,11 @@ def make_stress_explorer(name: str):
     if name in ("bamax-untrained", "bamax-no-backtrack"):
         import torch
 
-        from ..explorers.learned import BamaxExplorer, BamaxNoBacktrackExplorer
+        from ..explorers.learned import BamaxNoBacktrackExplorer, BamaxPaperExplorer
         from ..learner.network import BamaxQNetwork
 
         torch.manual_seed(12345)  # the untrained network: fixed random weights
-        cls = BamaxExplorer if name == "bamax-untrained" else BamaxNoBacktrackExplorer
+        cls = BamaxPaperExplorer if name == "bamax-untrained" else BamaxNoBacktrackExplorer
         explorer = cls(network=BamaxQNetwork(), mask="none")
         explorer.name = name
         return explorer

@@ -20,7 +20,11 @@ _REGISTRY = {
     "nearest-frontier": "bamax.explorers.frontier:NearestFrontierExplorer",
     "minpos": "bamax.explorers.frontier:MinPosExplorer",
     "hungarian": "bamax.explorers.frontier:HungarianExplorer",
+    "pocket": "bamax.explorers.pocket:PocketExplorer",
+    "bamax-paper": "bamax.explorers.learned:BamaxPaperExplorer",
     "bamax": "bamax.explorers.learned:BamaxExplorer",
+    "pocket-assigned": "bamax.explorers.learned:PocketAssignedExplorer",
+    "random-assigned": "bamax.explorers.learned:RandomAssignedExplorer",
     "bamax-no-backtrack": "bamax.explorers.learned:BamaxNoBacktrackExplorer",
     "random": "bamax.explorers.random:RandomExplorer",
 }

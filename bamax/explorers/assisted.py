@@ -83,6 +83,7 @@ from typing import Callable
 import numpy as np
 
 from .. import planner
+from ..frontier_kernels import assisted_candidates
 from ..rng import tie_keys
 from ..world import STAY, World
 from .base import Explorer
@@ -163,6 +164,97 @@ class ConvoyRule:
             self.paths.pop(int(b), None)
 
 
+def claimed_choices(world: World, scores: np.ndarray, deciding: np.ndarray):
+    """Rule 1 with claims: agents choose in index order, never a cell an earlier agent just chose.
+
+    ``scores`` ``(B, k, 6)``: the policy's preference (higher first). Each deciding agent
+    takes its best open unexplored side whose cell no lower-index agent chose this step
+    (it would only collide there); an agent whose every such cell is claimed is no longer
+    deciding this step and gets backtrack assistance instead. Returns ``(actions, deciding)``.
+    """
+    b_count, k = deciding.shape
+    rows = np.arange(b_count)
+    options = world.open_unexplored_sides() & deciding[..., None]
+    cells = np.maximum(world.nbr[world.pos], 0)  # (B, k, 6); off-grid sides are never options
+    claimed = np.zeros((b_count, world.num_cells), dtype=bool)
+    actions = np.full((b_count, k), STAY, dtype=np.int64)
+    still = deciding.copy()
+    for i in range(k):
+        free = options[:, i] & ~claimed[rows[:, None], cells[:, i]]
+        choose = free.any(-1)
+        best = np.where(free, scores[:, i], -np.inf).argmax(-1)
+        actions[choose, i] = best[choose]
+        claimed[rows[choose], cells[rows[choose], i, best[choose]]] = True
+        still[:, i] &= choose
+    return actions, still
+
+
+# -- rule 3: backtrack assistance -------------------------------------------------------
+def nearest_assistance(world: World, assisted: np.ndarray, deciding: np.ndarray, keys) -> np.ndarray:
+    """The paper's assistance: each assisted agent heads for its own nearest unexplored cell."""
+    return planner.nearest_unexplored_step(world, assisted, keys=keys, blocked=world.failed_cells())
+
+
+#: Extra cost (steps) of a frontier cell next to a deciding agent, which will likely take it.
+RESERVED_COST = 5
+
+
+def assigned_targets(world: World, assisted: np.ndarray, deciding: np.ndarray) -> np.ndarray:
+    """``(B, k)`` frontier cell of each assisted agent by a minimum-cost matching (-1: none).
+
+    Per maze, the assisted agents are matched to distinct frontier cells by
+    ``scipy.optimize.linear_sum_assignment`` on known-graph path distances, plus
+    :data:`RESERVED_COST` for a cell behind an open side of a *deciding* agent (the
+    agent next to it will most likely take it); only the cells that can be in an
+    optimal matching are columns (:func:`bamax.frontier_kernels.assisted_candidates`).
+    With fewer frontier cells than assisted agents, the unmatched ones head to their
+    cheapest cell.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    failed = world.failed_cells()
+    blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool) if failed is None else failed
+    reserved = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
+    b, i, d = np.nonzero(world.open_unexplored_sides() & deciding[..., None])
+    reserved[b, world.nbr[world.pos[b, i], d]] = True
+    cost, columns, n_columns = assisted_candidates(
+        world.nbr, world.open_sides, world.explored, world.pos, assisted, blocked, reserved, RESERVED_COST
+    )
+    target = np.full(assisted.shape, -1, dtype=np.int64)
+    for b in np.flatnonzero(n_columns != 0):
+        agents = np.flatnonzero(assisted[b])
+        if n_columns[b] > 0:
+            cells = columns[b, : n_columns[b]]
+            matrix = cost[b, agents, : n_columns[b]]
+        else:
+            cells, matrix = _full_costs(world, b, agents, blocked[b], reserved[b])
+        rows, cols = linear_sum_assignment(matrix)
+        target[b, agents[rows]] = cells[cols]
+        if rows.size < agents.size:
+            unmatched = np.setdiff1d(np.arange(agents.size), rows)
+            target[b, agents[unmatched]] = cells[matrix[unmatched].argmin(1)]
+    return target
+
+
+def _full_costs(world: World, b: int, agents: np.ndarray, blocked: np.ndarray, reserved: np.ndarray):
+    """Every frontier cell of maze ``b`` and the assisted agents' costs to it (the slow path)."""
+    from ..frontier_kernels import FAR
+
+    cells = np.flatnonzero(planner.frontier_mask(world)[b] & ~blocked)
+    dist = planner.known_distances(world, b, world.pos[b, agents], blocked)[:, cells].astype(np.int64)
+    return cells, np.where(dist < 0, FAR, dist) + RESERVED_COST * reserved[cells]
+
+
+def assigned_assistance(world: World, assisted: np.ndarray, deciding: np.ndarray, keys) -> np.ndarray:
+    """Coordinated assistance: assisted agents go to *assigned* frontier cells (:func:`assigned_targets`)."""
+    target = assigned_targets(world, assisted, deciding)
+    return planner.path_step(world, target, blocked=world.failed_cells())
+
+
+#: Backtrack assistance kinds: ``nearest`` (the paper's) and ``assigned`` (coordinated).
+ASSISTANCE = {"nearest": nearest_assistance, "assigned": assigned_assistance}
+
+
 def _onto_unexplored(world: World, actions: np.ndarray) -> np.ndarray:
     """``(B, k)``: the action is an open side of the agent's cell onto an unexplored cell."""
     sides = world.open_unexplored_sides()
@@ -186,10 +278,17 @@ class AssistedExplorer(Explorer):
     name = "assisted"
 
     def __init__(self, policy: Policy | None = None, patience: int = PATIENCE,
-                 stall_limit: int | None = None, name: str | None = None):
+                 stall_limit: int | None = None, name: str | None = None,
+                 assistance: str = "nearest", claims: bool = False):
         if patience < 1:
             raise ValueError(f"patience must be at least 1, got {patience}")
+        if assistance not in ASSISTANCE:
+            raise ValueError(f"unknown assistance {assistance!r}; choose from: {', '.join(ASSISTANCE)}")
         self.policy = policy if policy is not None else first_unexplored_policy()
+        self.assistance = ASSISTANCE[assistance]
+        if claims and not hasattr(self.policy, "scores"):
+            raise ValueError("claims need a policy with scores(world, deciding)")
+        self.claims = claims
         self.patience = int(patience)
         self.convoy = ConvoyRule(stall_limit)
         if name is not None:
@@ -209,13 +308,14 @@ class AssistedExplorer(Explorer):
         active = world.active
         deciding = active & world.open_unexplored_sides().any(-1) & (self.idle < self.patience)
         actions = np.full(deciding.shape, STAY, dtype=np.int64)
-        if deciding.any():
+        if deciding.any() and self.claims:
+            actions, deciding = claimed_choices(world, self.policy.scores(world, deciding), deciding)
+        elif deciding.any():
             chosen = np.asarray(self.policy(world, deciding), dtype=np.int64).reshape(deciding.shape)
             actions = np.where(deciding, chosen, actions)
         assisted = active & ~deciding
         if assisted.any():
-            assist = planner.nearest_unexplored_step(world, assisted, keys=self.keys, blocked=world.failed_cells())
-            actions = np.where(assisted, assist, actions)
+            actions = np.where(assisted, self.assistance(world, assisted, deciding, self.keys), actions)
         # a turn spent on an open side onto an unexplored cell is never idle: the agent
         # enters a new cell, or another agent entered it first this step (team progress)
         self.idle_turn = deciding & ~_onto_unexplored(world, actions)
@@ -259,6 +359,10 @@ class first_unexplored_policy(_SeededPolicy):
     def __call__(self, world: World, deciding: np.ndarray) -> np.ndarray:
         unexplored = world.open_unexplored_sides()
         return _pick(self.draws(world), unexplored, np.full(deciding.shape, STAY))
+
+    def scores(self, world: World, deciding: np.ndarray) -> np.ndarray:
+        """``(B, k, 6)`` float: the tie draws (a seeded random preference)."""
+        return (self.draws(world) >> np.uint64(11)).astype(np.float64)
 
 
 class random_policy(_SeededPolicy):

@@ -1,16 +1,24 @@
-"""``bamax`` and ``bamax-no-backtrack``: the learned Q-network, with and without A* assistance.
+"""The learned explorers: ``bamax-paper`` (the paper's system), ``bamax`` (this project's best).
 
-``bamax`` (SPEC section 5, the paper's method): while an agent has an open side onto an
-unexplored cell, the Q-network picks its move; otherwise **backtrack assistance** takes
-over: :func:`bamax.planner.nearest_unexplored_step`, a shortest path over the shared
-known graph to the nearest unexplored cell (the paper's A*). ``bamax`` is
-:class:`~bamax.explorers.assisted.AssistedExplorer` with the network as its policy:
-the same stuck rule, give-way and convoy rules as ``nearest-frontier``, so the two
-differ only in who picks among unexplored neighbours (the key ablation), and BAMAX
-inherits the project's coverage guarantee for any weights.
+``bamax-paper`` (SPEC section 5): the paper's Q-network (:mod:`bamax.learner.network`,
+its six sub-states and 18-value local observation, trained by the paper's DQN with its
+reward) picks the move while an agent has an open side onto an unexplored cell;
+otherwise **backtrack assistance** takes over: A* over the shared known graph to the
+nearest unexplored cell. It is :class:`~bamax.explorers.assisted.AssistedExplorer`
+with the network as its policy, so it shares the stuck, give-way and convoy rules of
+``nearest-frontier`` and ``pocket`` and their coverage guarantee for any weights.
 
-``bamax-no-backtrack``: the network decides every move (the paper's argument for the
-assistance made measurable; it may loop and hit the step cap).
+``bamax``: the move scorer :class:`~bamax.learner.move_net.MoveQNetwork` (egocentric,
+rotation-aligned views of each move, :mod:`bamax.learner.egocentric`; trained by
+counterfactual rollouts, :mod:`bamax.learner.rollouts`) picks among the open unexplored
+sides, and the backtrack assistance is **coordinated**: stuck agents are matched to
+distinct frontier cells (:func:`~bamax.explorers.assisted.assigned_assistance`).
+``pocket-assigned`` and ``random-assigned`` are the same explorer with the network
+replaced by the pocket rule or a seeded random choice (the ablation that shows what the
+network adds).
+
+``bamax-no-backtrack``: the paper's network decides every move (the paper's argument for
+the assistance made measurable; it may loop and hit the step cap).
 
 **Action masking (the paper is silent).** ``mask="unexplored"`` (the default) restricts
 the network's argmax to open sides onto unexplored cells, so the network only chooses
@@ -22,9 +30,9 @@ argmax over all six. Where the chosen mask allows nothing (no-backtrack variant 
 unexplored neighbour), the open sides are used. docs/learner.md gives the measurements.
 
 Inference is one batched forward pass per step over every deciding agent of every maze
-(``torch.inference_mode``); the resized images are built per maze once (explored,
-unexplored, walls are shared by a maze's agents) plus cheap per-agent position images
-(:meth:`~bamax.learner.network.ImageReshape.point_images`).
+(``torch.inference_mode``). For the paper's network the resized images are built per
+maze once (explored, unexplored, walls are shared by a maze's agents) plus cheap
+per-agent position images (:meth:`~bamax.learner.network.ImageReshape.point_images`).
 """
 
 from __future__ import annotations
@@ -39,7 +47,10 @@ from .assisted import PATIENCE, AssistedExplorer
 from .base import Explorer
 
 MASKS = ("unexplored", "open", "none")
-SHIPPED_MODEL = Path(__file__).resolve().parent.parent / "models" / "bamax_g10.safetensors"
+MODELS = Path(__file__).resolve().parent.parent / "models"
+#: ``bamax``'s shipped move scorer and ``bamax-paper``'s shipped network (both trained on G10).
+SHIPPED_MODEL = MODELS / "bamax_g10.safetensors"
+PAPER_MODEL = MODELS / "bamax_paper_g10.safetensors"
 
 
 @lru_cache(maxsize=8)
@@ -49,15 +60,55 @@ def _cached_policy(path: str, mtime: float):
     return load_policy(path)
 
 
-def load_network(checkpoint=None):
-    """``(network, config)`` of ``checkpoint`` (default: the shipped model), cached per file."""
+def load_network(checkpoint=None, default: Path = PAPER_MODEL, architecture: str = "bamax-q"):
+    """``(network, config)`` of ``checkpoint`` (default: ``default``), cached per file.
+
+    The network must be of ``architecture`` (``bamax-q``: the paper's; ``bamax-move-q``:
+    ``bamax``'s), else a :class:`~bamax.errors.CheckpointError` says which method it fits.
+    """
     from ..errors import CheckpointError
 
-    path = Path(checkpoint) if checkpoint is not None else SHIPPED_MODEL
+    path = Path(checkpoint) if checkpoint is not None else default
     if not path.exists():
         what = "the shipped model" if checkpoint is None else "checkpoint"
         raise CheckpointError(f"{what} {path} does not exist")
-    return _cached_policy(str(path.resolve()), path.stat().st_mtime)
+    network, config = _cached_policy(str(path.resolve()), path.stat().st_mtime)
+    found = network_architecture(network)
+    if found != architecture:
+        fits = {"bamax-q": "bamax-paper", "bamax-move-q": "bamax"}[found]
+        raise CheckpointError(f"checkpoint {path} holds a {found} network (a {fits} policy), not {architecture}")
+    return network, config
+
+
+def network_architecture(network) -> str:
+    """``bamax-move-q`` for ``bamax``'s move scorer, ``bamax-q`` for the paper's network."""
+    return network.architecture()["name"] if hasattr(network, "architecture") else "bamax-q"
+
+
+#: Each learned method's shipped checkpoint and the architecture it needs.
+LEARNED = {
+    "bamax": (SHIPPED_MODEL, "bamax-move-q"),
+    "bamax-paper": (PAPER_MODEL, "bamax-q"),
+    "bamax-no-backtrack": (PAPER_MODEL, "bamax-q"),
+}
+
+
+def checkpoint_for(method: str, checkpoint=None) -> Path | None:
+    """The checkpoint ``method`` runs on: ``checkpoint`` if it holds that method's kind of
+    network (``--checkpoint`` serves every learned method it fits), else the shipped one;
+    None for a method that learns nothing. An unreadable file is a CheckpointError."""
+    if method not in LEARNED:
+        return None
+    default, architecture = LEARNED[method]
+    if checkpoint is None:
+        return default
+    path = Path(checkpoint)
+    if not path.exists():
+        from ..errors import CheckpointError
+
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    network, _ = _cached_policy(str(path.resolve()), path.stat().st_mtime)
+    return path if network_architecture(network) == architecture else default
 
 
 def action_mask(world, mask: str) -> np.ndarray:
@@ -137,6 +188,34 @@ class NetworkPolicy:
         return actions
 
 
+class MovePolicy:
+    """``bamax``'s move scorer as a policy: the best-scored open unexplored side of ``deciding`` agents."""
+
+    def __init__(self, network):
+        self.network = network
+
+    def reset(self, world, keys) -> None:
+        pass
+
+    def scores(self, world, deciding: np.ndarray) -> np.ndarray:
+        """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere)."""
+        import torch
+
+        from ..learner.egocentric import move_features
+
+        q = np.zeros(deciding.shape + (6,), dtype=np.float32)
+        if deciding.any():
+            views = move_features(world, deciding)
+            with torch.inference_mode():
+                q[deciding] = self.network(torch.from_numpy(views)).numpy()
+        return q
+
+    def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
+        allowed = world.open_unexplored_sides()
+        best = np.where(allowed, self.scores(world, deciding), -np.inf).argmax(-1)
+        return np.where(deciding & allowed.any(-1), best, STAY)
+
+
 def _policy_setup(checkpoint, network, mask, threads):
     from ..errors import BamaxError
 
@@ -153,20 +232,65 @@ def _policy_setup(checkpoint, network, mask, threads):
     return NetworkPolicy(network, mask), config
 
 
-class BamaxExplorer(AssistedExplorer):
-    """The paper's BAMAX: the network explores, backtrack assistance gets agents unstuck.
+class BamaxPaperExplorer(AssistedExplorer):
+    """``bamax-paper``: the paper's network explores, A* backtrack assistance gets agents unstuck.
 
-    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g10.safetensors``),
+    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_paper_g10.safetensors``),
     ``network=`` uses an in-memory :class:`~bamax.learner.network.BamaxQNetwork`.
     """
 
-    name = "bamax"
+    name = "bamax-paper"
 
     def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1,
                  patience: int = PATIENCE, stall_limit: int | None = None):
         policy, self.config = _policy_setup(checkpoint, network, mask, threads)
         super().__init__(policy, patience=patience, stall_limit=stall_limit)
         self.network, self.mask = policy.network, policy.mask
+
+
+class BamaxExplorer(AssistedExplorer):
+    """``bamax``: the move scorer explores, coordinated backtrack assistance gets agents unstuck.
+
+    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g10.safetensors``),
+    ``network=`` uses an in-memory :class:`~bamax.learner.move_net.MoveQNetwork`.
+    """
+
+    name = "bamax"
+
+    def __init__(self, checkpoint=None, network=None, threads: int | None = 1,
+                 patience: int = PATIENCE, stall_limit: int | None = None):
+        self.config: dict = {}
+        if network is None:
+            network, self.config = load_network(checkpoint, SHIPPED_MODEL, "bamax-move-q")
+        if threads is not None:
+            import torch
+
+            torch.set_num_threads(threads)
+        super().__init__(MovePolicy(network), patience=patience, stall_limit=stall_limit,
+                         assistance="assigned", claims=True)
+        self.network = network
+
+
+class PocketAssignedExplorer(AssistedExplorer):
+    """``pocket-assigned``: ``bamax`` with its network replaced by the pocket rule."""
+
+    name = "pocket-assigned"
+
+    def __init__(self, **options):
+        from .pocket import pocket_policy
+
+        super().__init__(pocket_policy(), assistance="assigned", claims=True, **options)
+
+
+class RandomAssignedExplorer(AssistedExplorer):
+    """``random-assigned``: ``bamax`` with its network replaced by a seeded random choice."""
+
+    name = "random-assigned"
+
+    def __init__(self, **options):
+        from .assisted import first_unexplored_policy
+
+        super().__init__(first_unexplored_policy(), assistance="assigned", claims=True, **options)
 
 
 class BamaxNoBacktrackExplorer(Explorer):

@@ -2,7 +2,8 @@
 
 A policy is two files side by side:
 
-* ``NAME.safetensors`` -- the Q-network's tensors (float32) in the safetensors format,
+* ``NAME.safetensors`` -- the Q-network's tensors (float32: the paper's ``bamax-q`` network
+  or ``bamax``'s ``bamax-move-q`` move scorer) in the safetensors format,
   whose header metadata also holds ``{"format": "bamax-policy/1", "architecture": {...}}``
   so the weights file alone is enough to rebuild the network;
 * ``NAME.json`` -- the same format tag and architecture plus the training config and
@@ -41,10 +42,10 @@ def tensors_to_bytes(tensors: dict[str, torch.Tensor], metadata: dict[str, str])
     return save({k: v.detach().contiguous().cpu() for k, v in tensors.items()}, metadata=metadata)
 
 
-def save_policy(path: str | Path, net: BamaxQNetwork, config: dict | None = None) -> Path:
+def save_policy(path: str | Path, net, config: dict | None = None) -> Path:
     """Write ``path`` (.safetensors) and its ``.json`` beside it; returns the weights path."""
     path = Path(path)
-    arch = architecture(net)
+    arch = net.architecture() if hasattr(net, "architecture") else architecture(net)
     meta = {"format": POLICY_FORMAT, "architecture": json.dumps(arch, sort_keys=True)}
     atomic_write_bytes(path, tensors_to_bytes(net.state_dict(), meta))
     sidecar = {"format": POLICY_FORMAT, "architecture": arch, "config": config or {}}
@@ -89,7 +90,7 @@ def _header_metadata(path: Path, data: bytes) -> dict[str, str]:
     return metadata
 
 
-def load_policy(path: str | Path) -> tuple[BamaxQNetwork, dict]:
+def load_policy(path: str | Path) -> tuple[torch.nn.Module, dict]:
     """The network stored at ``path`` (eval mode) and its sidecar config (``{}`` if absent)."""
     path = Path(path)
     tensors, metadata = read_safetensors(path)
@@ -104,9 +105,14 @@ def load_policy(path: str | Path) -> tuple[BamaxQNetwork, dict]:
     return net, _sidecar(path)
 
 
-def _build(path: Path, arch_text: str) -> BamaxQNetwork:
+def _build(path: Path, arch_text: str) -> torch.nn.Module:
+    """The paper's network (``bamax-q``) or ``bamax``'s move scorer (``bamax-move-q``)."""
+    from . import move_net
+
     try:
         arch = json.loads(arch_text)
+        if arch.get("name") == move_net.ARCHITECTURE:
+            return move_net.build(arch)
         if arch.get("name") != "bamax-q":
             raise ValueError(f"architecture {arch.get('name')!r}")
         size = arch["image_size"]
@@ -120,7 +126,7 @@ def _build(path: Path, arch_text: str) -> BamaxQNetwork:
         raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({exc})") from None
 
 
-def _check_tensors(path: Path, net: BamaxQNetwork, tensors: dict[str, torch.Tensor]) -> None:
+def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Tensor]) -> None:
     expected = {k: v.shape for k, v in net.state_dict().items()}
     missing = sorted(set(expected) - set(tensors))
     extra = sorted(set(tensors) - set(expected))

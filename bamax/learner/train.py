@@ -16,7 +16,7 @@ its meaning), :func:`train` is the loop. What the paper fixes, and how it is don
 * **Learning from episode 50 on** (``learning_starts``), a target network
   (``target_update_interval``), Huber loss, Adam, epsilon-greedy with a linear schedule.
 * **Lockstep**: ``num_envs`` G10 training mazes (seeds from the training range,
-  :mod:`bamax.experiments.seeds`) run as one :class:`~bamax.world.World`, with one
+  :mod:`bamax.seeds`) run as one :class:`~bamax.world.World`, with one
   batched forward pass per step for every deciding agent of every maze; a *round* is
   those ``num_envs`` episodes. Gradient updates: ``updates_per_step`` per lockstep step.
 * **Evaluation** every ``eval_interval`` episodes on held-out validation mazes (greedy,
@@ -56,15 +56,15 @@ class TrainConfig:
     """Training episodes in all (the last round may be smaller; the shipped model used 2400)."""
     seed: int = 1
     """Seed of everything: network init (torch), training maze seeds, epsilon draws, replay sampling."""
-    reward: str = "pocket"
-    """Reward function name (``bamax.learner.rewards``): ``pocket`` (default: it won on the validation mazes, docs/learner.md), ``paper`` or ``team``."""
-    reward_scale: float = 0.2
+    reward: str = "paper"
+    """Reward function name (``bamax.learner.rewards``): ``paper`` (the paper's), ``pocket`` or ``team``."""
+    reward_scale: float = 0.0
     """Multiplier on rewards before learning (0: per reward, 1 for team, 1/50 for paper and pocket)."""
     mask: str = "unexplored"
     """Which moves the network may choose: ``unexplored`` (open sides onto unexplored cells), ``open``, ``none``."""
     image_size: int = 16
     """S of the Image Reshape Layer (maps resized to S x S)."""
-    local_obs: str = "extended"
+    local_obs: str = "paper"
     """Local observation: ``paper`` (18 values) or ``extended`` (24: plus unexplored cells around each neighbour)."""
     num_envs: int = 16
     """Training mazes stepped in lockstep (one round = ``num_envs`` episodes)."""
@@ -72,7 +72,7 @@ class TrainConfig:
     """Replay buffer capacity (transitions)."""
     batch_size: int = 128
     """Transitions per gradient update."""
-    gamma: float = 0.9
+    gamma: float = 0.98
     """Discount factor per simulation step."""
     learning_rate: float = 5e-4
     """Adam learning rate."""
@@ -200,7 +200,7 @@ class Trainer:
     # -- one round of num_envs episodes ------------------------------------------------
     def run_round(self, n_envs: int, on_update) -> dict:
         from ..explorers.learned import action_mask, backtrack_steps
-        from ..experiments.seeds import training_seeds
+        from ..seeds import training_seeds
         from ..rng import method_keys
         from ..world import STAY, World
         from .observation import known_walls, local_observation, maze_wall_bytes
@@ -292,12 +292,12 @@ class Trainer:
     # -- evaluation ----------------------------------------------------------------------
     def evaluate(self) -> float:
         """Mean simulation steps of the greedy policy on the validation mazes."""
-        from ..explorers.learned import BamaxExplorer
-        from ..experiments.seeds import validation_seeds
+        from ..explorers.learned import BamaxPaperExplorer
+        from ..seeds import validation_seeds
         from ..runner import run_method
 
         c = self.config
-        explorer = BamaxExplorer(network=self.net, mask=c.mask, threads=None)
+        explorer = BamaxPaperExplorer(network=self.net, mask=c.mask, threads=None)
         world = run_method(explorer, c.size, c.size, validation_seeds(c.eval_mazes), c.agents)
         return float(world.steps.mean())
 
@@ -478,7 +478,11 @@ def _evaluate(trainer: Trainer, writer, save_policy, policy_config: dict) -> Non
 
 
 def main(args) -> int:
-    """``bamax train``: build the config from the flags (or the run folder when resuming)."""
+    """``bamax train``: the ``bamax`` recipe (rollouts) or the ``paper`` recipe (this DQN)."""
+    if getattr(args, "recipe", "paper") == "bamax":
+        from .rollouts import main as rollouts_main
+
+        return rollouts_main(args)
     out = Path(args.out)
     saved = out / "config.json"
     if args.resume and saved.exists():

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import BamaxError
+from .errors import BamaxError
 
 TRAINING_END = 10_000_000
 EVALUATION_BASE = 10_000_000

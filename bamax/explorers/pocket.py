@@ -1,0 +1,101 @@
+"""``pocket``: the pocket-first rule, the strongest fixed rule this project knows.
+
+An agent with several open sides onto unexplored cells takes the one whose cell has the
+**fewest unexplored cells around it** - the isolated pocket first, so nobody has to come
+back for it later (Warnsdorff's rule for knight's tours, applied to coverage). Ties go to
+the two-step look-ahead: the candidate whose own unexplored neighbour has the fewest
+unexplored cells around it once the candidate is explored (Pohl's tie-break of
+Warnsdorff's rule), then to the seeded tie draw. Measured on the 100 G10/G20/G40
+validation mazes the look-ahead is worth 0.9 / 2.0 steps over the one-step rule at
+G10 / G20 (docs/learner.md), so ``pocket`` uses it.
+
+``pocket`` is :class:`~bamax.explorers.assisted.AssistedExplorer` with this rule as the
+policy: the same backtrack assistance (A* to the nearest unexplored cell), stuck,
+give-way and convoy rules as ``nearest-frontier`` and ``bamax-paper`` (SPEC section 5).
+Only the known state is read: which cells are explored (the walls of an unexplored
+cell are unknown, so every in-grid neighbour of a candidate counts).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..world import STAY
+from .assisted import AssistedExplorer, _SeededPolicy
+
+#: Look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
+NOTHING_AHEAD = 6
+
+
+def _unexplored(world) -> np.ndarray:
+    """``(B, N)`` cells that exist and are not explored."""
+    from ..learner.egocentric import world_exists
+
+    return world_exists(world) & ~world.explored
+
+
+def _count_around(world, cells: np.ndarray, unexplored: np.ndarray) -> np.ndarray:
+    """Unexplored cells around each of ``cells`` ``(B, ...)`` (off-grid entries count 0)."""
+    around = world.nbr[np.maximum(cells, 0)]
+    rows = np.arange(world.num_mazes).reshape((-1,) + (1,) * (around.ndim - 1))
+    return ((around >= 0) & unexplored[rows, np.maximum(around, 0)]).sum(-1)
+
+
+def pocket_counts(world) -> np.ndarray:
+    """``(B, k, 6)`` int: unexplored cells around the neighbour in each direction of each agent."""
+    cells = world.nbr[world.pos]
+    return np.where(cells >= 0, _count_around(world, cells, _unexplored(world)), 0)
+
+
+def lookahead_values(world) -> np.ndarray:
+    """``(B, k, 6)`` int: the two-step look-ahead of each candidate (lower = more isolated).
+
+    For the neighbour ``c`` in direction ``d``: the fewest unexplored cells around any
+    unexplored neighbour ``x`` of ``c``, not counting ``c`` itself (it will be explored);
+    :data:`NOTHING_AHEAD` when ``c`` has no unexplored neighbour.
+    """
+    unexplored = _unexplored(world)
+    cells = world.nbr[world.pos]  # (B, k, 6)
+    ahead = world.nbr[np.maximum(cells, 0)]  # (B, k, 6, 6)
+    rows = np.arange(world.num_mazes)[:, None, None, None]
+    live = (ahead >= 0) & (cells[..., None] >= 0) & unexplored[rows, np.maximum(ahead, 0)]
+    c_unexplored = (cells >= 0) & unexplored[rows[..., 0], np.maximum(cells, 0)]
+    counts = _count_around(world, ahead, unexplored) - c_unexplored[..., None]  # c is around each x
+    return np.where(live, counts, NOTHING_AHEAD).min(-1)
+
+
+class pocket_policy(_SeededPolicy):
+    """The pocket-first rule: fewest unexplored cells around, then look-ahead, then tie draw."""
+
+    def __init__(self, lookahead: bool = True):
+        self.lookahead = lookahead
+
+    def rank(self, world) -> np.ndarray:
+        """``(B, k, 6)`` int: lower is better (pocket count, then look-ahead)."""
+        rank = pocket_counts(world) * (NOTHING_AHEAD + 1)
+        return rank + lookahead_values(world) if self.lookahead else rank
+
+    def scores(self, world, deciding: np.ndarray) -> np.ndarray:
+        """``(B, k, 6)`` float: minus the rank, plus the tie draw in [0, 0.5)."""
+        draws = (self.draws(world) >> np.uint64(11)).astype(np.float64) / float(1 << 54)
+        return draws - self.rank(world)
+
+    def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
+        sides = world.open_unexplored_sides()
+        rank = self.rank(world)
+        # largest score wins: fewest-first rank in the high bits, the tie draw below
+        score = (np.uint64(64) - rank.astype(np.uint64)) << np.uint64(56)
+        score = np.where(sides, score | (self.draws(world) >> np.uint64(8)), np.uint64(0))
+        return np.where(sides.any(-1), score.argmax(-1), STAY)
+
+
+class PocketExplorer(AssistedExplorer):
+    """``pocket``: the pocket-first rule with the paper's backtrack assistance."""
+
+    name = "pocket"
+
+    def __init__(self, lookahead: bool = True, **options):
+        super().__init__(pocket_policy(lookahead), **options)
+
+
+__all__ = ["PocketExplorer", "pocket_policy", "pocket_counts", "lookahead_values"]
