@@ -3,16 +3,38 @@
 The data flows one way: ``hexgrid`` (geometry) -> ``maze`` (generator, file) ->
 ``world`` (lockstep step rule, maps, metrics) -> ``planner`` / ``explorers`` /
 ``learner`` -> ``experiments`` (benchmark, lower bound, report, plots).
+
+For people who train their own policies: :func:`parallel_env` (PettingZoo),
+:func:`aec_env`, the Gymnasium env ``bamax/Explore-v0`` (registered on import) and
+:mod:`bamax.integrations.sb3` (Stable-Baselines3, the ``[sb3]`` extra).
 """
 
 __version__ = "0.1.0"
 
 
-def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None):
-    """The PettingZoo ``ParallelEnv`` of SPEC section 8 (see :mod:`bamax.env`)."""
+def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs_type="dict", max_cycles=None):
+    """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.env` for agents, spaces, rewards)."""
     from .env import BamaxParallelEnv
 
-    return BamaxParallelEnv(rows, cols, num_agents=num_agents, max_steps=max_steps, render_mode=render_mode)
+    return BamaxParallelEnv(rows, cols, num_agents=num_agents, max_steps=max_steps, render_mode=render_mode,
+                            obs_type=obs_type, max_cycles=max_cycles)
 
 
-__all__ = ["parallel_env", "__version__"]
+def aec_env(rows, cols, **kwargs):
+    """The same env in PettingZoo's AEC (turn-by-turn) form; keyword arguments as :func:`parallel_env`."""
+    from .env import env
+
+    return env(rows, cols, **kwargs)
+
+
+def _register_gymnasium_env() -> None:
+    """``gymnasium.make("bamax/Explore-v0", size=10)`` works after ``import bamax``."""
+    import gymnasium
+
+    if "bamax/Explore-v0" not in gymnasium.registry:
+        gymnasium.register(id="bamax/Explore-v0", entry_point="bamax.gym_env:ExploreEnv")
+
+
+_register_gymnasium_env()
+
+__all__ = ["parallel_env", "aec_env", "__version__"]

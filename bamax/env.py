@@ -1,104 +1,125 @@
-"""A PettingZoo ``ParallelEnv`` over one bamax maze (SPEC section 8).
+"""A PettingZoo ``ParallelEnv`` over one bamax hexagonal maze.
 
-``bamax.parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None)``
-builds it. It wraps a single :class:`~bamax.world.World` (``B = 1``), so its step rule,
-coverage and metrics are exactly those of the benchmark.
+``bamax.parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None,
+obs_type="dict", max_cycles=None)`` builds it (:func:`env` gives the AEC form). It wraps
+a single :class:`~bamax.world.World`, so its step rule, coverage and metrics are
+exactly those of ``bamax benchmark``.
+
+The maze: ``rows x cols`` pointy-top hexagonal cells in odd-r offset layout (odd rows
+shifted half a cell right), ``(row, col)`` with row 0 at the top. Every maze is
+connected; every cell has at least three open sides (fewer at the border); sides facing
+outside are walls. Agents start on distinct cells drawn from the maze seed.
 
 ====================  =========================================================================
-Agents                ``agent_0 .. agent_{k-1}``; all act every step (index order decides
-                      who gets a contested cell, SPEC section 3)
-Action space          ``Discrete(6)``: ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE`` (SPEC section 1).
+Agents                ``agent_0 .. agent_{k-1}``; all act every step, in index order: when
+                      two want the same free cell, the lower index gets it
+Action space          ``Discrete(6)``: the six sides ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE``.
                       An agent missing from the action dict stays put (no collision).
                       A move through a wall or into an occupied cell, and any action outside
                       ``0..5``, is a **collision**: the agent stays; never an exception
-Observation space     ``Dict`` (the same for every agent, raw maps, no egocentric crop):
+Observation space     by ``obs_type`` (all built once: ``observation_space(a)`` is the same
+                      object every call); see :mod:`bamax.observations` for every field:
 
-                      ``explored``        ``(rows, cols)`` int8, 1 = some agent has stood there
-                      ``walls``           ``(rows, cols)`` uint8 wall bits (SPEC section 2) of
-                                          explored cells; 0 for unexplored cells (read with
-                                          ``explored``)
-                      ``position``        ``(2,)`` int64 ``[row, col]`` of this agent
-                      ``agent_positions`` ``(k, 2)`` int64 ``[row, col]`` of every agent, in
-                                          index order (row ``i`` is ``agent_i``, self included)
-                      ``action_mask``     ``(6,)`` int8, 1 = that side of this agent's cell is
-                                          open (walls only: a side may be open but occupied)
+                      ``"dict"`` (default) ``explored``, ``walls`` (bitmask), ``wall_sides``
+                      ``(rows, cols, 6)`` 0/1, ``position``, ``agent_positions``,
+                      ``action_mask``
+                      ``"image"`` ``{"observation": (10, rows, cols) float32,
+                      "action_mask": (6,) int8}``; channels: explored, wall on side E, NE,
+                      NW, W, SW, SE (of explored cells), self, others, cell exists
+                      ``"paper"`` the paper's sub-states: ``images`` ``(10, rows, cols)``,
+                      ``local`` ``(18,)``, ``action_mask``
+
+                      Only what the team has seen: walls of unexplored cells read 0.
+                      ``action_mask``: 1 = that side of the agent's cell is open (a side may
+                      be open but occupied); also ``env.action_masks()``
+State space           ``Box(0, 1, (8 + k, rows, cols), float32)``: explored, the six **true**
+                      wall sides, cells that exist, one channel per agent (``state()``)
 Rewards               per agent per step: ``+1`` if its move explored a new cell, ``-1`` if it
-                      collided, else ``0`` (the learner has richer rewards of its own)
-Termination           every agent terminates at the step that explores the last cell
-Truncation            every agent is truncated when ``max_steps`` (default ``4 * rows * cols``)
-                      steps pass without full coverage
+                      collided, else ``0``
+Termination           every agent terminates at the step after which every cell is explored
+Truncation            every agent is truncated when ``max_steps`` (alias ``max_cycles``,
+                      default ``4 * rows * cols``) steps pass without full coverage
 Infos                 ``{"moved": bool, "collided": bool, "new_cell": bool}`` per agent after a
                       step; ``{}`` after reset
-Render                ``render_mode="rgb_array"``: ``render()`` returns an ``(H, W, 3)`` uint8
-                      picture (:mod:`bamax.render`)
+Render                ``"rgb_array"``: ``render()`` returns an ``(H, W, 3)`` uint8 picture
+                      (:mod:`bamax.render`: legend, step and coverage counter, seen walls).
+                      ``"human"``: the same picture in a matplotlib window; where no window
+                      can open (no display, a non-interactive backend) ``render()`` warns
+                      once and shows nothing -- ``env.frame()`` still returns the picture
 ====================  =========================================================================
 
 Seeding: ``reset(seed=S)`` puts the env on the maze and starts of ``S``
 (``generate_maze(rows, cols, S)``, ``start_cells(rows, cols, S, k)``) and reseeds the
 env's own generator with ``S``; ``reset()`` without a seed draws the next maze seed
-from that generator (seeded from OS entropy if the env was never seeded). A later
-``reset()`` therefore follows deterministically from the last ``reset(seed=S)``.
+from that generator, in the training range ``[0, 10_000_000)`` (seeded from OS
+entropy if the env was never seeded), so evaluation mazes (``bamax benchmark``'s
+seeds, ``10_000_000`` and up) are never drawn. A later ``reset()`` therefore follows
+deterministically from the last ``reset(seed=S)``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
+from . import observations as views
 from .errors import BamaxError
+from .experiments.seeds import TRAINING_END
 from .maze import check_agents, check_shape, generate_maze, start_cells
 from .world import STAY, World
 
-#: ``reset()`` without a seed draws maze seeds from ``[0, MAX_DRAWN_SEED)``.
-MAX_DRAWN_SEED = 2**31 - 1
+#: ``reset()`` without a seed draws maze seeds from ``[0, MAX_DRAWN_SEED)`` (the training range).
+MAX_DRAWN_SEED = TRAINING_END
+RENDER_MODES = ("human", "rgb_array")
 
 
 class BamaxParallelEnv(ParallelEnv):
     """``k`` agents exploring one ``rows x cols`` hexagonal maze (see the module table)."""
 
-    metadata = {"name": "bamax_v0", "render_modes": ["rgb_array"], "render_fps": 8, "is_parallelizable": True}
+    metadata = {"name": "bamax_v0", "render_modes": list(RENDER_MODES), "render_fps": 8,
+                "is_parallelizable": True}
 
     def __init__(self, rows: int, cols: int, num_agents: int = 4, max_steps: int | None = None,
-                 render_mode: str | None = None):
+                 render_mode: str | None = None, obs_type: str = "dict", max_cycles: int | None = None):
         check_shape(rows, cols)
         self.rows, self.cols = int(rows), int(cols)
         self._k = check_agents(num_agents, self.rows * self.cols)
-        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
-                                      or max_steps < 1):
-            raise BamaxError(f"max_steps must be a positive integer, got {max_steps!r}")
-        self.max_steps = None if max_steps is None else int(max_steps)
-        if render_mode not in (None, "rgb_array"):
-            raise BamaxError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.max_steps = step_cap(max_steps, max_cycles)
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise BamaxError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
+        self.obs_type = views.check_obs_type(obs_type)
         self.possible_agents = [f"agent_{i}" for i in range(self._k)]
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
+        from gymnasium import spaces
+
         self._action_spaces = {agent: spaces.Discrete(6) for agent in self.possible_agents}
-        self._observation_spaces = {agent: self._make_observation_space() for agent in self.possible_agents}
+        space = views.observation_space(self.obs_type, self.rows, self.cols, self._k)
+        self._observation_spaces = {agent: space for agent in self.possible_agents}
+        self.state_space = views.state_space(self.rows, self.cols, self._k)
         self._np_random, self._np_random_seed = seeding.np_random(None)
         self.world: World | None = None
         self.maze = None
         self.maze_seed: int | None = None
+        self._window = None
+
+    @property
+    def max_cycles(self) -> int:
+        """PettingZoo's name for the step cap (``max_steps``)."""
+        return self.max_steps if self.max_steps is not None else 4 * self.rows * self.cols
+
+    @max_cycles.setter
+    def max_cycles(self, value: int) -> None:
+        """Set the step cap (PettingZoo's test suite does this); it applies from the next reset."""
+        self.max_steps = step_cap(None, value)
 
     # -- spaces (cached: the same object every call) -------------------------------------
-    def _make_observation_space(self) -> spaces.Dict:
-        r, c, k = self.rows, self.cols, self._k
-        cell_high = np.array([r - 1, c - 1], dtype=np.int64)
-        return spaces.Dict({
-            "explored": spaces.Box(0, 1, (r, c), np.int8),
-            "walls": spaces.Box(0, 63, (r, c), np.uint8),
-            "position": spaces.Box(np.zeros(2, np.int64), cell_high, (2,), np.int64),
-            "agent_positions": spaces.Box(
-                np.zeros((k, 2), np.int64), np.broadcast_to(cell_high, (k, 2)).copy(), (k, 2), np.int64),
-            "action_mask": spaces.Box(0, 1, (6,), np.int8),
-        })
-
-    def observation_space(self, agent: str) -> spaces.Dict:
+    def observation_space(self, agent: str):
         return self._observation_spaces[agent]
 
-    def action_space(self, agent: str) -> spaces.Discrete:
+    def action_space(self, agent: str):
         return self._action_spaces[agent]
 
     # -- the episode -----------------------------------------------------------------------
@@ -111,7 +132,7 @@ class BamaxParallelEnv(ParallelEnv):
         self.maze_seed = maze_seed
         self.maze = generate_maze(self.rows, self.cols, maze_seed)
         starts = start_cells(self.rows, self.cols, maze_seed, self._k)
-        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps)
+        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True)
         self.agents = list(self.possible_agents)
         return self._observations(), {agent: {} for agent in self.agents}
 
@@ -136,6 +157,8 @@ class BamaxParallelEnv(ParallelEnv):
         }
         if done:
             self.agents = []
+        if self.render_mode == "human":
+            self.render()
         return observations, rewards, terminations, truncations, infos
 
     def _live(self):
@@ -158,52 +181,82 @@ class BamaxParallelEnv(ParallelEnv):
 
     # -- observations ----------------------------------------------------------------------
     def _observations(self) -> dict:
-        world = self.world
-        explored = world.explored[0]
-        explored_map = explored.reshape(self.rows, self.cols).astype(np.int8)
-        walls = np.where(explored_map > 0, self.maze.walls, 0).astype(np.uint8)
-        pos = world.pos[0]
-        rowcol = np.stack(np.divmod(pos, self.cols), axis=1).astype(np.int64)
-        masks = world.open_sides[0][pos].astype(np.int8)
-        observations = {}
-        for agent, i in self._live():
-            observations[agent] = {
-                "explored": explored_map.copy(),
-                "walls": walls.copy(),
-                "position": rowcol[i].copy(),
-                "agent_positions": rowcol.copy(),
-                "action_mask": masks[i].copy(),
-            }
-        return observations
+        live = self._live()
+        built = views.observations(self.obs_type, self.world, self.maze, [i for _, i in live])
+        return {agent: obs for (agent, _), obs in zip(live, built)}
+
+    def action_masks(self) -> dict:
+        """``{agent: (6,) bool}``: the open sides of each live agent's cell (for masked policies)."""
+        self._require_reset()
+        masks = views.action_masks(self.world)
+        return {agent: masks[i].copy() for agent, i in self._live()}
 
     def state(self) -> np.ndarray:
-        """The global state: ``explored`` as ``(rows, cols)`` int32 (0/1) with agent ``i``'s cell ``2 + i``."""
-        if self.world is None:
-            raise BamaxError("call reset() first")
-        grid = self.world.explored[0].astype(np.int32)
-        grid[self.world.pos[0]] = 2 + np.arange(self._k)
-        return grid.reshape(self.rows, self.cols)
+        """The global state, ``(8 + k, rows, cols)`` float32 (see the module table)."""
+        self._require_reset()
+        return views.state(self.world, self.maze)
 
     def metrics(self) -> dict:
-        """SPEC section 4's metrics of the current episode so far."""
+        """The current episode's metrics so far: steps, completed, backtracks, collisions, coverage."""
+        self._require_reset()
+        return self.world.metrics(0)
+
+    def _require_reset(self) -> None:
         if self.world is None:
             raise BamaxError("call reset() first")
-        return self.world.metrics(0)
+
+    # -- pictures --------------------------------------------------------------------------
+    def frame(self) -> np.ndarray:
+        """``(H, W, 3)`` uint8 picture of the current state (whatever ``render_mode`` is)."""
+        if self.world is None:
+            raise BamaxError("call reset() before render()")
+        from .render import render_state
+
+        return render_state(self.maze, self.world.history, self.world.t)
 
     def render(self):
         if self.render_mode is None:
             import gymnasium
 
-            gymnasium.logger.warn("render() called without render_mode; use render_mode='rgb_array'")
+            gymnasium.logger.warn("render() called without render_mode; use render_mode='rgb_array' or 'human'")
             return None
-        if self.world is None:
-            raise BamaxError("call reset() before render()")
-        from .render import render_frame
+        image = self.frame()
+        if self.render_mode == "rgb_array":
+            return image
+        if self._window is None:
+            from .render import Window
 
-        return render_frame(self.maze, self.world.explored[0], self.world.pos[0])
+            self._window = Window(f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
+        self._window.show(image)
+        return None
 
     def close(self) -> None:
-        pass
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+
+def step_cap(max_steps: int | None, max_cycles: int | None) -> int | None:
+    """The step cap from ``max_steps`` or its PettingZoo alias ``max_cycles`` (None: the default)."""
+    for name, value in (("max_steps", max_steps), ("max_cycles", max_cycles)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
+            raise BamaxError(f"{name} must be a positive integer, got {value!r}")
+    if max_steps is not None and max_cycles is not None and max_steps != max_cycles:
+        raise BamaxError(f"max_cycles is another name for max_steps; got both ({max_cycles} and {max_steps})")
+    value = max_steps if max_steps is not None else max_cycles
+    return None if value is None else int(value)
+
+
+def parallel_env(rows: int = 10, cols: int = 10, **kwargs) -> BamaxParallelEnv:
+    """The parallel env (PettingZoo's module convention: ``bamax.env.parallel_env()``)."""
+    return BamaxParallelEnv(rows, cols, **kwargs)
+
+
+def env(rows: int = 10, cols: int = 10, **kwargs):
+    """The AEC form of :func:`parallel_env` (PettingZoo's ``parallel_to_aec``)."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel_env(rows, cols, **kwargs))
 
 
 def _as_direction(action) -> int | None:

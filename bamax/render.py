@@ -308,3 +308,63 @@ def save_episode_gif(maze, cells: np.ndarray, path: str | Path, fps: float = 12.
     images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
                    duration=durations, loop=0, optimize=True)
     atomic_write_bytes(path, buffer.getvalue())
+
+
+def render_state(maze, history: list, t: int) -> np.ndarray:
+    """The picture after step ``t`` of a recorded world (``history``: ``(1, k)`` cells per step)."""
+    cells = np.stack([h[0] for h in history[: t + 1]])
+    first = explored_over_time(maze.num_cells, cells)
+    return render_frame(maze, first <= t, cells[t])
+
+
+class Window:
+    """A matplotlib window showing frames (``render_mode="human"``).
+
+    Where no window can open (no display, or a non-interactive matplotlib backend, as on
+    a headless server) it warns once and shows nothing: environments stay usable there.
+    """
+
+    def __init__(self, title: str, fps: float):
+        self.title, self.pause = title, 1.0 / fps
+        self._figure = self._image = None
+        self.available = _interactive_display()
+        if not self.available:
+            import warnings
+
+            warnings.warn("render_mode='human': no display here, nothing is shown "
+                          "(use render_mode='rgb_array' or env.frame() for the picture)", stacklevel=3)
+
+    def show(self, image: np.ndarray) -> None:
+        if not self.available:
+            return
+        import matplotlib.pyplot as plt
+
+        if self._figure is None:
+            plt.ion()
+            self._figure, axes = plt.subplots(num=self.title)
+            axes.set_axis_off()
+            self._image = axes.imshow(image)
+        else:
+            self._image.set_data(image)
+        plt.pause(self.pause)
+
+    def close(self) -> None:
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = None
+
+
+def _interactive_display() -> bool:
+    """Whether a matplotlib window can open here (a display and an interactive backend)."""
+    import os
+    import sys
+
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return False
+    import matplotlib
+    from matplotlib.backends import BackendFilter, backend_registry
+
+    interactive = backend_registry.list_builtin(BackendFilter.INTERACTIVE)
+    return matplotlib.get_backend().lower() in {name.lower() for name in interactive}

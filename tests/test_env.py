@@ -166,8 +166,8 @@ def test_render_rgb_array():
     assert image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8
     with pytest.warns(UserWarning, match="render_mode"):
         assert bamax.parallel_env(8, 8).render() is None
-    with pytest.raises(BamaxError):
-        bamax.parallel_env(8, 8, render_mode="human")
+    with pytest.raises(BamaxError, match="render_mode"):
+        bamax.parallel_env(8, 8, render_mode="window")
 
 
 def test_bad_construction_is_a_clear_error():

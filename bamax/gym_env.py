@@ -1,0 +1,182 @@
+"""A Gymnasium single-agent env: one agent learns, its teammates follow a bamax method.
+
+``gymnasium.make("bamax/Explore-v0", size=10)`` (:data:`ENV_ID`, registered by ``import bamax``) or
+:class:`ExploreEnv` directly. Agent 0 is the learner; agents ``1..k-1`` are driven by
+the explorer ``teammates`` names (any method of ``bamax benchmark``, e.g.
+``"nearest-frontier"`` or ``"bamax"``), deciding for the whole team as they would in a
+benchmark, their choice for agent 0 replaced by the learner's action.
+
+====================  =========================================================================
+Agent                 agent 0 of ``num_agents`` (default 2) on a ``rows x cols`` maze
+                      (``size=D`` for ``D x D``); teammates act in the same step, after it
+Action space          ``Discrete(6)``: sides ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE``; a wall or
+                      an occupied cell is a collision (the agent stays)
+Observation space     ``obs_type="image"`` (default): ``Box(0, 1, (10, rows, cols), float32)``,
+                      the channels of :data:`bamax.observations.IMAGE_CHANNELS`;
+                      ``"dict"`` / ``"paper"``: the Dicts of :mod:`bamax.observations`
+Action mask           ``env.action_masks()`` (``(6,)`` bool, open sides: what sb3-contrib's
+                      MaskablePPO reads) and ``info["action_mask"]``
+Rewards               ``+1`` when the learner's move explores a new cell, ``-1`` when it
+                      collides, else ``0`` (``team_reward=True``: ``+1`` per cell anyone
+                      explores, ``-1`` per learner collision)
+Termination           every cell explored
+Truncation            ``max_steps`` (default ``4 * rows * cols``) steps without full coverage
+====================  =========================================================================
+
+``reset(seed=S)`` puts the env on the maze and starts of ``S`` (as ``bamax.parallel_env``);
+``reset()`` draws the next maze seed from the env's generator, in the training range.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from . import observations as views
+from .env import MAX_DRAWN_SEED, RENDER_MODES, step_cap
+from .errors import BamaxError
+from .maze import check_agents, check_shape, generate_maze, start_cells
+from .rng import method_keys
+from .world import World
+
+ENV_ID = "bamax/Explore-v0"
+LEARNER = 0
+
+
+class ExploreEnv(gymnasium.Env):
+    """One learning agent plus ``num_agents - 1`` teammates running ``teammates``."""
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 8}
+
+    def __init__(self, size: int | None = None, rows: int | None = None, cols: int | None = None,
+                 num_agents: int = 2, teammates: str = "nearest-frontier", obs_type: str = "image",
+                 max_steps: int | None = None, render_mode: str | None = None, team_reward: bool = False):
+        self.rows, self.cols = _grid(size, rows, cols)
+        self.num_agents = check_agents(num_agents, self.rows * self.cols)
+        self.max_steps = step_cap(max_steps, None)
+        self.obs_type = views.check_obs_type(obs_type)
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise BamaxError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.team_reward = bool(team_reward)
+        self.teammates = _teammate_method(teammates)
+        self._explorer = None
+        self.action_space = spaces.Discrete(6)
+        if self.obs_type == "image":
+            self.observation_space = views.image_space(self.rows, self.cols)
+        else:
+            self.observation_space = views.observation_space(self.obs_type, self.rows, self.cols, self.num_agents)
+        self.world: World | None = None
+        self.maze = None
+        self.maze_seed: int | None = None
+        self._window = None
+
+    # -- the episode -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        maze_seed = int(seed) if seed is not None else int(self.np_random.integers(0, MAX_DRAWN_SEED))
+        self.maze_seed = maze_seed
+        self.maze = generate_maze(self.rows, self.cols, maze_seed)
+        starts = start_cells(self.rows, self.cols, maze_seed, self.num_agents)
+        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True)
+        if self.num_agents > 1:
+            from .explorers import make_explorer
+
+            self._explorer = make_explorer(self.teammates)
+            self._explorer.reset(self.world, method_keys(0, np.array([maze_seed]), self._explorer.name))
+        return self._observation(), self._info()
+
+    def step(self, action):
+        if self.world is None:
+            raise BamaxError("call reset() before step()")
+        if self.world.done[0]:
+            raise BamaxError("the episode is over; call reset()")
+        actions = self._team_actions()
+        valid = _is_direction(action)
+        actions[0, LEARNER] = int(action) if valid else -1
+        info = self.world.step(actions)
+        if self._explorer is not None:
+            self._explorer.update(self.world, info)
+        collided = bool(info.collided[0, LEARNER]) or not valid
+        if not valid:
+            self.world.collisions[0, LEARNER] += 1
+        explored = info.new_cell[0].sum() if self.team_reward else info.new_cell[0, LEARNER]
+        reward = float(explored) - float(collided)
+        terminated = bool(self.world.completed[0])
+        truncated = bool(self.world.done[0]) and not terminated
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), reward, terminated, truncated, self._info()
+
+    def _team_actions(self) -> np.ndarray:
+        """``(1, k)`` actions: the teammates' method for agents ``1..k-1``."""
+        if self._explorer is None:
+            return np.full((1, self.num_agents), -1, dtype=np.int64)
+        return np.array(self._explorer.act(self.world), dtype=np.int64).reshape(1, self.num_agents)
+
+    def _observation(self):
+        if self.obs_type == "image":
+            return views.images(self.world, self.maze)[LEARNER]
+        return views.observations(self.obs_type, self.world, self.maze, [LEARNER])[0]
+
+    def _info(self) -> dict:
+        return {"action_mask": self.action_masks().astype(np.int8), "maze_seed": self.maze_seed}
+
+    def action_masks(self) -> np.ndarray:
+        """``(6,)`` bool: the open sides of the learner's cell (sb3-contrib's MaskablePPO hook)."""
+        if self.world is None:
+            raise BamaxError("call reset() first")
+        return views.action_masks(self.world)[LEARNER].copy()
+
+    def metrics(self) -> dict:
+        """The current episode's metrics (steps, completed, backtracks, collisions, coverage)."""
+        if self.world is None:
+            raise BamaxError("call reset() first")
+        return self.world.metrics(0)
+
+    # -- pictures --------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None or self.world is None:
+            return None
+        from .render import Window, render_state
+
+        image = render_state(self.maze, self.world.history, self.world.t)
+        if self.render_mode == "rgb_array":
+            return image
+        if self._window is None:
+            self._window = Window(f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
+        self._window.show(image)
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+
+def _grid(size, rows, cols) -> tuple[int, int]:
+    if size is not None:
+        if rows is not None or cols is not None:
+            raise BamaxError("give either size or rows/cols, not both")
+        rows = cols = size
+    elif rows is None or cols is None:
+        raise BamaxError("give the grid as size=D or rows=R, cols=C")
+    check_shape(rows, cols)
+    return int(rows), int(cols)
+
+
+def _teammate_method(name: object) -> str:
+    from .explorers import available_methods
+
+    if not isinstance(name, str) or name not in available_methods():
+        raise BamaxError(f"teammates must be a method name ({', '.join(available_methods())}), got {name!r}")
+    return name
+
+
+def _is_direction(action) -> bool:
+    try:
+        array = np.asarray(action)
+    except Exception:  # noqa: BLE001 - anything unparseable is an invalid action
+        return False
+    return array.shape == () and np.issubdtype(array.dtype, np.integer) and 0 <= int(array) <= 5
