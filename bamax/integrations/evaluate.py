@@ -1,0 +1,68 @@
+"""Score a policy on held-out mazes, next to bamax's own methods on the very same mazes.
+
+A *policy* here is any function ``act(observations, action_masks) -> actions`` over a
+batch: ``observations`` ``(n, 10, rows, cols)`` float32 (the ``image`` observation of
+:mod:`bamax.observations`), ``action_masks`` ``(n, 6)`` bool, ``actions`` ``(n,)`` ints.
+Every agent of the team is driven by it (parameter sharing).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..experiments.seeds import evaluation_seeds
+from ..maze import generate_maze, start_cells
+from ..observations import action_masks, images
+from ..runner import run_method
+from ..world import World
+
+Policy = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def held_out_seeds(n: int) -> list[int]:
+    """``n`` evaluation mazes (``bamax benchmark``'s default set: never drawn in training)."""
+    return evaluation_seeds(n)
+
+
+def run_policy(act: Policy, rows: int, cols: int, num_agents: int, seeds: Sequence[int],
+               max_steps: int | None = None) -> list[dict]:
+    """The metrics of ``act`` driving every agent on the mazes (and starts) of ``seeds``."""
+    results = []
+    for seed in seeds:
+        maze = generate_maze(rows, cols, int(seed))
+        world = World([maze], start_cells(rows, cols, int(seed), num_agents)[None, :], max_steps=max_steps)
+        while not world.done[0]:
+            actions = np.asarray(act(images(world, maze), action_masks(world)), dtype=np.int64)
+            world.step(actions.reshape(1, num_agents))
+        results.append(world.metrics(0))
+    return results
+
+
+def run_methods(methods: Sequence[str], rows: int, cols: int, num_agents: int, seeds: Sequence[int],
+                max_steps: int | None = None) -> dict[str, list[dict]]:
+    """Each bamax method's metrics on the same mazes (one lockstep batch per method)."""
+    out = {}
+    for method in methods:
+        world = run_method(method, rows, cols, list(seeds), num_agents, max_steps=max_steps)
+        out[method] = [world.metrics(b) for b in range(len(seeds))]
+    return out
+
+
+def random_policy(seed: int = 0) -> Policy:
+    """Uniform among open sides (the "random" line every learning curve is read against)."""
+    rng = np.random.default_rng(seed)
+
+    def act(observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        scores = rng.random(masks.shape) * masks
+        return scores.argmax(-1)
+
+    return act
+
+
+def summary(metrics: list[dict]) -> dict:
+    """Mean steps (capped episodes count at the cap), completion rate and episode count."""
+    steps = np.array([m["steps"] for m in metrics], dtype=float)
+    completed = np.array([m["completed"] for m in metrics], dtype=bool)
+    return {"mean_steps": float(steps.mean()), "completed": float(completed.mean()), "episodes": len(metrics)}

@@ -1,0 +1,95 @@
+"""The SB3 adapter (bamax.integrations.sb3) and the training recipe of docs/train-your-own.md."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("sb3_contrib", reason="the sb3 extra is part of the dev extra")  # CI installs it
+from sb3_contrib import MaskablePPO  # noqa: E402
+from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported  # noqa: E402
+
+from bamax.errors import BamaxError  # noqa: E402
+from bamax.integrations.evaluate import held_out_seeds, run_methods, summary  # noqa: E402
+from bamax.integrations.sb3 import MaskedVecEnv, make_vec_env, sb3_policy  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_masked_vec_env_gives_maskableppo_the_open_sides():
+    venv = make_vec_env(6, 6, num_agents=2, num_envs=3, seed=5)
+    obs = venv.reset()
+    assert venv.num_envs == 6 and obs.shape == (6, 10, 6, 6) and obs.dtype == np.float32
+    assert is_masking_supported(venv)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        masks = get_action_masks(venv)
+        assert masks.shape == (6, 6) and masks.dtype == bool and masks.any(1).all()
+        # The mask is the open sides of the cell the image says the agent stands on.
+        pos = obs[:, 7].reshape(6, -1).argmax(1)
+        for slot in range(6):
+            env = venv.venv.venv.vec_envs[slot // 2].par_env
+            assert masks[slot].tolist() == env.maze.open_sides[pos[slot]].tolist()
+        obs, rewards, dones, infos = venv.step((rng.random(masks.shape) * masks).argmax(1))
+        for done, info in zip(dones, infos):
+            if done:
+                assert info["terminal_observation"].shape == (10, 6, 6)
+        for reward, info in zip(rewards, infos):
+            assert (reward < 0) == info["collided"]  # masked moves collide only with agents
+
+
+def test_a_masked_policy_never_picks_a_wall():
+    venv = make_vec_env(6, 6, num_agents=2, num_envs=2, seed=1)
+    model = MaskablePPO("MlpPolicy", venv, n_steps=16, batch_size=32, seed=0)
+    act = sb3_policy(model, deterministic=False)
+    obs = venv.reset()
+    for _ in range(100):
+        masks = venv.action_masks()
+        actions = act(obs, masks)
+        assert masks[np.arange(len(actions)), actions].all()
+        obs = venv.step(actions)[0]
+
+
+def test_bad_vec_env_options():
+    with pytest.raises(BamaxError, match="num_envs"):
+        make_vec_env(6, 6, num_envs=0)
+    import supersuit as ss
+
+    import bamax
+
+    plain = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(bamax.parallel_env(6, 6, 2, obs_type="paper")),
+                                  1, num_cpus=0, base_class="stable_baselines3")
+    with pytest.raises(BamaxError, match="obs_type='image'"):
+        MaskedVecEnv(plain)
+
+
+def test_the_core_never_imports_the_training_libraries():
+    code = ("import sys, bamax, gymnasium, bamax.integrations.evaluate\n"
+            "env = bamax.parallel_env(6, 6, 2, obs_type='image'); env.reset(seed=0)\n"
+            "g = gymnasium.make('bamax/Explore-v0', size=6); g.reset(seed=0)\n"
+            "print([m for m in ('stable_baselines3', 'sb3_contrib', 'supersuit') if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_recipe_runs_a_few_thousand_steps(tmp_path):
+    """examples/sb3_maskable_ppo.py as docs/train-your-own.md runs it, only shorter."""
+    out = tmp_path / "run"
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "sb3_maskable_ppo.py"), "--total-timesteps", "3000",
+         "--num-envs", "4", "--eval-mazes", "4", "--out", str(out)],
+        capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert (out / "model.zip").stat().st_size > 0
+    results = json.loads((out / "results.json").read_text())
+    held_out = results["held_out"]
+    assert set(held_out) == {"maskable_ppo", "random", "nearest-frontier", "bamax"}
+    for score in held_out.values():
+        assert score["episodes"] == 4 and 0 < score["mean_steps"] <= 4 * 36
+    # The baselines in the report are those methods' episodes on the same held-out mazes.
+    expected = run_methods(["nearest-frontier"], 6, 6, 2, held_out_seeds(4))["nearest-frontier"]
+    assert held_out["nearest-frontier"] == summary(expected)
+    assert "maskable_ppo" in result.stdout
