@@ -104,6 +104,8 @@ class BamaxParallelEnv(ParallelEnv):
         self.maze = None
         self.maze_seed: int | None = None
         self._window = None
+        #: What ``render()`` pictures show (:class:`bamax.render.PictureOptions`; None: the defaults).
+        self.picture_options = None
 
     @property
     def max_cycles(self) -> int:
@@ -210,9 +212,9 @@ class BamaxParallelEnv(ParallelEnv):
         """``(H, W, 3)`` uint8 picture of the current state (whatever ``render_mode`` is)."""
         if self.world is None:
             raise BamaxError("call reset() before render()")
-        from .render import render_state
+        from .render import PictureOptions, render_state
 
-        return render_state(self.maze, self.world.history, self.world.t)
+        return render_state(self.maze, self.world.history, self.world.t, self.picture_options or PictureOptions())
 
     def render(self):
         if self.render_mode is None:

@@ -71,6 +71,8 @@ class ExploreEnv(gymnasium.Env):
         self.maze = None
         self.maze_seed: int | None = None
         self._window = None
+        #: What ``render()`` pictures show (:class:`bamax.render.PictureOptions`; None: the defaults).
+        self.picture_options = None
 
     # -- the episode -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -139,9 +141,9 @@ class ExploreEnv(gymnasium.Env):
     def render(self):
         if self.render_mode is None or self.world is None:
             return None
-        from .render import Window, render_state
+        from .render import PictureOptions, Window, render_state
 
-        image = render_state(self.maze, self.world.history, self.world.t)
+        image = render_state(self.maze, self.world.history, self.world.t, self.picture_options or PictureOptions())
         if self.render_mode == "rgb_array":
             return image
         if self._window is None:

@@ -19,6 +19,15 @@ Observation modes (``obs_type``)
 ``"image"``
     PettingZoo-classic: ``{"observation": (C, rows, cols) float32 in [0, 1],
     "action_mask": (6,) int8}`` with the channels of :data:`IMAGE_CHANNELS`.
+``"ego"``
+    The ``image`` map re-centred on the agent, in axial hex coordinates so that a step
+    in direction ``d`` is the same pixel offset everywhere (odd-r rows are not):
+    ``{"observation": (9, 2*rows - 1, W) float32, "action_mask"}``, ``W = 2*(cols - 1 +
+    (rows - 1) // 2) + 1``; pixel ``(rows - 1 + dz, W // 2 + dx)`` is the cell at axial
+    offset ``(dx, dz)`` from the agent (``z`` = row, ``x = col - (row - row % 2) // 2``;
+    E is ``dx = +1``, SE ``dz = +1``, SW ``dx = -1, dz = +1``). Channels:
+    :data:`EGO_CHANNELS` (``exists`` is 0 outside the grid). What a network needs to
+    learn one rule for every position: the recipe of docs/train-your-own.md uses it.
 ``"paper"``
     The paper's six sub-states, exactly as the learner builds them
     (:mod:`bamax.learner.observation`): ``images`` ``(10, rows, cols)`` float32 (explored,
@@ -37,10 +46,12 @@ from gymnasium import spaces
 
 from .errors import BamaxError
 
-OBS_TYPES = ("dict", "image", "paper")
+OBS_TYPES = ("dict", "image", "ego", "paper")
 SIDES = ("E", "NE", "NW", "W", "SW", "SE")
 #: Channels of the ``image`` observation, in order.
 IMAGE_CHANNELS = ("explored",) + tuple(f"wall_{s}" for s in SIDES) + ("self", "others", "exists")
+#: Channels of the ``ego`` observation (the agent is always the centre pixel).
+EGO_CHANNELS = ("explored",) + tuple(f"wall_{s}" for s in SIDES) + ("others", "exists")
 #: Channels of the global state (:func:`state`), before one channel per agent.
 STATE_CHANNELS = ("explored",) + tuple(f"wall_{s}" for s in SIDES) + ("exists",)
 _BITS = (1 << np.arange(6)).astype(np.uint8)
@@ -58,6 +69,8 @@ def observation_space(obs_type: str, rows: int, cols: int, num_agents: int) -> s
     mask = spaces.Box(0, 1, (6,), np.int8)
     if obs_type == "image":
         return spaces.Dict({"observation": image_space(rows, cols), "action_mask": mask})
+    if obs_type == "ego":
+        return spaces.Dict({"observation": ego_space(rows, cols), "action_mask": mask})
     if obs_type == "paper":
         from .learner.observation import LOCAL_OBS_SIZE, NUM_IMAGE_CHANNELS
 
@@ -80,6 +93,15 @@ def observation_space(obs_type: str, rows: int, cols: int, num_agents: int) -> s
 
 def image_space(rows: int, cols: int) -> spaces.Box:
     return spaces.Box(0.0, 1.0, (len(IMAGE_CHANNELS), rows, cols), np.float32)
+
+
+def ego_shape(rows: int, cols: int) -> tuple[int, int]:
+    """``(height, width)`` of the ``ego`` window: every cell fits, whatever the agent's cell."""
+    return 2 * rows - 1, 2 * (cols - 1 + (rows - 1) // 2) + 1
+
+
+def ego_space(rows: int, cols: int) -> spaces.Box:
+    return spaces.Box(0.0, 1.0, (len(EGO_CHANNELS), *ego_shape(rows, cols)), np.float32)
 
 
 def state_space(rows: int, cols: int, num_agents: int) -> spaces.Box:
@@ -116,6 +138,10 @@ def observations(obs_type: str, world, maze, agents: list[int], maze_index: int 
         obs = images(world, maze, maze_index)
         masks = action_masks(world, maze_index).astype(np.int8)
         return [{"observation": obs[i], "action_mask": masks[i]} for i in agents]
+    if obs_type == "ego":
+        obs = ego_images(world, maze, maze_index)
+        masks = action_masks(world, maze_index).astype(np.int8)
+        return [{"observation": obs[i], "action_mask": masks[i]} for i in agents]
     if obs_type == "paper":
         return _paper_observations(world, agents, maze_index)
     return _dict_observations(world, maze, agents, maze_index)
@@ -135,6 +161,29 @@ def images(world, maze, maze_index: int = 0) -> np.ndarray:
     out[np.arange(k), 8, pos] = 0.0  # ... but one's own
     out[np.arange(k), 7, pos] = 1.0
     return out.reshape(k, len(IMAGE_CHANNELS), rows, cols)
+
+
+def ego_images(world, maze, maze_index: int = 0) -> np.ndarray:
+    """``(k, 9, H, W)`` float32: the ``ego`` observation of every agent."""
+    from .hexgrid import cube_coords
+
+    rows, cols, k = world.rows, world.cols, world.num_agents
+    full = images(world, maze, maze_index)[0].reshape(len(IMAGE_CHANNELS), -1)  # agent 0's view
+    pos = world.pos[maze_index]
+    shared = np.concatenate([full[0:7], np.zeros((1, rows * cols), np.float32), full[9:10]])
+    height, width = ego_shape(rows, cols)
+    cube = cube_coords(rows, cols)
+    x, z = cube[:, 0], cube[:, 2]
+    py = z[None, :] - z[pos][:, None] + rows - 1  # (k, N)
+    px = x[None, :] - x[pos][:, None] + width // 2
+    out = np.zeros((k, len(EGO_CHANNELS), height, width), dtype=np.float32)
+    agent = np.arange(k)[:, None]
+    out[agent, :, py, px] = shared.T[None, :, :]
+    others = np.ones((k, k), dtype=bool)
+    np.fill_diagonal(others, False)
+    a, b = np.nonzero(others)
+    out[a, 7, py[a, pos[b]], px[a, pos[b]]] = 1.0
+    return out
 
 
 def _dict_observations(world, maze, agents: list[int], maze_index: int) -> list:

@@ -17,6 +17,7 @@ the in-between steps are skipped.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -81,7 +82,12 @@ class MazeCanvas:
         slot = np.where(cell < 0, 2 * n + 1, slot)
         if r >= _SMALL_RADIUS:
             slot[self._side_mask(np.ones_like(maze.open_sides), thin=True) & (cell >= 0)] = 2 * n + 2
-        slot[self._side_mask(~maze.open_sides)] = 2 * n
+        # Walls: each wall pixel with the cells whose sides it draws (seen once one is explored)
+        # and the slot it would have without walls (how an unseen wall is drawn).
+        pixels, self._wall_owner = self._side_pixels(~maze.open_sides)
+        self._wall_pixels, self._owner_pixel = np.unique(pixels, return_inverse=True)
+        self._under_wall = slot.reshape(-1)[self._wall_pixels].astype(np.int32)
+        slot.reshape(-1)[self._wall_pixels] = 2 * n
         self.slot = slot.astype(np.int32)
 
     # -- static drawing ----------------------------------------------------------------
@@ -119,6 +125,12 @@ class MazeCanvas:
 
         Thick for walls; ``thin`` (about one pixel) for the outline of every hexagon.
         """
+        mask = np.zeros(self.height * self.width, dtype=bool)
+        mask[self._side_pixels(which, thin)[0]] = True
+        return mask.reshape(self.height, self.width)
+
+    def _side_pixels(self, which: np.ndarray, thin: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """``(flat pixel, cell)`` pairs (unique) of the lines along the sides ``which``."""
         r = self.radius
         cells, sides = np.nonzero(which)
         # Each inner wall appears on both of its cells; drawing it twice is harmless.
@@ -134,14 +146,19 @@ class MazeCanvas:
         stamp = _disc_offsets(half)
         px = np.floor(points[:, None, 0] + stamp[None, :, 0]).astype(np.int64).ravel()
         py = np.floor(points[:, None, 1] + stamp[None, :, 1]).astype(np.int64).ravel()
+        owner = np.repeat(np.repeat(cells, samples), len(stamp))
         keep = (px >= 0) & (px < self.width) & (py >= 0) & (py < self.height)
-        mask = np.zeros((self.height, self.width), dtype=bool)
-        mask[py[keep], px[keep]] = True
-        return mask
+        pairs = np.unique(np.stack([py[keep] * self.width + px[keep], owner[keep]], axis=1), axis=0)
+        return pairs[:, 0], pairs[:, 1]
 
     # -- frames ------------------------------------------------------------------------
-    def colour_ids(self, explored: np.ndarray, positions: np.ndarray) -> np.ndarray:
-        """``(H, W)`` uint8 palette index of every pixel for one state."""
+    def colour_ids(self, explored: np.ndarray, positions: np.ndarray, true_maze: bool = True) -> np.ndarray:
+        """``(H, W)`` uint8 palette index of every pixel for one state.
+
+        ``true_maze=False`` draws only the walls the team has seen: a wall is seen once a
+        cell it borders is explored (standing on a cell reveals its six sides); an unseen
+        wall is drawn as if the side were open.
+        """
         n = self.num_cells
         explored = np.asarray(explored, dtype=bool).reshape(-1)
         if explored.shape != (n,):
@@ -152,7 +169,12 @@ class MazeCanvas:
         table[n : 2 * n] = table[:n]
         table[n + positions] = (len(_BASE_COLOURS) + np.arange(len(positions))).astype(np.uint8)
         table[2 * n], table[2 * n + 1], table[2 * n + 2] = WALL, BACKGROUND, GRID
-        return table[self.slot]
+        ids = table[self.slot]
+        if not true_maze:
+            seen = np.zeros(len(self._wall_pixels), dtype=bool)
+            seen[self._owner_pixel[explored[self._wall_owner]]] = True
+            ids.reshape(-1)[self._wall_pixels[~seen]] = table[self._under_wall[~seen]]
+        return ids
 
     def frame(self, explored: np.ndarray, positions: np.ndarray) -> np.ndarray:
         """``(H, W, 3)`` uint8 RGB picture of one state."""
@@ -217,6 +239,122 @@ def render_frame(maze, explored: np.ndarray, positions: np.ndarray) -> np.ndarra
     return canvas_for(maze).frame(explored, positions)
 
 
+# -- pictures a person reads: legend, counter, trails, seen walls --------------------------
+@dataclass(frozen=True)
+class PictureOptions:
+    """What episode pictures (PNG, GIF, env render) show besides the maze and the agents."""
+
+    legend: bool = True
+    """a panel below the maze: step and coverage counter, each agent's id in its colour"""
+    trail: int = 0
+    """each agent's path behind it: the last ``trail`` steps; 0 none, ``TRAIL_ALL`` (-1) all"""
+    true_maze: bool = False
+    """draw every wall; default: only walls the team has seen (sides of explored cells)"""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.trail, bool) or not isinstance(self.trail, (int, np.integer)) or self.trail < TRAIL_ALL:
+            raise BamaxError(f"trail must be a number of steps >= 0 or {TRAIL_ALL} (the whole path), "
+                             f"got {self.trail!r}")
+
+
+TRAIL_ALL = -1
+#: The bare drawing (no panel, every wall): what :func:`render_frame` and maze maps show.
+PLAIN = PictureOptions(legend=False, true_maze=True)
+
+
+def parse_trail(text: str) -> int:
+    """``--trail`` on the command line: ``N`` steps or ``all``."""
+    if text == "all":
+        return TRAIL_ALL
+    try:
+        value = int(text)
+    except ValueError:
+        value = -2
+    if value < 0:
+        raise BamaxError(f"--trail must be a number of steps >= 0 or 'all', got {text!r}")
+    return value
+
+
+def picture_ids(maze, cells: np.ndarray, t: int, options: PictureOptions = PictureOptions(),
+                first: np.ndarray | None = None, total_steps: int | None = None) -> np.ndarray:
+    """``(H', W)`` palette indices of the state after step ``t`` of ``(T+1, k)`` cells.
+
+    ``first`` (:func:`explored_over_time`, computed once per episode) saves recomputing
+    it per frame; ``total_steps`` is shown in the counter (``step t / T``).
+    """
+    canvas = canvas_for(maze)
+    cells = np.asarray(cells, dtype=np.int64)
+    first = explored_over_time(maze.num_cells, cells) if first is None else first
+    explored = first <= t
+    ids = canvas.colour_ids(explored, cells[t], true_maze=options.true_maze)
+    if options.trail:
+        start = 0 if options.trail == TRAIL_ALL else max(0, t - options.trail)
+        draw_trails(canvas, ids, cells[start : t + 1])
+    if not options.legend:
+        return ids
+    counter = f"step {t}" + ("" if total_steps is None else f"/{total_steps}")
+    counter += f"   explored {int(explored.sum())}/{maze.num_cells} ({100 * explored.mean():.0f}%)"
+    return np.vstack([ids, legend_panel(canvas.width, cells.shape[1], counter)])
+
+
+def draw_trails(canvas: MazeCanvas, ids: np.ndarray, path: np.ndarray) -> None:
+    """Draw, in place, each agent's path ``(steps, k)`` as a line in its colour, under its token."""
+    if len(path) < 2:
+        return
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(ids, mode="P")
+    draw = ImageDraw.Draw(image)
+    centres = canvas.centres()
+    width = max(1, int(round(canvas.radius / 5)))
+    for agent in range(path.shape[1]):
+        points = [tuple(xy) for xy in centres[path[:, agent]]]
+        draw.line(points, fill=len(_BASE_COLOURS) + agent, width=width, joint="curve")
+    drawn = np.asarray(image)
+    tokens = np.isin(canvas.slot, canvas.num_cells + path[-1])  # agents stay on top of trails
+    ids[~tokens] = drawn[~tokens]
+
+
+@lru_cache(maxsize=64)
+def _font(size: int):
+    from PIL import ImageFont
+
+    return ImageFont.load_default(size=size)
+
+
+def legend_panel(width: int, num_agents: int, counter: str) -> np.ndarray:
+    """``(h, width)`` palette indices: the counter line, then ``agent_i`` in its colour."""
+    from PIL import Image, ImageDraw
+
+    size = 12 if width >= 240 else 10
+    font, line = _font(size), size + 6
+    entries = [f"agent_{i}" for i in range(num_agents)]
+    widths = [int(font.getlength(text)) + size + 12 for text in entries]
+    rows, x = [[]], 4
+    for i, w in enumerate(widths):
+        if rows[-1] and x + w > width - 4:
+            rows.append([])
+            x = 4
+        rows[-1].append((i, x))
+        x += w
+    image = Image.new("P", (width, line * (1 + len(rows)) + 4), BACKGROUND)
+    draw = ImageDraw.Draw(image)
+    draw.fontmode = "1"  # no anti-aliasing: pictures keep their exact palette
+    draw.text((4, 3), counter, fill=WALL, font=font)
+    for row, entries_in_row in enumerate(rows, start=1):
+        y = 3 + row * line
+        for i, x in entries_in_row:
+            draw.rectangle((x, y + 1, x + size, y + size + 1), fill=len(_BASE_COLOURS) + i)
+            draw.text((x + size + 4, y), entries[i], fill=WALL, font=font)
+    return np.asarray(image)
+
+
+def render_state(maze, history: list, t: int, options: PictureOptions = PictureOptions()) -> np.ndarray:
+    """The picture after step ``t`` of a recorded world (``history``: ``(1, k)`` cells per step)."""
+    cells = np.stack([h[0] for h in history[: t + 1]])
+    return palette(cells.shape[1])[picture_ids(maze, cells, t, options)]
+
+
 # -- files ------------------------------------------------------------------------------
 def _encode(image_or_frames, extension: str, **kwargs) -> bytes:
     import imageio.v3 as iio
@@ -244,12 +382,13 @@ def explored_over_time(num_cells: int, cells: np.ndarray) -> np.ndarray:
     return first
 
 
-def save_episode_png(maze, cells: np.ndarray, path: str | Path, step: int | None = None) -> None:
+def save_episode_png(maze, cells: np.ndarray, path: str | Path, step: int | None = None,
+                     options: PictureOptions = PictureOptions()) -> None:
     """The state after ``step`` (default: the last) of an episode given as ``(T+1, k)`` cells."""
     cells = np.asarray(cells, dtype=np.int64)
     t = len(cells) - 1 if step is None else int(step)
-    first = explored_over_time(maze.num_cells, cells)
-    save_png(render_frame(maze, first <= t, cells[t]), path)
+    ids = picture_ids(maze, cells, t, options, total_steps=len(cells) - 1)
+    save_png(palette(cells.shape[1])[ids], path)
 
 
 def frame_steps(num_steps: int, max_frames: int = MAX_GIF_FRAMES) -> np.ndarray:
@@ -261,23 +400,24 @@ def frame_steps(num_steps: int, max_frames: int = MAX_GIF_FRAMES) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, num_steps, max_frames)).astype(np.int64))
 
 
-def episode_frames(maze, cells: np.ndarray, max_frames: int = MAX_GIF_FRAMES) -> np.ndarray:
+def episode_frames(maze, cells: np.ndarray, max_frames: int = MAX_GIF_FRAMES,
+                   options: PictureOptions = PictureOptions()) -> np.ndarray:
     """``(F, H, W, 3)`` uint8 frames of an episode (subsampled to ``max_frames``)."""
     colours = palette(np.asarray(cells).shape[1])
-    return colours[_episode_colour_ids(maze, cells, max_frames)]
+    return colours[_episode_colour_ids(maze, cells, max_frames, options)]
 
 
-def _episode_colour_ids(maze, cells: np.ndarray, max_frames: int) -> np.ndarray:
+def _episode_colour_ids(maze, cells: np.ndarray, max_frames: int, options: PictureOptions) -> np.ndarray:
     """``(F, H, W)`` palette indices of the frames an animation shows."""
     cells = np.asarray(cells, dtype=np.int64)
-    canvas = canvas_for(maze)
     first = explored_over_time(maze.num_cells, cells)
     steps = frame_steps(len(cells) - 1, max_frames)
-    return np.stack([canvas.colour_ids(first <= t, cells[t]) for t in steps])
+    total = len(cells) - 1
+    return np.stack([picture_ids(maze, cells, t, options, first, total) for t in steps])
 
 
 def save_episode_gif(maze, cells: np.ndarray, path: str | Path, fps: float = 12.0,
-                     max_frames: int = MAX_GIF_FRAMES) -> None:
+                     max_frames: int = MAX_GIF_FRAMES, options: PictureOptions = PictureOptions()) -> None:
     """An animated GIF of an episode given as ``(T+1, k)`` flat cells (looping forever).
 
     Frames are written as palette images with the exact palette of :func:`palette`
@@ -294,7 +434,7 @@ def save_episode_gif(maze, cells: np.ndarray, path: str | Path, fps: float = 12.
     if fps <= 0:
         raise BamaxError(f"fps must be positive, got {fps}")
     cells = np.asarray(cells, dtype=np.int64)
-    ids = _episode_colour_ids(maze, cells, max_frames)
+    ids = _episode_colour_ids(maze, cells, max_frames, options)
     flat_palette = palette(cells.shape[1]).reshape(-1).tolist()
     images = []
     for frame in ids:
@@ -308,13 +448,6 @@ def save_episode_gif(maze, cells: np.ndarray, path: str | Path, fps: float = 12.
     images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
                    duration=durations, loop=0, optimize=True)
     atomic_write_bytes(path, buffer.getvalue())
-
-
-def render_state(maze, history: list, t: int) -> np.ndarray:
-    """The picture after step ``t`` of a recorded world (``history``: ``(1, k)`` cells per step)."""
-    cells = np.stack([h[0] for h in history[: t + 1]])
-    first = explored_over_time(maze.num_cells, cells)
-    return render_frame(maze, first <= t, cells[t])
 
 
 class Window:

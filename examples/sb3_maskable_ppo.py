@@ -29,6 +29,8 @@ class Config:
     """agents per maze (all driven by the one shared policy)"""
     total_timesteps: int = 200_000
     """agent-steps of experience (every agent's step counts once)"""
+    obs_type: str = "image"
+    """what the policy sees: "image" (the whole map) or "ego" (the map centred on the agent)"""
     num_envs: int = 16
     """maze copies stepped together (each gives `agents` vector slots)"""
     n_steps: int = 64
@@ -46,7 +48,7 @@ class Config:
     ent_coef: float = 0.01
     """entropy bonus (keeps the policy trying other open sides)"""
     net_arch: tuple[int, ...] = (256, 256)
-    """hidden layers of the policy and value MLPs (on the flattened 10 x size x size image)"""
+    """hidden layers of the policy and value MLPs (on the flattened observation)"""
     seed: int = 0
     """seed of the training mazes (drawn from bamax's training range) and of the network"""
     eval_mazes: int = 100
@@ -68,7 +70,7 @@ def train(config: Config):
 
     torch.set_num_threads(config.torch_threads)
     venv = make_vec_env(config.size, config.size, num_agents=config.agents, num_envs=config.num_envs,
-                        seed=config.seed)
+                        seed=config.seed, obs_type=config.obs_type)
     model = MaskablePPO(
         "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
         learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
@@ -86,7 +88,8 @@ def evaluate(model, config: Config) -> dict:
     seeds = held_out_seeds(config.eval_mazes)
     rows = cols = config.size
     results = {
-        "maskable_ppo": summary(run_policy(sb3_policy(model, config.deterministic), rows, cols, config.agents, seeds)),
+        "maskable_ppo": summary(run_policy(sb3_policy(model, config.deterministic), rows, cols, config.agents, seeds,
+                                           obs_type=config.obs_type)),
         "random": summary(run_policy(random_policy(config.seed), rows, cols, config.agents, seeds)),
     }
     for method, metrics in run_methods(["nearest-frontier", "bamax"], rows, cols, config.agents, seeds).items():

@@ -14,7 +14,7 @@ from bamax import env as bamax_env
 from bamax.errors import BamaxError
 from bamax.observations import IMAGE_CHANNELS, STATE_CHANNELS
 
-OBS_TYPES = ["dict", "image", "paper"]
+OBS_TYPES = ["dict", "image", "ego", "paper"]
 
 
 def _maker(obs_type="dict", **kwargs):
@@ -92,6 +92,36 @@ def test_image_mode_channels():
             assert image[8].sum() == 2 and image[8].reshape(-1)[pos[i]] == 0
             assert (image[9] == 1).all()
             assert o["action_mask"].tolist() == env.maze.open_sides[pos[i]].astype(int).tolist()
+        obs = env.step({a: int(rng.choice(np.flatnonzero(o["action_mask"]))) for a, o in obs.items()})[0]
+
+
+#: Axial pixel offset (d_row, d_col) of the neighbour in each direction, in the ego window.
+EGO_OFFSETS = {0: (0, 1), 1: (-1, 1), 2: (-1, 0), 3: (0, -1), 4: (1, -1), 5: (1, 0)}
+
+
+def test_ego_mode_centres_the_map_on_the_agent():
+    from bamax.hexgrid import neighbour_table
+
+    env = bamax.parallel_env(5, 7, num_agents=3, obs_type="ego")
+    obs, _ = env.reset(seed=6)
+    nbr = neighbour_table(5, 7)
+    centre = (4, (2 * (6 + 2) + 1) // 2)
+    assert env.observation_space("agent_0")["observation"].shape == (9, 9, 17)
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        for i, agent in enumerate(env.agents):
+            image = obs[agent]["observation"]
+            assert image[8].sum() == 35 and image[0].sum() == env.world.explored_count[0]
+            assert image[7].sum() == 2 and image[7][centre] == 0
+            here = env.world.pos[0, i]
+            for d, (dy, dx) in EGO_OFFSETS.items():
+                pixel = (centre[0] + dy, centre[1] + dx)
+                there = nbr[here, d]
+                assert image[8][pixel] == (there >= 0)  # exists: in the grid
+                if there >= 0:
+                    assert image[0][pixel] == env.world.explored[0, there]
+                    assert image[7][pixel] == env.world.occupied[0, there]
+                assert image[1 + d][centre] == (not env.maze.open_sides[here, d])
         obs = env.step({a: int(rng.choice(np.flatnonzero(o["action_mask"]))) for a, o in obs.items()})[0]
 
 

@@ -7,6 +7,7 @@ import pytest
 from bamax.hexgrid import neighbour_table
 from bamax.maze import generate_maze
 from bamax.render import (
+    PLAIN,
     AGENT_COLOURS,
     EXPLORED,
     UNEXPLORED,
@@ -110,7 +111,7 @@ def test_png_files(tmp_path):
     assert image.shape[:2] == (canvas.height, canvas.width)
     assert np.array_equal(image[..., :3], canvas.frame(np.ones(maze.num_cells, bool), np.zeros(0, np.int64)))
     cells = np.array([[0, 50], [1, 50], [13, 51]])
-    save_episode_png(maze, cells, tmp_path / "e.png")
+    save_episode_png(maze, cells, tmp_path / "e.png", options=PLAIN)
     final = iio.imread(tmp_path / "e.png")[..., :3]
     explored = np.zeros(maze.num_cells, bool)
     explored[[0, 1, 13, 50, 51]] = True
@@ -122,9 +123,9 @@ def test_gif_frames_are_exact_and_subsampled(tmp_path):
     rng = np.random.default_rng(0)
     cells = rng.integers(0, maze.num_cells, size=(40, 2))  # pictures do not check legality
     path = tmp_path / "e.gif"
-    save_episode_gif(maze, cells, path, fps=10, max_frames=15)
+    save_episode_gif(maze, cells, path, fps=10, max_frames=15, options=PLAIN)
     frames = iio.imread(path, index=None)[..., :3]
-    expected = episode_frames(maze, cells, max_frames=15)
+    expected = episode_frames(maze, cells, max_frames=15, options=PLAIN)
     assert frames.shape[0] == 15
     assert np.array_equal(frames, expected)
     first = explored_over_time(maze.num_cells, cells)

@@ -1,7 +1,7 @@
 """Score a policy on held-out mazes, next to bamax's own methods on the very same mazes.
 
 A *policy* here is any function ``act(observations, action_masks) -> actions`` over a
-batch: ``observations`` ``(n, 10, rows, cols)`` float32 (the ``image`` observation of
+batch: ``observations`` ``(n, C, H, W)`` float32 (the ``image`` or ``ego`` observation of
 :mod:`bamax.observations`), ``action_masks`` ``(n, 6)`` bool, ``actions`` ``(n,)`` ints.
 Every agent of the team is driven by it (parameter sharing).
 """
@@ -12,9 +12,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..errors import BamaxError
 from ..experiments.seeds import evaluation_seeds
 from ..maze import generate_maze, start_cells
-from ..observations import action_masks, images
+from ..observations import action_masks, observations
 from ..runner import run_method
 from ..world import World
 
@@ -27,14 +28,17 @@ def held_out_seeds(n: int) -> list[int]:
 
 
 def run_policy(act: Policy, rows: int, cols: int, num_agents: int, seeds: Sequence[int],
-               max_steps: int | None = None) -> list[dict]:
+               max_steps: int | None = None, obs_type: str = "image") -> list[dict]:
     """The metrics of ``act`` driving every agent on the mazes (and starts) of ``seeds``."""
-    results = []
+    if obs_type not in ("image", "ego"):
+        raise BamaxError(f"run_policy shows policies the 'image' or 'ego' observation, got {obs_type!r}")
+    results, agents = [], list(range(num_agents))
     for seed in seeds:
         maze = generate_maze(rows, cols, int(seed))
         world = World([maze], start_cells(rows, cols, int(seed), num_agents)[None, :], max_steps=max_steps)
         while not world.done[0]:
-            actions = np.asarray(act(images(world, maze), action_masks(world)), dtype=np.int64)
+            views = np.stack([o["observation"] for o in observations(obs_type, world, maze, agents)])
+            actions = np.asarray(act(views, action_masks(world)), dtype=np.int64)
             world.step(actions.reshape(1, num_agents))
         results.append(world.metrics(0))
     return results

@@ -34,7 +34,7 @@ class MaskedVecEnv(VecEnvWrapper):
         space = venv.observation_space
         if not hasattr(space, "spaces") or set(space.spaces) != {"observation", "action_mask"}:
             raise BamaxError("MaskedVecEnv needs observations {'observation', 'action_mask'} "
-                             "(bamax.parallel_env(..., obs_type='image'))")
+                             "(bamax.parallel_env(..., obs_type='image' or 'ego'))")
         with warnings.catch_warnings():  # SuperSuit's wrapper reports no render_mode: none is right
             warnings.filterwarnings("ignore", message="The `render_mode` attribute")
             super().__init__(venv, observation_space=space["observation"])
@@ -77,8 +77,10 @@ class MaskedVecEnv(VecEnvWrapper):
 
 
 def make_vec_env(rows: int, cols: int, num_agents: int = 2, num_envs: int = 8, seed: int = 0,
-                 max_steps: int | None = None) -> MaskedVecEnv:
-    """``num_envs`` copies of ``bamax.parallel_env(obs_type="image")``, every agent one slot.
+                 max_steps: int | None = None, obs_type: str = "image") -> MaskedVecEnv:
+    """``num_envs`` copies of ``bamax.parallel_env(obs_type=...)``, every agent one slot.
+
+    ``obs_type``: ``"image"`` (the map) or ``"ego"`` (the map centred on the agent).
 
     SuperSuit's ``pettingzoo_env_to_vec_env_v1`` (agents as vector slots, so one policy
     drives them all) and ``concat_vec_envs_v1`` (copies), then :class:`MaskedVecEnv`.
@@ -90,7 +92,9 @@ def make_vec_env(rows: int, cols: int, num_agents: int = 2, num_envs: int = 8, s
 
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise BamaxError(f"num_envs must be a positive integer, got {num_envs!r}")
-    env = parallel_env(rows, cols, num_agents=num_agents, max_steps=max_steps, obs_type="image")
+    if obs_type not in ("image", "ego"):
+        raise BamaxError(f"make_vec_env takes obs_type 'image' or 'ego', got {obs_type!r}")
+    env = parallel_env(rows, cols, num_agents=num_agents, max_steps=max_steps, obs_type=obs_type)
     venv = ss.pettingzoo_env_to_vec_env_v1(env)
     venv = ss.concat_vec_envs_v1(venv, num_envs, num_cpus=0, base_class="stable_baselines3")
     masked = MaskedVecEnv(venv)
