@@ -106,6 +106,25 @@ def _add_episode(sub) -> None:
     p.add_argument("--out", help="episode JSON file (bamax-episode/1)")
     p.add_argument("--gif", help="animation of the episode (GIF)")
     p.add_argument("--png", help="picture of the final state (PNG)")
+    add_picture_arguments(p)
+
+
+def add_picture_arguments(parser: argparse.ArgumentParser) -> None:
+    """What PNG/GIF pictures show besides the maze and agents (:class:`bamax.render.PictureOptions`)."""
+    parser.add_argument("--trail", default="0", metavar="N|all",
+                        help="draw each agent's last N steps (or its whole path) behind it (default 0: none)")
+    parser.add_argument("--true-maze", action="store_true",
+                        help="draw every wall (default: only walls the team has seen by that step)")
+    parser.add_argument("--no-legend", action="store_true",
+                        help="leave out the panel with the step and coverage counter and the agent legend")
+
+
+# -- view -------------------------------------------------------------------------------
+def _add_view(sub) -> None:
+    p = sub.add_parser("view", help="write an episode file as one self-contained HTML page (play it in a browser)")
+    p.add_argument("episode", help="episode JSON file (bamax-episode/1, from `bamax episode --out`)")
+    p.add_argument("--out", required=True, help="HTML file to write (no network needed to open it)")
+    p.add_argument("--fps", type=positive_int, default=8, help="initial playback speed, steps per second (default 8)")
 
 
 # -- benchmark --------------------------------------------------------------------------
@@ -149,6 +168,7 @@ _COMMANDS = {
     "episode": (_add_episode, "bamax.episode:main"),
     "benchmark": (_add_benchmark, "bamax.experiments.benchmark:main"),
     "train": (_add_train, "bamax.learner.train:main"),
+    "view": (_add_view, "bamax.view:main"),
 }
 
 

@@ -339,6 +339,10 @@ def main(args: argparse.Namespace) -> int:
     """``bamax episode``: run one episode, write its record and pictures, print a summary."""
     for path in (args.out, args.gif, args.png):
         _check_writable(path)
+    if args.gif or args.png:
+        from .render import options_from_args
+
+        options_from_args(args)  # a bad --trail is refused before the episode runs
     maze = _maze_from_args(args)
     check_agents(args.agents, maze.num_cells)
     failures = parse_failures(args.fail, args.agents)
@@ -367,14 +371,15 @@ def _write_outputs(record: dict, maze: Maze, args: argparse.Namespace) -> list[s
         save_episode(record, args.out)
         written.append(args.out)
     if args.gif or args.png:
-        from .render import save_episode_gif, save_episode_png
+        from .render import options_from_args, save_episode_gif, save_episode_png
 
         cells = positions_to_cells(record["positions"], maze.cols)
+        options = options_from_args(args)
         if args.gif:
-            save_episode_gif(maze, cells, args.gif)
+            save_episode_gif(maze, cells, args.gif, options=options)
             written.append(args.gif)
         if args.png:
-            save_episode_png(maze, cells, args.png)
+            save_episode_png(maze, cells, args.png, options=options)
             written.append(args.png)
     return written
 

@@ -262,6 +262,11 @@ TRAIL_ALL = -1
 PLAIN = PictureOptions(legend=False, true_maze=True)
 
 
+def options_from_args(args) -> PictureOptions:
+    """The :class:`PictureOptions` of the ``--trail``, ``--true-maze``, ``--no-legend`` flags."""
+    return PictureOptions(legend=not args.no_legend, trail=parse_trail(args.trail), true_maze=args.true_maze)
+
+
 def parse_trail(text: str) -> int:
     """``--trail`` on the command line: ``N`` steps or ``all``."""
     if text == "all":

@@ -1,0 +1,127 @@
+"""``bamax view``: the HTML page, checked in a real headless Chromium (the system's package).
+
+CI installs Chromium with apt (.ci/run) and Playwright with the dev extra; there this test
+must run, so a missing browser fails it instead of skipping (CI=true).
+"""
+
+import io
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bamax.episode import episode_record, save_episode
+from bamax.runner import run_method
+from bamax.view import backtrack_moves, page_data, render_page
+
+
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+@pytest.fixture(scope="module")
+def browser():
+    path = _chromium()
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        sync_playwright = None
+    if path is None or sync_playwright is None:
+        missing = "chromium (apt-get install chromium)" if path is None else "playwright (the dev extra)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"the viewer test needs {missing}; .ci/run installs it")
+        pytest.skip(f"needs {missing}")
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=path, args=["--no-sandbox"])
+        yield chromium
+        chromium.close()
+
+
+def _episode_file(tmp_path, method="collab-dfs", size=7, agents=3, seed=4):
+    world = run_method(method, size, size, [seed], agents, record=True)
+    record = episode_record(world, 0, method)
+    path = tmp_path / "episode.json"
+    save_episode(record, path)
+    return path, record
+
+
+def test_backtrack_trips_match_the_episode_metric():
+    for method in ("collab-dfs", "nearest-frontier", "bfs"):
+        world = run_method(method, 8, 8, [2], 3, record=True)
+        cells = np.stack([h[0] for h in world.history])
+        flags, trips = backtrack_moves(cells)
+        metrics = world.metrics(0)
+        assert flags.sum() == metrics["backtrack_moves"]
+        assert trips.max() == metrics["backtracks"]
+
+
+def test_page_is_self_contained(tmp_path):
+    _, record = _episode_file(tmp_path)
+    page = render_page(record)
+    assert "http://" not in page.replace("http://www.w3.org/2000/svg", "") and "https://" not in page
+    assert not re.search(r"<(script|link|img)[^>]+(src|href)=", page)
+    blob = re.search(r'<script id="episode-data" type="application/json">(.*?)</script>', page, re.S).group(1)
+    assert json.loads(blob.replace("<\\/", "</")) == {**page_data(record), "fps": 8}
+
+
+def test_view_cli_and_playback_in_headless_chromium(tmp_path, browser):
+    episode, record = _episode_file(tmp_path)
+    out = tmp_path / "view.html"
+    run = subprocess.run([sys.executable, "-m", "bamax.cli", "view", str(episode), "--out", str(out), "--fps", "32"],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    steps, cells = record["steps"], record["maze"]["rows"] * record["maze"]["cols"]
+
+    page = browser.new_page()
+    problems = []
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(str(e)))
+    page.on("request", lambda r: problems.append(f"network request {r.url}") if not r.url.startswith("file:") else None)
+    page.goto(out.as_uri())
+    assert page.inner_text("#step-label") == f"step 0 / {steps}"
+    page.click("#play")
+    page.wait_for_function("document.getElementById('step-label').textContent !== 'step 0 / %d'" % steps,
+                           timeout=5000)
+    assert page.inner_text("#play") == "Pause"
+    # Played to the end, the counter shows the last step and full coverage.
+    page.wait_for_function(f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'",
+                           timeout=30000)
+    assert page.inner_text("#coverage-label") == f"explored {cells} / {cells} (100%)"
+    assert page.inner_text("#trips-label") == f"backtrack trips {record['metrics']['backtracks']}"
+    # The slider moves the picture back.
+    page.eval_on_selector("#step", "s => { s.value = '1'; s.dispatchEvent(new Event('input')); }")
+    assert page.inner_text("#step-label") == f"step 1 / {steps}"
+    page.eval_on_selector("#step", f"s => {{ s.value = '{steps}'; s.dispatchEvent(new Event('input')); }}")
+    shot = page.locator("#maze").screenshot()
+    page.close()
+    assert problems == []
+
+    import imageio.v3 as iio
+
+    image = iio.imread(io.BytesIO(shot))[..., :3].reshape(-1, 3)
+    colours = {tuple(c) for c in image[:: max(1, len(image) // 20000)]}
+    assert len(colours) > 10 and image.std() > 20  # a drawn maze, not a blank page
+    for colour in ("#faf4de",) + tuple(page_data(record)["colours"]):  # explored cells and every agent
+        rgb = tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))
+        assert (np.abs(image.astype(int) - rgb).sum(1) <= 6).sum() > 20, colour
+
+
+def test_view_bad_input(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "bamax-episode/1"}))
+    for args in ([str(bad), "--out", str(tmp_path / "v.html")],
+                 [str(tmp_path / "missing.json"), "--out", str(tmp_path / "v.html")],
+                 [str(bad), "--out", str(tmp_path)],
+                 [str(bad)]):
+        run = subprocess.run([sys.executable, "-m", "bamax.cli", "view", *args], capture_output=True, text=True)
+        assert run.returncode == 2 and run.stderr.count("\n") == 1 and run.stderr.startswith("error: "), run.stderr
+    assert not (tmp_path / "v.html").exists()
