@@ -1,4 +1,4 @@
-"""Train your own explorer: SuperSuit + sb3-contrib MaskablePPO on bamax's image observation.
+"""Train your own explorer: SuperSuit + sb3-contrib MaskablePPO on bamax's image observation (agent-centred).
 
 One policy drives every agent (parameter sharing: SuperSuit makes each agent one slot of
 a vector env), actions are masked to the open sides, and the result is scored on
@@ -29,8 +29,8 @@ class Config:
     """agents per maze (all driven by the one shared policy)"""
     total_timesteps: int = 200_000
     """agent-steps of experience (every agent's step counts once)"""
-    obs_type: str = "image"
-    """what the policy sees: "image" (the whole map) or "ego" (the map centred on the agent)"""
+    obs_type: str = "ego"
+    """what the policy sees: "ego" (the image map centred on the agent) or "image" (the map as is)"""
     num_envs: int = 16
     """maze copies stepped together (each gives `agents` vector slots)"""
     n_steps: int = 64
