@@ -93,3 +93,20 @@ def test_recipe_runs_a_few_thousand_steps(tmp_path):
     expected = run_methods(["nearest-frontier"], 6, 6, 2, held_out_seeds(4))["nearest-frontier"]
     assert held_out["nearest-frontier"] == summary(expected)
     assert "maskable_ppo" in result.stdout
+
+
+def test_maskableppo_trains_on_the_gymnasium_env_without_an_adapter():
+    import gymnasium
+
+    env = gymnasium.make("bamax/Explore-v0", size=6, teammates="nearest-frontier")
+    assert is_masking_supported(env)
+    model = MaskablePPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0)
+    model.learn(128)
+    obs, _ = env.reset(seed=3)
+    for _ in range(20):
+        mask = get_action_masks(env)
+        action, _ = model.predict(obs, action_masks=mask)
+        assert mask[int(action)]
+        obs, _, terminated, truncated, _ = env.step(int(action))
+        if terminated or truncated:
+            break
