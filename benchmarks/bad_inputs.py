@@ -200,6 +200,15 @@ CASES: list[tuple[str, list[str]]] = [
     ("train: --resume with nothing to resume", ["train", "--size", "4", "--episodes", "2", "--resume", "--out", "adir"]),
     ("train: --out is a file", ["train", "--size", "4", "--episodes", "2", "--out", "afile"]),
     ("train: --out missing", ["train", "--size", "4", "--episodes", "2"]),
+    ("episode --trail negative", ["episode", "--size", "5", "--method", "dfs", "--png", "keep.png", "--trail", "-2"]),
+    ("episode --trail not a number", ["episode", "--size", "5", "--method", "dfs", "--gif", "e.gif", "--trail", "few"]),
+    ("view: episode file missing", ["view", "absent.json", "--out", "v.html"]),
+    ("view: malformed JSON", ["view", "garbage.json", "--out", "v.html"]),
+    ("view: not an episode (a maze file)", ["view", "keep.json", "--out", "v.html"]),
+    ("view: --out is a folder", ["view", "keep.json", "--out", "adir"]),
+    ("view: --out in a missing folder", ["view", "keep.json", "--out", "nowhere/v.html"]),
+    ("view: --out missing", ["view", "keep.json"]),
+    ("view: --fps 0", ["view", "keep.json", "--out", "v.html", "--fps", "0"]),
 ]
 
 
