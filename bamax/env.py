@@ -67,11 +67,11 @@ from . import observations as views
 from .errors import BamaxError
 from .experiments.seeds import TRAINING_END
 from .maze import check_agents, check_shape, generate_maze, start_cells
+from .render import RENDER_MODES, Display
 from .world import STAY, World
 
 #: ``reset()`` without a seed draws maze seeds from ``[0, MAX_DRAWN_SEED)`` (the training range).
 MAX_DRAWN_SEED = TRAINING_END
-RENDER_MODES = ("human", "rgb_array")
 
 
 class BamaxParallelEnv(ParallelEnv):
@@ -86,8 +86,7 @@ class BamaxParallelEnv(ParallelEnv):
         self.rows, self.cols = int(rows), int(cols)
         self._k = check_agents(num_agents, self.rows * self.cols)
         self.max_steps = step_cap(max_steps, max_cycles)
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise BamaxError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        self._display = Display(render_mode, f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
         self.render_mode = render_mode
         self.obs_type = views.check_obs_type(obs_type)
         self.possible_agents = [f"agent_{i}" for i in range(self._k)]
@@ -103,7 +102,6 @@ class BamaxParallelEnv(ParallelEnv):
         self.world: World | None = None
         self.maze = None
         self.maze_seed: int | None = None
-        self._window = None
         #: What ``render()`` pictures show (:class:`bamax.render.PictureOptions`; None: the defaults).
         self.picture_options = None
 
@@ -174,7 +172,7 @@ class BamaxParallelEnv(ParallelEnv):
             i = self._index.get(agent)
             if i is None or agent not in self.agents:
                 continue  # actions for unknown or finished agents are ignored
-            value = _as_direction(action)
+            value = as_direction(action)
             if value is None:
                 invalid[i] = True
             else:
@@ -222,20 +220,10 @@ class BamaxParallelEnv(ParallelEnv):
 
             gymnasium.logger.warn("render() called without render_mode; use render_mode='rgb_array' or 'human'")
             return None
-        image = self.frame()
-        if self.render_mode == "rgb_array":
-            return image
-        if self._window is None:
-            from .render import Window
-
-            self._window = Window(f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
-        self._window.show(image)
-        return None
+        return self._display.render(self.frame())
 
     def close(self) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
+        self._display.close()
 
 
 def step_cap(max_steps: int | None, max_cycles: int | None) -> int | None:
@@ -261,7 +249,7 @@ def env(rows: int = 10, cols: int = 10, **kwargs):
     return parallel_to_aec(parallel_env(rows, cols, **kwargs))
 
 
-def _as_direction(action) -> int | None:
+def as_direction(action) -> int | None:
     """An action as a direction 0..5, or ``None`` if it is not one (an invalid action)."""
     try:
         array = np.asarray(action)

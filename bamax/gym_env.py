@@ -34,9 +34,10 @@ import numpy as np
 from gymnasium import spaces
 
 from . import observations as views
-from .env import MAX_DRAWN_SEED, RENDER_MODES, step_cap
+from .env import MAX_DRAWN_SEED, as_direction, step_cap
 from .errors import BamaxError
 from .maze import check_agents, check_shape, generate_maze, start_cells
+from .render import RENDER_MODES, Display
 from .rng import method_keys
 from .world import World
 
@@ -56,8 +57,7 @@ class ExploreEnv(gymnasium.Env):
         self.num_agents = check_agents(num_agents, self.rows * self.cols)
         self.max_steps = step_cap(max_steps, None)
         self.obs_type = views.check_obs_type(obs_type)
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise BamaxError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+        self._display = Display(render_mode, f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
         self.render_mode = render_mode
         self.team_reward = bool(team_reward)
         self.teammates = _teammate_method(teammates)
@@ -70,7 +70,6 @@ class ExploreEnv(gymnasium.Env):
         self.world: World | None = None
         self.maze = None
         self.maze_seed: int | None = None
-        self._window = None
         #: What ``render()`` pictures show (:class:`bamax.render.PictureOptions`; None: the defaults).
         self.picture_options = None
 
@@ -95,8 +94,9 @@ class ExploreEnv(gymnasium.Env):
         if self.world.done[0]:
             raise BamaxError("the episode is over; call reset()")
         actions = self._team_actions()
-        valid = _is_direction(action)
-        actions[0, LEARNER] = int(action) if valid else -1
+        direction = as_direction(action)
+        valid = direction is not None
+        actions[0, LEARNER] = direction if valid else -1
         info = self.world.step(actions)
         if self._explorer is not None:
             self._explorer.update(self.world, info)
@@ -141,20 +141,13 @@ class ExploreEnv(gymnasium.Env):
     def render(self):
         if self.render_mode is None or self.world is None:
             return None
-        from .render import PictureOptions, Window, render_state
+        from .render import PictureOptions, render_state
 
-        image = render_state(self.maze, self.world.history, self.world.t, self.picture_options or PictureOptions())
-        if self.render_mode == "rgb_array":
-            return image
-        if self._window is None:
-            self._window = Window(f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
-        self._window.show(image)
-        return None
+        options = self.picture_options or PictureOptions()
+        return self._display.render(render_state(self.maze, self.world.history, self.world.t, options))
 
     def close(self) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
+        self._display.close()
 
 
 def _grid(size, rows, cols) -> tuple[int, int]:
@@ -174,11 +167,3 @@ def _teammate_method(name: object) -> str:
     if not isinstance(name, str) or name not in available_methods():
         raise BamaxError(f"teammates must be a method name ({', '.join(available_methods())}), got {name!r}")
     return name
-
-
-def _is_direction(action) -> bool:
-    try:
-        array = np.asarray(action)
-    except Exception:  # noqa: BLE001 - anything unparseable is an invalid action
-        return False
-    return array.shape == () and np.issubdtype(array.dtype, np.integer) and 0 <= int(array) <= 5

@@ -455,6 +455,37 @@ def save_episode_gif(maze, cells: np.ndarray, path: str | Path, fps: float = 12.
     atomic_write_bytes(path, buffer.getvalue())
 
 
+RENDER_MODES = ("human", "rgb_array")
+
+
+def check_render_mode(render_mode: object) -> str | None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise BamaxError(f"render_mode must be None, 'human' or 'rgb_array', got {render_mode!r}")
+    return render_mode
+
+
+class Display:
+    """An env's ``render()``: return the picture (``rgb_array``) or show it in a :class:`Window` (``human``)."""
+
+    def __init__(self, render_mode: str | None, title: str, fps: float):
+        self.render_mode = check_render_mode(render_mode)
+        self.title, self.fps = title, fps
+        self._window = None
+
+    def render(self, image: np.ndarray) -> np.ndarray | None:
+        if self.render_mode == "rgb_array":
+            return image
+        if self._window is None:
+            self._window = Window(self.title, self.fps)
+        self._window.show(image)
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
+            self._window = None
+
+
 class Window:
     """A matplotlib window showing frames (``render_mode="human"``).
 

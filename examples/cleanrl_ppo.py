@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 import bamax
-from bamax.integrations.evaluate import held_out_seeds, random_policy, run_methods, run_policy, summary
+from bamax.integrations.evaluate import compare, format_scores, held_out_seeds
 
 
 @dataclass
@@ -209,15 +209,9 @@ def torch_policy(agent: Agent):
 
 
 def evaluate(agent: Agent, config: Config) -> dict:
-    seeds = held_out_seeds(config.eval_mazes)
-    n = config.size
-    results = {
-        "cleanrl_ppo": summary(run_policy(torch_policy(agent), n, n, config.agents, seeds, obs_type=config.obs_type)),
-        "random": summary(run_policy(random_policy(config.seed), n, n, config.agents, seeds)),
-    }
-    for method, metrics in run_methods(["nearest-frontier", "bamax"], n, n, config.agents, seeds).items():
-        results[method] = summary(metrics)
-    return results
+    """Mean steps and completion of the agent, random moves and bamax's methods on held-out mazes."""
+    return compare("cleanrl_ppo", torch_policy(agent), config.size, config.size, config.agents,
+                   held_out_seeds(config.eval_mazes), obs_type=config.obs_type, random_seed=config.seed)
 
 
 def parse_args(argv: list[str] | None = None) -> Config:
@@ -240,8 +234,7 @@ def main(argv: list[str] | None = None) -> dict:
     results = {"config": dataclasses.asdict(config), "train_seconds": round(train_seconds, 1),
                "held_out": evaluate(agent, config)}
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    for name, score in results["held_out"].items():
-        print(f"{name:18s} mean steps {score['mean_steps']:6.1f}  completed {100 * score['completed']:5.1f} %")
+    print(format_scores(results["held_out"]))
     return results
 
 

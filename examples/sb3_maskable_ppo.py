@@ -82,19 +82,12 @@ def train(config: Config):
 
 def evaluate(model, config: Config) -> dict:
     """Mean steps and completion of the model, random moves and bamax's methods on held-out mazes."""
-    from bamax.integrations.evaluate import held_out_seeds, random_policy, run_methods, run_policy, summary
+    from bamax.integrations.evaluate import compare, held_out_seeds
     from bamax.integrations.sb3 import sb3_policy
 
-    seeds = held_out_seeds(config.eval_mazes)
-    rows = cols = config.size
-    results = {
-        "maskable_ppo": summary(run_policy(sb3_policy(model, config.deterministic), rows, cols, config.agents, seeds,
-                                           obs_type=config.obs_type)),
-        "random": summary(run_policy(random_policy(config.seed), rows, cols, config.agents, seeds)),
-    }
-    for method, metrics in run_methods(["nearest-frontier", "bamax"], rows, cols, config.agents, seeds).items():
-        results[method] = summary(metrics)
-    return results
+    act = sb3_policy(model, config.deterministic)
+    return compare("maskable_ppo", act, config.size, config.size, config.agents, held_out_seeds(config.eval_mazes),
+                   obs_type=config.obs_type, random_seed=config.seed)
 
 
 def _has_progress_bar() -> bool:
@@ -134,8 +127,9 @@ def main(argv: list[str] | None = None) -> dict:
     results = {"config": dataclasses.asdict(config), "train_seconds": round(train_seconds, 1),
                "held_out": evaluate(model, config)}
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    for name, score in results["held_out"].items():
-        print(f"{name:18s} mean steps {score['mean_steps']:6.1f}  completed {100 * score['completed']:5.1f} %")
+    from bamax.integrations.evaluate import format_scores
+
+    print(format_scores(results["held_out"]))
     return results
 
 

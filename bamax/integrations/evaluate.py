@@ -70,3 +70,24 @@ def summary(metrics: list[dict]) -> dict:
     steps = np.array([m["steps"] for m in metrics], dtype=float)
     completed = np.array([m["completed"] for m in metrics], dtype=bool)
     return {"mean_steps": float(steps.mean()), "completed": float(completed.mean()), "episodes": len(metrics)}
+
+
+BASELINES = ("nearest-frontier", "bamax")
+
+
+def compare(name: str, act: Policy, rows: int, cols: int, num_agents: int, seeds: Sequence[int],
+            obs_type: str = "image", random_seed: int = 0) -> dict[str, dict]:
+    """:func:`summary` of ``act`` (as ``name``), random moves and :data:`BASELINES` on ``seeds``."""
+    results = {
+        name: summary(run_policy(act, rows, cols, num_agents, seeds, obs_type=obs_type)),
+        "random": summary(run_policy(random_policy(random_seed), rows, cols, num_agents, seeds)),
+    }
+    for method, metrics in run_methods(BASELINES, rows, cols, num_agents, seeds).items():
+        results[method] = summary(metrics)
+    return results
+
+
+def format_scores(results: dict[str, dict]) -> str:
+    """One line per policy: mean steps and completion rate."""
+    return "\n".join(f"{name:18s} mean steps {score['mean_steps']:6.1f}  completed {100 * score['completed']:5.1f} %"
+                     for name, score in results.items())
