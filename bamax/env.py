@@ -7,8 +7,8 @@ exactly those of ``bamax benchmark``.
 
 The maze: ``rows x cols`` pointy-top hexagonal cells in odd-r offset layout (odd rows
 shifted half a cell right), ``(row, col)`` with row 0 at the top. Every maze is
-connected; every cell has at least three open sides (fewer at the border); sides facing
-outside are walls. Agents start on distinct cells drawn from the maze seed.
+connected; every cell has at least ``min(3, its in-grid neighbours)`` open sides; sides
+facing outside are walls. Agents start on distinct cells drawn from the maze seed.
 
 ====================  =========================================================================
 Agents                ``agent_0 .. agent_{k-1}``; all act every step, in index order: when
@@ -26,6 +26,9 @@ Observation space     by ``obs_type`` (all built once: ``observation_space(a)`` 
                       ``"image"`` ``{"observation": (10, rows, cols) float32,
                       "action_mask": (6,) int8}``; channels: explored, wall on side E, NE,
                       NW, W, SW, SE (of explored cells), self, others, cell exists
+                      ``"ego"`` the same image centred on the agent (axial hex coordinates):
+                      ``{"observation": (9, 2*rows - 1, 2*(cols - 1 + (rows - 1)//2) + 1),
+                      "action_mask"}``; channels: explored, six walls, others, cell exists
                       ``"paper"`` the paper's sub-states: ``images`` ``(10, rows, cols)``,
                       ``local`` ``(18,)``, ``action_mask``
 
@@ -60,6 +63,7 @@ deterministically from the last ``reset(seed=S)``.
 from __future__ import annotations
 
 import numpy as np
+from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
@@ -92,8 +96,6 @@ class BamaxParallelEnv(ParallelEnv):
         self.possible_agents = [f"agent_{i}" for i in range(self._k)]
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
-        from gymnasium import spaces
-
         self._action_spaces = {agent: spaces.Discrete(6) for agent in self.possible_agents}
         space = views.observation_space(self.obs_type, self.rows, self.cols, self._k)
         self._observation_spaces = {agent: space for agent in self.possible_agents}
