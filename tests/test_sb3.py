@@ -1,6 +1,7 @@
 """The SB3 adapter (bamax.integrations.sb3) and the training recipe of docs/train-your-own.md."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -8,7 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("sb3_contrib", reason="the sb3 extra is part of the dev extra")  # CI installs it
+try:
+    import sb3_contrib  # noqa: F401 - the sb3 extra is part of the dev extra
+except ImportError:
+    if os.environ.get("CI") == "true":
+        raise  # CI installs the dev extra: a missing sb3 there is a failure, not a skip
+    pytest.skip("needs the sb3 extra: pip install -e '.[sb3]'", allow_module_level=True)
 from sb3_contrib import MaskablePPO  # noqa: E402
 from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported  # noqa: E402
 
