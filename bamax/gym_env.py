@@ -12,8 +12,9 @@ Agent                 agent 0 of ``num_agents`` (default 2) on a ``rows x cols``
 Action space          ``Discrete(6)``: sides ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE``; a wall or
                       an occupied cell is a collision (the agent stays)
 Observation space     ``obs_type="image"`` (default): ``Box(0, 1, (10, rows, cols), float32)``,
-                      the channels of :data:`bamax.observations.IMAGE_CHANNELS`;
-                      ``"dict"`` / ``"paper"``: the Dicts of :mod:`bamax.observations`
+                      the channels of :data:`bamax.observations.IMAGE_CHANNELS`; ``"ego"``:
+                      the same centred on the agent (a Box too); ``"dict"`` / ``"paper"``:
+                      the Dicts of :mod:`bamax.observations`
 Action mask           ``env.action_masks()`` (``(6,)`` bool, open sides: what sb3-contrib's
                       MaskablePPO reads) and ``info["action_mask"]``
 Rewards               ``+1`` when the learner's move explores a new cell, ``-1`` when it
@@ -43,6 +44,8 @@ from .world import World
 
 ENV_ID = "bamax/Explore-v0"
 LEARNER = 0
+#: Observation modes given as a plain Box here (the mask is ``action_masks()``, not part of it).
+BOX_OBS_TYPES = ("image", "ego")
 
 
 class ExploreEnv(gymnasium.Env):
@@ -63,8 +66,9 @@ class ExploreEnv(gymnasium.Env):
         self.teammates = _teammate_method(teammates)
         self._explorer = None
         self.action_space = spaces.Discrete(6)
-        if self.obs_type == "image":
-            self.observation_space = views.image_space(self.rows, self.cols)
+        if self.obs_type in BOX_OBS_TYPES:
+            self.observation_space = views.observation_space(self.obs_type, self.rows, self.cols,
+                                                             self.num_agents)["observation"]
         else:
             self.observation_space = views.observation_space(self.obs_type, self.rows, self.cols, self.num_agents)
         self.world: World | None = None
@@ -118,9 +122,8 @@ class ExploreEnv(gymnasium.Env):
         return np.array(self._explorer.act(self.world), dtype=np.int64).reshape(1, self.num_agents)
 
     def _observation(self):
-        if self.obs_type == "image":
-            return views.images(self.world, self.maze)[LEARNER]
-        return views.observations(self.obs_type, self.world, self.maze, [LEARNER])[0]
+        obs = views.observations(self.obs_type, self.world, self.maze, [LEARNER])[0]
+        return obs["observation"] if self.obs_type in BOX_OBS_TYPES else obs
 
     def _info(self) -> dict:
         return {"action_mask": self.action_masks().astype(np.int8), "maze_seed": self.maze_seed}

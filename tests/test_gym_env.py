@@ -12,7 +12,8 @@ from bamax.runner import run_method
 
 
 @pytest.mark.parametrize("teammates,obs_type", [("nearest-frontier", "image"), ("bamax", "image"),
-                                                ("collab-dfs", "dict"), ("random", "paper")])
+                                                ("collab-dfs", "dict"), ("random", "paper"),
+                                                ("nearest-frontier", "ego")])
 def test_check_env(teammates, obs_type):
     env = gymnasium.make("bamax/Explore-v0", size=6, teammates=teammates, obs_type=obs_type)
     check_env(env.unwrapped)
