@@ -108,7 +108,7 @@ def test_world_rejects_bad_arguments():
 @pytest.mark.parametrize("kwargs", [
     dict(rows=0, cols=4), dict(rows=4, cols=4, num_agents=0), dict(rows=2, cols=2, num_agents=5),
     dict(rows=4, cols=4, max_steps=0), dict(rows=4, cols=4, render_mode="ansi"), dict(rows=300, cols=2),
-        dict(rows=4, cols=4, obs_type="pixels"), dict(rows=4, cols=4, max_cycles=-1),
+    dict(rows=4, cols=4, obs_type="pixels"), dict(rows=4, cols=4, max_cycles=-1),
 ])
 def test_parallel_env_rejects_bad_arguments(kwargs):
     import bamax
