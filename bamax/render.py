@@ -1,4 +1,4 @@
-"""Pictures of hex mazes: PNG stills and GIF animations, built with numpy alone.
+"""Pictures of hex mazes: PNG stills and GIF animations, built with numpy (and Pillow for text).
 
 The look follows the paper's Figure 1: pointy-top hexagons in odd-r layout, walls as
 thick dark lines, unexplored cells grey, explored cells pale, each agent a smaller
@@ -8,6 +8,14 @@ Speed: everything that depends only on the maze is drawn once into a
 :class:`MazeCanvas` - a per-pixel *slot* image, where a slot is "rim of cell c",
 "core of cell c", "wall" or "background". A frame is then one table lookup and one
 gather, ``palette[colour_of_slot[slot_of_pixel]]``; no matplotlib, no per-frame drawing.
+
+What an episode picture shows (:class:`PictureOptions`; :data:`PLAIN` is the bare drawing):
+by default only the walls the team has seen by that step (a wall is seen once a cell it
+borders is explored; ``true_maze`` draws them all), and a panel below the maze with the
+step and coverage counter and each agent's id in its colour (``legend``); optionally each
+agent's recent path (``trail``). Text and trail lines are drawn with Pillow straight into
+palette indices (no anti-aliasing), so frames keep the exact palette.
+:class:`Display` is what the environments' ``render()`` does with a picture.
 
 Long episodes: a GIF shows at most ``max_frames`` frames (default
 :data:`MAX_GIF_FRAMES`), evenly spaced over the episode and always including the first
