@@ -116,3 +116,16 @@ def test_maskableppo_trains_on_the_gymnasium_env_without_an_adapter():
         obs, _, terminated, truncated, _ = env.step(int(action))
         if terminated or truncated:
             break
+
+
+def test_the_docs_recipe_code_runs_as_written(tmp_path):
+    """docs/train-your-own.md section 3's code block, only with fewer steps and mazes."""
+    text = (ROOT / "docs" / "train-your-own.md").read_text()
+    section = text[text.index("## 3."):]
+    code = section[section.index("```python") + len("```python"):section.index("```", section.index("```python") + 3)]
+    assert "total_timesteps=200_000" in code and "held_out_seeds(100)" in code
+    code = code.replace("total_timesteps=200_000", "total_timesteps=1_000").replace("held_out_seeds(100)",
+                                                                                     "held_out_seeds(2)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.count("mean_steps") == 4  # the policy, random, nearest-frontier, bamax

@@ -102,8 +102,12 @@ def make_vec_env(rows: int, cols: int, num_agents: int = 2, num_envs: int = 8, s
     return masked
 
 
-def sb3_policy(model, deterministic: bool = True):
-    """A trained SB3 model as ``act(observations, masks)`` (masks are used when it takes them)."""
+def sb3_policy(model, deterministic: bool = False):
+    """A trained SB3 model as ``act(observations, masks)`` (masks are used when it takes them).
+
+    It samples by default: a greedy policy can walk in circles forever, since the
+    observation does not show where it has just been.
+    """
     from sb3_contrib import MaskablePPO
 
     def act(observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
