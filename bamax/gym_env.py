@@ -62,15 +62,14 @@ class ExploreEnv(gymnasium.Env):
         self.obs_type = views.check_obs_type(obs_type)
         self._display = Display(render_mode, f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
         self.render_mode = render_mode
+        if not isinstance(team_reward, (bool, np.bool_)):
+            raise BamaxError(f"team_reward must be True or False, got {team_reward!r}")
         self.team_reward = bool(team_reward)
         self.teammates = _teammate_method(teammates)
         self._explorer = None
         self.action_space = spaces.Discrete(6)
-        if self.obs_type in BOX_OBS_TYPES:
-            self.observation_space = views.observation_space(self.obs_type, self.rows, self.cols,
-                                                             self.num_agents)["observation"]
-        else:
-            self.observation_space = views.observation_space(self.obs_type, self.rows, self.cols, self.num_agents)
+        space = views.observation_space(self.obs_type, self.rows, self.cols, self.num_agents)
+        self.observation_space = space["observation"] if self.obs_type in BOX_OBS_TYPES else space
         self.world: World | None = None
         self.maze = None
         self.maze_seed: int | None = None

@@ -47,6 +47,8 @@ class Config:
     """GAE lambda"""
     ent_coef: float = 0.01
     """entropy bonus (keeps the policy trying other open sides)"""
+    cnn: bool = False
+    """put bamax.integrations.sb3's small grid CNN in front of the MLPs (default: flatten the observation)"""
     net_arch: tuple[int, ...] = (256, 256)
     """hidden layers of the policy and value MLPs (on the flattened observation)"""
     seed: int = 0
@@ -74,10 +76,19 @@ def train(config: Config):
     model = MaskablePPO(
         "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
         learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
-        ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)}, seed=config.seed, verbose=0,
+        ent_coef=config.ent_coef, policy_kwargs=_policy_kwargs(config), seed=config.seed, verbose=0,
     )
     model.learn(total_timesteps=config.total_timesteps, progress_bar=_has_progress_bar())
     return model
+
+
+def _policy_kwargs(config: Config) -> dict:
+    kwargs = {"net_arch": list(config.net_arch)}
+    if config.cnn:
+        from bamax.integrations.sb3 import grid_cnn_extractor
+
+        kwargs.update(features_extractor_class=grid_cnn_extractor(), normalize_images=False)
+    return kwargs
 
 
 def evaluate(model, config: Config) -> dict:

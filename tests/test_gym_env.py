@@ -35,6 +35,20 @@ def test_teammates_follow_their_method_and_the_mask_is_the_open_sides():
     assert terminated and env.metrics()["completed"]
 
 
+def test_team_reward_counts_every_new_cell():
+    solo, team = ExploreEnv(size=6, num_agents=3), ExploreEnv(size=6, num_agents=3, team_reward=True)
+    solo.reset(seed=8)
+    team.reset(seed=8)
+    done = False
+    while not done:
+        wall = int(np.flatnonzero(~solo.action_masks())[0])  # the learner bumps a wall: reward -1 + team cells
+        _, own, *_ = solo.step(wall)
+        _, shared, terminated, truncated, _ = team.step(wall)
+        new_cells = int(team.world.coverage[-1][0] - team.world.coverage[-2][0])
+        assert own == -1.0 and shared == new_cells - 1.0
+        done = terminated or truncated
+
+
 def test_a_learner_that_stays_leaves_the_work_to_the_teammates():
     """Agent 0 never moves: its teammates explore as their method would with an obstacle."""
     env = ExploreEnv(size=6, num_agents=2, teammates="nearest-frontier", max_steps=144)
@@ -70,6 +84,7 @@ def test_a_learner_copying_its_teammates_method_reproduces_it():
     ({"size": 6, "num_agents": 0}, "agent"),
     ({"size": 6, "max_steps": -1}, "max_steps"),
     ({"size": 6, "render_mode": "ansi"}, "render_mode"),
+    ({"size": 6, "team_reward": "yes"}, "team_reward"),
 ])
 def test_bad_options_are_clear_errors(kwargs, match):
     with pytest.raises(BamaxError, match=match):

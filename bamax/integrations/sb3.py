@@ -76,6 +76,32 @@ class MaskedVecEnv(VecEnvWrapper):
         return attr_name == MASK_METHOD or self.venv.has_attr(attr_name)
 
 
+def grid_cnn_extractor():
+    """A small CNN features extractor for the ``image``/``ego`` boxes (SB3's NatureCNN needs 36+ px).
+
+    Three 3x3 convolutions (padding 1, so any grid size works) and a linear layer; use as
+    ``policy_kwargs={"features_extractor_class": grid_cnn_extractor(), "normalize_images": False}``.
+    """
+    import torch
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    from torch import nn
+
+    class GridCNN(BaseFeaturesExtractor):
+        def __init__(self, observation_space, features_dim: int = 256, channels: int = 64):
+            super().__init__(observation_space, features_dim)
+            c, h, w = observation_space.shape
+            self.convs = nn.Sequential(
+                nn.Conv2d(c, channels, 3, padding=1), nn.ReLU(),
+                nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(),
+                nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(), nn.Flatten())
+            self.head = nn.Sequential(nn.Linear(channels * h * w, features_dim), nn.ReLU())
+
+        def forward(self, observations: torch.Tensor) -> torch.Tensor:
+            return self.head(self.convs(observations))
+
+    return GridCNN
+
+
 def make_vec_env(rows: int, cols: int, num_agents: int = 2, num_envs: int = 8, seed: int = 0,
                  max_steps: int | None = None, obs_type: str = "image") -> MaskedVecEnv:
     """``num_envs`` copies of ``bamax.parallel_env(obs_type=...)``, every agent one slot.
