@@ -129,3 +129,19 @@ def test_the_docs_recipe_code_runs_as_written(tmp_path):
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.count("mean_steps") == 4  # the policy, random, nearest-frontier, bamax
+
+
+def test_grid_cnn_extractor_takes_any_grid():
+    import torch
+
+    from bamax.integrations.sb3 import grid_cnn_extractor
+    from bamax.observations import ego_space, image_space
+
+    for space in (image_space(6, 6), image_space(3, 9), ego_space(6, 6)):
+        extractor = grid_cnn_extractor()(space, features_dim=32)
+        features = extractor(torch.zeros((5,) + space.shape))
+        assert features.shape == (5, 32)
+    venv = make_vec_env(6, 6, num_agents=2, num_envs=1, seed=0)
+    model = MaskablePPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0,
+                        policy_kwargs={"features_extractor_class": grid_cnn_extractor(), "normalize_images": False})
+    model.learn(32)
