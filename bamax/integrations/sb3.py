@@ -1,11 +1,12 @@
 """Stable-Baselines3 / sb3-contrib adapter (``pip install 'bamax[sb3]'``).
 
 What MaskablePPO needs from a PettingZoo env, shipped: :class:`MaskedVecEnv` turns the
-``{"observation", "action_mask"}`` observations of ``obs_type="image"`` (stacked by
-SuperSuit, one vector slot per agent: parameter sharing) into a plain ``Box``
+``{"observation", "action_mask"}`` observations of ``obs_type="image"`` or ``"ego"``
+(stacked by SuperSuit, one vector slot per agent: parameter sharing) into a plain ``Box``
 observation for the policy and an ``action_masks()`` method for MaskablePPO.
 :func:`make_vec_env` is the whole SuperSuit pipeline in one call; :func:`sb3_policy`
-turns a trained model into a policy for :mod:`bamax.integrations.evaluate`.
+turns a trained model into a policy for :mod:`bamax.integrations.evaluate`;
+:func:`grid_cnn_extractor` is a small CNN for these boxes.
 
 The single-agent Gymnasium env (``bamax/Explore-v0``) needs no adapter: it has
 ``action_masks()`` itself.
