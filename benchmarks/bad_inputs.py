@@ -209,6 +209,15 @@ CASES: list[tuple[str, list[str]]] = [
     ("episode: bamax-paper checkpoint for bamax", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "good.safetensors"]),
     ("episode: --checkpoint for a rule", ["episode", "--size", "5", "--method", "pocket", "--checkpoint", "good.safetensors"]),
     ("benchmark: checkpoint fits no method run", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--checkpoint", "good.safetensors", "--out", "results"]),
+    ("episode --trail negative", ["episode", "--size", "5", "--method", "dfs", "--png", "keep.png", "--trail", "-2"]),
+    ("episode --trail not a number", ["episode", "--size", "5", "--method", "dfs", "--gif", "e.gif", "--trail", "few"]),
+    ("view: episode file missing", ["view", "absent.json", "--out", "v.html"]),
+    ("view: malformed JSON", ["view", "garbage.json", "--out", "v.html"]),
+    ("view: not an episode (a maze file)", ["view", "keep.json", "--out", "v.html"]),
+    ("view: --out is a folder", ["view", "keep.json", "--out", "adir"]),
+    ("view: --out in a missing folder", ["view", "keep.json", "--out", "nowhere/v.html"]),
+    ("view: --out missing", ["view", "keep.json"]),
+    ("view: --fps 0", ["view", "keep.json", "--out", "v.html", "--fps", "0"]),
 ]
 
 
