@@ -327,6 +327,8 @@ def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_
     steps aside too - the last resort when a cycle is walled in by other agents.
     """
     k = pos_b.shape[0]
+    if not _anyone_blocked(nbr, pos_b, active_b, out_b):
+        return  # the common case, decided without allocating anything
     wanted = np.full(k, -1, dtype=np.int64)
     for i in range(k):
         if active_b[i] and out_b[i] >= 0:
@@ -370,6 +372,19 @@ def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_
         for m in range(len(members) - 1, -1, -1):
             if _step_aside(members[m], nbr, open_b, occupied_b, pos_b, out_b, draws_b, wanted, yielded_b):
                 break
+
+
+@njit(cache=True)
+def _anyone_blocked(nbr, pos_b, active_b, out_b):
+    """Whether some active agent wants the cell of another active agent (else the rule does nothing)."""
+    k = pos_b.shape[0]
+    for i in range(k):
+        if active_b[i] and out_b[i] >= 0:
+            wanted = nbr[pos_b[i], out_b[i]]
+            for j in range(k):
+                if j != i and active_b[j] and pos_b[j] == wanted:
+                    return True
+    return False
 
 
 @njit(cache=True)

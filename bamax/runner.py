@@ -8,7 +8,7 @@ import numpy as np
 
 from .explorers import Explorer, make_explorer
 from .rng import method_keys
-from .world import World
+from .world import NEVER, World
 
 
 def run_world(
@@ -17,14 +17,30 @@ def run_world(
     keys: np.ndarray,
     on_step: Callable[[World], None] | None = None,
 ) -> World:
-    """Step ``world`` with ``explorer`` until every maze is complete or capped."""
+    """Step ``world`` with ``explorer`` until every maze is complete or capped.
+
+    Explorers with a compiled episode (``run_until``, the classical baselines) play many
+    steps per call; only the steps at which an agent fails go through ``World.step``
+    here (failures recompute what survivors can reach). Results are the same either way.
+    """
     explorer.reset(world, keys)
+    compiled = on_step is None and hasattr(explorer, "run_until")
     while not world.done.all():
+        stop = _next_failure(world) - 1
+        if compiled and stop > world.t:
+            explorer.run_until(world, min(stop, world.max_steps))
+            continue
         info = world.step(explorer.act(world))
         explorer.update(world, info)
         if on_step is not None:
             on_step(world)
     return world
+
+
+def _next_failure(world: World) -> int:
+    """The first step at which a surviving agent of a running maze is due to fail."""
+    pending = world.fail_at[~world.failed & ~world.done[:, None]]
+    return int(pending.min()) if pending.size else NEVER
 
 
 def run_method(

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-
+from numba import njit
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -90,8 +90,6 @@ class World:
             raise BamaxError(f"max_steps must be positive, got {max_steps}")
         self.nbr = neighbour_table(self.rows, self.cols)
         self.open_sides = np.stack([m.open_sides for m in mazes])
-        self._open_flat = self.open_sides.reshape(-1)
-        self._maze_offset = np.arange(b, dtype=np.int64) * n  # flat (maze, cell) index base
         self.starts = starts.copy()
         self.pos = starts.copy()
         self.explored = np.zeros((b, n), dtype=bool)
@@ -177,32 +175,12 @@ class World:
         self.t += 1
         if self._apply_failures():
             acting &= ~self.failed
-        b, k = self.num_mazes, self.num_agents
-        moved = np.zeros((b, k), dtype=bool)
-        new_cell = np.zeros((b, k), dtype=bool)
-        occupied = self.occupied.reshape(-1)
-        explored = self.explored.reshape(-1)
-        visited = self.visited.reshape(b * k, -1)
-        agent_rows = np.arange(b) * k
-        for i in range(k):
-            wants = acting[:, i]
-            direction = np.where(wants, actions[:, i], 0)
-            here = self.pos[:, i]
-            there = self.nbr[here, direction]
-            side_open = self._open_flat[((self._maze_offset + here) * 6) + direction] & wants
-            target = self._maze_offset + np.where(side_open, there, here)
-            ok = side_open & ~occupied[target]
-            new_pos = np.where(ok, there, here)
-            flat_new = self._maze_offset + new_pos
-            was_explored = explored[flat_new]
-            occupied[self._maze_offset + here] = False
-            occupied[flat_new] = True
-            explored[flat_new] = True
-            visited[agent_rows + i, new_pos] = True
-            self.pos[:, i] = new_pos
-            moved[:, i] = ok
-            new_cell[:, i] = ok & ~was_explored
-            self._count_backtracking(i, ok, was_explored)
+        moved = np.zeros((self.num_mazes, self.num_agents), dtype=bool)
+        new_cell = np.zeros_like(moved)
+        _move_agents_batch(
+            self.nbr, self.open_sides, np.where(acting, actions, STAY).astype(np.int64), self.pos, self.occupied,
+            self.explored, self.visited, self._in_trip, self.backtrack_moves, self.backtracks, moved, new_cell,
+        )
         collided = acting & ~moved
         self.collisions += collided
         self.explored_count += new_cell.sum(1)
@@ -211,13 +189,6 @@ class World:
             self.history.append(self.pos.copy())
         self._finish_if_complete()
         return StepInfo(moved, collided, new_cell)
-
-    def _count_backtracking(self, i: int, ok: np.ndarray, was_explored: np.ndarray) -> None:
-        """A backtrack trip is a maximal run of an agent's moves into explored cells."""
-        into_explored = ok & was_explored
-        self.backtrack_moves[:, i] += into_explored
-        self.backtracks[:, i] += into_explored & ~self._in_trip[:, i]
-        self._in_trip[:, i] = np.where(ok, was_explored, self._in_trip[:, i])
 
     def _finish_if_complete(self) -> None:
         running = ~self.done
@@ -290,3 +261,136 @@ class World:
         steps = self.metrics(maze)["steps"]
         cells = np.stack([h[maze] for h in self.history[: steps + 1]])
         return to_rowcol(cells, self.cols).tolist()
+
+
+# -- the move loop, compiled ---------------------------------------------------------------
+@njit(cache=True)
+def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                backtrack_moves_b, backtracks_b, moved_b, new_cell_b):
+    """One maze's agents act in index order (SPEC section 3); ``actions_b`` -1 = does not act.
+
+    A move succeeds when the side is open and the target cell is free at that moment.
+    A backtrack trip is a maximal run of an agent's moves into explored cells.
+    Returns how many new cells were explored. Shared by :meth:`World.step` and the
+    whole-episode kernels of the classical explorers, so both follow one rule.
+    """
+    found = 0
+    for i in range(pos_b.shape[0]):
+        d = actions_b[i]
+        moved_b[i] = False
+        new_cell_b[i] = False
+        if d < 0:
+            continue
+        here = pos_b[i]
+        there = nbr[here, d]
+        if not open_b[here, d] or occupied_b[there]:
+            continue
+        was_explored = explored_b[there]
+        occupied_b[here] = False
+        occupied_b[there] = True
+        explored_b[there] = True
+        visited_b[i, there] = True
+        pos_b[i] = there
+        moved_b[i] = True
+        if was_explored:
+            backtrack_moves_b[i] += 1
+            if not in_trip_b[i]:
+                backtracks_b[i] += 1
+        else:
+            new_cell_b[i] = True
+            found += 1
+        in_trip_b[i] = was_explored
+    return found
+
+
+@njit(cache=True)
+def _move_agents_batch(nbr, open_sides, actions, pos, occupied, explored, visited, in_trip,
+                       backtrack_moves, backtracks, moved, new_cell):
+    for b in range(pos.shape[0]):
+        move_agents(nbr, open_sides[b], actions[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b],
+                    backtrack_moves[b], backtracks[b], moved[b], new_cell[b])
+
+
+# -- whole episodes in compiled code ---------------------------------------------------------
+# Explorers whose decisions are numba kernels (the classical baselines) run many steps per
+# kernel call: each maze's episode advances on its own (mazes never interact), through
+# ``step_maze`` - the same move loop as ``World.step`` - and ``run_compiled`` writes the
+# results back into the World exactly as step-by-step play would have left them.
+def _kernel_state(world: World, explored_reachable: np.ndarray) -> tuple:
+    """The World arrays a compiled episode reads and updates in place (see ``step_maze``)."""
+    return (
+        world.nbr, world.open_sides, world.pos, world.occupied, world.explored, world.visited,
+        world._in_trip, world.backtrack_moves, world.backtracks, world.collisions, world.explored_count,
+        world.reachable, explored_reachable, world.reachable_count, world.done, world.completed,
+        world.steps, world.end_reason, world.failed,
+    )
+
+
+def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
+    """Advance every running maze to step ``stop`` (or its end) with one ``kernel`` call.
+
+    ``kernel(state, t0, stop, goal, max_steps, coverage, history, record, *explorer_state)``
+    plays each maze from step ``t0 = world.t`` with ``step_maze`` and returns each maze's
+    last step. No failure may fall due before ``stop`` (the caller stops short of it:
+    failures need :meth:`World.fail_agents`). Coverage and position history of mazes that
+    end early are held at their last value, as :meth:`World.step` leaves them.
+    """
+    t0, b, k = world.t, world.num_mazes, world.num_agents
+    coverage = np.empty((stop - t0 + 1, b), dtype=np.int64)
+    history = np.empty((stop - t0 + 1 if world.history is not None else 1, b, k), dtype=np.int64)
+    explored_reachable = (world.explored & world.reachable).sum(1)
+    state = _kernel_state(world, explored_reachable)
+    last = kernel(state, t0, stop, world.num_cells, world.max_steps, coverage, history,
+                  world.history is not None, *explorer_state)
+    end = int(last.max())
+    held = np.arange(1, end - t0 + 1)[:, None] > (last - t0)[None, :]  # rows after a maze ended
+    world.coverage.extend(np.where(held, world.explored_count, coverage[1 : end - t0 + 1]))
+    if world.history is not None:
+        world.history.extend(np.where(held[:, :, None], world.pos, history[1 : end - t0 + 1]))
+    world.t = end
+
+
+@njit(cache=True)
+def step_maze(state, b, t, goal, max_steps, actions_b, active_b, moved_b, new_cell_b, collided_b,
+              coverage, history, record, t0):
+    """Step ``t`` of maze ``b`` alone: :meth:`World.step` followed by ``_finish_if_complete``.
+
+    ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
+    and ``collided_b``, records coverage (and positions) at row ``t - t0``.
+    """
+    (nbr, open_sides, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, collisions,
+     explored_count, reachable, explored_reachable, reachable_count, done, completed, steps, end_reason,
+     _) = state
+    for i in range(actions_b.shape[0]):
+        if not active_b[i]:
+            actions_b[i] = -1
+    move_agents(nbr, open_sides[b], actions_b, pos[b], occupied[b], explored[b], visited[b], in_trip[b],
+                backtrack_moves[b], backtracks[b], moved_b, new_cell_b)
+    for i in range(actions_b.shape[0]):
+        collided_b[i] = actions_b[i] >= 0 and not moved_b[i]
+        collisions[b, i] += collided_b[i]
+        if new_cell_b[i]:
+            explored_count[b] += 1
+            explored_reachable[b] += reachable[b, pos[b, i]]
+    coverage[t - t0, b] = explored_count[b]
+    if record:
+        history[t - t0, b] = pos[b]
+    # The end rule of World._finish_if_complete, for one maze.
+    reason = 0
+    if explored_count[b] == goal:
+        reason = 1
+    elif explored_reachable[b] == reachable_count[b]:
+        reason = 2
+    elif t >= max_steps:
+        reason = 3
+    if reason > 0:
+        done[b] = True
+        completed[b] = reason == 1
+        steps[b] = t
+        end_reason[b] = reason
+
+
+@njit(cache=True)
+def decision_inputs(state):
+    """What an explorer kernel reads from ``state``: ``nbr, open_sides, pos, occupied, failed, done``."""
+    return state[0], state[1], state[2], state[3], state[18], state[14]

@@ -53,16 +53,88 @@ import numpy as np
 from numba import njit
 
 from ..hexgrid import cube_coords
-from ..planner import JamTracker, _astar_path, _best_direction, _direction, _give_way, astar_scratch, known_rows
-from ..rng import tie_keys
-from ..world import STAY, StepInfo, World
+from ..planner import (
+    JAM_STEPS, JamTracker, _astar_path, _best_direction, _direction, _give_way, astar_scratch, known_rows, tie_draw,
+)
+from ..rng import splitmix64, tie_keys
+from ..world import STAY, StepInfo, World, decision_inputs, run_compiled, step_maze
 from .base import Explorer
 
 # DFS move kinds, remembered between ``act`` and the next ``act``.
 _NONE, _PUSH, _POP = 0, 1, 2
 
 
+# -- shared pieces of the whole-episode kernels ---------------------------------------------
+@njit(cache=True)
+def _draws_into(mixed_key, t, draws_b):
+    """``tie_keys(keys, t, (k, 6))[b]`` for one maze (``mixed_key = splitmix64(keys[b])``)."""
+    k = draws_b.shape[0]
+    for i in range(k):
+        for d in range(6):
+            draws_b[i, d] = tie_draw(mixed_key, t, k * 6, i * 6 + d)
+
+
+@njit(cache=True)
+def _agents_now(failed_b, streak_b, active_b, jammed_b):
+    """Who acts (a running maze: every agent not failed) and who is jammed (``JamTracker``)."""
+    for i in range(failed_b.shape[0]):
+        active_b[i] = not failed_b[i]
+        jammed_b[i] = streak_b[i] >= JAM_STEPS
+
+
+@njit(cache=True)
+def _count_jams(collided_b, streak_b):
+    """``JamTracker.update`` for one maze."""
+    for i in range(collided_b.shape[0]):
+        streak_b[i] = streak_b[i] + 1 if collided_b[i] else 0
+
+
 # -- DFS ---------------------------------------------------------------------------------
+@njit(cache=True)
+def _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
+              finished_b, draws_b, jammed_b, out_b, allowed, free, yielded):
+    """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY)."""
+    k = pos_b.shape[0]
+    for i in range(k):
+        out_b[i] = -1
+        if not active_b[i] or finished_b[i]:
+            continue
+        here = pos_b[i]
+        # Learn what the last move did: a pop reached stack[depth-2]; anything else is a push.
+        if here != stack_b[i, depth_b[i] - 1]:
+            if kind_b[i] == _POP:
+                depth_b[i] -= 1
+            else:
+                stack_b[i, depth_b[i]] = here
+                depth_b[i] += 1
+        kind_b[i] = _NONE
+        row = b * k + i if private else b
+        any_free = False
+        for d in range(6):
+            n = nbr[here, d]
+            allowed[d] = n >= 0 and open_b[here, d] and not known[row, n]
+            if allowed[d]:
+                for j in range(k):  # a failed agent's cell is a wall from now on
+                    if failed_b[j] and pos_b[j] == n:
+                        allowed[d] = False
+            free[d] = allowed[d] and not occupied_b[n]
+            any_free = any_free or free[d]
+        d = _best_direction(draws_b[i], free if any_free else allowed)
+        if d >= 0:
+            out_b[i] = d
+            kind_b[i] = _PUSH
+        elif depth_b[i] >= 2:
+            out_b[i] = _direction(nbr, here, stack_b[i, depth_b[i] - 2])
+            kind_b[i] = _POP
+        else:
+            finished_b[i] = True
+    yielded[:] = False
+    _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
+    for i in range(k):
+        if yielded[i] and not finished_b[i]:
+            kind_b[i] = _PUSH
+
+
 @njit(cache=True)
 def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws, jammed):
     """One DFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
@@ -72,44 +144,37 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
     free = np.zeros(6, dtype=np.bool_)
     yielded = np.zeros(k, dtype=np.bool_)
     for b in range(b_count):
-        for i in range(k):
-            if not active[b, i] or finished[b, i]:
-                continue
-            here = pos[b, i]
-            # Learn what the last move did: a pop reached stack[depth-2]; anything else is a push.
-            if here != stack[b, i, depth[b, i] - 1]:
-                if kind[b, i] == _POP:
-                    depth[b, i] -= 1
-                else:
-                    stack[b, i, depth[b, i]] = here
-                    depth[b, i] += 1
-            kind[b, i] = _NONE
-            row = b * k + i if private else b
-            any_free = False
-            for d in range(6):
-                n = nbr[here, d]
-                allowed[d] = n >= 0 and open_sides[b, here, d] and not known[row, n]
-                if allowed[d]:
-                    for j in range(k):  # a failed agent's cell is a wall from now on
-                        if failed[b, j] and pos[b, j] == n:
-                            allowed[d] = False
-                free[d] = allowed[d] and not occupied[b, n]
-                any_free = any_free or free[d]
-            d = _best_direction(draws[b, i], free if any_free else allowed)
-            if d >= 0:
-                out[b, i] = d
-                kind[b, i] = _PUSH
-            elif depth[b, i] >= 2:
-                out[b, i] = _direction(nbr, here, stack[b, i, depth[b, i] - 2])
-                kind[b, i] = _POP
-            else:
-                finished[b, i] = True
-        yielded[:] = False
-        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded, jammed[b])
-        for i in range(k):
-            if yielded[i] and not finished[b, i]:
-                kind[b, i] = _PUSH
+        _dfs_maze(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
+                  depth[b], kind[b], finished[b], draws[b], jammed[b], out[b], allowed, free, yielded)
     return out
+
+
+@njit(cache=True)
+def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
+                  mixed_keys, known, private, stack, depth, kind, finished, streak):
+    """Whole DFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
+    nbr, open_sides, pos, occupied, failed, done = decision_inputs(state)
+    b_count, k = pos.shape
+    draws_b = np.empty((k, 6), dtype=np.uint64)
+    active_b, jammed_b, yielded = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
+    moved_b, new_cell_b, collided_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
+    out_b = np.empty(k, dtype=np.int64)
+    allowed = np.zeros(6, dtype=np.bool_)
+    free = np.zeros(6, dtype=np.bool_)
+    last = np.full(b_count, t0, dtype=np.int64)
+    for b in range(b_count):
+        t = t0
+        while not done[b] and t < stop:
+            _draws_into(mixed_keys[b], t, draws_b)
+            _agents_now(failed[b], streak[b], active_b, jammed_b)
+            _dfs_maze(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active_b, failed[b], stack[b],
+                      depth[b], kind[b], finished[b], draws_b, jammed_b, out_b, allowed, free, yielded)
+            t += 1
+            step_maze(state, b, t, goal, max_steps, out_b, active_b, moved_b, new_cell_b, collided_b,
+                      coverage, history, record, t0)
+            _count_jams(collided_b, streak[b])
+        last[b] = t
+    return last
 
 
 class _DFSBase(Explorer):
@@ -139,6 +204,11 @@ class _DFSBase(Explorer):
             world.active, world.failed, self.stack, self.depth, self.kind, self.finished, draws,
             self.jam.jammed,
         )
+
+    def run_until(self, world: World, stop: int) -> None:
+        """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
+        run_compiled(world, stop, _dfs_episodes, splitmix64(self.keys), known_rows(world, self.private),
+                     self.private, self.stack, self.depth, self.kind, self.finished, self.jam.streak)
 
 
 class DFSExplorer(_DFSBase):
@@ -174,72 +244,119 @@ class CollabDFSExplorer(_DFSBase):
 
 # -- BFS ---------------------------------------------------------------------------------
 @njit(cache=True)
+def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
+              queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b, leg_target_b, leg_from_b,
+              draws_b, jammed_b, out_b, scratch):
+    """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY)."""
+    g, parent, touched, heap_key, heap_cell, blocked, order, yielded = scratch
+    k = pos_b.shape[0]
+    for j in range(k):
+        if failed_b[j]:
+            blocked[pos_b[j]] = True
+    for i in range(k):
+        out_b[i] = -1
+        if not active_b[i]:
+            continue
+        here = pos_b[i]
+        row = b * k + i if private else b
+        # Discovery: a cell seen for the first time enqueues its unknown open neighbours.
+        if (private and not expanded_b[i, here]) or (not private and fresh_b[i]):
+            expanded_b[i, here] = True
+            fresh_b[i] = False
+            _draw_order(draws_b[i], order)
+            for j in range(6):
+                d = order[j]
+                n = nbr[here, d]
+                if n >= 0 and open_b[here, d] and not known[row, n] and not enqueued_b[i, n]:
+                    enqueued_b[i, n] = True
+                    queue_b[i, tail_b[i]] = n
+                    tail_b[i] += 1
+        # The next target: the first queued cell still unknown (to me / to anyone).
+        while head_b[i] < tail_b[i] and (known[row, queue_b[i, head_b[i]]] or blocked[queue_b[i, head_b[i]]]):
+            head_b[i] += 1
+        if head_b[i] == tail_b[i]:
+            continue  # finished: stays
+        target = queue_b[i, head_b[i]]
+        # Follow the current leg; plan a new one when the target changed or we left it.
+        if path_idx_b[i] < path_len_b[i] and here == path_b[i, path_idx_b[i]]:
+            path_idx_b[i] += 1
+        on_leg = leg_target_b[i] == target and path_idx_b[i] < path_len_b[i]
+        if on_leg:
+            expected = leg_from_b[i] if path_idx_b[i] == 0 else path_b[i, path_idx_b[i] - 1]
+            on_leg = here == expected
+        if not on_leg:
+            length = _astar_path(
+                nbr, cube, open_b, known[row], here, target, blocked,
+                g, parent, heap_key, heap_cell, touched, path_b[i],
+            )
+            if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
+                head_b[i] += 1
+                leg_target_b[i] = -1
+                continue
+            path_len_b[i] = length
+            path_idx_b[i] = 0
+            leg_target_b[i] = target
+            leg_from_b[i] = here
+        out_b[i] = _direction(nbr, here, path_b[i, path_idx_b[i]])
+    yielded[:] = False
+    _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
+    for j in range(k):
+        if failed_b[j]:
+            blocked[pos_b[j]] = False
+
+
+@njit(cache=True)
+def _bfs_scratch(n_cells, k):
+    """Scratch of ``_bfs_maze``, allocated once per kernel call."""
+    g, parent, touched, _, heap_key, heap_cell = astar_scratch(n_cells)
+    return (g, parent, touched, heap_key, heap_cell, np.zeros(n_cells, dtype=np.bool_),
+            np.empty(6, dtype=np.int64), np.zeros(k, dtype=np.bool_))
+
+
+@njit(cache=True)
 def _bfs_act(
     nbr, cube, open_sides, known, private, pos, occupied, active, failed, fresh, expanded,
     queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, draws, jammed,
 ):
     """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
-    n_cells = nbr.shape[0]
     out = np.full((b_count, k), -1, dtype=np.int64)
-    g, parent, touched, _, heap_key, heap_cell = astar_scratch(n_cells)
-    blocked = np.zeros(n_cells, dtype=np.bool_)
-    order = np.empty(6, dtype=np.int64)
-    yielded = np.zeros(k, dtype=np.bool_)
+    scratch = _bfs_scratch(nbr.shape[0], k)
     for b in range(b_count):
-        for j in range(k):
-            if failed[b, j]:
-                blocked[pos[b, j]] = True
-        for i in range(k):
-            if not active[b, i]:
-                continue
-            here = pos[b, i]
-            row = b * k + i if private else b
-            # Discovery: a cell seen for the first time enqueues its unknown open neighbours.
-            if (private and not expanded[b, i, here]) or (not private and fresh[b, i]):
-                expanded[b, i, here] = True
-                fresh[b, i] = False
-                _draw_order(draws[b, i], order)
-                for j in range(6):
-                    d = order[j]
-                    n = nbr[here, d]
-                    if n >= 0 and open_sides[b, here, d] and not known[row, n] and not enqueued[b, i, n]:
-                        enqueued[b, i, n] = True
-                        queue[b, i, tail[b, i]] = n
-                        tail[b, i] += 1
-            # The next target: the first queued cell still unknown (to me / to anyone).
-            while head[b, i] < tail[b, i] and (known[row, queue[b, i, head[b, i]]] or blocked[queue[b, i, head[b, i]]]):
-                head[b, i] += 1
-            if head[b, i] == tail[b, i]:
-                continue  # finished: stays
-            target = queue[b, i, head[b, i]]
-            # Follow the current leg; plan a new one when the target changed or we left it.
-            if path_idx[b, i] < path_len[b, i] and here == path[b, i, path_idx[b, i]]:
-                path_idx[b, i] += 1
-            on_leg = leg_target[b, i] == target and path_idx[b, i] < path_len[b, i]
-            if on_leg:
-                expected = leg_from[b, i] if path_idx[b, i] == 0 else path[b, i, path_idx[b, i] - 1]
-                on_leg = here == expected
-            if not on_leg:
-                length = _astar_path(
-                    nbr, cube, open_sides[b], known[row], here, target, blocked,
-                    g, parent, heap_key, heap_cell, touched, path[b, i],
-                )
-                if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
-                    head[b, i] += 1
-                    leg_target[b, i] = -1
-                    continue
-                path_len[b, i] = length
-                path_idx[b, i] = 0
-                leg_target[b, i] = target
-                leg_from[b, i] = here
-            out[b, i] = _direction(nbr, here, path[b, i, path_idx[b, i]])
-        yielded[:] = False
-        _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b] & ~failed[b], out[b], draws[b], yielded, jammed[b])
-        for j in range(k):
-            if failed[b, j]:
-                blocked[pos[b, j]] = False
+        _bfs_maze(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
+                  expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b], path_idx[b],
+                  leg_target[b], leg_from[b], draws[b], jammed[b], out[b], scratch)
     return out
+
+
+@njit(cache=True)
+def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, known, private, cube,
+                  fresh, expanded, queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, streak):
+    """Whole BFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
+    nbr, open_sides, pos, occupied, failed, done = decision_inputs(state)
+    b_count, k = pos.shape
+    scratch = _bfs_scratch(nbr.shape[0], k)
+    draws_b = np.empty((k, 6), dtype=np.uint64)
+    active_b, jammed_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_)
+    moved_b, new_cell_b, collided_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
+    out_b = np.empty(k, dtype=np.int64)
+    last = np.full(b_count, t0, dtype=np.int64)
+    for b in range(b_count):
+        t = t0
+        while not done[b] and t < stop:
+            _draws_into(mixed_keys[b], t, draws_b)
+            _agents_now(failed[b], streak[b], active_b, jammed_b)
+            _bfs_maze(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active_b, failed[b],
+                      fresh[b], expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b],
+                      path_idx[b], leg_target[b], leg_from[b], draws_b, jammed_b, out_b, scratch)
+            t += 1
+            step_maze(state, b, t, goal, max_steps, out_b, active_b, moved_b, new_cell_b, collided_b,
+                      coverage, history, record, t0)
+            for i in range(k):  # the explorer's update: collaborative discovery, jams
+                fresh[b, i] |= new_cell_b[i]
+            _count_jams(collided_b, streak[b])
+        last[b] = t
+    return last
 
 
 @njit(cache=True)
@@ -285,6 +402,14 @@ class _BFSBase(Explorer):
             world.active, world.failed, self.fresh, self.expanded, self.queue, self.head, self.tail,
             self.enqueued, self.path, self.path_len, self.path_idx, self.leg_target, self.leg_from, draws,
             self.jam.jammed,
+        )
+
+    def run_until(self, world: World, stop: int) -> None:
+        """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
+        run_compiled(
+            world, stop, _bfs_episodes, splitmix64(self.keys), known_rows(world, self.private), self.private,
+            self.cube, self.fresh, self.expanded, self.queue, self.head, self.tail, self.enqueued, self.path,
+            self.path_len, self.path_idx, self.leg_target, self.leg_from, self.jam.streak,
         )
 
     def update(self, world: World, info: StepInfo) -> None:
