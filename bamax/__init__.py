@@ -15,4 +15,11 @@ def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None):
     return BamaxParallelEnv(rows, cols, num_agents=num_agents, max_steps=max_steps, render_mode=render_mode)
 
 
-__all__ = ["parallel_env", "__version__"]
+def vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True):
+    """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.vector`)."""
+    from .vector import BamaxVectorEnv
+
+    return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy)
+
+
+__all__ = ["parallel_env", "vector_env", "__version__"]

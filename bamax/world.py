@@ -336,46 +336,65 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     end early are held at their last value, as :meth:`World.step` leaves them.
     """
     t0, b, k = world.t, world.num_mazes, world.num_agents
-    coverage = np.empty((stop - t0 + 1, b), dtype=np.int64)
-    history = np.empty((stop - t0 + 1 if world.history is not None else 1, b, k), dtype=np.int64)
+    # Maze-major buffers: a maze's episode writes one contiguous row, not one cache line per step.
+    coverage = np.empty((b, stop - t0 + 1), dtype=np.int64)
+    history = np.empty((b, stop - t0 + 1, k) if world.history is not None else (b, 1, k), dtype=np.int64)
     explored_reachable = (world.explored & world.reachable).sum(1)
     state = _kernel_state(world, explored_reachable)
     last = kernel(state, t0, stop, world.num_cells, world.max_steps, coverage, history,
                   world.history is not None, *explorer_state)
     end = int(last.max())
     held = np.arange(1, end - t0 + 1)[:, None] > (last - t0)[None, :]  # rows after a maze ended
-    world.coverage.extend(np.where(held, world.explored_count, coverage[1 : end - t0 + 1]))
+    world.coverage.extend(np.where(held, world.explored_count, coverage[:, 1 : end - t0 + 1].T))
     if world.history is not None:
-        world.history.extend(np.where(held[:, :, None], world.pos, history[1 : end - t0 + 1]))
+        world.history.extend(np.where(held[:, :, None], world.pos, history[:, 1 : end - t0 + 1].transpose(1, 0, 2)))
     world.t = end
 
 
 @njit(cache=True)
-def step_maze(state, b, t, goal, max_steps, actions_b, active_b, moved_b, new_cell_b, collided_b,
-              coverage, history, record, t0):
-    """Step ``t`` of maze ``b`` alone: :meth:`World.step` followed by ``_finish_if_complete``.
-
-    ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
-    and ``collided_b``, records coverage (and positions) at row ``t - t0``.
-    """
+def maze_views(state, b):
+    """Maze ``b``'s rows of what ``step_maze`` updates, taken once per episode: hot kernels
+    pass arrays one by one, since handing a tuple of arrays to a function costs ~0.25 us."""
     (nbr, open_sides, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, collisions,
      explored_count, reachable, explored_reachable, reachable_count, done, completed, steps, end_reason,
-     _) = state
+     failed) = state
+    return (open_sides[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b], backtrack_moves[b],
+            backtracks[b], collisions[b], reachable[b])
+
+
+@njit(cache=True)
+def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b, backtracks_b,
+              collisions_b, reachable_b, actions_b, active_b, moved_b, new_cell_b, collided_b):
+    """One step of one maze, as :meth:`World.step`: returns ``(new cells, new reachable cells)``.
+
+    ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
+    and ``collided_b``.
+    """
     for i in range(actions_b.shape[0]):
         if not active_b[i]:
             actions_b[i] = -1
-    move_agents(nbr, open_sides[b], actions_b, pos[b], occupied[b], explored[b], visited[b], in_trip[b],
-                backtrack_moves[b], backtracks[b], moved_b, new_cell_b)
+    found = move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                        backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
+    found_reachable = 0
     for i in range(actions_b.shape[0]):
         collided_b[i] = actions_b[i] >= 0 and not moved_b[i]
-        collisions[b, i] += collided_b[i]
-        if new_cell_b[i]:
-            explored_count[b] += 1
-            explored_reachable[b] += reachable[b, pos[b, i]]
-    coverage[t - t0, b] = explored_count[b]
+        collisions_b[i] += collided_b[i]
+        if new_cell_b[i] and reachable_b[pos_b[i]]:
+            found_reachable += 1
+    return found, found_reachable
+
+
+@njit(cache=True)
+def end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable, reachable_count,
+             done, completed, steps, end_reason, coverage, history, record, pos_b):
+    """After ``step_maze``: count, record coverage (and positions) at row ``t - t0``, and
+    apply the end rule of ``World._finish_if_complete`` to maze ``b``. True if it ended.
+    ``coverage`` is ``(B, T)``, ``history`` ``(B, T, k)``: one row per maze."""
+    explored_count[b] += found
+    explored_reachable[b] += found_reachable
+    coverage[b, t - t0] = explored_count[b]
     if record:
-        history[t - t0, b] = pos[b]
-    # The end rule of World._finish_if_complete, for one maze.
+        history[b, t - t0] = pos_b
     reason = 0
     if explored_count[b] == goal:
         reason = 1
@@ -383,14 +402,10 @@ def step_maze(state, b, t, goal, max_steps, actions_b, active_b, moved_b, new_ce
         reason = 2
     elif t >= max_steps:
         reason = 3
-    if reason > 0:
-        done[b] = True
-        completed[b] = reason == 1
-        steps[b] = t
-        end_reason[b] = reason
-
-
-@njit(cache=True)
-def decision_inputs(state):
-    """What an explorer kernel reads from ``state``: ``nbr, open_sides, pos, occupied, failed, done``."""
-    return state[0], state[1], state[2], state[3], state[18], state[14]
+    if reason == 0:
+        return False
+    done[b] = True
+    completed[b] = reason == 1
+    steps[b] = t
+    end_reason[b] = reason
+    return True

@@ -8,13 +8,21 @@ timed (maze generation and action drawing are not). ``max_steps`` is raised abov
 step count so that no maze finishes early and every timed step does full work.
 
     python benchmarks/world_speed.py [--mazes 100] [--size 60] [--agents 4] [--steps 1000]
+                                     [--vector-envs 256] [--vector-size 10] [--vector-steps 2000]
 
 An agent-step is one agent's action in one maze in one step (``B * k`` per world step).
+
+Then :func:`bamax.vector_env` (``--vector-envs`` G``--vector-size`` envs, same agents) is
+stepped ``--vector-steps`` times with random *masked* actions (a random open side per
+agent, drawn from the returned ``action_mask``, as an RL user's untrained policy would):
+the timing covers drawing the actions, ``step`` (observations, rewards, auto-resets with
+their maze generation) - everything after ``reset``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -48,6 +56,36 @@ def time_one_at_a_time(mazes, starts, actions: np.ndarray) -> float:
     return time.perf_counter() - began
 
 
+def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[float, float, int]:
+    """Seconds for ``steps`` random masked steps of a vector env, seconds of that spent
+    generating mazes at auto-resets, and the number of episodes that ended."""
+    import bamax
+    from bamax.maze import MazeGenerator
+
+    env = bamax.vector_env(num_envs, size, size, agents)
+    generate = env._generator
+    generating = [0.0]
+
+    def timed_generate(seed):
+        began = time.perf_counter()
+        maze = generate(seed)
+        generating[0] += time.perf_counter() - began
+        return maze
+
+    assert isinstance(generate, MazeGenerator)
+    env._generator = timed_generate
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    generating[0] = 0.0
+    ended = 0
+    began = time.perf_counter()
+    for _ in range(steps):
+        actions = (rng.random(obs["action_mask"].shape) * obs["action_mask"]).argmax(-1)
+        obs, _, terminated, truncated, _ = env.step(actions)
+        ended += int((terminated | truncated).sum())
+    return time.perf_counter() - began, generating[0], ended
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mazes", type=int, default=100)
@@ -55,6 +93,9 @@ def main() -> None:
     parser.add_argument("--agents", type=int, default=4)
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many timings")
+    parser.add_argument("--vector-envs", type=int, default=256)
+    parser.add_argument("--vector-size", type=int, default=10)
+    parser.add_argument("--vector-steps", type=int, default=2000)
     args = parser.parse_args()
 
     seeds = range(10_000_000, 10_000_000 + args.mazes)
@@ -70,6 +111,15 @@ def main() -> None:
     print(f"lockstep world (B={args.mazes}):      {agent_steps / lockstep:12,.0f} agent-steps/s  ({lockstep:.2f} s)")
     print(f"one maze at a time (B=1 loop): {agent_steps / single:12,.0f} agent-steps/s  ({single:.2f} s)")
     print(f"lockstep speed-up:             {single / lockstep:12.1f} x")
+
+    wall, generating, ended = time_vector_env(args.vector_envs, args.vector_size, args.agents, args.vector_steps)
+    vector_steps = args.vector_steps * args.vector_envs * args.agents
+    print(f"vector_env: {args.vector_envs} G{args.vector_size} envs x {args.agents} agents x {args.vector_steps} "
+          f"random masked steps ({ended} episodes ended and auto-reset)")
+    print(f"vector_env:                    {vector_steps / wall:12,.0f} agent-steps/s  ({wall:.2f} s, of which "
+          f"{generating:.2f} s generating mazes for auto-resets)")
+    print(f"vector_env without maze generation: {vector_steps / (wall - generating):12,.0f} agent-steps/s")
+    print(f"load average: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

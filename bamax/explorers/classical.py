@@ -54,10 +54,10 @@ from numba import njit
 
 from ..hexgrid import cube_coords
 from ..planner import (
-    JAM_STEPS, JamTracker, _astar_path, _best_direction, _direction, _give_way, astar_scratch, known_rows, tie_draw,
+    JAM_STEPS, JamTracker, _anyone_blocked, _astar_path, _best_direction, _direction, _give_way, astar_scratch, known_rows, tie_draw,
 )
 from ..rng import splitmix64, tie_keys
-from ..world import STAY, StepInfo, World, decision_inputs, run_compiled, step_maze
+from ..world import STAY, StepInfo, World, end_step, maze_views, run_compiled, step_maze
 from .base import Explorer
 
 # DFS move kinds, remembered between ``act`` and the next ``act``.
@@ -87,6 +87,16 @@ def _count_jams(collided_b, streak_b):
     """``JamTracker.update`` for one maze."""
     for i in range(collided_b.shape[0]):
         streak_b[i] = streak_b[i] + 1 if collided_b[i] else 0
+
+
+@njit(cache=True)
+def _best_of(draws_b, i, allowed):
+    """``_best_direction(draws_b[i], allowed)`` without taking a view (no reference counting)."""
+    best, best_d = np.uint64(0), -1
+    for d in range(6):
+        if allowed[d] and (best_d < 0 or draws_b[i, d] > best):
+            best, best_d = draws_b[i, d], d
+    return best_d
 
 
 # -- DFS ---------------------------------------------------------------------------------
@@ -119,7 +129,7 @@ def _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, faile
                         allowed[d] = False
             free[d] = allowed[d] and not occupied_b[n]
             any_free = any_free or free[d]
-        d = _best_direction(draws_b[i], free if any_free else allowed)
+        d = _best_of(draws_b, i, free) if any_free else _best_of(draws_b, i, allowed)
         if d >= 0:
             out_b[i] = d
             kind_b[i] = _PUSH
@@ -128,11 +138,12 @@ def _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, faile
             kind_b[i] = _POP
         else:
             finished_b[i] = True
-    yielded[:] = False
-    _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
-    for i in range(k):
-        if yielded[i] and not finished_b[i]:
-            kind_b[i] = _PUSH
+    if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+        yielded[:] = False
+        _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
+        for i in range(k):
+            if yielded[i] and not finished_b[i]:
+                kind_b[i] = _PUSH
 
 
 @njit(cache=True)
@@ -153,7 +164,8 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
 def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
                   mixed_keys, known, private, stack, depth, kind, finished, streak):
     """Whole DFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
-    nbr, open_sides, pos, occupied, failed, done = decision_inputs(state)
+    (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
+     done, completed, steps, end_reason, failed) = state
     b_count, k = pos.shape
     draws_b = np.empty((k, 6), dtype=np.uint64)
     active_b, jammed_b, yielded = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
@@ -163,16 +175,26 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
     free = np.zeros(6, dtype=np.bool_)
     last = np.full(b_count, t0, dtype=np.int64)
     for b in range(b_count):
+        if done[b]:
+            continue
+        open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
+            maze_views(state, b))
+        failed_b, streak_b = failed[b], streak[b]
+        stack_b, depth_b, kind_b, finished_b, key = stack[b], depth[b], kind[b], finished[b], mixed_keys[b]
         t = t0
-        while not done[b] and t < stop:
-            _draws_into(mixed_keys[b], t, draws_b)
-            _agents_now(failed[b], streak[b], active_b, jammed_b)
-            _dfs_maze(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active_b, failed[b], stack[b],
-                      depth[b], kind[b], finished[b], draws_b, jammed_b, out_b, allowed, free, yielded)
+        while t < stop:
+            _draws_into(key, t, draws_b)
+            _agents_now(failed_b, streak_b, active_b, jammed_b)
+            _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
+                      kind_b, finished_b, draws_b, jammed_b, out_b, allowed, free, yielded)
             t += 1
-            step_maze(state, b, t, goal, max_steps, out_b, active_b, moved_b, new_cell_b, collided_b,
-                      coverage, history, record, t0)
-            _count_jams(collided_b, streak[b])
+            found, found_reachable = step_maze(
+                nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
+                reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
+            _count_jams(collided_b, streak_b)
+            if end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
+                        reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b):
+                break
         last[b] = t
     return last
 
@@ -246,9 +268,9 @@ class CollabDFSExplorer(_DFSBase):
 @njit(cache=True)
 def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
               queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b, leg_target_b, leg_from_b,
-              draws_b, jammed_b, out_b, scratch):
-    """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY)."""
-    g, parent, touched, heap_key, heap_cell, blocked, order, yielded = scratch
+              draws_b, jammed_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order, yielded):
+    """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY); the
+    arrays after ``out_b`` are scratch (``_bfs_scratch``)."""
     k = pos_b.shape[0]
     for j in range(k):
         if failed_b[j]:
@@ -298,8 +320,9 @@ def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b,
             leg_target_b[i] = target
             leg_from_b[i] = here
         out_b[i] = _direction(nbr, here, path_b[i, path_idx_b[i]])
-    yielded[:] = False
-    _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
+    if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+        yielded[:] = False
+        _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
     for j in range(k):
         if failed_b[j]:
             blocked[pos_b[j]] = False
@@ -321,11 +344,12 @@ def _bfs_act(
     """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
-    scratch = _bfs_scratch(nbr.shape[0], k)
+    g, parent, touched, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     for b in range(b_count):
         _bfs_maze(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
                   expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b], path_idx[b],
-                  leg_target[b], leg_from[b], draws[b], jammed[b], out[b], scratch)
+                  leg_target[b], leg_from[b], draws[b], jammed[b], out[b], g, parent, touched, heap_key,
+                  heap_cell, blocked, order, yielded)
     return out
 
 
@@ -333,28 +357,41 @@ def _bfs_act(
 def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, known, private, cube,
                   fresh, expanded, queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, streak):
     """Whole BFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
-    nbr, open_sides, pos, occupied, failed, done = decision_inputs(state)
+    (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
+     done, completed, steps, end_reason, failed) = state
     b_count, k = pos.shape
-    scratch = _bfs_scratch(nbr.shape[0], k)
+    g, parent, touched, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     draws_b = np.empty((k, 6), dtype=np.uint64)
     active_b, jammed_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_)
     moved_b, new_cell_b, collided_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
     out_b = np.empty(k, dtype=np.int64)
     last = np.full(b_count, t0, dtype=np.int64)
     for b in range(b_count):
+        if done[b]:
+            continue
+        open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
+            maze_views(state, b))
+        failed_b, streak_b, fresh_b, expanded_b, queue_b = failed[b], streak[b], fresh[b], expanded[b], queue[b]
+        head_b, tail_b, enqueued_b, path_b, path_len_b = head[b], tail[b], enqueued[b], path[b], path_len[b]
+        path_idx_b, leg_target_b, leg_from_b, key = path_idx[b], leg_target[b], leg_from[b], mixed_keys[b]
         t = t0
-        while not done[b] and t < stop:
-            _draws_into(mixed_keys[b], t, draws_b)
-            _agents_now(failed[b], streak[b], active_b, jammed_b)
-            _bfs_maze(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active_b, failed[b],
-                      fresh[b], expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b],
-                      path_idx[b], leg_target[b], leg_from[b], draws_b, jammed_b, out_b, scratch)
+        while t < stop:
+            _draws_into(key, t, draws_b)
+            _agents_now(failed_b, streak_b, active_b, jammed_b)
+            _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
+                      expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b, leg_target_b,
+                      leg_from_b, draws_b, jammed_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order,
+                      yielded)
             t += 1
-            step_maze(state, b, t, goal, max_steps, out_b, active_b, moved_b, new_cell_b, collided_b,
-                      coverage, history, record, t0)
+            found, found_reachable = step_maze(
+                nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
+                reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
             for i in range(k):  # the explorer's update: collaborative discovery, jams
-                fresh[b, i] |= new_cell_b[i]
-            _count_jams(collided_b, streak[b])
+                fresh_b[i] |= new_cell_b[i]
+            _count_jams(collided_b, streak_b)
+            if end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
+                        reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b):
+                break
         last[b] = t
     return last
 
