@@ -128,6 +128,9 @@ def _add_benchmark(sub) -> None:
                    help="rebuild summary, table and plots from --out's results.jsonl; run nothing")
     p.add_argument("--merge", nargs="+", metavar="PATH",
                    help="merge these results.jsonl files (or folders) into --out, then report")
+    p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
+                   help="run the work as Ray tasks: on a local Ray instance, or on the cluster at ADDRESS "
+                        "(auto, ray://HEAD:10001); needs pip install 'bamax[ray]'")
 
 
 # -- train ------------------------------------------------------------------------------

@@ -34,7 +34,8 @@ in the seed list is ``I`` mod ``N`` (every method and size of those mazes, so pa
 comparisons hold within a shard). Then ``bamax benchmark --merge a/ b/ ... --out all/``
 (or ``cat a/results.jsonl b/results.jsonl > all/results.jsonl`` and
 ``bamax benchmark --report-only --out all/``) combines them; merging checks that
-episodes present twice agree.
+episodes present twice agree. With Ray, ``--ray [ADDRESS]`` runs the units as Ray tasks
+on a local instance or a cluster instead (:mod:`.ray_runner`); the files are the same.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ from pathlib import Path
 from ..errors import BamaxError
 from ..io import atomic_write_text, ensure_dir
 from ..maze import check_agents, check_shape
-from . import report
+from . import ray_runner, report
 from .seeds import evaluation_seeds
 
 RESULTS = "results.jsonl"
@@ -318,7 +319,8 @@ def run_sweep(args) -> list[dict]:
     policies = {m: policy_fingerprint(m, args) for m in methods}
     check_same_policies(kept, policies)
     done = {report.episode_key(r) for r in kept}
-    workers = args.workers or os.cpu_count() or 1
+    ray = _ray(args)
+    workers = args.workers or (ray_runner.cluster_cpus(ray) if ray else os.cpu_count() or 1)
     options = {m: explorer_options(m, args) for m in methods}
     units = plan_units(methods, sizes, seeds, args.agents, run_seed, workers, done, options, policies)
     episodes = sum(len(u.maze_seeds) for u in units)
@@ -330,7 +332,7 @@ def run_sweep(args) -> list[dict]:
     write_results(partial_path, kept if args.resume else [])
     from tqdm import tqdm
 
-    pool = start_pool(min(workers, len(units)))
+    pool = None if ray else start_pool(min(workers, len(units)))
     with open(partial_path, "a") as partial, tqdm(total=episodes, unit="episode", file=sys.stderr,
                                                   desc="benchmark") as bar:
         def on_done(records: list[dict]) -> None:
@@ -341,7 +343,10 @@ def run_sweep(args) -> list[dict]:
             bar.update(len(records))
 
         try:
-            execute(units, pool, on_done)
+            if ray:
+                ray_runner.run_tasks(ray, run_unit, units, on_done)
+            else:
+                execute(units, pool, on_done)
         except KeyboardInterrupt:
             note(f"interrupted: finished episodes are in {partial_path}; rerun with --resume")
             raise
@@ -349,6 +354,11 @@ def run_sweep(args) -> list[dict]:
     write_results(results_path, records)
     partial_path.unlink(missing_ok=True)
     return records
+
+
+def _ray(args):
+    """The connected ``ray`` module with ``--ray [ADDRESS]``, else None (Ray is not imported)."""
+    return None if getattr(args, "ray", None) is None else ray_runner.connect(args.ray)
 
 
 # -- reporting --------------------------------------------------------------------------
