@@ -147,11 +147,27 @@ def _add_train(sub) -> None:
                    help="override any training hyperparameter (repeatable)")
 
 
+def _add_train_seeds(sub) -> None:
+    p = sub.add_parser("train-seeds", help="one `bamax train` run per seed, locally or as Ray tasks")
+    p.add_argument("--seeds", type=nonnegative_int, nargs="+", required=True, help="training seeds")
+    p.add_argument("--out", required=True, help="folder of the runs (OUT/seed-S each)")
+    p.add_argument("--size", type=positive_int, help="training grid G_D (bamax train's default)")
+    p.add_argument("--episodes", type=positive_int, help="training episodes")
+    p.add_argument("--reward", help="reward function (see bamax train --help)")
+    p.add_argument("--agents", type=positive_int, help="agents per maze")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override any training hyperparameter (repeatable)")
+    p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
+                   help="run each seed as a Ray task: on a local Ray instance, or on the cluster at ADDRESS; "
+                        "needs pip install 'bamax[ray]' and an OUT every node can write")
+
+
 _COMMANDS = {
     "maze": (_add_maze, "bamax.cli:run_maze"),
     "episode": (_add_episode, "bamax.episode:main"),
     "benchmark": (_add_benchmark, "bamax.experiments.benchmark:main"),
     "train": (_add_train, "bamax.learner.train:main"),
+    "train-seeds": (_add_train_seeds, "bamax.experiments.train_seeds:main"),
 }
 
 

@@ -72,3 +72,15 @@ def test_without_the_flag_ray_is_not_imported(tmp_path):
             "print('ray' in sys.modules)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "False"
+
+
+def test_train_seeds_on_ray_trains_every_seed_and_reports_bad_flags(local_ray, tmp_path, capsys):
+    out = tmp_path / "seeds"
+    argv = ["train-seeds", "--seeds", "3", "4", "--size", "5", "--agents", "2", "--episodes", "2", "--out", str(out)]
+    assert main([*argv, "--ray"]) == 0
+    for seed in (3, 4):
+        config = json.loads((out / f"seed-{seed}" / "config.json").read_text())
+        assert config["seed"] == seed and (out / f"seed-{seed}" / "best.safetensors").exists()
+    assert "seed 4: trained 2 episodes" in capsys.readouterr().out
+    assert main([*argv[:-2], "--out", str(tmp_path / "bad"), "--set", "no_such_field=1", "--ray"]) == 2
+    assert "error: training seed 3 failed" in capsys.readouterr().err
