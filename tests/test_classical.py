@@ -10,7 +10,7 @@ import pytest
 
 from bamax.explorers import make_explorer
 from bamax.rng import method_keys
-from bamax.runner import run_method
+from bamax.runner import run_method, run_world
 from bamax.world import World
 
 CLASSICAL = ["dfs", "bfs", "collab-dfs", "collab-bfs"]
@@ -153,3 +153,24 @@ def test_decisions_do_not_depend_on_walls_of_unknown_cells(method, k):
         actions = explorer.act(world)
         explorer.update(world, world.step(actions))
     assert compared >= 3
+
+
+@pytest.mark.parametrize("method", CLASSICAL)
+@pytest.mark.parametrize("options", [
+    {"record": True},
+    {"max_steps": 23},
+    {"fail_at": np.array([[0, 10**9, 10**9, 5], [3, 3, 40, 10**9], [10**9] * 4, [7, 1, 2, 60]] * 3)},
+])
+def test_compiled_episodes_equal_step_by_step_play(method, options):
+    """``run_until`` (whole episodes per kernel call) leaves the world exactly as ``act`` /
+    ``World.step`` one step at a time: metrics, trajectories, failures and caps."""
+    compiled = run_method(method, 9, 8, SEEDS, 4, **options)
+    world = World.from_seeds(9, 8, SEEDS, 4, **options)
+    stepwise = run_world(world, make_explorer(method), method_keys(0, np.array(SEEDS), method), on_step=lambda w: None)
+    assert compiled.t == stepwise.t
+    for b in range(len(SEEDS)):
+        assert compiled.metrics(b) == stepwise.metrics(b)
+        if options.get("record"):
+            assert compiled.positions(b) == stepwise.positions(b)
+    if "fail_at" in options:
+        assert compiled.failed.any()  # failures happened mid-episode, between compiled stretches
