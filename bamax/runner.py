@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Callable, Sequence
 
 import numpy as np
 
 from .explorers import Explorer, make_explorer
+from .maze import Maze, generate_maze
 from .rng import method_keys
 from .world import NEVER, World
 
@@ -43,6 +45,13 @@ def _next_failure(world: World) -> int:
     return int(pending.min()) if pending.size else NEVER
 
 
+@lru_cache(maxsize=1024)
+def _maze(rows: int, cols: int, seed: int) -> Maze:
+    """The maze of a seed, generated once per process: a sweep runs every method on the
+    same mazes, and generating a G60 maze costs more than a compiled episode on it."""
+    return generate_maze(rows, cols, seed)
+
+
 def run_method(
     method: str | Explorer,
     rows: int,
@@ -63,8 +72,7 @@ def run_method(
     explorer = make_explorer(method, **explorer_options) if isinstance(method, str) else method
     options = dict(record=record, max_steps=max_steps, fail_at=fail_at)
     if mazes is None:
-        world = World.from_seeds(rows, cols, maze_seeds, num_agents, **options)
-    else:
-        world = World.from_mazes(mazes, num_agents, **options)
+        mazes = [_maze(rows, cols, int(s)) for s in maze_seeds]
+    world = World.from_mazes(mazes, num_agents, **options)
     keys = method_keys(run_seed, np.asarray(maze_seeds), explorer.name)
     return run_world(world, explorer, keys)

@@ -94,8 +94,10 @@ def _best_of(draws_b, i, allowed):
     """``_best_direction(draws_b[i], allowed)`` without taking a view (no reference counting)."""
     best, best_d = np.uint64(0), -1
     for d in range(6):
-        if allowed[d] and (best_d < 0 or draws_b[i, d] > best):
-            best, best_d = draws_b[i, d], d
+        draw = draws_b[i, d]
+        better = allowed[d] & ((best_d < 0) | (draw > best))
+        best = draw if better else best
+        best_d = d if better else best_d
     return best_d
 
 
@@ -104,7 +106,21 @@ def _best_of(draws_b, i, allowed):
 def _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
               finished_b, draws_b, jammed_b, out_b, allowed, free, yielded):
     """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY)."""
+    _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
+                finished_b, draws_b, out_b, allowed, free)
+    if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+        _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
+                      finished_b)
+
+
+@njit(cache=True)
+def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
+                finished_b, draws_b, out_b, allowed, free):
+    """Each agent's DFS move before the give-way rule."""
     k = pos_b.shape[0]
+    any_failed = False
+    for j in range(k):
+        any_failed = any_failed or failed_b[j]
     for i in range(k):
         out_b[i] = -1
         if not active_b[i] or finished_b[i]:
@@ -120,15 +136,16 @@ def _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, faile
         kind_b[i] = _NONE
         row = b * k + i if private else b
         any_free = False
-        for d in range(6):
+        for d in range(6):  # & rather than `and`: no branch to mispredict (n = -1 reads a wrapped cell, masked)
             n = nbr[here, d]
-            allowed[d] = n >= 0 and open_b[here, d] and not known[row, n]
-            if allowed[d]:
+            ok = (n >= 0) & open_b[here, d] & (not known[row, n])
+            if ok and any_failed:
                 for j in range(k):  # a failed agent's cell is a wall from now on
                     if failed_b[j] and pos_b[j] == n:
-                        allowed[d] = False
-            free[d] = allowed[d] and not occupied_b[n]
-            any_free = any_free or free[d]
+                        ok = False
+            allowed[d] = ok
+            free[d] = ok & (not occupied_b[n])
+            any_free |= free[d]
         d = _best_of(draws_b, i, free) if any_free else _best_of(draws_b, i, allowed)
         if d >= 0:
             out_b[i] = d
@@ -138,12 +155,16 @@ def _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, faile
             kind_b[i] = _POP
         else:
             finished_b[i] = True
-    if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
-        yielded[:] = False
-        _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
-        for i in range(k):
-            if yielded[i] and not finished_b[i]:
-                kind_b[i] = _PUSH
+
+
+@njit(cache=True)
+def _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b, finished_b):
+    """The give-way rule; an agent that steps aside pushes its new cell (see the module text)."""
+    yielded[:] = False
+    _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
+    for i in range(pos_b.shape[0]):
+        if yielded[i] and not finished_b[i]:
+            kind_b[i] = _PUSH
 
 
 @njit(cache=True)
