@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from .rng import tie_keys
+from .world import step_kernel
 
 STAY = -1
 UNREACHABLE = -1
@@ -162,11 +163,13 @@ def _distances_batch(nbr, open_sides, known, sources, blocked, stop_after):
     return out
 
 
-@njit(cache=True)
-def _astar_path(nbr, cube, open_sides, known, source, target, blocked, g, parent, heap_key, heap_cell, touched, path):
-    """Shortest known path ``source -> target`` (A*, hex heuristic) written into ``path``.
+@step_kernel
+def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell, touched,
+                path, path_row):
+    """Shortest path ``source -> target`` on the known map ``known[row]`` (A*, hex heuristic),
+    written into ``path[path_row]`` (2-D arrays and row numbers: no views, no reference counting).
 
-    Returns the number of moves ``L`` (``path[:L]`` are the cells after ``source``,
+    Returns the number of moves ``L`` (``path[path_row, :L]`` are the cells after ``source``,
     ending at ``target``), 0 when ``source == target``, -1 when unreachable.
     ``target`` itself may be unknown (a frontier cell): it is entered, never expanded.
     The hex distance is consistent for unit edges, so the first time the target is
@@ -187,12 +190,12 @@ def _astar_path(nbr, cube, open_sides, known, source, target, blocked, g, parent
         if c == target:
             length = g[c]
             break
-        if key // scale - _hex(cube, c, target) > g[c] or not known[c]:  # stale entry / frontier
+        if key // scale - _hex(cube, c, target) > g[c] or not known[row, c]:  # stale entry / frontier
             continue
         gc = g[c] + 1
         for d in range(6):
             n = nbr[c, d]
-            if n < 0 or not open_sides[c, d] or blocked[n] or (not known[n] and n != target):
+            if n < 0 or not open_sides[c, d] or blocked[n] or (not known[row, n] and n != target):
                 continue
             if g[n] >= 0 and g[n] <= gc:
                 continue
@@ -206,14 +209,14 @@ def _astar_path(nbr, cube, open_sides, known, source, target, blocked, g, parent
     if length > 0:
         c = target
         for j in range(length - 1, -1, -1):
-            path[j] = c
+            path[path_row, j] = c
             c = parent[c]
     for i in range(n_touched):
         g[touched[i]] = -1
     return length
 
 
-@njit(cache=True)
+@step_kernel
 def _direction(nbr, src, dst):
     """Direction from ``src`` to the adjacent cell ``dst``; -1 if not adjacent."""
     for d in range(6):
@@ -223,20 +226,22 @@ def _direction(nbr, src, dst):
 
 
 @njit(cache=True)
-def _astar_first_move(nbr, cube, open_sides, known, source, target, blocked, g, parent, heap_key, heap_cell, touched, path):
-    """First move of a shortest known path ``source -> target``; -1 if none or already there."""
-    length = _astar_path(nbr, cube, open_sides, known, source, target, blocked, g, parent, heap_key, heap_cell, touched, path)
+def _astar_first_move(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell,
+                      touched, path):
+    """First move of a shortest path ``source -> target`` on ``known[row]``; -1 if none or already there."""
+    length = _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell,
+                         touched, path, 0)
     if length <= 0:
         return -1
-    return _direction(nbr, source, path[0])
+    return _direction(nbr, source, path[0, 0])
 
 
-@njit(cache=True)
+@step_kernel
 def _hex(cube, a, b):
     return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
 
 
-@njit(cache=True)
+@step_kernel
 def _heap_push(heap_key, heap_cell, size, key, cell):
     """Push onto a binary min-heap of int64 keys; returns the new size."""
     i = size
@@ -252,7 +257,7 @@ def _heap_push(heap_key, heap_cell, size, key, cell):
     return size + 1
 
 
-@njit(cache=True)
+@step_kernel
 def _heap_pop(heap_key, heap_cell, size):
     """Pop the smallest key: returns ``(key, cell, new size)``."""
     key = heap_key[0]
@@ -293,6 +298,7 @@ def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
     n_cells = nbr.shape[0]
     out = np.full((b_count, k), -1, dtype=np.int64)
     g, parent, touched, path, heap_key, heap_cell = astar_scratch(n_cells)
+    path = path.reshape(1, n_cells)
     private = known.shape[0] == b_count * k and known.shape[0] != b_count
     for b in range(b_count):
         for i in range(k):
@@ -300,14 +306,14 @@ def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
                 continue
             row = b * k + i if private else b
             out[b, i] = _astar_first_move(
-                nbr, cube, open_sides[b], known[row], pos[b, i], target[b, i], blocked[b],
+                nbr, cube, open_sides[b], known, row, pos[b, i], target[b, i], blocked[b],
                 g, parent, heap_key, heap_cell, touched, path,
             )
     return out
 
 
 # -- the give-way rule (shared by every explorer that moves agents through each other) -----
-@njit(cache=True)
+@step_kernel
 def _best_direction(draws, allowed):
     """Direction with the largest tie draw among ``allowed`` (6 bools); -1 if none."""
     best, best_d = np.uint64(0), -1
@@ -374,7 +380,7 @@ def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_
                 break
 
 
-@njit(cache=True)
+@step_kernel
 def _anyone_blocked(nbr, pos_b, active_b, out_b):
     """Whether some active agent wants the cell of another active agent (else the rule does nothing)."""
     k = pos_b.shape[0]

@@ -47,6 +47,9 @@ from .hexgrid import neighbour_table, to_rowcol
 from .maze import Maze, check_agents, generate_maze, start_cells
 
 STAY = -1
+#: Decorator of the functions compiled episodes call every step: numba does not count
+#: references to their array arguments (that cost more than their work); they allocate nothing.
+step_kernel = njit(cache=True, _nrt=False)
 NEVER = np.iinfo(np.int64).max
 END_REASONS = ("running", "complete", "unreachable", "cap")
 
@@ -264,7 +267,7 @@ class World:
 
 
 # -- the move loop, compiled ---------------------------------------------------------------
-@njit(cache=True)
+@step_kernel
 def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
                 backtrack_moves_b, backtracks_b, moved_b, new_cell_b):
     """One maze's agents act in index order (SPEC section 3); ``actions_b`` -1 = does not act.
@@ -362,7 +365,7 @@ def maze_views(state, b):
             backtracks[b], collisions[b], reachable[b])
 
 
-@njit(cache=True)
+@step_kernel
 def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b, backtracks_b,
               collisions_b, reachable_b, actions_b, active_b, moved_b, new_cell_b, collided_b):
     """One step of one maze, as :meth:`World.step`: returns ``(new cells, new reachable cells)``.
@@ -384,7 +387,7 @@ def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, 
     return found, found_reachable
 
 
-@njit(cache=True)
+@step_kernel
 def end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable, reachable_count,
              done, completed, steps, end_reason, coverage, history, record, pos_b):
     """After ``step_maze``: count, record coverage (and positions) at row ``t - t0``, and
@@ -394,7 +397,8 @@ def end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, 
     explored_reachable[b] += found_reachable
     coverage[b, t - t0] = explored_count[b]
     if record:
-        history[b, t - t0] = pos_b
+        for i in range(pos_b.shape[0]):
+            history[b, t - t0, i] = pos_b[i]
     reason = 0
     if explored_count[b] == goal:
         reason = 1

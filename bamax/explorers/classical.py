@@ -57,7 +57,7 @@ from ..planner import (
     JAM_STEPS, JamTracker, _anyone_blocked, _astar_path, _best_direction, _direction, _give_way, astar_scratch, known_rows, tie_draw,
 )
 from ..rng import splitmix64, tie_keys
-from ..world import STAY, StepInfo, World, end_step, maze_views, run_compiled, step_maze
+from ..world import STAY, StepInfo, World, end_step, maze_views, run_compiled, step_kernel, step_maze
 from .base import Explorer
 
 # DFS move kinds, remembered between ``act`` and the next ``act``.
@@ -65,7 +65,7 @@ _NONE, _PUSH, _POP = 0, 1, 2
 
 
 # -- shared pieces of the whole-episode kernels ---------------------------------------------
-@njit(cache=True)
+@step_kernel
 def _draws_into(mixed_key, t, draws_b):
     """``tie_keys(keys, t, (k, 6))[b]`` for one maze (``mixed_key = splitmix64(keys[b])``)."""
     k = draws_b.shape[0]
@@ -74,7 +74,7 @@ def _draws_into(mixed_key, t, draws_b):
             draws_b[i, d] = tie_draw(mixed_key, t, k * 6, i * 6 + d)
 
 
-@njit(cache=True)
+@step_kernel
 def _agents_now(failed_b, streak_b, active_b, jammed_b):
     """Who acts (a running maze: every agent not failed) and who is jammed (``JamTracker``)."""
     for i in range(failed_b.shape[0]):
@@ -82,14 +82,14 @@ def _agents_now(failed_b, streak_b, active_b, jammed_b):
         jammed_b[i] = streak_b[i] >= JAM_STEPS
 
 
-@njit(cache=True)
+@step_kernel
 def _count_jams(collided_b, streak_b):
     """``JamTracker.update`` for one maze."""
     for i in range(collided_b.shape[0]):
         streak_b[i] = streak_b[i] + 1 if collided_b[i] else 0
 
 
-@njit(cache=True)
+@step_kernel
 def _best_of(draws_b, i, allowed):
     """``_best_direction(draws_b[i], allowed)`` without taking a view (no reference counting)."""
     best, best_d = np.uint64(0), -1
@@ -102,21 +102,11 @@ def _best_of(draws_b, i, allowed):
 
 
 # -- DFS ---------------------------------------------------------------------------------
-@njit(cache=True)
-def _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
-              finished_b, draws_b, jammed_b, out_b, allowed, free, yielded):
-    """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY)."""
-    _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
-                finished_b, draws_b, out_b, allowed, free)
-    if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
-        _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
-                      finished_b)
-
-
-@njit(cache=True)
+@step_kernel
 def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
                 finished_b, draws_b, out_b, allowed, free):
-    """Each agent's DFS move before the give-way rule."""
+    """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY),
+    before the give-way rule (``_dfs_give_way``, when ``_anyone_blocked``)."""
     k = pos_b.shape[0]
     any_failed = False
     for j in range(k):
@@ -176,8 +166,11 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
     free = np.zeros(6, dtype=np.bool_)
     yielded = np.zeros(k, dtype=np.bool_)
     for b in range(b_count):
-        _dfs_maze(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
-                  depth[b], kind[b], finished[b], draws[b], jammed[b], out[b], allowed, free, yielded)
+        _dfs_choose(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
+                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free)
+        if _anyone_blocked(nbr, pos[b], active[b], out[b]):
+            _dfs_give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b],
+                          kind[b], finished[b])
     return out
 
 
@@ -206,8 +199,11 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
         while t < stop:
             _draws_into(key, t, draws_b)
             _agents_now(failed_b, streak_b, active_b, jammed_b)
-            _dfs_maze(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
-                      kind_b, finished_b, draws_b, jammed_b, out_b, allowed, free, yielded)
+            _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
+                        kind_b, finished_b, draws_b, out_b, allowed, free)
+            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+                _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
+                              finished_b)
             t += 1
             found, found_reachable = step_maze(
                 nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
@@ -286,12 +282,12 @@ class CollabDFSExplorer(_DFSBase):
 
 
 # -- BFS ---------------------------------------------------------------------------------
-@njit(cache=True)
-def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
+@step_kernel
+def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
               queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b, leg_target_b, leg_from_b,
-              draws_b, jammed_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order, yielded):
-    """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY); the
-    arrays after ``out_b`` are scratch (``_bfs_scratch``)."""
+              draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order):
+    """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY), before
+    the give-way rule; the arrays after ``out_b`` are scratch (``_bfs_scratch``)."""
     k = pos_b.shape[0]
     for j in range(k):
         if failed_b[j]:
@@ -306,7 +302,7 @@ def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b,
         if (private and not expanded_b[i, here]) or (not private and fresh_b[i]):
             expanded_b[i, here] = True
             fresh_b[i] = False
-            _draw_order(draws_b[i], order)
+            _draw_order(draws_b, i, order)
             for j in range(6):
                 d = order[j]
                 n = nbr[here, d]
@@ -329,8 +325,8 @@ def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b,
             on_leg = here == expected
         if not on_leg:
             length = _astar_path(
-                nbr, cube, open_b, known[row], here, target, blocked,
-                g, parent, heap_key, heap_cell, touched, path_b[i],
+                nbr, cube, open_b, known, row, here, target, blocked,
+                g, parent, heap_key, heap_cell, touched, path_b, i,
             )
             if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
                 head_b[i] += 1
@@ -341,9 +337,6 @@ def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b,
             leg_target_b[i] = target
             leg_from_b[i] = here
         out_b[i] = _direction(nbr, here, path_b[i, path_idx_b[i]])
-    if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
-        yielded[:] = False
-        _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
     for j in range(k):
         if failed_b[j]:
             blocked[pos_b[j]] = False
@@ -351,7 +344,7 @@ def _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b,
 
 @njit(cache=True)
 def _bfs_scratch(n_cells, k):
-    """Scratch of ``_bfs_maze``, allocated once per kernel call."""
+    """Scratch of ``_bfs_choose``, allocated once per kernel call."""
     g, parent, touched, _, heap_key, heap_cell = astar_scratch(n_cells)
     return (g, parent, touched, heap_key, heap_cell, np.zeros(n_cells, dtype=np.bool_),
             np.empty(6, dtype=np.int64), np.zeros(k, dtype=np.bool_))
@@ -367,10 +360,12 @@ def _bfs_act(
     out = np.full((b_count, k), -1, dtype=np.int64)
     g, parent, touched, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     for b in range(b_count):
-        _bfs_maze(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
-                  expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b], path_idx[b],
-                  leg_target[b], leg_from[b], draws[b], jammed[b], out[b], g, parent, touched, heap_key,
-                  heap_cell, blocked, order, yielded)
+        _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
+                    expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b], path_idx[b],
+                    leg_target[b], leg_from[b], draws[b], out[b], g, parent, touched, heap_key, heap_cell, blocked,
+                    order)
+        if _anyone_blocked(nbr, pos[b], active[b], out[b]):
+            _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
 
 
@@ -399,10 +394,12 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
         while t < stop:
             _draws_into(key, t, draws_b)
             _agents_now(failed_b, streak_b, active_b, jammed_b)
-            _bfs_maze(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
-                      expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b, leg_target_b,
-                      leg_from_b, draws_b, jammed_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order,
-                      yielded)
+            _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
+                        expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b,
+                        leg_target_b, leg_from_b, draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked,
+                        order)
+            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+                _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1
             found, found_reachable = step_maze(
                 nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
@@ -417,14 +414,14 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
     return last
 
 
-@njit(cache=True)
-def _draw_order(draws, order):
-    """Directions sorted by decreasing tie draw (insertion sort of six)."""
+@step_kernel
+def _draw_order(draws_b, i, order):
+    """Directions sorted by decreasing tie draw ``draws_b[i]`` (insertion sort of six)."""
     for d in range(6):
         order[d] = d
     for a in range(1, 6):
         j = a
-        while j > 0 and draws[order[j]] > draws[order[j - 1]]:
+        while j > 0 and draws_b[i, order[j]] > draws_b[i, order[j - 1]]:
             order[j], order[j - 1] = order[j - 1], order[j]
             j -= 1
 
