@@ -76,17 +76,19 @@ def _draws_into(mixed_key, t, draws_b):
 
 @step_kernel
 def _agents_now(failed_b, streak_b, active_b, jammed_b):
-    """Who acts (a running maze: every agent not failed) and who is jammed (``JamTracker``)."""
+    """Who acts (a running maze: every agent not failed; no agent fails inside a kernel call)
+    and who is jammed (``JamTracker``)."""
     for i in range(failed_b.shape[0]):
         active_b[i] = not failed_b[i]
         jammed_b[i] = streak_b[i] >= JAM_STEPS
 
 
 @step_kernel
-def _count_jams(collided_b, streak_b):
+def _count_jams(collided_b, streak_b, jammed_b):
     """``JamTracker.update`` for one maze."""
     for i in range(collided_b.shape[0]):
         streak_b[i] = streak_b[i] + 1 if collided_b[i] else 0
+        jammed_b[i] = streak_b[i] >= JAM_STEPS
 
 
 @step_kernel
@@ -104,9 +106,10 @@ def _best_of(draws_b, i, allowed):
 # -- DFS ---------------------------------------------------------------------------------
 @step_kernel
 def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
-                finished_b, draws_b, out_b, allowed, free):
+                finished_b, draws_b, out_b, allowed, free, key, t, lazy):
     """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY),
-    before the give-way rule (``_dfs_give_way``, when ``_anyone_blocked``)."""
+    before the give-way rule (``_dfs_give_way``, when ``_anyone_blocked``). With ``lazy``,
+    an agent's tie draws are computed (from ``key``, step ``t``) only when it has a choice."""
     k = pos_b.shape[0]
     any_failed = False
     for j in range(k):
@@ -136,6 +139,9 @@ def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, fai
             allowed[d] = ok
             free[d] = ok & (not occupied_b[n])
             any_free |= free[d]
+        if lazy and (allowed[0] | allowed[1] | allowed[2] | allowed[3] | allowed[4] | allowed[5]):
+            for e in range(6):
+                draws_b[i, e] = tie_draw(key, t, k * 6, i * 6 + e)
         d = _best_of(draws_b, i, free) if any_free else _best_of(draws_b, i, allowed)
         if d >= 0:
             out_b[i] = d
@@ -167,7 +173,7 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
     yielded = np.zeros(k, dtype=np.bool_)
     for b in range(b_count):
         _dfs_choose(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
-                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free)
+                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False)
         if _anyone_blocked(nbr, pos[b], active[b], out[b]):
             _dfs_give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b],
                           kind[b], finished[b])
@@ -195,20 +201,20 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
             maze_views(state, b))
         failed_b, streak_b = failed[b], streak[b]
         stack_b, depth_b, kind_b, finished_b, key = stack[b], depth[b], kind[b], finished[b], mixed_keys[b]
+        _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
-            _draws_into(key, t, draws_b)
-            _agents_now(failed_b, streak_b, active_b, jammed_b)
             _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
-                        kind_b, finished_b, draws_b, out_b, allowed, free)
+                        kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True)
             if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+                _draws_into(key, t, draws_b)
                 _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
                               finished_b)
             t += 1
             found, found_reachable = step_maze(
                 nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
                 reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
-            _count_jams(collided_b, streak_b)
+            _count_jams(collided_b, streak_b, jammed_b)
             if end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
                         reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b):
                 break
@@ -390,10 +396,10 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
         failed_b, streak_b, fresh_b, expanded_b, queue_b = failed[b], streak[b], fresh[b], expanded[b], queue[b]
         head_b, tail_b, enqueued_b, path_b, path_len_b = head[b], tail[b], enqueued[b], path[b], path_len[b]
         path_idx_b, leg_target_b, leg_from_b, key = path_idx[b], leg_target[b], leg_from[b], mixed_keys[b]
+        _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
             _draws_into(key, t, draws_b)
-            _agents_now(failed_b, streak_b, active_b, jammed_b)
             _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
                         expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b,
                         leg_target_b, leg_from_b, draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked,
@@ -406,7 +412,7 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
                 reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
             for i in range(k):  # the explorer's update: collaborative discovery, jams
                 fresh_b[i] |= new_cell_b[i]
-            _count_jams(collided_b, streak_b)
+            _count_jams(collided_b, streak_b, jammed_b)
             if end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
                         reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b):
                 break
