@@ -178,19 +178,25 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     """
     if source == target:
         return 0
-    scale = nbr.shape[0] + 1
+    # Heap key (f, then deeper first) = f * scale + (scale - 1 - g): scale is a power of two
+    # above N, so a popped entry's g is read back with a mask instead of a division.
+    scale = 1
+    while scale <= nbr.shape[0]:
+        scale <<= 1
+    mask = scale - 1
+    tx, ty, tz = cube[target, 0], cube[target, 1], cube[target, 2]
     n_touched = 1
     touched[0] = source
     g[source] = 0
     parent[source] = -1
-    size = _heap_push(heap_key, heap_cell, 0, _hex(cube, source, target) * scale + scale - 1, source)
+    size = _heap_push(heap_key, heap_cell, 0, _hex_to(cube, source, tx, ty, tz) * scale + mask, source)
     length = -1
     while size > 0:
         key, c, size = _heap_pop(heap_key, heap_cell, size)
         if c == target:
             length = g[c]
             break
-        if key // scale - _hex(cube, c, target) > g[c] or not known[row, c]:  # stale entry / frontier
+        if mask - (key & mask) > g[c] or not known[row, c]:  # stale entry (pushed with a larger g) / frontier
             continue
         gc = g[c] + 1
         for d in range(6):
@@ -205,7 +211,7 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
             g[n] = gc
             parent[n] = c
             # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
-            size = _heap_push(heap_key, heap_cell, size, (gc + _hex(cube, n, target)) * scale + scale - 1 - gc, n)
+            size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, n, tx, ty, tz)) * scale + mask - gc, n)
     if length > 0:
         c = target
         for j in range(length - 1, -1, -1):
@@ -237,8 +243,9 @@ def _astar_first_move(nbr, cube, open_sides, known, row, source, target, blocked
 
 
 @step_kernel
-def _hex(cube, a, b):
-    return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
+def _hex_to(cube, a, tx, ty, tz):
+    """Hex distance from cell ``a`` to the cell with cube coordinates ``(tx, ty, tz)``."""
+    return max(abs(cube[a, 0] - tx), abs(cube[a, 1] - ty), abs(cube[a, 2] - tz))
 
 
 @step_kernel
