@@ -2,7 +2,9 @@
 
 Every array has a leading maze axis ``B``; cells are flat indices (``hexgrid``).
 One :meth:`World.step` moves the ``k`` agents of all ``B`` mazes: agents act in index
-order ``0..k-1`` (the paper's loop over agents), vectorised across mazes. A move
+order ``0..k-1`` (the paper's loop over agents), in a compiled loop over mazes and agents
+(``move_agents``). Explorers with compiled decisions play whole episodes through
+``run_compiled`` / ``step_maze``, the same move loop, without a Python call per step. A move
 succeeds when the side is open and the target cell is free *at that moment*;
 otherwise the agent stays and one collision is counted.
 
@@ -339,6 +341,8 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     end early are held at their last value, as :meth:`World.step` leaves them.
     """
     t0, b, k = world.t, world.num_mazes, world.num_agents
+    # ``goal`` (world.num_cells below) is the explored count at which _finish_if_complete
+    # calls a maze complete: the two must change together.
     # Maze-major buffers: a maze's episode writes one contiguous row, not one cache line per step.
     coverage = np.empty((b, stop - t0 + 1), dtype=np.int64)
     history = np.empty((b, stop - t0 + 1, k) if world.history is not None else (b, 1, k), dtype=np.int64)
@@ -357,7 +361,8 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
 @njit(cache=True)
 def maze_views(state, b):
     """Maze ``b``'s rows of what ``step_maze`` updates, taken once per episode: hot kernels
-    pass arrays one by one, since handing a tuple of arrays to a function costs ~0.25 us."""
+    pass arrays one by one (a tuple of arrays handed to a function is reference-counted,
+    element by element, at every call)."""
     (nbr, open_sides, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, collisions,
      explored_count, reachable, explored_reachable, reachable_count, done, completed, steps, end_reason,
      failed) = state

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -41,11 +43,22 @@ def main() -> None:
         if not args.plots:
             command.append("--no-plots")
         print("$", " ".join(command), file=sys.stderr)
+        load = os.getloadavg()[0]
         start = time.perf_counter()
+        cpu_before = _children_cpu()
         subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
         wall = time.perf_counter() - start
+        cpu = _children_cpu() - cpu_before
         records = [json.loads(line) for line in (Path(out) / "results.jsonl").read_text().splitlines()]
     report(records, wall)
+    print(f"CPU time            {cpu:.2f} s (user + system, all its processes; wall time if alone on "
+          f"{os.cpu_count()} idle cores is about CPU / cores)")
+    print(f"load average        {load:.2f} before, {os.getloadavg()[0]:.2f} after")
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def report(records: list[dict], wall: float) -> None:

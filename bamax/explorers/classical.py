@@ -1,8 +1,11 @@
 """The paper's four baselines (SPEC section 5): DFS, BFS and their collaborative versions.
 
-Each explorer keeps its per-agent state in arrays with leading ``(B, k)`` axes and
-decides for every agent of every maze in one numba kernel call per step, so a
-100-maze benchmark batch costs one kernel call, not 400 Python decisions.
+Each explorer keeps its per-agent state in arrays with leading ``(B, k)`` axes.
+``act`` decides for every agent of every maze in one numba kernel call per step;
+``run_until`` (what :func:`bamax.runner.run_world` uses) plays whole episodes in one
+kernel call - each maze's decisions and the world's move loop
+(:func:`bamax.world.step_maze`) alternate in compiled code, with the very same
+results as ``act`` + ``World.step`` step by step (a test holds it).
 
 What an agent knows
     ``dfs`` / ``bfs`` agents use their **private** map: the cells they stood on
@@ -54,7 +57,7 @@ from numba import njit
 
 from ..hexgrid import cube_coords
 from ..planner import (
-    JAM_STEPS, JamTracker, _anyone_blocked, _astar_path, _best_direction, _direction, _give_way, astar_scratch, known_rows, tie_draw,
+    JAM_STEPS, JamTracker, _anyone_blocked, _astar_path, _direction, _give_way, astar_scratch, known_rows, tie_draw,
 )
 from ..rng import splitmix64, tie_keys
 from ..world import STAY, StepInfo, World, end_step, maze_views, run_compiled, step_kernel, step_maze
