@@ -200,6 +200,12 @@ CASES: list[tuple[str, list[str]]] = [
     ("train: --resume with nothing to resume", ["train", "--size", "4", "--episodes", "2", "--resume", "--out", "adir"]),
     ("train: --out is a file", ["train", "--size", "4", "--episodes", "2", "--out", "afile"]),
     ("train: --out missing", ["train", "--size", "4", "--episodes", "2"]),
+    ("train-seeds: no seeds", ["train-seeds", "--size", "4", "--episodes", "2", "--out", "seeds"]),
+    ("train-seeds: negative seed", ["train-seeds", "--seeds", "-1", "--size", "4", "--out", "seeds"]),
+    ("train-seeds: unknown --set field", ["train-seeds", "--seeds", "1", "2", "--size", "4", "--episodes", "2",
+                                          "--set", "warp=9", "--out", "seeds"]),
+    ("train-seeds: more agents than cells", ["train-seeds", "--seeds", "1", "--size", "2", "--agents", "9",
+                                             "--out", "seeds"]),
 ]
 
 

@@ -82,5 +82,11 @@ def test_train_seeds_on_ray_trains_every_seed_and_reports_bad_flags(local_ray, t
         config = json.loads((out / f"seed-{seed}" / "config.json").read_text())
         assert config["seed"] == seed and (out / f"seed-{seed}" / "best.safetensors").exists()
     assert "seed 4: trained 2 episodes" in capsys.readouterr().out
+    # Bad flags fail before anything runs; a seed that fails later is reported with its error.
     assert main([*argv[:-2], "--out", str(tmp_path / "bad"), "--set", "no_such_field=1", "--ray"]) == 2
-    assert "error: training seed 3 failed" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()
+    (tmp_path / "blocked").mkdir()
+    (tmp_path / "blocked" / "seed-4").write_text("a file where the run folder should be")
+    assert main([*argv[:-2], "--out", str(tmp_path / "blocked"), "--ray"]) == 2
+    assert "error: training seed 4 failed (1 of 2 seeds)" in capsys.readouterr().err
+    assert (tmp_path / "blocked" / "seed-3" / "best.safetensors").exists()

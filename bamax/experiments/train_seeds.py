@@ -47,8 +47,22 @@ def train_one(job: tuple[int, list[str]]) -> tuple[int, int, str]:
     return seed, done.returncode, (errors or lines or [""])[-1]
 
 
+def check_flags(args, seed: int) -> None:
+    """Bad training flags fail here, once, before anything runs - checked as ``bamax train``
+    checks them (its config, the overrides, then ``TrainConfig.check``)."""
+    from ..learner.train import TrainConfig, parse_overrides
+
+    config = TrainConfig(seed=seed) if args.size is None else TrainConfig(size=args.size, seed=seed)
+    for flag in ("episodes", "reward", "agents"):
+        if getattr(args, flag) is not None:
+            setattr(config, flag, getattr(args, flag))
+    parse_overrides(config, args.set)
+    config.check()
+
+
 def main(args) -> int:
     seeds = list(dict.fromkeys(args.seeds))
+    check_flags(args, seeds[0])
     jobs = [(seed, train_arguments(args, seed)) for seed in seeds]
     Path(args.out).mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
