@@ -1,12 +1,12 @@
 """Agent-moves per second of every explorer, beside a plain-Python one-maze collab-DFS.
 
-For each grid size (default G10 and G60) the same mazes (default: the first 100 of the
-documented evaluation set, 4 agents) are generated once, untimed. Then, in this one
-process:
+For each grid size (default G10 and G60) the same mazes and start cells (default: the
+first 100 of the documented evaluation set, 4 agents) are generated once, untimed. Then,
+in this one process:
 
 - each method of ``bamax`` (the classical baselines, the frontier methods, and
   ``pocket`` where this install has it) runs all mazes in one lockstep batch through
-  :func:`bamax.runner.run_world` - world construction and every step timed, after a
+  :func:`bamax.runner.run_world` - building the world and every step timed, after a
   warm-up run on two small mazes (numba compilation / cache loading is not timed);
 - :func:`reference_collab_dfs`, a plain-Python collaborative DFS written for this
   comparison (lists and sets, one maze at a time, the rules of SPEC section 3: agents
@@ -90,11 +90,11 @@ def time_reference(mazes, starts) -> tuple[float, int]:
     return time.perf_counter() - began, steps
 
 
-def time_method(method: str, mazes, seeds, agents: int) -> tuple[float, int]:
+def time_method(method: str, mazes, starts, seeds) -> tuple[float, int]:
     explorer = make_explorer(method)
     keys = method_keys(0, np.asarray(seeds), explorer.name)
     began = time.perf_counter()
-    world = run_world(World.from_mazes(mazes, agents), explorer, keys)
+    world = run_world(World(mazes, np.stack(starts)), explorer, keys)
     return time.perf_counter() - began, int(world.steps.sum())
 
 
@@ -121,7 +121,8 @@ def main() -> None:
     methods = available(args.methods.split(","))
     seeds = evaluation_seeds(args.mazes)
     for method in methods:  # warm-up: compile or load every kernel before timing
-        time_method(method, [generate_maze(6, 6, s) for s in seeds[:2]], seeds[:2], args.agents)
+        time_method(method, [generate_maze(6, 6, s) for s in seeds[:2]],
+                    [start_cells(6, 6, s, args.agents) for s in seeds[:2]], seeds[:2])
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     print(f"{'size':>4} {'method':<17} {'wall s':>8} {'agent-moves':>12} {'agent-moves/s':>14} {'x reference':>12}")
     for size in args.sizes:
@@ -132,7 +133,7 @@ def main() -> None:
         print(f"G{size:<3} {'python reference':<17} {wall:8.3f} {steps * args.agents:12,d} {reference_rate:14,.0f} "
               f"{1.0:11.1f}x", flush=True)
         for method in methods:
-            wall, steps = min(time_method(method, mazes, seeds, args.agents) for _ in range(args.repeats))
+            wall, steps = min(time_method(method, mazes, starts, seeds) for _ in range(args.repeats))
             rate = steps * args.agents / wall
             print(f"G{size:<3} {method:<17} {wall:8.3f} {steps * args.agents:12,d} {rate:14,.0f} "
                   f"{rate / reference_rate:11.1f}x", flush=True)
