@@ -20,6 +20,13 @@ def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs
                             obs_type=obs_type, max_cycles=max_cycles)
 
 
+def vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True):
+    """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.vector`)."""
+    from .vector import BamaxVectorEnv
+
+    return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy)
+
+
 def aec_env(rows, cols, **kwargs):
     """The same env in PettingZoo's AEC (turn-by-turn) form; keyword arguments as :func:`parallel_env`."""
     from .env import env
@@ -37,4 +44,4 @@ def _register_gymnasium_env() -> None:
 
 _register_gymnasium_env()
 
-__all__ = ["parallel_env", "aec_env", "__version__"]
+__all__ = ["parallel_env", "aec_env", "vector_env", "__version__"]

@@ -69,7 +69,7 @@ from pettingzoo import ParallelEnv
 
 from . import observations as views
 from .errors import BamaxError
-from .experiments.seeds import TRAINING_END
+from .seeds import TRAINING_END
 from .maze import check_agents, check_shape, generate_maze, start_cells
 from .render import RENDER_MODES, Display
 from .world import STAY, World

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Callable, Sequence
 
 import numpy as np
 
 from .explorers import Explorer, make_explorer
+from .maze import Maze, generate_maze
 from .rng import method_keys
-from .world import World
+from .world import NEVER, World
 
 
 def run_world(
@@ -17,14 +19,37 @@ def run_world(
     keys: np.ndarray,
     on_step: Callable[[World], None] | None = None,
 ) -> World:
-    """Step ``world`` with ``explorer`` until every maze is complete or capped."""
+    """Step ``world`` with ``explorer`` until every maze is complete or capped.
+
+    Explorers with a compiled episode (``run_until``, the classical baselines) play many
+    steps per call; only the steps at which an agent fails go through ``World.step``
+    here (failures recompute what survivors can reach). Results are the same either way.
+    """
     explorer.reset(world, keys)
+    compiled = on_step is None and hasattr(explorer, "run_until")
     while not world.done.all():
+        stop = _next_failure(world) - 1
+        if compiled and stop > world.t:
+            explorer.run_until(world, min(stop, world.max_steps))
+            continue
         info = world.step(explorer.act(world))
         explorer.update(world, info)
         if on_step is not None:
             on_step(world)
     return world
+
+
+def _next_failure(world: World) -> int:
+    """The first step at which a surviving agent of a running maze is due to fail."""
+    pending = world.fail_at[~world.failed & ~world.done[:, None]]
+    return int(pending.min()) if pending.size else NEVER
+
+
+@lru_cache(maxsize=1024)
+def _maze(rows: int, cols: int, seed: int) -> Maze:
+    """The maze of a seed, generated once per process: a sweep runs every method on the
+    same mazes, and generating a G60 maze costs more than a compiled episode on it."""
+    return generate_maze(rows, cols, seed)
 
 
 def run_method(
@@ -47,8 +72,7 @@ def run_method(
     explorer = make_explorer(method, **explorer_options) if isinstance(method, str) else method
     options = dict(record=record, max_steps=max_steps, fail_at=fail_at)
     if mazes is None:
-        world = World.from_seeds(rows, cols, maze_seeds, num_agents, **options)
-    else:
-        world = World.from_mazes(mazes, num_agents, **options)
+        mazes = [_maze(rows, cols, int(s)) for s in maze_seeds]
+    world = World.from_mazes(mazes, num_agents, **options)
     keys = method_keys(run_seed, np.asarray(maze_seeds), explorer.name)
     return run_world(world, explorer, keys)

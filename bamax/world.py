@@ -2,7 +2,9 @@
 
 Every array has a leading maze axis ``B``; cells are flat indices (``hexgrid``).
 One :meth:`World.step` moves the ``k`` agents of all ``B`` mazes: agents act in index
-order ``0..k-1`` (the paper's loop over agents), vectorised across mazes. A move
+order ``0..k-1`` (the paper's loop over agents), in a compiled loop over mazes and agents
+(``move_agents``). Explorers with compiled decisions play whole episodes through
+``run_compiled`` / ``step_maze``, the same move loop, without a Python call per step. A move
 succeeds when the side is open and the target cell is free *at that moment*;
 otherwise the agent stays and one collision is counted.
 
@@ -38,7 +40,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-
+from numba import njit
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -47,6 +49,9 @@ from .hexgrid import neighbour_table, to_rowcol
 from .maze import Maze, check_agents, generate_maze, start_cells
 
 STAY = -1
+#: Decorator of the functions compiled episodes call every step: numba does not count
+#: references to their array arguments (that cost more than their work); they allocate nothing.
+step_kernel = njit(cache=True, _nrt=False)
 NEVER = np.iinfo(np.int64).max
 END_REASONS = ("running", "complete", "unreachable", "cap")
 
@@ -90,8 +95,6 @@ class World:
             raise BamaxError(f"max_steps must be positive, got {max_steps}")
         self.nbr = neighbour_table(self.rows, self.cols)
         self.open_sides = np.stack([m.open_sides for m in mazes])
-        self._open_flat = self.open_sides.reshape(-1)
-        self._maze_offset = np.arange(b, dtype=np.int64) * n  # flat (maze, cell) index base
         self.starts = starts.copy()
         self.pos = starts.copy()
         self.explored = np.zeros((b, n), dtype=bool)
@@ -177,32 +180,12 @@ class World:
         self.t += 1
         if self._apply_failures():
             acting &= ~self.failed
-        b, k = self.num_mazes, self.num_agents
-        moved = np.zeros((b, k), dtype=bool)
-        new_cell = np.zeros((b, k), dtype=bool)
-        occupied = self.occupied.reshape(-1)
-        explored = self.explored.reshape(-1)
-        visited = self.visited.reshape(b * k, -1)
-        agent_rows = np.arange(b) * k
-        for i in range(k):
-            wants = acting[:, i]
-            direction = np.where(wants, actions[:, i], 0)
-            here = self.pos[:, i]
-            there = self.nbr[here, direction]
-            side_open = self._open_flat[((self._maze_offset + here) * 6) + direction] & wants
-            target = self._maze_offset + np.where(side_open, there, here)
-            ok = side_open & ~occupied[target]
-            new_pos = np.where(ok, there, here)
-            flat_new = self._maze_offset + new_pos
-            was_explored = explored[flat_new]
-            occupied[self._maze_offset + here] = False
-            occupied[flat_new] = True
-            explored[flat_new] = True
-            visited[agent_rows + i, new_pos] = True
-            self.pos[:, i] = new_pos
-            moved[:, i] = ok
-            new_cell[:, i] = ok & ~was_explored
-            self._count_backtracking(i, ok, was_explored)
+        moved = np.zeros((self.num_mazes, self.num_agents), dtype=bool)
+        new_cell = np.zeros_like(moved)
+        _move_agents_batch(
+            self.nbr, self.open_sides, np.where(acting, actions, STAY).astype(np.int64), self.pos, self.occupied,
+            self.explored, self.visited, self._in_trip, self.backtrack_moves, self.backtracks, moved, new_cell,
+        )
         collided = acting & ~moved
         self.collisions += collided
         self.explored_count += new_cell.sum(1)
@@ -211,13 +194,6 @@ class World:
             self.history.append(self.pos.copy())
         self._finish_if_complete()
         return StepInfo(moved, collided, new_cell)
-
-    def _count_backtracking(self, i: int, ok: np.ndarray, was_explored: np.ndarray) -> None:
-        """A backtrack trip is a maximal run of an agent's moves into explored cells."""
-        into_explored = ok & was_explored
-        self.backtrack_moves[:, i] += into_explored
-        self.backtracks[:, i] += into_explored & ~self._in_trip[:, i]
-        self._in_trip[:, i] = np.where(ok, was_explored, self._in_trip[:, i])
 
     def _finish_if_complete(self) -> None:
         running = ~self.done
@@ -290,3 +266,155 @@ class World:
         steps = self.metrics(maze)["steps"]
         cells = np.stack([h[maze] for h in self.history[: steps + 1]])
         return to_rowcol(cells, self.cols).tolist()
+
+
+# -- the move loop, compiled ---------------------------------------------------------------
+@step_kernel
+def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                backtrack_moves_b, backtracks_b, moved_b, new_cell_b):
+    """One maze's agents act in index order (SPEC section 3); ``actions_b`` -1 = does not act.
+
+    A move succeeds when the side is open and the target cell is free at that moment.
+    A backtrack trip is a maximal run of an agent's moves into explored cells.
+    Returns how many new cells were explored. Shared by :meth:`World.step` and the
+    whole-episode kernels of the classical explorers, so both follow one rule.
+    """
+    found = 0
+    for i in range(pos_b.shape[0]):
+        d = actions_b[i]
+        moved_b[i] = False
+        new_cell_b[i] = False
+        if d < 0:
+            continue
+        here = pos_b[i]
+        there = nbr[here, d]
+        if not open_b[here, d] or occupied_b[there]:
+            continue
+        was_explored = explored_b[there]
+        occupied_b[here] = False
+        occupied_b[there] = True
+        explored_b[there] = True
+        visited_b[i, there] = True
+        pos_b[i] = there
+        moved_b[i] = True
+        if was_explored:
+            backtrack_moves_b[i] += 1
+            if not in_trip_b[i]:
+                backtracks_b[i] += 1
+        else:
+            new_cell_b[i] = True
+            found += 1
+        in_trip_b[i] = was_explored
+    return found
+
+
+@njit(cache=True)
+def _move_agents_batch(nbr, open_sides, actions, pos, occupied, explored, visited, in_trip,
+                       backtrack_moves, backtracks, moved, new_cell):
+    for b in range(pos.shape[0]):
+        move_agents(nbr, open_sides[b], actions[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b],
+                    backtrack_moves[b], backtracks[b], moved[b], new_cell[b])
+
+
+# -- whole episodes in compiled code ---------------------------------------------------------
+# Explorers whose decisions are numba kernels (the classical baselines) run many steps per
+# kernel call: each maze's episode advances on its own (mazes never interact), through
+# ``step_maze`` - the same move loop as ``World.step`` - and ``run_compiled`` writes the
+# results back into the World exactly as step-by-step play would have left them.
+def _kernel_state(world: World, explored_reachable: np.ndarray) -> tuple:
+    """The World arrays a compiled episode reads and updates in place (see ``step_maze``)."""
+    return (
+        world.nbr, world.open_sides, world.pos, world.occupied, world.explored, world.visited,
+        world._in_trip, world.backtrack_moves, world.backtracks, world.collisions, world.explored_count,
+        world.reachable, explored_reachable, world.reachable_count, world.done, world.completed,
+        world.steps, world.end_reason, world.failed,
+    )
+
+
+def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
+    """Advance every running maze to step ``stop`` (or its end) with one ``kernel`` call.
+
+    ``kernel(state, t0, stop, goal, max_steps, coverage, history, record, *explorer_state)``
+    plays each maze from step ``t0 = world.t`` with ``step_maze`` and returns each maze's
+    last step. No failure may fall due before ``stop`` (the caller stops short of it:
+    failures need :meth:`World.fail_agents`). Coverage and position history of mazes that
+    end early are held at their last value, as :meth:`World.step` leaves them.
+    """
+    t0, b, k = world.t, world.num_mazes, world.num_agents
+    # ``goal`` (world.num_cells below) is the explored count at which _finish_if_complete
+    # calls a maze complete: the two must change together.
+    # Maze-major buffers: a maze's episode writes one contiguous row, not one cache line per step.
+    coverage = np.empty((b, stop - t0 + 1), dtype=np.int64)
+    history = np.empty((b, stop - t0 + 1, k) if world.history is not None else (b, 1, k), dtype=np.int64)
+    explored_reachable = (world.explored & world.reachable).sum(1)
+    state = _kernel_state(world, explored_reachable)
+    last = kernel(state, t0, stop, world.num_cells, world.max_steps, coverage, history,
+                  world.history is not None, *explorer_state)
+    end = int(last.max())
+    held = np.arange(1, end - t0 + 1)[:, None] > (last - t0)[None, :]  # rows after a maze ended
+    world.coverage.extend(np.where(held, world.explored_count, coverage[:, 1 : end - t0 + 1].T))
+    if world.history is not None:
+        world.history.extend(np.where(held[:, :, None], world.pos, history[:, 1 : end - t0 + 1].transpose(1, 0, 2)))
+    world.t = end
+
+
+@njit(cache=True)
+def maze_views(state, b):
+    """Maze ``b``'s rows of what ``step_maze`` updates, taken once per episode: hot kernels
+    pass arrays one by one (a tuple of arrays handed to a function is reference-counted,
+    element by element, at every call)."""
+    (nbr, open_sides, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, collisions,
+     explored_count, reachable, explored_reachable, reachable_count, done, completed, steps, end_reason,
+     failed) = state
+    return (open_sides[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b], backtrack_moves[b],
+            backtracks[b], collisions[b], reachable[b])
+
+
+@step_kernel
+def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b, backtracks_b,
+              collisions_b, reachable_b, actions_b, active_b, moved_b, new_cell_b, collided_b):
+    """One step of one maze, as :meth:`World.step`: returns ``(new cells, new reachable cells)``.
+
+    ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
+    and ``collided_b``.
+    """
+    for i in range(actions_b.shape[0]):
+        if not active_b[i]:
+            actions_b[i] = -1
+    found = move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                        backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
+    found_reachable = 0
+    for i in range(actions_b.shape[0]):
+        collided_b[i] = actions_b[i] >= 0 and not moved_b[i]
+        collisions_b[i] += collided_b[i]
+        if new_cell_b[i] and reachable_b[pos_b[i]]:
+            found_reachable += 1
+    return found, found_reachable
+
+
+@step_kernel
+def end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable, reachable_count,
+             done, completed, steps, end_reason, coverage, history, record, pos_b):
+    """After ``step_maze``: count, record coverage (and positions) at row ``t - t0``, and
+    apply the end rule of ``World._finish_if_complete`` to maze ``b``. True if it ended.
+    ``coverage`` is ``(B, T)``, ``history`` ``(B, T, k)``: one row per maze."""
+    explored_count[b] += found
+    explored_reachable[b] += found_reachable
+    coverage[b, t - t0] = explored_count[b]
+    if record:
+        for i in range(pos_b.shape[0]):
+            history[b, t - t0, i] = pos_b[i]
+    reason = 0
+    if explored_count[b] == goal:
+        reason = 1
+    elif explored_reachable[b] == reachable_count[b]:
+        reason = 2
+    elif t >= max_steps:
+        reason = 3
+    if reason == 0:
+        return False
+    done[b] = True
+    completed[b] = reason == 1
+    steps[b] = t
+    end_reason[b] = reason
+    return True

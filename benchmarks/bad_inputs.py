@@ -218,6 +218,12 @@ CASES: list[tuple[str, list[str]]] = [
     ("view: --out in a missing folder", ["view", "keep.json", "--out", "nowhere/v.html"]),
     ("view: --out missing", ["view", "keep.json"]),
     ("view: --fps 0", ["view", "keep.json", "--out", "v.html", "--fps", "0"]),
+    ("train-seeds: no seeds", ["train-seeds", "--recipe", "paper", "--size", "4", "--episodes", "2", "--out", "seeds"]),
+    ("train-seeds: negative seed", ["train-seeds", "--seeds", "-1", "--size", "4", "--out", "seeds"]),
+    ("train-seeds: unknown --set field", ["train-seeds", "--recipe", "paper", "--seeds", "1", "2", "--size", "4", "--episodes", "2",
+                                          "--set", "warp=9", "--out", "seeds"]),
+    ("train-seeds: more agents than cells", ["train-seeds", "--seeds", "1", "--size", "2", "--agents", "9",
+                                             "--out", "seeds"]),
 ]
 
 

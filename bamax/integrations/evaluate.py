@@ -13,7 +13,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..errors import BamaxError
-from ..experiments.seeds import evaluation_seeds
+from ..seeds import evaluation_seeds
 from ..maze import generate_maze, start_cells
 from ..observations import action_masks, observations
 from ..runner import run_method

@@ -304,18 +304,24 @@ def train(config: RolloutConfig, out: str | Path, progress: bool = True) -> dict
     return summary
 
 
-def main(args) -> int:
-    """``bamax train`` (recipe ``bamax``): flags -> :class:`RolloutConfig` -> :func:`train`."""
+def config_from_args(args, size: int, seed: int) -> RolloutConfig:
+    """The checked :class:`RolloutConfig` of ``bamax train`` flags (bad input: BamaxError)."""
     from .train import parse_overrides
 
-    for flag, given in (("--episodes", args.episodes), ("--reward", args.reward), ("--resume", args.resume)):
-        if given:
-            raise BamaxError(f"{flag} belongs to the paper recipe (--recipe paper); the bamax recipe has rounds")
-    config = RolloutConfig(size=args.size, seed=args.seed)
+    for flag in ("episodes", "reward", "resume"):
+        if getattr(args, flag, None):
+            raise BamaxError(f"--{flag} belongs to the paper recipe (--recipe paper); the bamax recipe has rounds")
+    config = RolloutConfig(size=size, seed=seed)
     if args.agents is not None:
         config.agents = str(args.agents)
     parse_overrides(config, args.set)
-    config.check()  # bad input fails here, before anything is written
+    config.check()
+    return config
+
+
+def main(args) -> int:
+    """``bamax train`` (recipe ``bamax``): flags -> :class:`RolloutConfig` -> :func:`train`."""
+    config = config_from_args(args, args.size, args.seed)  # bad input fails before anything is written
     summary = train(config, args.out)
     print(
         f"trained {config.rounds} rounds in {summary['wall_seconds']:.0f} s ({summary['decisions']} decisions, "

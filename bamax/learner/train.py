@@ -477,6 +477,20 @@ def _evaluate(trainer: Trainer, writer, save_policy, policy_config: dict) -> Non
                                                                     "eval_episode": counters.episodes})
 
 
+def _apply_flags(config: TrainConfig, args) -> TrainConfig:
+    for flag in ("episodes", "reward", "agents"):
+        if getattr(args, flag, None) is not None:
+            setattr(config, flag, getattr(args, flag))
+    return parse_overrides(config, args.set)
+
+
+def config_from_args(args, size: int, seed: int) -> TrainConfig:
+    """The checked :class:`TrainConfig` of ``bamax train --recipe paper`` flags (bad input: BamaxError)."""
+    config = _apply_flags(TrainConfig(size=size, seed=seed), args)
+    config.check()
+    return config
+
+
 def main(args) -> int:
     """``bamax train``: the ``bamax`` recipe (rollouts) or the ``paper`` recipe (this DQN)."""
     if getattr(args, "recipe", "paper") == "bamax":
@@ -490,17 +504,11 @@ def main(args) -> int:
             config = TrainConfig(**json.loads(saved.read_text()))
         except (ValueError, TypeError) as exc:
             raise BamaxError(f"cannot read {saved}: {exc}") from None
+        _apply_flags(config, args)
     elif args.resume:
         raise BamaxError(f"nothing to resume in {out} (no config.json)")
     else:
-        config = TrainConfig(size=args.size, seed=args.seed)
-    if args.episodes is not None:
-        config.episodes = args.episodes
-    if args.reward is not None:
-        config.reward = args.reward
-    if args.agents is not None:
-        config.agents = args.agents
-    parse_overrides(config, args.set)
+        config = config_from_args(args, args.size, args.seed)
     config.check()  # bad input fails here, before the progress bar or any file under OUT
     trainer = train(config, out, resume=args.resume)
     c = trainer.counters
