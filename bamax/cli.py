@@ -66,26 +66,62 @@ def shape_from_args(args: argparse.Namespace, required: bool = True) -> tuple[in
     return args.rows, args.cols
 
 
+def add_maze_kind_arguments(parser: argparse.ArgumentParser, several: bool = False) -> None:
+    """``--family``, ``--shape`` and ``--mask FILE`` (SPEC section 9)."""
+    from .families import FAMILIES
+    from .shapes import SHAPES
+
+    many = " (comma-separated list: a sweep)" if several else ""
+    parser.add_argument("--family", help=f"maze family{many}: {', '.join(FAMILIES)} (default paper)")
+    parser.add_argument("--shape", help=f"maze shape{many}: {', '.join(SHAPES)} (default rect)")
+    parser.add_argument("--mask", metavar="FILE",
+                        help="custom shape: a text file of '#'/'.' rows or a black-and-white PNG (white = cell)")
+
+
+def maze_kind_from_args(args: argparse.Namespace):
+    """``(family, shape, mask)`` the flags name; ``mask`` is None unless ``--mask`` is given.
+
+    With ``--mask`` the grid is the mask's; ``--size``/``--rows``/``--cols``, if given,
+    must agree with it, and ``--shape`` cannot be given too.
+    """
+    from .families import check_family
+    from .shapes import CUSTOM, check_shape_name, load_mask_file
+
+    family = check_family(args.family or "paper")
+    if args.mask is None:
+        return family, check_shape_name(args.shape or "rect"), None
+    if args.shape not in (None, CUSTOM):
+        raise BamaxError("give either --shape or --mask, not both")
+    mask = load_mask_file(args.mask)
+    grid = shape_from_args(args, required=False) if hasattr(args, "size") else None
+    if grid is not None and grid != mask.shape:
+        raise BamaxError(f"--mask {args.mask} is {mask.shape[0]}x{mask.shape[1]}, "
+                         f"but the grid flags say {grid[0]}x{grid[1]}")
+    return family, CUSTOM, mask
+
+
 # -- maze -------------------------------------------------------------------------------
 def _add_maze(sub) -> None:
-    p = sub.add_parser("maze", help="generate a maze file (bamax-maze/1)")
+    p = sub.add_parser("maze", help="generate a maze file (bamax-maze/2)")
     add_shape_arguments(p)
+    add_maze_kind_arguments(p)
     p.add_argument("--seed", type=nonnegative_int, default=0, help="maze seed (default 0)")
     p.add_argument("--out", required=True, help="output JSON file")
     p.add_argument("--png", help="also draw the maze to this PNG file")
 
 
 def run_maze(args: argparse.Namespace) -> int:
-    from .maze import generate_maze
+    from .families import make_generator
 
-    rows, cols = shape_from_args(args)
-    maze = generate_maze(rows, cols, args.seed)
+    family, shape, mask = maze_kind_from_args(args)
+    rows, cols = mask.shape if mask is not None else shape_from_args(args)
+    maze = make_generator(family, rows, cols, shape, mask)(args.seed)
     maze.save(args.out)
     if args.png:
         from .render import save_maze_png
 
         save_maze_png(maze, args.png)
-    print(f"wrote {args.out} ({rows}x{cols}, seed {args.seed})")
+    print(f"wrote {args.out} ({rows}x{cols}, {family} {shape}, {maze.cell_count} cells, seed {args.seed})")
     return 0
 
 
@@ -93,6 +129,7 @@ def run_maze(args: argparse.Namespace) -> int:
 def _add_episode(sub) -> None:
     p = sub.add_parser("episode", help="run one episode; write its file and/or an animation")
     add_shape_arguments(p)
+    add_maze_kind_arguments(p)
     # default None (meaning 0) so that --seed together with --maze can be refused
     p.add_argument("--seed", type=nonnegative_int, help="maze seed (default 0)")
     p.add_argument("--maze", help="run on this maze file instead of a generated one")
@@ -112,10 +149,12 @@ def _add_episode(sub) -> None:
 def _add_benchmark(sub) -> None:
     p = sub.add_parser("benchmark", help="run methods x sizes x mazes; write results, table and plots")
     p.add_argument("--methods", help="comma-separated method names (default: all available)")
-    p.add_argument("--sizes", type=positive_int, nargs="+", default=[10, 20, 40, 60],
+    p.add_argument("--sizes", type=positive_int, nargs="+",
                    help="square grid sizes (default 10 20 40 60)")
     p.add_argument("--mazes", type=positive_int, default=100, help="mazes per size (default 100)")
-    p.add_argument("--agents", type=positive_int, default=4, help="agents per maze (default 4)")
+    p.add_argument("--agents", type=positive_int, nargs="+", default=[4],
+                   help="agents per maze; several values sweep the team size (default 4)")
+    add_maze_kind_arguments(p, several=True)
     p.add_argument("--seed", type=nonnegative_int,
                    help="derive maze seeds from S (default: the documented evaluation set)")
     p.add_argument("--out", default="results", help="output folder (default results/)")

@@ -22,6 +22,8 @@ Observation space     ``Dict`` (the same for every agent, raw maps, no egocentri
                                           index order (row ``i`` is ``agent_i``, self included)
                       ``action_mask``     ``(6,)`` int8, 1 = that side of this agent's cell is
                                           open (walls only: a side may be open but occupied)
+                      ``cells``           ``(rows, cols)`` int8, 1 = the cell exists (the maze's
+                                          shape, SPEC section 9; all 1 for ``rect``)
 Rewards               per agent per step: ``+1`` if its move explored a new cell, ``-1`` if it
                       collided, else ``0`` (the learner has richer rewards of its own)
 Termination           every agent terminates at the step that explores the last cell
@@ -34,7 +36,7 @@ Render                ``render_mode="rgb_array"``: ``render()`` returns an ``(H,
 ====================  =========================================================================
 
 Seeding: ``reset(seed=S)`` puts the env on the maze and starts of ``S``
-(``generate_maze(rows, cols, S)``, ``start_cells(rows, cols, S, k)``) and reseeds the
+(``generate_maze(rows, cols, S, family, shape)`` and its seeded starts) and reseeds the
 env's own generator with ``S``; ``reset()`` without a seed draws the next maze seed
 from that generator (seeded from OS entropy if the env was never seeded). A later
 ``reset()`` therefore follows deterministically from the last ``reset(seed=S)``.
@@ -48,7 +50,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from .errors import BamaxError
-from .maze import check_agents, check_shape, generate_maze, start_cells
+from .maze import check_agents, check_shape
 from .world import STAY, World
 
 #: ``reset()`` without a seed draws maze seeds from ``[0, MAX_DRAWN_SEED)``.
@@ -61,10 +63,13 @@ class BamaxParallelEnv(ParallelEnv):
     metadata = {"name": "bamax_v0", "render_modes": ["rgb_array"], "render_fps": 8, "is_parallelizable": True}
 
     def __init__(self, rows: int, cols: int, num_agents: int = 4, max_steps: int | None = None,
-                 render_mode: str | None = None):
+                 render_mode: str | None = None, family: str = "paper", shape: str = "rect", mask=None):
+        from .families import make_generator
+
         check_shape(rows, cols)
         self.rows, self.cols = int(rows), int(cols)
-        self._k = check_agents(num_agents, self.rows * self.cols)
+        self._generator = make_generator(family, self.rows, self.cols, shape, mask)
+        self._k = check_agents(num_agents, int(self._generator.mask_of(0).sum()))
         if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
                                       or max_steps < 1):
             raise BamaxError(f"max_steps must be a positive integer, got {max_steps!r}")
@@ -93,6 +98,7 @@ class BamaxParallelEnv(ParallelEnv):
             "agent_positions": spaces.Box(
                 np.zeros((k, 2), np.int64), np.broadcast_to(cell_high, (k, 2)).copy(), (k, 2), np.int64),
             "action_mask": spaces.Box(0, 1, (6,), np.int8),
+            "cells": spaces.Box(0, 1, (r, c), np.int8),
         })
 
     def observation_space(self, agent: str) -> spaces.Dict:
@@ -109,8 +115,8 @@ class BamaxParallelEnv(ParallelEnv):
         else:
             maze_seed = int(self._np_random.integers(0, MAX_DRAWN_SEED))
         self.maze_seed = maze_seed
-        self.maze = generate_maze(self.rows, self.cols, maze_seed)
-        starts = start_cells(self.rows, self.cols, maze_seed, self._k)
+        self.maze = self._generator(maze_seed)
+        starts = self.maze.starts(self._k)
         self.world = World([self.maze], starts[None, :], max_steps=self.max_steps)
         self.agents = list(self.possible_agents)
         return self._observations(), {agent: {} for agent in self.agents}
@@ -165,6 +171,7 @@ class BamaxParallelEnv(ParallelEnv):
         pos = world.pos[0]
         rowcol = np.stack(np.divmod(pos, self.cols), axis=1).astype(np.int64)
         masks = world.open_sides[0][pos].astype(np.int8)
+        cells = self.maze.mask.astype(np.int8)
         observations = {}
         for agent, i in self._live():
             observations[agent] = {
@@ -173,6 +180,7 @@ class BamaxParallelEnv(ParallelEnv):
                 "position": rowcol[i].copy(),
                 "agent_positions": rowcol.copy(),
                 "action_mask": masks[i].copy(),
+                "cells": cells.copy(),
             }
         return observations
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import BamaxError
 from .io import atomic_write_text
-from .maze import Maze, check_agents, generate_maze, start_cells
+from .maze import Maze, check_agents
 
 EPISODE_FORMAT = "bamax-episode/1"
 METRIC_KEYS = ("steps", "completed", "backtracks", "backtrack_moves", "collisions", "coverage")
@@ -117,7 +117,7 @@ def check_episode(record: object, seeded_starts: bool = True) -> None:
         raise EpisodeCheckError(problems + [f"maze: {exc}"]) from None
     k = record["agents"]
     try:
-        check_agents(k, maze.num_cells)
+        check_agents(k, maze.cell_count)
     except BamaxError as exc:
         raise EpisodeCheckError(problems + [f"agents: {exc}"]) from None
     positions = _parse_positions(record["positions"], maze, k, problems)
@@ -127,7 +127,7 @@ def check_episode(record: object, seeded_starts: bool = True) -> None:
     if starts != positions[0]:
         problems.append(f"positions[0] {positions[0]} differ from starts {starts}")
     if seeded_starts:
-        expected = [divmod(int(c), maze.cols) for c in start_cells(maze.rows, maze.cols, maze.start_seed, k)]
+        expected = [divmod(int(c), maze.cols) for c in maze.starts(k)]
         if starts != expected:
             problems.append(f"starts {starts} are not the seeded starts {expected} of maze seed {maze.start_seed}")
     replay = _replay(maze, positions, problems)
@@ -149,6 +149,9 @@ def _parse_cells(value: object, maze: Maze, k: int, what: str, problems: list[st
         )
         if not ok or not (0 <= pair[0] < maze.rows and 0 <= pair[1] < maze.cols):
             problems.append(f"{what}: {pair!r} is not a cell of the {maze.rows}x{maze.cols} grid")
+            return None
+        if not maze.mask[pair[0], pair[1]]:
+            problems.append(f"{what}: {pair!r} is not a cell of the maze's shape ({maze.shape})")
             return None
         cells.append((pair[0], pair[1]))
     return cells
@@ -177,7 +180,7 @@ def _open_side_towards(maze: Maze, here: tuple, there: tuple) -> str | None:
 
 def _replay(maze: Maze, positions: list, problems: list[str]) -> dict:
     """Replay SPEC section 3's step rule on the positions; recount the metrics."""
-    n = maze.num_cells
+    n = maze.cell_count  # SPEC section 9: only the shape's cells count
     k = len(positions[0])
     if len(set(positions[0])) != k:
         problems.append(f"start cells are not distinct: {positions[0]}")
@@ -281,14 +284,19 @@ def parse_failures(texts: list[str], num_agents: int) -> dict[int, list[int]]:
 
 
 def _maze_from_args(args: argparse.Namespace) -> Maze:
-    from .cli import shape_from_args
+    from .cli import maze_kind_from_args, shape_from_args
 
     if args.maze is not None:
-        if args.size is not None or args.rows is not None or args.cols is not None or args.seed is not None:
-            raise BamaxError("give either --maze FILE or a grid (--size / --rows --cols [--seed]), not both")
+        flags = (args.size, args.rows, args.cols, args.seed, args.family, args.shape, args.mask)
+        if any(flag is not None for flag in flags):
+            raise BamaxError("give either --maze FILE or a grid (--size / --rows --cols / --mask, "
+                             "[--seed] [--family] [--shape]), not both")
         return Maze.load(args.maze)
-    rows, cols = shape_from_args(args)
-    return generate_maze(rows, cols, 0 if args.seed is None else args.seed)
+    family, shape, mask = maze_kind_from_args(args)
+    rows, cols = mask.shape if mask is not None else shape_from_args(args)
+    from .families import make_generator
+
+    return make_generator(family, rows, cols, shape, mask)(0 if args.seed is None else args.seed)
 
 
 def _check_writable(path: str | None) -> None:
@@ -316,7 +324,7 @@ def run_episode(maze: Maze, method: str, num_agents: int, run_seed: int = 0,
     """
     from .runner import run_method
 
-    check_agents(num_agents, maze.num_cells)
+    check_agents(num_agents, maze.cell_count)
     return run_method(
         method, maze.rows, maze.cols, [maze.start_seed], num_agents,
         run_seed=run_seed, record=True, max_steps=max_steps, mazes=[maze],
@@ -340,7 +348,7 @@ def main(args: argparse.Namespace) -> int:
     for path in (args.out, args.gif, args.png):
         _check_writable(path)
     maze = _maze_from_args(args)
-    check_agents(args.agents, maze.num_cells)
+    check_agents(args.agents, maze.cell_count)
     failures = parse_failures(args.fail, args.agents)
     options = {} if args.checkpoint is None else {"checkpoint": args.checkpoint}
     world = run_episode(maze, args.method, args.agents, args.run_seed, args.max_steps, failures, **options)
@@ -353,8 +361,8 @@ def main(args: argparse.Namespace) -> int:
     if m.get("end_reason") == "unreachable":
         state += f" ({m['unreachable_cells']} cells cut off by failed agents; every reachable cell explored)"
     print(
-        f"{args.method} on {maze.rows}x{maze.cols} maze (seed {maze.start_seed}), {args.agents} agents: {state}; "
-        f"coverage {m['coverage'][-1]}/{maze.num_cells}, collisions {m['collisions']}, "
+        f"{args.method} on {maze.rows}x{maze.cols} {maze.family} {maze.shape} maze (seed {maze.start_seed}), "
+        f"{args.agents} agents: {state}; coverage {m['coverage'][-1]}/{maze.cell_count}, collisions {m['collisions']}, "
         f"backtracks {m['backtracks']}, backtrack moves {m['backtrack_moves']}"
         + (f"; wrote {', '.join(written)}" if written else "")
     )

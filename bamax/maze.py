@@ -1,10 +1,17 @@
-"""Hexagonal mazes: the generator, the rules every maze obeys, and the ``bamax-maze/1`` file.
+"""Hexagonal mazes: the generator, the rules every maze obeys, and the ``bamax-maze/2`` file.
 
 A maze is a ``rows x cols`` array of wall bytes: bit ``d`` of ``walls[r, c]`` set means
-a wall on side ``d`` (SPEC section 1's direction order). Every maze, generated or
-loaded, satisfies SPEC section 2: sides facing outside are walls, walls are symmetric,
-the open sides connect every cell, and each cell has at least
-``min(3, in-grid neighbours)`` open sides.
+a wall on side ``d`` (SPEC section 1's direction order), a **shape** (the mask of cells
+that exist, :mod:`bamax.shapes`) and a **family** (the generator's rules,
+:mod:`bamax.families`). Every maze, generated or loaded, satisfies SPEC sections 2
+and 9: sides facing outside the grid or a missing cell are walls, a missing cell is
+walled all round, walls are symmetric and the open sides connect every cell of the
+shape. Family ``paper`` (:class:`MazeGenerator`, the default) also gives each cell at
+least ``min(3, in-shape neighbours)`` open sides.
+
+:func:`generate_maze` ``(rows, cols, seed, family=, shape=, mask=)`` is the one entry
+point every command (and the trainer) calls. Files: ``bamax-maze/2`` is written;
+``bamax-maze/1`` (shape ``rect``, family ``paper``) is still read.
 """
 
 from __future__ import annotations
@@ -19,8 +26,12 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
 from .errors import MazeError
 from .hexgrid import NUM_DIRECTIONS, neighbour_table, opposite
+from .shapes import CUSTOM, check_mask, shape_mask
 
-MAZE_FORMAT = "bamax-maze/1"
+MAZE_FORMAT = "bamax-maze/2"
+#: Formats the reader accepts (a ``/1`` file is family ``paper``, shape ``rect``).
+READ_FORMATS = ("bamax-maze/1", MAZE_FORMAT)
+PAPER, RECT = "paper", "rect"
 MAX_SIDE = 200
 ALL_WALLS = (1 << NUM_DIRECTIONS) - 1
 #: Directions whose neighbour has a larger flat index: each undirected edge once.
@@ -49,18 +60,29 @@ def check_seed(seed: int) -> int:
 
 @dataclass(frozen=True, eq=False)
 class Maze:
-    """One maze: its shape, wall bytes ``(rows, cols)`` uint8 and (optionally) its seed."""
+    """One maze: wall bytes ``(rows, cols)`` uint8, its seed, family, shape and cell mask.
+
+    ``mask`` ``(rows, cols)`` bool says which cells exist (default: all, shape ``rect``).
+    ``num_cells`` is the bounding grid's ``rows * cols`` (the length of every per-cell
+    array); ``cell_count`` is N of SPEC section 9, the cells that exist.
+    """
 
     rows: int
     cols: int
     walls: np.ndarray
     seed: int | None = None
+    family: str = PAPER
+    shape: str = RECT
+    mask: np.ndarray | None = None
     open_sides: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         walls = np.ascontiguousarray(self.walls, dtype=np.uint8)
         walls.setflags(write=False)
         object.__setattr__(self, "walls", walls)
+        mask = np.ones(walls.shape, dtype=bool) if self.mask is None else np.array(self.mask, dtype=bool)
+        mask.setflags(write=False)
+        object.__setattr__(self, "mask", mask)
         bits = (walls.reshape(-1, 1) >> np.arange(NUM_DIRECTIONS, dtype=np.uint8)) & 1
         open_sides = bits == 0
         open_sides.setflags(write=False)
@@ -68,35 +90,57 @@ class Maze:
 
     @property
     def num_cells(self) -> int:
+        """Cells of the bounding grid (``rows * cols``), existing or not."""
         return self.rows * self.cols
+
+    @property
+    def exists(self) -> np.ndarray:
+        """``(rows * cols,)`` bool: the flat cell mask."""
+        return self.mask.reshape(-1)
+
+    @property
+    def cell_count(self) -> int:
+        """N: the cells of the shape (what coverage counts)."""
+        return int(self.mask.sum())
 
     @property
     def start_seed(self) -> int:
         """The seed the starts are drawn from: the maze's own, or 0 for a seedless file."""
         return 0 if self.seed is None else self.seed
 
+    def starts(self, num_agents: int) -> np.ndarray:
+        """The ``k`` seeded start cells of this maze (SPEC sections 3 and 9)."""
+        return start_cells(self.rows, self.cols, self.start_seed, num_agents, self.mask)
+
     def __eq__(self, other: object) -> bool:
         return (
             isinstance(other, Maze)
-            and (self.rows, self.cols, self.seed) == (other.rows, other.cols, other.seed)
+            and (self.rows, self.cols, self.seed, self.family, self.shape)
+            == (other.rows, other.cols, other.seed, other.family, other.shape)
             and np.array_equal(self.walls, other.walls)
+            and np.array_equal(self.mask, other.mask)
         )
 
     # -- file format -------------------------------------------------------------
-    def to_dict(self) -> dict:
-        data = {"format": MAZE_FORMAT, "rows": self.rows, "cols": self.cols}
-        data["walls"] = self.walls.tolist()
+    def _head(self) -> dict:
+        head = {"format": MAZE_FORMAT, "rows": self.rows, "cols": self.cols}
         if self.seed is not None:
-            data["seed"] = self.seed
+            head["seed"] = self.seed
+        head.update(family=self.family, shape=self.shape)
+        return head
+
+    def to_dict(self) -> dict:
+        data = self._head()
+        data["walls"] = self.walls.tolist()
+        data["mask"] = self.mask.astype(np.uint8).tolist()
         return data
 
     def to_json(self) -> str:
         """Canonical text: the same maze always gives the same bytes (one row per line)."""
-        head = {"format": MAZE_FORMAT, "rows": self.rows, "cols": self.cols}
-        if self.seed is not None:
-            head["seed"] = self.seed
-        rows = ",\n  ".join(json.dumps(row) for row in self.walls.tolist())
-        return json.dumps(head)[:-1] + ',\n "walls": [\n  ' + rows + "\n ]\n}\n"
+        walls = ",\n  ".join(json.dumps(row) for row in self.walls.tolist())
+        mask = ",\n  ".join(json.dumps(row) for row in self.mask.astype(np.uint8).tolist())
+        return (json.dumps(self._head())[:-1] + ',\n "walls": [\n  ' + walls
+                + '\n ],\n "mask": [\n  ' + mask + "\n ]\n}\n")
 
     def save(self, path: str | Path) -> None:
         from .io import atomic_write_text
@@ -111,27 +155,23 @@ class Maze:
         missing = [key for key in ("format", "rows", "cols", "walls") if key not in data]
         if missing:
             raise MazeError(f"maze file lacks key(s): {', '.join(missing)}")
-        if data["format"] != MAZE_FORMAT:
-            raise MazeError(f"maze format must be {MAZE_FORMAT!r}, got {data['format']!r}")
+        if data["format"] not in READ_FORMATS:
+            raise MazeError(f"maze format must be one of {', '.join(map(repr, READ_FORMATS))}, got {data['format']!r}")
         rows, cols = data["rows"], data["cols"]
         check_shape(rows, cols)
         seed = data.get("seed")
         if seed is not None:
             check_seed(seed)
-        walls = data["walls"]
-        if not isinstance(walls, list) or len(walls) != rows:
-            raise MazeError(f"walls must be a list of {rows} rows")
-        for r, row in enumerate(walls):
-            if not isinstance(row, list) or len(row) != cols:
-                raise MazeError(f"walls row {r} must be a list of {cols} integers")
-            for c, value in enumerate(row):
-                if isinstance(value, bool) or not isinstance(value, int):
-                    raise MazeError(f"wall value at ({r}, {c}) must be an integer, got {value!r}")
-                if not 0 <= value <= ALL_WALLS:
-                    raise MazeError(f"wall value at ({r}, {c}) must be 0..63, got {value}")
-        array = np.array(walls, dtype=np.uint8).reshape(rows, cols)
-        validate_walls(array)
-        return cls(rows, cols, array, seed)
+        array = _int_grid(data["walls"], rows, cols, "walls", ALL_WALLS)
+        family, shape, mask = PAPER, RECT, None
+        if data["format"] != READ_FORMATS[0]:
+            lacking = [key for key in ("family", "shape", "mask") if key not in data]
+            if lacking:
+                raise MazeError(f"a {MAZE_FORMAT} file needs key(s): {', '.join(lacking)}")
+            family, shape = _name(data["family"], "family"), _name(data["shape"], "shape")
+            mask = check_mask(_int_grid(data["mask"], rows, cols, "mask", 1).astype(bool), "maze mask")
+        validate_walls(array, mask, min_open=family == PAPER)
+        return cls(rows, cols, array, seed, family, shape, mask)
 
     @classmethod
     def load(cls, path: str | Path) -> Maze:
@@ -148,21 +188,60 @@ class Maze:
         return cls.from_dict(data)
 
 
-def validate_walls(walls: np.ndarray) -> None:
-    """Check every rule of SPEC section 2; raise :class:`MazeError` naming the first broken one."""
+def _name(value: object, what: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise MazeError(f"maze {what} must be a non-empty string, got {value!r}")
+    return value
+
+
+def _int_grid(value: object, rows: int, cols: int, what: str, top: int) -> np.ndarray:
+    """A ``rows x cols`` JSON list of integers ``0..top`` as a uint8 array."""
+    if not isinstance(value, list) or len(value) != rows:
+        raise MazeError(f"{what} must be a list of {rows} rows")
+    for r, row in enumerate(value):
+        if not isinstance(row, list) or len(row) != cols:
+            raise MazeError(f"{what} row {r} must be a list of {cols} integers")
+        for c, item in enumerate(row):
+            if isinstance(item, bool) or not isinstance(item, int):
+                raise MazeError(f"{what} value at ({r}, {c}) must be an integer, got {item!r}")
+            if not 0 <= item <= top:
+                raise MazeError(f"{what} value at ({r}, {c}) must be 0..{top}, got {item}")
+    return np.array(value, dtype=np.uint8).reshape(rows, cols)
+
+
+def shape_neighbours(rows: int, cols: int, exists: np.ndarray | None) -> np.ndarray:
+    """``(N, 6)`` neighbour table of the shape: -1 where a side faces outside or a missing
+    cell, and all -1 for a missing cell (the plain grid table for ``rect``)."""
+    nbr = neighbour_table(rows, cols)
+    if exists is None or exists.all():
+        return nbr
+    exists = np.asarray(exists, dtype=bool).reshape(-1)
+    keep = (nbr >= 0) & exists[np.maximum(nbr, 0)] & exists[:, None]
+    return np.where(keep, nbr, -1).astype(np.int32)
+
+
+def validate_walls(walls: np.ndarray, mask: np.ndarray | None = None, min_open: bool = True) -> None:
+    """Check every rule of SPEC sections 2 and 9; raise :class:`MazeError` naming the first
+    broken one. ``min_open``: the paper family's ``min(3, in-shape neighbours)`` rule."""
     rows, cols = walls.shape
     check_shape(rows, cols)
-    nbr = neighbour_table(rows, cols)
+    exists = np.ones(rows * cols, dtype=bool) if mask is None else np.asarray(mask, dtype=bool).reshape(-1)
+    grid = neighbour_table(rows, cols)
+    nbr = shape_neighbours(rows, cols, exists)
     flat = walls.reshape(-1).astype(np.int64)
     if (flat < 0).any() or (flat > ALL_WALLS).any():
         raise MazeError("wall values must be 0..63")
     is_open = ((flat[:, None] >> np.arange(NUM_DIRECTIONS)) & 1) == 0
-    outside = nbr < 0
-    bad = np.argwhere(is_open & outside)
+    bad = np.argwhere(is_open & (nbr < 0))
     if len(bad):
         cell, d = bad[0]
-        raise MazeError(f"cell {divmod(int(cell), cols)} is open on side {d}, which faces outside the grid")
-    inside_cells, inside_dirs = np.nonzero(~outside)
+        where = divmod(int(cell), cols)
+        if not exists[cell]:
+            raise MazeError(f"cell {where} is outside the mask but open on side {d} (a missing cell is walled all round)")
+        if grid[cell, d] >= 0:
+            raise MazeError(f"cell {where} is open on side {d}, toward a missing cell (walls contradict the mask)")
+        raise MazeError(f"cell {where} is open on side {d}, which faces outside the grid")
+    inside_cells, inside_dirs = np.nonzero(nbr >= 0)
     other = nbr[inside_cells, inside_dirs]
     mismatch = is_open[inside_cells, inside_dirs] != is_open[other, opposite(inside_dirs)]
     if mismatch.any():
@@ -171,97 +250,158 @@ def validate_walls(walls: np.ndarray) -> None:
             f"walls are not symmetric: side {inside_dirs[i]} of cell {divmod(int(inside_cells[i]), cols)} "
             f"disagrees with side {opposite(int(inside_dirs[i]))} of cell {divmod(int(other[i]), cols)}"
         )
-    need = np.minimum(3, (~outside).sum(1))
-    short = np.nonzero(is_open.sum(1) < need)[0]
-    if len(short):
-        cell = int(short[0])
-        raise MazeError(f"cell {divmod(cell, cols)} has {int(is_open[cell].sum())} open sides, needs {need[cell]}")
-    if _component_count(is_open, nbr) != 1:
+    if min_open:
+        need = np.minimum(3, (nbr >= 0).sum(1))
+        short = np.nonzero(is_open.sum(1) < need)[0]
+        if len(short):
+            cell = int(short[0])
+            raise MazeError(f"cell {divmod(cell, cols)} has {int(is_open[cell].sum())} open sides, needs {need[cell]}")
+    if _component_count(is_open, nbr, exists) != 1:
         raise MazeError("maze is not connected: some cells cannot be reached from others")
 
 
-def _component_count(is_open: np.ndarray, nbr: np.ndarray) -> int:
-    cells, dirs = np.nonzero(is_open)
+def _component_count(is_open: np.ndarray, nbr: np.ndarray, exists: np.ndarray | None = None) -> int:
+    """Connected parts of the existing cells through open sides."""
+    cells, dirs = np.nonzero(is_open & (nbr >= 0))
     n = len(nbr)
     graph = coo_matrix((np.ones(len(cells)), (cells, nbr[cells, dirs])), shape=(n, n))
-    return connected_components(graph, directed=False)[0]
+    count, label = connected_components(graph, directed=False)
+    if exists is None:
+        return count
+    return len(np.unique(label[exists]))
+
+
+def walls_from_open(is_open: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """``(N, 6)`` open sides -> ``(rows, cols)`` wall bytes."""
+    bits = (~is_open).astype(np.uint8) << np.arange(NUM_DIRECTIONS, dtype=np.uint8)
+    return bits.sum(1, dtype=np.uint8).reshape(rows, cols)
 
 
 class MazeGenerator:
-    """Makes the maze of a seed: ``MazeGenerator(rows, cols)(seed) -> Maze``.
+    """Family ``paper``, the paper's mazes: ``MazeGenerator(rows, cols)(seed) -> Maze``.
 
-    Algorithm (a pure function of ``(rows, cols, seed)``, explicit ``numpy`` RNG):
+    Algorithm (a pure function of ``(shape, rows, cols, seed)``, explicit ``numpy`` RNG;
+    "in-shape" edges join two existing cells, on ``rect`` every in-grid edge):
 
-    1. **Random spanning tree.** Every in-grid edge gets a distinct random weight (a
+    1. **Random spanning tree.** Every in-shape edge gets a distinct random weight (a
        permutation); the minimum spanning tree of those weights (unique, since weights
        are distinct) is opened. This connects every cell with no cycles.
     2. **Extra openings.** Visiting cells in a random order, a cell with fewer than
-       ``min(3, in-grid neighbours)`` open sides opens randomly chosen closed in-grid
+       ``min(3, in-shape neighbours)`` open sides opens randomly chosen closed in-shape
        sides until it has enough; each opening also opens the neighbour's matching
        side, so walls stay symmetric. This realises the paper's "more than two sides
        are left open" and gives the mazes loops, so several routes exist.
+
+    Rules (tested): connected, symmetric, ``min(3, in-shape neighbours)`` open sides.
+
+    This class is also the base of every family (:mod:`bamax.families`): it draws the
+    shape's mask, builds the shape's neighbour table and the wall bytes; a family
+    overrides :meth:`carve` (and ``name``).
     """
 
-    def __init__(self, rows: int, cols: int):
+    name = PAPER
+
+    def __init__(self, rows: int, cols: int, shape: str = RECT, mask: np.ndarray | None = None):
         check_shape(rows, cols)
         self.rows, self.cols = int(rows), int(cols)
-        self._nbr = neighbour_table(self.rows, self.cols)
-        cells, dirs = [], []
-        for d in FORWARD_DIRECTIONS:
-            inside = np.nonzero(self._nbr[:, d] >= 0)[0]
-            cells.append(inside)
-            dirs.append(np.full(len(inside), d))
-        self._edge_cell = np.concatenate(cells)
-        self._edge_dir = np.concatenate(dirs)
+        if mask is not None:
+            mask = check_mask(mask)
+            if mask.shape != (self.rows, self.cols):
+                raise MazeError(f"the mask is {mask.shape[0]}x{mask.shape[1]}, the grid {self.rows}x{self.cols}")
+            shape = CUSTOM if shape == RECT else shape
+        self.shape, self._mask = shape, mask
+        if mask is None:
+            shape_mask(shape, self.rows, self.cols, 0)  # an unknown or unfitting shape fails now
+
+    def mask_of(self, seed: int) -> np.ndarray:
+        """The ``(rows, cols)`` mask of the maze of ``seed`` (only ``blob`` depends on it)."""
+        return self._mask if self._mask is not None else shape_mask(self.shape, self.rows, self.cols, seed)
 
     def __call__(self, seed: int) -> Maze:
         seed = check_seed(seed)
+        mask = self.mask_of(seed)
+        exists = mask.reshape(-1)
+        nbr = shape_neighbours(self.rows, self.cols, exists)
         rng = np.random.default_rng([seed, _MAZE_STREAM])
-        n = self.rows * self.cols
-        is_open = np.zeros((n, NUM_DIRECTIONS), dtype=bool)
-        u = self._edge_cell
-        v = self._nbr[u, self._edge_dir]
-        weights = rng.permutation(len(u)).astype(np.float64) + 1.0
-        tree = minimum_spanning_tree(coo_matrix((weights, (u, v)), shape=(n, n))).tocoo()
-        self._open_edges(is_open, tree.row, tree.col)
-        self._open_extra_sides(is_open, rng)
-        bits = (~is_open).astype(np.uint8) << np.arange(NUM_DIRECTIONS, dtype=np.uint8)
-        return Maze(self.rows, self.cols, bits.sum(1, dtype=np.uint8).reshape(self.rows, self.cols), seed)
+        is_open = self.carve(nbr, exists, rng)
+        walls = walls_from_open(is_open, self.rows, self.cols)
+        return Maze(self.rows, self.cols, walls, seed, self.name, self.shape, mask)
 
-    def _open_edges(self, is_open: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-        hit = self._nbr[a] == b[:, None]
-        d = hit.argmax(1)
-        is_open[a, d] = True
-        is_open[b, opposite(d)] = True
+    def carve(self, nbr: np.ndarray, exists: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``(N, 6)`` bool open sides of a new maze on the shape's neighbour table ``nbr``."""
+        is_open = np.zeros(nbr.shape, dtype=bool)
+        tree_row, tree_col = random_spanning_tree(nbr, rng)
+        open_edges(nbr, is_open, tree_row, tree_col)
+        self._open_extra_sides(nbr, is_open, rng)
+        return is_open
 
-    def _open_extra_sides(self, is_open: np.ndarray, rng: np.random.Generator) -> None:
-        need = np.minimum(3, (self._nbr >= 0).sum(1))
+    @staticmethod
+    def _open_extra_sides(nbr: np.ndarray, is_open: np.ndarray, rng: np.random.Generator) -> None:
+        need = np.minimum(3, (nbr >= 0).sum(1))
         for cell in rng.permutation(len(is_open)):
             missing = need[cell] - is_open[cell].sum()
             if missing <= 0:
                 continue
-            closed = np.nonzero(~is_open[cell] & (self._nbr[cell] >= 0))[0]
+            closed = np.nonzero(~is_open[cell] & (nbr[cell] >= 0))[0]
             for d in rng.permutation(closed)[:missing]:
                 is_open[cell, d] = True
-                is_open[self._nbr[cell, d], opposite(d)] = True
+                is_open[nbr[cell, d], opposite(d)] = True
 
 
-def generate_maze(rows: int, cols: int, seed: int) -> Maze:
-    """The maze of ``(rows, cols, seed)``."""
-    return MazeGenerator(rows, cols)(seed)
+def shape_edges(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every in-shape edge once, as ``(cells, directions)`` (forward directions E, SW, SE)."""
+    cells, dirs = [], []
+    for d in FORWARD_DIRECTIONS:
+        inside = np.nonzero(nbr[:, d] >= 0)[0]
+        cells.append(inside)
+        dirs.append(np.full(len(inside), d))
+    return np.concatenate(cells), np.concatenate(dirs)
 
 
-def start_cells(rows: int, cols: int, seed: int, num_agents: int) -> np.ndarray:
-    """``(k,)`` distinct flat start cells, a pure function of ``(rows, cols, seed, k)``.
+def random_spanning_tree(nbr: np.ndarray, rng: np.random.Generator, first=None) -> tuple[np.ndarray, np.ndarray]:
+    """Edges ``(a, b)`` of the minimum spanning tree under random distinct edge weights.
 
-    They are the first ``k`` cells of a seeded permutation, so the starts of ``k``
-    agents are a prefix of those of ``k + 1``.
+    ``first`` ``(E,)`` bool: edges weighted below all others (taken first, as Kruskal would).
+    """
+    u, d = shape_edges(nbr)
+    v = nbr[u, d]
+    n = len(nbr)
+    weights = rng.permutation(len(u)).astype(np.float64) + 1.0
+    if first is not None:
+        weights = weights + np.where(first, 0.0, float(len(u)))
+    tree = minimum_spanning_tree(coo_matrix((weights, (u, v)), shape=(n, n))).tocoo()
+    return tree.row, tree.col
+
+
+def open_edges(nbr: np.ndarray, is_open: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    """Open the sides joining adjacent cells ``a[i]`` and ``b[i]`` (both ways)."""
+    hit = nbr[a] == b[:, None]
+    d = hit.argmax(1)
+    is_open[a, d] = True
+    is_open[b, opposite(d)] = True
+
+
+def generate_maze(rows: int, cols: int, seed: int, family: str = PAPER, shape: str = RECT,
+                  mask: np.ndarray | None = None) -> Maze:
+    """The maze of ``(family, shape, rows, cols, seed)``; ``mask`` gives a custom shape."""
+    from .families import make_generator
+
+    return make_generator(family, rows, cols, shape, mask)(seed)
+
+
+def start_cells(rows: int, cols: int, seed: int, num_agents: int, mask: np.ndarray | None = None) -> np.ndarray:
+    """``(k,)`` distinct flat start cells, a pure function of ``(mask, rows, cols, seed, k)``.
+
+    They are the first ``k`` existing cells of a seeded permutation of the grid's cells,
+    so the starts of ``k`` agents are a prefix of those of ``k + 1`` (and on ``rect``
+    they are what they were before shapes existed).
     """
     check_shape(rows, cols)
-    n = rows * cols
-    check_agents(num_agents, n)
-    rng = np.random.default_rng([check_seed(seed), _STARTS_STREAM])
-    return rng.permutation(n)[:num_agents].astype(np.int32)
+    order = np.random.default_rng([check_seed(seed), _STARTS_STREAM]).permutation(rows * cols)
+    if mask is not None:
+        order = order[np.asarray(mask, dtype=bool).reshape(-1)[order]]
+    check_agents(num_agents, len(order))
+    return order[:num_agents].astype(np.int32)
 
 
 def check_agents(num_agents: int, num_cells: int) -> int:

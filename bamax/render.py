@@ -75,13 +75,16 @@ class MazeCanvas:
         self.width = int(np.ceil(SQRT3 * r * (maze.cols + 0.5) + 2 * m))
         self.height = int(np.ceil(r * (1.5 * (maze.rows - 1) + 2) + 2 * m))
         cell, inside_core = self._pixel_cells()
+        # A cell outside the maze's shape is background, with no walls (SPEC section 9).
+        exists = np.asarray(getattr(maze, "exists", np.ones(n, bool)), dtype=bool)
+        cell = np.where(exists[np.maximum(cell, 0)], cell, -1)
         # Slots: 0..n-1 rim of a cell, n..2n-1 core of a cell, 2n wall, 2n+1 background,
         # 2n+2 the faint outline of open sides (so that the hexagons show everywhere).
         slot = np.where(inside_core, cell + n, cell)
         slot = np.where(cell < 0, 2 * n + 1, slot)
         if r >= _SMALL_RADIUS:
-            slot[self._side_mask(np.ones_like(maze.open_sides), thin=True) & (cell >= 0)] = 2 * n + 2
-        slot[self._side_mask(~maze.open_sides)] = 2 * n
+            slot[self._side_mask(np.ones_like(maze.open_sides) & exists[:, None], thin=True) & (cell >= 0)] = 2 * n + 2
+        slot[self._side_mask(~maze.open_sides & exists[:, None])] = 2 * n
         self.slot = slot.astype(np.int32)
 
     # -- static drawing ----------------------------------------------------------------

@@ -38,16 +38,20 @@ def run_method(
     max_steps: int | None = None,
     mazes=None,
     fail_at: np.ndarray | None = None,
+    family: str = "paper",
+    shape: str = "rect",
+    mask: np.ndarray | None = None,
     **explorer_options,
 ) -> World:
     """One batch: ``method`` on the mazes (and starts) of ``maze_seeds``, all in lockstep.
 
     ``fail_at`` ``(B, k)``: the step at which each agent fails (see :class:`World`).
+    ``family``, ``shape`` (or a custom ``mask``) choose the generated mazes (SPEC section 9).
     """
     explorer = make_explorer(method, **explorer_options) if isinstance(method, str) else method
     options = dict(record=record, max_steps=max_steps, fail_at=fail_at)
     if mazes is None:
-        world = World.from_seeds(rows, cols, maze_seeds, num_agents, **options)
+        world = World.from_seeds(rows, cols, maze_seeds, num_agents, family, shape, mask, **options)
     else:
         world = World.from_mazes(mazes, num_agents, **options)
     keys = method_keys(run_seed, np.asarray(maze_seeds), explorer.name)

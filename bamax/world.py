@@ -15,9 +15,15 @@ name               shape            meaning
 ``explored``       ``(B, N)``       shared map: cells any agent has stood on
 ``visited``        ``(B, k, N)``    private maps: cells this agent has stood on
 ``occupied``       ``(B, N)``       cells holding an agent now
+``exists``         ``(B, N)``       the maze's shape: cells that exist (SPEC section 9)
 ``open_sides``     ``(B, N, 6)``    the true maze (never shown to explorers whole)
 ``known_open``     ``(B, N, 6)``    open sides revealed so far (sides of explored cells)
 =================  ===============  ==============================================
+
+**Shapes.** ``N`` (``num_cells``) is the bounding grid's ``rows * cols``, the length of every
+per-cell array; ``cell_counts`` ``(B,)`` is each maze's number of existing cells. A
+missing cell is walled all round, so no agent ever enters it; it is never explored and
+coverage, completion and ``unreachable_cells`` count existing cells only.
 
 An action is a direction ``0..5`` or ``STAY`` (-1: no move, not a collision; used by
 finished explorers). Actions of finished mazes and failed agents are ignored.
@@ -44,7 +50,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .errors import BamaxError
 from .hexgrid import neighbour_table, to_rowcol
-from .maze import Maze, check_agents, generate_maze, start_cells
+from .maze import Maze, check_agents
 
 STAY = -1
 NEVER = np.iinfo(np.int64).max
@@ -80,9 +86,13 @@ class World:
         self.num_cells = n = self.rows * self.cols
         starts = np.asarray(starts, dtype=np.int64).reshape(len(mazes), -1)
         self.num_mazes, self.num_agents = b, k = starts.shape
-        check_agents(k, n)
+        self.exists = np.stack([m.exists for m in mazes])
+        self.cell_counts = self.exists.sum(1)
+        check_agents(k, int(self.cell_counts.min()))
         if (starts < 0).any() or (starts >= n).any():
             raise BamaxError("start cells must lie inside the grid")
+        if not np.take_along_axis(self.exists, starts, 1).all():
+            raise BamaxError("start cells must be cells of the maze's shape")
         if any(len(set(row.tolist())) != k for row in starts):
             raise BamaxError("start cells of one maze must be distinct")
         self.max_steps = 4 * n if max_steps is None else int(max_steps)
@@ -106,8 +116,8 @@ class World:
         self.fail_at = np.full((b, k), NEVER, dtype=np.int64)
         if fail_at is not None:
             self.fail_at[:] = np.asarray(fail_at, dtype=np.int64).reshape(b, k)
-        self.reachable = np.ones((b, n), dtype=bool)
-        self.reachable_count = np.full(b, n, dtype=np.int64)
+        self.reachable = self.exists.copy()
+        self.reachable_count = self.cell_counts.astype(np.int64)
         self.end_reason = np.zeros(b, dtype=np.int8)  # index into END_REASONS
         self.t = 0
         self.done = np.zeros(b, dtype=bool)
@@ -125,16 +135,21 @@ class World:
     # -- construction helpers ----------------------------------------------------------
     @classmethod
     def from_seeds(
-        cls, rows: int, cols: int, seeds: Sequence[int], num_agents: int, **kwargs
+        cls, rows: int, cols: int, seeds: Sequence[int], num_agents: int,
+        family: str = "paper", shape: str = "rect", mask: np.ndarray | None = None, **kwargs
     ) -> World:
-        """The mazes and starts of ``seeds`` (SPEC: a pure function of rows, cols, seed, k)."""
-        mazes = [generate_maze(rows, cols, s) for s in seeds]
+        """The mazes and starts of ``seeds`` (SPEC: a pure function of family, shape, rows,
+        cols, seed, k; ``mask`` a custom shape)."""
+        from .families import make_generator
+
+        generator = make_generator(family, rows, cols, shape, mask)
+        mazes = [generator(s) for s in seeds]
         return cls.from_mazes(mazes, num_agents, **kwargs)
 
     @classmethod
     def from_mazes(cls, mazes: Sequence[Maze], num_agents: int, **kwargs) -> World:
         """Worlds on given mazes, starts drawn from each maze's seed (0 if it has none)."""
-        starts = np.stack([start_cells(m.rows, m.cols, m.start_seed, num_agents) for m in mazes])
+        starts = np.stack([m.starts(num_agents) for m in mazes])
         return cls(mazes, starts, **kwargs)
 
     # -- views -------------------------------------------------------------------------
@@ -221,7 +236,7 @@ class World:
 
     def _finish_if_complete(self) -> None:
         running = ~self.done
-        complete = running & (self.explored_count == self.num_cells)
+        complete = running & (self.explored_count == self.cell_counts)
         cut_off = running & ~complete & (self._explored_reachable() == self.reachable_count)
         capped = running & ~complete & ~cut_off & (self.t >= self.max_steps)
         ended = complete | cut_off | capped
@@ -232,7 +247,7 @@ class World:
             self.end_reason[mask] = END_REASONS.index(reason)
 
     def _explored_reachable(self) -> np.ndarray:
-        if (self.reachable_count == self.num_cells).all():
+        if (self.reachable_count == self.cell_counts).all():
             return self.explored_count
         return (self.explored & self.reachable).sum(1)
 
@@ -280,7 +295,7 @@ class World:
             "collisions": int(self.collisions[maze].sum()),
             "coverage": [int(c[maze]) for c in self.coverage[: steps + 1]],
             "end_reason": END_REASONS[self.end_reason[maze]],
-            "unreachable_cells": int(self.num_cells - self.reachable_count[maze]),
+            "unreachable_cells": int(self.cell_counts[maze] - self.reachable_count[maze]),
         }
 
     def positions(self, maze: int) -> list:

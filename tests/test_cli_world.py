@@ -34,8 +34,10 @@ def test_acceptance_commands_in_a_subprocess(tmp_path):
     maze = _run(["maze", "--size", "10", "--seed", "3", "--out", "m.json"], tmp_path)
     assert maze.returncode == 0, maze.stderr
     data = json.loads((tmp_path / "m.json").read_text())
-    assert set(data) == {"format", "rows", "cols", "walls", "seed"}
-    assert (data["format"], data["rows"], data["cols"], data["seed"]) == ("bamax-maze/1", 10, 10, 3)
+    # SPEC section 9: a bamax-maze/2 file is the /1 fields plus family, shape and mask.
+    assert set(data) == {"format", "rows", "cols", "walls", "seed", "family", "shape", "mask"}
+    assert (data["format"], data["rows"], data["cols"], data["seed"]) == ("bamax-maze/2", 10, 10, 3)
+    assert (data["family"], data["shape"], data["mask"]) == ("paper", "rect", [[1] * 10] * 10)
     assert Maze.from_dict(data) == generate_maze(10, 10, 3)
 
     episode = _run(["episode", "--size", "20", "--seed", "7", "--method", "random", "--out", "e.json",

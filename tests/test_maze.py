@@ -77,7 +77,7 @@ def _dict(maze):
     "mutate, message",
     [
         (lambda d: d.pop("walls"), "lacks key"),
-        (lambda d: d.update(format="bamax-maze/2"), "format"),
+        (lambda d: d.update(format="bamax-maze/9"), "format"),
         (lambda d: d.update(rows=0), "rows"),
         (lambda d: d["walls"].pop(), "rows"),
         (lambda d: d["walls"][0].append(63), "row 0"),

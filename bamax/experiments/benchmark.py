@@ -9,9 +9,10 @@ change any result; ``results.jsonl`` is written in one canonical order at the en
 Files in ``--out DIR``:
 
 ``results.jsonl``
-    one JSON record per episode: ``method, rows, cols, maze_seed, agents, run_seed``
-    (the episode's key; ``bamax episode --rows R --cols C --seed maze_seed --agents k
-    --method m`` replays it), ``max_steps``, SPEC section 4's metrics (and whatever
+    one JSON record per episode: ``method, rows, cols, maze_seed, agents, run_seed,
+    family, shape`` (the episode's key; ``bamax episode --rows R --cols C --seed maze_seed
+    --agents k --method m --family F --shape S`` replays it; a custom shape's records
+    also carry ``mask_file`` and ``cells``, replayed with ``--mask FILE``), ``max_steps``, SPEC section 4's metrics (and whatever
     else ``World.metrics`` reports), ``lower_bound`` (:mod:`.lower_bound`) and
     ``wall_s`` — the run time of its work unit divided by the unit's mazes, the only
     field that differs between two runs of one command (:data:`report.TIMING_FIELDS`).
@@ -28,6 +29,9 @@ half-written last line, skips every episode already there and keeps all records 
 read (so it also extends an earlier sweep with new methods or sizes). Episodes of a
 learned method carry ``policy``, a fingerprint of their checkpoint: resuming with a
 different checkpoint is refused rather than mixing two policies under one name.
+
+Sweeps: ``--agents 1 2 4 8 16`` runs every team size, ``--family paper,perfect`` and
+``--shape rect,ring`` every family and shape (all combinations, on the same maze seeds).
 
 Scaling past one machine: ``--shard I/N`` (0 <= I < N) runs only the mazes whose index
 in the seed list is ``I`` mod ``N`` (every method and size of those mazes, so paired
@@ -52,6 +56,7 @@ from pathlib import Path
 from ..errors import BamaxError
 from ..io import atomic_write_text, ensure_dir
 from ..maze import check_agents, check_shape
+from ..shapes import CUSTOM, cell_count
 from . import report
 from .seeds import evaluation_seeds
 
@@ -61,6 +66,18 @@ PARTIAL = "results.jsonl.partial"
 MAX_CHUNK = 100
 #: Methods whose explorer takes a policy checkpoint.
 LEARNED_PREFIX = "bamax"
+
+
+@dataclass(frozen=True)
+class MaskSource:
+    """A custom shape: the file it came from (recorded) and its mask (used)."""
+
+    path: str
+    mask: object = field(hash=False, compare=False)
+
+    @property
+    def cells(self) -> int:
+        return int(self.mask.sum())
 
 
 @dataclass(frozen=True)
@@ -75,6 +92,9 @@ class Unit:
     maze_seeds: tuple
     options: dict = field(default_factory=dict, hash=False, compare=False)
     policy: str | None = None  # fingerprint of a learned method's checkpoint
+    family: str = "paper"
+    shape: str = "rect"
+    mask: MaskSource | None = field(default=None, hash=False, compare=False)
 
     @property
     def cost(self) -> float:
@@ -89,7 +109,8 @@ def run_unit(unit: Unit) -> list[dict]:
 
     start = time.perf_counter()
     world = run_method(unit.method, unit.rows, unit.cols, list(unit.maze_seeds), unit.agents,
-                       run_seed=unit.run_seed, **unit.options)
+                       run_seed=unit.run_seed, family=unit.family, shape=unit.shape,
+                       mask=None if unit.mask is None else unit.mask.mask, **unit.options)
     wall = (time.perf_counter() - start) / len(unit.maze_seeds)
     bounds = lower_bounds(world)
     records = []
@@ -97,7 +118,11 @@ def run_unit(unit: Unit) -> list[dict]:
         metrics = world.metrics(b)
         coverage = metrics.pop("coverage")
         record = {"method": unit.method, "rows": unit.rows, "cols": unit.cols, "maze_seed": int(seed),
-                  "agents": unit.agents, "run_seed": unit.run_seed, "max_steps": world.max_steps}
+                  "agents": unit.agents, "run_seed": unit.run_seed, "family": unit.family,
+                  "shape": unit.shape}
+        if unit.mask is not None:
+            record.update(mask_file=unit.mask.path, cells=unit.mask.cells)
+        record["max_steps"] = world.max_steps
         record.update(metrics)
         if unit.policy is not None:
             record["policy"] = unit.policy
@@ -236,6 +261,9 @@ def parse_shard(text: str | None) -> tuple[int, int]:
     return index, count
 
 
+DEFAULT_SIZES = (10, 20, 40, 60)
+
+
 def choose_sizes(sizes) -> list[int]:
     sizes = list(dict.fromkeys(sizes))
     for d in sizes:
@@ -243,19 +271,74 @@ def choose_sizes(sizes) -> list[int]:
     return sizes
 
 
-def plan_units(methods, sizes, seeds, agents, run_seed, workers, done, options, policies=None) -> list[Unit]:
-    """Units for every (method, size) episode not in ``done``, longest first."""
+def _names(text: str | None, default: str, check) -> list[str]:
+    names = list(dict.fromkeys(n.strip() for n in (text or default).split(",") if n.strip()))
+    if not names:
+        raise BamaxError(f"give at least one name (got {text!r})")
+    return [check(n) for n in names]
+
+
+@dataclass(frozen=True)
+class MazeKind:
+    """One (family, shape, grid) cell of a sweep; ``mask`` for a custom shape."""
+
+    family: str
+    shape: str
+    rows: int
+    cols: int
+    mask: MaskSource | None = field(default=None, hash=False, compare=False)
+
+    @property
+    def cells(self) -> int:
+        return self.mask.cells if self.mask is not None else cell_count(self.shape, self.rows, self.cols)
+
+
+def choose_kinds(args) -> list[MazeKind]:
+    """Every (family, shape, grid) the flags ask for, each checked to fit its grid."""
+    from ..families import check_family
+    from ..shapes import check_shape_name, load_mask_file
+
+    families = _names(getattr(args, "family", None), "paper", check_family)
+    if getattr(args, "mask", None) is not None:
+        if getattr(args, "shape", None) not in (None, CUSTOM):
+            raise BamaxError("give either --shape or --mask, not both")
+        if args.sizes is not None:
+            raise BamaxError("--mask sets the grid; leave out --sizes")
+        source = MaskSource(str(args.mask), load_mask_file(args.mask))
+        rows, cols = source.mask.shape
+        return [MazeKind(f, CUSTOM, rows, cols, source) for f in families]
+    shapes = _names(getattr(args, "shape", None), "rect", check_shape_name)
+    sizes = choose_sizes(DEFAULT_SIZES if args.sizes is None else args.sizes)
+    kinds = [MazeKind(f, s, d, d) for f in families for s in shapes for d in sizes]
+    for kind in kinds:
+        kind.cells  # noqa: B018 - a shape that does not fit its grid is a clear error now
+    return kinds
+
+
+def choose_agents(agents, kinds: list[MazeKind]) -> list[int]:
+    agents = list(dict.fromkeys([agents] if isinstance(agents, int) else agents))
+    for kind in kinds:
+        for k in agents:
+            check_agents(k, kind.cells)
+    return agents
+
+
+def plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None) -> list[Unit]:
+    """Units for every (method, maze kind, team size) episode not in ``done``, longest first."""
     units = []
     for method in methods:
-        for d in sizes:
-            todo = [s for s in seeds if (method, d, d, s, agents, run_seed) not in done]
-            if not todo:
-                continue
-            chunks = max(math.ceil(len(todo) / MAX_CHUNK), min(workers, len(todo)) if workers > 1 else 1)
-            size = math.ceil(len(todo) / chunks)
-            for i in range(0, len(todo), size):
-                units.append(Unit(method, d, d, agents, run_seed, tuple(todo[i:i + size]), options[method],
-                                  (policies or {}).get(method)))
+        for kind in kinds:
+            for agents in agent_counts:
+                key = (method, kind.rows, kind.cols, agents, run_seed, kind.family, kind.shape)
+                todo = [s for s in seeds if report.make_key(*key[:3], s, *key[3:]) not in done]
+                if not todo:
+                    continue
+                chunks = max(math.ceil(len(todo) / MAX_CHUNK), min(workers, len(todo)) if workers > 1 else 1)
+                size = math.ceil(len(todo) / chunks)
+                for i in range(0, len(todo), size):
+                    units.append(Unit(method, kind.rows, kind.cols, agents, run_seed, tuple(todo[i:i + size]),
+                                      options[method], (policies or {}).get(method), kind.family, kind.shape,
+                                      kind.mask))
     return sorted(units, key=lambda u: -u.cost)
 
 
@@ -298,9 +381,8 @@ def execute(units: list[Unit], pool, on_done) -> None:
 def run_sweep(args) -> list[dict]:
     """Validate everything, run the missing episodes, and return all records to report."""
     methods = choose_methods(args)
-    sizes = choose_sizes(args.sizes)
-    for d in sizes:
-        check_agents(args.agents, d * d)
+    kinds = choose_kinds(args)
+    agent_counts = choose_agents(args.agents, kinds)
     shard_index, shard_count = parse_shard(getattr(args, "shard", None))
     seeds = [s for i, s in enumerate(evaluation_seeds(args.mazes, args.seed)) if i % shard_count == shard_index]
     if not seeds:
@@ -320,7 +402,7 @@ def run_sweep(args) -> list[dict]:
     done = {report.episode_key(r) for r in kept}
     workers = args.workers or os.cpu_count() or 1
     options = {m: explorer_options(m, args) for m in methods}
-    units = plan_units(methods, sizes, seeds, args.agents, run_seed, workers, done, options, policies)
+    units = plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies)
     episodes = sum(len(u.maze_seeds) for u in units)
     if done:
         note(f"resuming: {len(done)} episodes already recorded, {episodes} to run")

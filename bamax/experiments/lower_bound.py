@@ -24,7 +24,8 @@ steps than its bound either.
 
 Distances are a breadth-first search from a virtual source joined to every start
 (``scipy.sparse.csgraph``), for all mazes of a :class:`~bamax.world.World` at once (one
-block-diagonal graph).
+block-diagonal graph). On a shape (SPEC section 9) only existing cells count: ``N_r`` and
+``max d`` are taken over them, missing cells have no distance.
 """
 
 from __future__ import annotations
@@ -37,11 +38,13 @@ from ..hexgrid import neighbour_table
 from ..maze import Maze
 
 
-def start_distances(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """``(B, N)`` maze distance of every cell to its nearest start.
+def start_distances(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray,
+                    exists: np.ndarray | None = None) -> np.ndarray:
+    """``(B, N)`` maze distance of every cell to its nearest start (-1 for a missing cell).
 
     ``open_sides`` is ``(B, N, 6)`` bool (the true maze), ``nbr`` the ``(N, 6)``
-    neighbour table, ``starts`` ``(B, k)`` flat start cells.
+    neighbour table, ``starts`` ``(B, k)`` flat start cells, ``exists`` ``(B, N)`` the
+    shape (default: every cell).
     """
     b, n, _ = open_sides.shape
     starts = np.asarray(starts, dtype=np.int64).reshape(b, -1)
@@ -57,13 +60,16 @@ def start_distances(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray)
     graph = csr_matrix((np.ones(src.size, dtype=np.float64), (src, dst)), shape=(b * n + 1,) * 2)
     dist = shortest_path(graph, directed=True, unweighted=True, indices=source)
     dist = dist[:-1].reshape(b, n) - 1
-    if not np.isfinite(dist).all():
+    exists = np.ones((b, n), dtype=bool) if exists is None else np.asarray(exists, dtype=bool).reshape(b, n)
+    if not np.isfinite(dist[exists]).all():
         raise ValueError("a cell is unreachable from every start: the maze is not connected")
-    return dist.astype(np.int64)
+    return np.where(exists, dist, -1).astype(np.int64)
 
 
 def layered_bound(distances: np.ndarray, num_agents: int) -> int:
-    """``max over 0 <= r < max d of r + ceil(N_r / k)`` for one maze's distances ``d``."""
+    """``max over 0 <= r < max d of r + ceil(N_r / k)`` for one maze's distances ``d``
+    (negative entries, missing cells, are left out)."""
+    distances = distances[distances >= 0]
     far = int(distances.max(initial=0))
     if far == 0:
         return 0
@@ -73,10 +79,12 @@ def layered_bound(distances: np.ndarray, num_agents: int) -> int:
     return int((r + -(-beyond[:far] // num_agents)).max())
 
 
-def lower_bounds_of(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """``(B,)`` layered bounds of mazes ``open_sides`` ``(B, N, 6)`` with starts ``(B, k)``."""
+def lower_bounds_of(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray,
+                    exists: np.ndarray | None = None) -> np.ndarray:
+    """``(B,)`` layered bounds of mazes ``open_sides`` ``(B, N, 6)`` with starts ``(B, k)``
+    on the shapes ``exists`` ``(B, N)`` (SPEC section 9: missing cells do not count)."""
     starts = np.asarray(starts).reshape(open_sides.shape[0], -1)
-    dist = start_distances(open_sides, nbr, starts)
+    dist = start_distances(open_sides, nbr, starts, exists)
     return np.array([layered_bound(d, starts.shape[1]) for d in dist], dtype=np.int64)
 
 
@@ -84,9 +92,9 @@ def lower_bound(maze: Maze, starts) -> int:
     """The layered bound of one episode: ``maze`` with agents starting on flat cells ``starts``."""
     nbr = neighbour_table(maze.rows, maze.cols)
     starts = np.asarray(starts, dtype=np.int64).reshape(1, -1)
-    return int(lower_bounds_of(maze.open_sides[None], nbr, starts)[0])
+    return int(lower_bounds_of(maze.open_sides[None], nbr, starts, maze.exists[None])[0])
 
 
 def lower_bounds(world) -> np.ndarray:
     """``(B,)`` layered bounds of every maze of a :class:`~bamax.world.World` (from its starts)."""
-    return lower_bounds_of(world.open_sides, world.nbr, world.starts)
+    return lower_bounds_of(world.open_sides, world.nbr, world.starts, world.exists)

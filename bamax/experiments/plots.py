@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .report import grid_label, method_rank, METHOD_LABELS
+from .report import grid_label, kind_rank, maze_kind, method_rank, record_cells, METHOD_LABELS
 
 BAND_RESAMPLES = 500
 MAX_POINTS = 1500
@@ -25,7 +25,7 @@ _CHUNK = 2048  # steps per slice of the bootstrap (bounds memory at G60)
 
 def coverage_matrix(records: list[dict], steps: np.ndarray) -> np.ndarray:
     """``(episodes, len(steps))`` explored fraction at ``steps``; a curve holds its last value."""
-    cells = records[0]["rows"] * records[0]["cols"]
+    cells = record_cells(records[0])
     out = np.empty((len(records), steps.size), dtype=np.float64)
     for i, r in enumerate(records):
         curve = np.asarray(r["coverage"], dtype=np.float64)
@@ -53,24 +53,42 @@ def coverage_band(curves: np.ndarray, label: str) -> tuple[np.ndarray, np.ndarra
     return mean, low, high
 
 
-def plot_name(rows: int, cols: int, agents: int, several_agent_counts: bool) -> str:
+def plot_name(rows: int, cols: int, agents: int, several_agent_counts: bool,
+              kind: tuple = ("paper", "rect")) -> str:
     suffix = f"_k{agents}" if several_agent_counts else ""
-    return f"coverage_{grid_label(rows, cols).lower()}{suffix}.png"
+    prefix = "" if kind == ("paper", "rect") else f"{kind[0]}_{kind[1]}_"
+    return f"coverage_{prefix}{grid_label(rows, cols).lower()}{suffix}.png"
 
 
-def save_coverage_plots(records: list[dict], out_dir: str | Path) -> list[Path]:
-    """One ``coverage_g{d}.png`` per grid (and agent count, if several) in ``out_dir``."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+def _kind_title(kind: tuple) -> str:
+    return "" if kind == ("paper", "rect") else f", {kind[0]} {kind[1]}"
+
+
+def _save_figure(fig, path: Path) -> None:
+    from io import BytesIO
 
     from ..io import atomic_write_bytes
 
+    buffer = BytesIO()
+    fig.savefig(buffer, format="png")
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def save_coverage_plots(records: list[dict], out_dir: str | Path) -> list[Path]:
+    """One ``coverage_g{d}.png`` per grid (and agent count, if several; family and shape,
+    if not ``paper``/``rect``) in ``out_dir``; with several team sizes also
+    ``team_size_*.png`` (:func:`save_team_size_plots`)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     groups = defaultdict(lambda: defaultdict(list))
     for r in records:
-        groups[(r["rows"], r["cols"], r["agents"])][r["method"]].append(r)
-    several = len({k for _, _, k in groups}) > 1
+        groups[maze_kind(r) + (r["rows"], r["cols"], r["agents"])][r["method"]].append(r)
+    several = len({key[-1] for key in groups}) > 1
     written = []
-    for (rows, cols, agents), by_method in sorted(groups.items()):
+    for (family, shape, rows, cols, agents), by_method in sorted(
+            groups.items(), key=lambda item: (kind_rank({"family": item[0][0], "shape": item[0][1]}), item[0][2:])):
+        kind = (family, shape)
         length = 1 + max(r["steps"] for recs in by_method.values() for r in recs)
         fig = Figure(figsize=(7, 4.5), dpi=120)
         FigureCanvasAgg(fig)
@@ -85,15 +103,51 @@ def save_coverage_plots(records: list[dict], out_dir: str | Path) -> list[Path]:
         ax.set_ylabel("explored fraction")
         ax.set_ylim(0, 1.02)
         ax.set_xlim(0, length - 1)
-        ax.set_title(f"Average coverage, {grid_label(rows, cols)}, {agents} agents (95% bootstrap band)")
+        ax.set_title(f"Average coverage, {grid_label(rows, cols)}{_kind_title(kind)}, {agents} agents "
+                     "(95% bootstrap band)", fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(loc="lower right", fontsize=8)
         fig.tight_layout()
-        path = Path(out_dir) / plot_name(rows, cols, agents, several)
-        from io import BytesIO
+        path = Path(out_dir) / plot_name(rows, cols, agents, several, kind)
+        _save_figure(fig, path)
+        written.append(path)
+    if several:
+        written += save_team_size_plots(records, out_dir)
+    return written
 
-        buffer = BytesIO()
-        fig.savefig(buffer, format="png")
-        atomic_write_bytes(path, buffer.getvalue())
+
+def save_team_size_plots(records: list[dict], out_dir: str | Path) -> list[Path]:
+    """``team_size_[family_shape_]g{d}.png``: mean steps (and steps / lower bound) against
+    team size, one line per method, log-log axes (ideal scaling is a slope of -1)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    groups = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
+    for r in records:
+        groups[maze_kind(r) + (r["rows"], r["cols"])][r["method"]][r["agents"]].append(r)
+    written = []
+    for (family, shape, rows, cols), by_method in groups.items():
+        fig = Figure(figsize=(10, 4.2), dpi=120)
+        FigureCanvasAgg(fig)
+        steps_ax, ratio_ax = fig.subplots(1, 2)
+        for method in sorted(by_method, key=method_rank):
+            ks = sorted(by_method[method])
+            steps = [np.mean([r["steps"] for r in by_method[method][k]]) for k in ks]
+            ratio = [np.mean([r["steps"] / max(r["lower_bound"], 1) for r in by_method[method][k]]) for k in ks]
+            label = METHOD_LABELS.get(method, method)
+            steps_ax.plot(ks, steps, marker="o", lw=1.5, label=label)
+            ratio_ax.plot(ks, ratio, marker="o", lw=1.5, label=label)
+        for ax, name in ((steps_ax, "mean simulation steps"), (ratio_ax, "mean steps / lower bound")):
+            ax.set_xscale("log", base=2)
+            ax.set_xlabel("agents")
+            ax.set_ylabel(name)
+            ax.grid(alpha=0.3, which="both")
+        steps_ax.set_yscale("log")
+        ratio_ax.legend(fontsize=7)
+        fig.suptitle(f"Team size, {grid_label(rows, cols)}{_kind_title((family, shape))}", fontsize=10)
+        fig.tight_layout()
+        prefix = "" if (family, shape) == ("paper", "rect") else f"{family}_{shape}_"
+        path = Path(out_dir) / f"team_size_{prefix}{grid_label(rows, cols).lower()}.png"
+        _save_figure(fig, path)
         written.append(path)
     return written

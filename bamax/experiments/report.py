@@ -30,10 +30,12 @@ from scipy.stats import bootstrap
 
 SUMMARY_FORMAT = "bamax-summary/1"
 #: Fields that identify an episode; a benchmark never holds two records with one key.
-KEY_FIELDS = ("method", "rows", "cols", "maze_seed", "agents", "run_seed")
+KEY_FIELDS = ("method", "rows", "cols", "maze_seed", "agents", "run_seed", "family", "shape")
+#: Values of key fields that records written before shapes existed lack.
+KEY_DEFAULTS = {"family": "paper", "shape": "rect"}
 #: Fields that differ between two runs of the same command (excluded from determinism).
 TIMING_FIELDS = ("wall_s",)
-REQUIRED_FIELDS = KEY_FIELDS + ("steps", "completed", "backtracks", "coverage", "lower_bound")
+REQUIRED_FIELDS = tuple(f for f in KEY_FIELDS if f not in KEY_DEFAULTS) + ("steps", "completed", "backtracks", "coverage", "lower_bound")
 REFERENCES = ("collab-dfs", "nearest-frontier")
 CONFIDENCE = 0.95
 RESAMPLES = 9999
@@ -67,7 +69,39 @@ PAPER_AGENTS = 4
 
 # -- records ----------------------------------------------------------------------------
 def episode_key(record: dict) -> tuple:
-    return tuple(record[f] for f in KEY_FIELDS)
+    return tuple(record.get(f, KEY_DEFAULTS.get(f)) for f in KEY_FIELDS)
+
+
+def make_key(method, rows, cols, maze_seed, agents, run_seed, family="paper", shape="rect") -> tuple:
+    """The :func:`episode_key` of the episode these fields name."""
+    return (method, rows, cols, maze_seed, agents, run_seed, family, shape)
+
+
+def maze_kind(record: dict) -> tuple[str, str]:
+    """``(family, shape)`` of a record (``paper``, ``rect`` for records older than shapes)."""
+    return record.get("family", "paper"), record.get("shape", "rect")
+
+
+def kind_rank(record: dict) -> tuple:
+    """Families and shapes in their documented order (paper and rect first)."""
+    from ..families import FAMILIES
+    from ..shapes import SHAPES
+
+    family, shape = maze_kind(record)
+    return (FAMILIES.index(family) if family in FAMILIES else len(FAMILIES), family,
+            SHAPES.index(shape) if shape in SHAPES else len(SHAPES), shape)
+
+
+def record_cells(record: dict) -> int:
+    """N of the record's maze: the cells of its shape."""
+    if "cells" in record:
+        return int(record["cells"])
+    family, shape = maze_kind(record)
+    if shape == "rect":
+        return record["rows"] * record["cols"]
+    from ..shapes import cell_count
+
+    return cell_count(shape, record["rows"], record["cols"])
 
 
 def without_timing(record: dict) -> dict:
@@ -80,10 +114,10 @@ def method_rank(method: str) -> tuple:
 
 
 def sort_records(records) -> list[dict]:
-    """The canonical order of ``results.jsonl``: grid, agents, method, maze, run seed."""
+    """The canonical order of ``results.jsonl``: family, shape, grid, agents, method, maze, run seed."""
     return sorted(
         records,
-        key=lambda r: (r["rows"] * r["cols"], r["rows"], r["agents"], method_rank(r["method"]),
+        key=lambda r: (kind_rank(r), r["rows"] * r["cols"], r["rows"], r["agents"], method_rank(r["method"]),
                        r["maze_seed"], r["run_seed"]),
     )
 
@@ -136,12 +170,13 @@ def ratio_to_bound(record: dict) -> float:
 def _groups(records) -> dict:
     groups = defaultdict(list)
     for r in sort_records(records):
-        groups[(r["agents"], r["rows"], r["cols"], r["method"])].append(r)
+        groups[maze_kind(r) + (r["agents"], r["rows"], r["cols"], r["method"])].append(r)
     return groups
 
 
-def _tag(method: str, rows: int, cols: int, agents: int) -> str:
-    return f"{method}|{rows}x{cols}|k{agents}"
+def _tag(method: str, rows: int, cols: int, agents: int, family: str = "paper", shape: str = "rect") -> str:
+    tag = f"{method}|{rows}x{cols}|k{agents}"
+    return tag if (family, shape) == ("paper", "rect") else f"{tag}|{family}|{shape}"
 
 
 def _paper_value(method: str, rows: int, cols: int, agents: int, metric: str):
@@ -151,9 +186,13 @@ def _paper_value(method: str, rows: int, cols: int, agents: int, metric: str):
 
 
 def summarize_group(method: str, rows: int, cols: int, agents: int, recs: list[dict]) -> dict:
-    tag = _tag(method, rows, cols, agents)
+    family, shape = maze_kind(recs[0])
+    tag = _tag(method, rows, cols, agents, family, shape)
+    paper = (family, shape) == ("paper", "rect")
     return {
         "method": method,
+        "family": family,
+        "shape": shape,
         "rows": rows,
         "cols": cols,
         "agents": agents,
@@ -165,7 +204,7 @@ def summarize_group(method: str, rows: int, cols: int, agents: int, recs: list[d
         "lower_bound": _round(np.mean([r["lower_bound"] for r in recs])),
         "backtrack_moves": _round(np.mean([r.get("backtrack_moves", 0) for r in recs])),
         "collisions": _round(np.mean([r.get("collisions", 0) for r in recs])),
-        "paper": {m: _paper_value(method, rows, cols, agents, m) for m in ("steps", "backtracks")},
+        "paper": {m: _paper_value(method, rows, cols, agents, m) if paper else None for m in ("steps", "backtracks")},
     }
 
 
@@ -178,11 +217,13 @@ def paired_comparison(method: str, reference: str, mine: list[dict], theirs: lis
         return None
     a, b = np.array(pairs, dtype=np.float64).T
     first = mine[0]
-    tag = _tag(method, first["rows"], first["cols"], first["agents"])
+    tag = _tag(method, first["rows"], first["cols"], first["agents"], *maze_kind(first))
     diff = mean_ci(a - b, f"paired|{reference}|{tag}")
     return {
         "method": method,
         "reference": reference,
+        "family": maze_kind(first)[0],
+        "shape": maze_kind(first)[1],
         "rows": first["rows"],
         "cols": first["cols"],
         "agents": first["agents"],
@@ -199,11 +240,11 @@ def summarize(records) -> dict:
     """The whole summary of a benchmark's records (a pure function of them)."""
     records = list(records)
     groups = _groups(records)
-    summary_groups = [summarize_group(m, rows, cols, k, recs) for (k, rows, cols, m), recs in groups.items()]
+    summary_groups = [summarize_group(m, rows, cols, k, recs) for (_, _, k, rows, cols, m), recs in groups.items()]
     paired = []
-    for (k, rows, cols, method), recs in groups.items():
+    for (family, shape, k, rows, cols, method), recs in groups.items():
         for reference in REFERENCES:
-            theirs = groups.get((k, rows, cols, reference))
+            theirs = groups.get((family, shape, k, rows, cols, reference))
             if theirs is None or reference == method:
                 continue
             result = paired_comparison(method, reference, recs, theirs)
@@ -251,13 +292,14 @@ def _label(method: str) -> str:
     return METHOD_LABELS.get(method, method)
 
 
-def _agent_section(agents: int, groups: list[dict], paired: list[dict]) -> list[str]:
+def _agent_section(agents: int, groups: list[dict], paired: list[dict], kind: tuple = ("paper", "rect")) -> list[str]:
     shapes = sorted({(g["rows"], g["cols"]) for g in groups}, key=lambda s: (s[0] * s[1], s[0]))
     methods = sorted({g["method"] for g in groups}, key=method_rank)
     by = {(g["method"], g["rows"], g["cols"]): g for g in groups}
     labels = [grid_label(*s) for s in shapes]
     n_mazes = sorted({g["episodes"] for g in groups})
-    out = [f"## {agents} agents ({'/'.join(map(str, n_mazes))} mazes per method and grid)", ""]
+    what = "" if kind == ("paper", "rect") else f", {kind[0]} mazes, {kind[1]} shape"
+    out = [f"## {agents} agents{what} ({'/'.join(map(str, n_mazes))} mazes per method and grid)", ""]
 
     out += ["### Table 1: Simulation Steps and Backtrack Count", "",
             "Mean [95% bootstrap CI]; `>` marks a mean that includes capped (incomplete) episodes. "
@@ -320,12 +362,13 @@ def _agent_section(agents: int, groups: list[dict], paired: list[dict]) -> list[
 
 
 def to_markdown(summary: dict) -> str:
-    """``table.md``: the paper's Table 1 layout per agent count, then the extra tables."""
+    """``table.md``: the paper's Table 1 layout per team size (and family and shape, when
+    the records hold several), then the extra tables."""
     lines = ["# bamax benchmark", "", f"{summary['episodes']} episodes.", ""]
-    by_agents = defaultdict(list)
+    sections = defaultdict(list)
     for g in summary["groups"]:
-        by_agents[g["agents"]].append(g)
-    for agents in sorted(by_agents):
-        paired = [p for p in summary["paired"] if p["agents"] == agents]
-        lines += _agent_section(agents, by_agents[agents], paired)
+        sections[(g["agents"],) + maze_kind(g)].append(g)
+    for agents, family, shape in sorted(sections, key=lambda s: (s[0], kind_rank({"family": s[1], "shape": s[2]}))):
+        paired = [p for p in summary["paired"] if (p["agents"],) + maze_kind(p) == (agents, family, shape)]
+        lines += _agent_section(agents, sections[(agents, family, shape)], paired, (family, shape))
     return "\n".join(lines).rstrip() + "\n"

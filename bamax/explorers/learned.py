@@ -80,11 +80,11 @@ def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None 
     """
     import torch
 
-    from ..learner.observation import known_walls, local_observation, shared_images
+    from ..learner.observation import known_walls, local_observation, seen_cells, shared_images
 
     mazes = np.nonzero(which.any(1))[0]
     sub_which = which[mazes]
-    shared = shared_images(world.explored[mazes], known_walls(world, wall_bytes)[mazes], world.rows, world.cols)
+    shared = shared_images(seen_cells(world)[mazes], known_walls(world, wall_bytes)[mazes], world.rows, world.cols)
     shared = net.reshape(torch.from_numpy(shared))
     b_index, agent = np.nonzero(sub_which)
     pos = torch.from_numpy(world.pos[mazes].astype(np.int64))

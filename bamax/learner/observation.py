@@ -25,6 +25,10 @@ order, ``[wall on side d, another agent on that neighbour, that neighbour explor
 (indices ``d``, ``6 + d``, ``12 + d``). A side facing outside the grid is a wall with no
 agent and "explored" 1 (there is nothing there to explore).
 
+**Shapes (SPEC section 9).** A cell outside the maze's shape is shown as the outside of
+the grid is: explored (nothing to explore there) with all six walls, in the images and
+in the local observation alike (:func:`seen_cells`).
+
 **Extended local observation (this project's option, not the paper's).** With
 ``extended=True`` six more numbers follow: for each direction ``d``, how many in-grid
 neighbours of that neighbour are unexplored (0..6; 0 off-grid) -- what an agent needs to
@@ -71,13 +75,19 @@ def maze_wall_bytes(world) -> np.ndarray:
     return np.stack([np.asarray(m.walls, dtype=np.uint8).reshape(-1) for m in world.mazes])
 
 
+def seen_cells(world) -> np.ndarray:
+    """``(B, N) bool``: explored cells and the cells outside the shape (nothing to explore)."""
+    return world.explored if world.exists.all() else world.explored | ~world.exists
+
+
 def known_walls(world, wall_bytes: np.ndarray | None = None) -> np.ndarray:
-    """``(B, N) uint8``: wall bits of explored cells (what the agents have seen), else 0.
+    """``(B, N) uint8``: wall bits of explored cells (what the agents have seen), else 0
+    (a missing cell: all six walls).
 
     ``wall_bytes`` (:func:`maze_wall_bytes`, computed once per world) saves rebuilding them.
     """
     walls = maze_wall_bytes(world) if wall_bytes is None else wall_bytes
-    return np.where(world.explored, walls, 0).astype(np.uint8)
+    return np.where(seen_cells(world), walls, 0).astype(np.uint8)
 
 
 def local_observation(world, extended: bool = False) -> np.ndarray:
@@ -88,8 +98,9 @@ def local_observation(world, extended: bool = False) -> np.ndarray:
     b_index = np.arange(world.num_mazes)[:, None]
     here = world.pos  # (B, k)
     nbr = world.nbr[here]  # (B, k, 6), -1 off-grid
-    inside = nbr >= 0
-    safe = np.where(inside, nbr, 0)
+    safe = np.where(nbr >= 0, nbr, 0)
+    inside = (nbr >= 0) & world.exists[b_index[..., None], safe]  # a missing cell is outside
+    seen = seen_cells(world)
     wall = ~world.open_sides[b_index, here]  # own cell is explored: its sides are known
     agent_there = world.occupied[b_index[..., None], safe] & inside
     explored = world.explored[b_index[..., None], safe] | ~inside
@@ -97,7 +108,7 @@ def local_observation(world, extended: bool = False) -> np.ndarray:
     if extended:
         second = world.nbr[safe]  # (B, k, 6, 6)
         b_second = np.arange(world.num_mazes)[:, None, None, None]
-        unexplored = (second >= 0) & ~world.explored[b_second, np.maximum(second, 0)]
+        unexplored = (second >= 0) & ~seen[b_second, np.maximum(second, 0)]
         parts.append(np.where(inside, unexplored.sum(-1), 0))
     return np.concatenate(parts, axis=-1).astype(np.float32)
 
@@ -106,7 +117,7 @@ def compact_state(world) -> CompactState:
     """Every agent's state of the world, ``B * k`` rows in (maze, agent) order."""
     b, k = world.num_mazes, world.num_agents
     return CompactState(
-        explored=np.repeat(world.explored, k, axis=0),
+        explored=np.repeat(seen_cells(world), k, axis=0),
         walls=np.repeat(known_walls(world), k, axis=0),
         pos=np.repeat(world.pos, k, axis=0),
         agent=np.tile(np.arange(k), b),
