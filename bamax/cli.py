@@ -169,6 +169,24 @@ def _add_benchmark(sub) -> None:
                    help="merge these results.jsonl files (or folders) into --out, then report")
 
 
+# -- generalise -------------------------------------------------------------------------
+def _add_generalise(sub) -> None:
+    p = sub.add_parser("generalise", help="every method across families x shapes x team sizes; one report")
+    p.add_argument("--methods", help="comma-separated method names (default: every default benchmark method)")
+    p.add_argument("--family", help="comma-separated families (default: all)")
+    p.add_argument("--shape", help="comma-separated shapes (default: all built-in)")
+    p.add_argument("--agents", type=positive_int, nargs="+", default=[1, 4, 16],
+                   help="team sizes (default 1 4 16)")
+    p.add_argument("--size", type=positive_int, default=20, help="square grid G_D (default 20)")
+    p.add_argument("--mazes", type=positive_int, default=20, help="mazes per cell (default 20)")
+    p.add_argument("--seed", type=nonnegative_int,
+                   help="derive maze seeds from S (default: the documented evaluation set)")
+    p.add_argument("--out", default="generalisation", help="output folder (default generalisation/)")
+    p.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
+    p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
+    p.add_argument("--resume", action="store_true", help="skip episodes already in the folder's results.jsonl")
+
+
 # -- train ------------------------------------------------------------------------------
 def _add_train(sub) -> None:
     p = sub.add_parser("train", help="train a BAMAX policy (DQN, shared replay, centralized)")
@@ -187,6 +205,7 @@ _COMMANDS = {
     "maze": (_add_maze, "bamax.cli:run_maze"),
     "episode": (_add_episode, "bamax.episode:main"),
     "benchmark": (_add_benchmark, "bamax.experiments.benchmark:main"),
+    "generalise": (_add_generalise, "bamax.experiments.generalise:main"),
     "train": (_add_train, "bamax.learner.train:main"),
 }
 

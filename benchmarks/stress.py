@@ -2,7 +2,7 @@
 
     python benchmarks/stress.py [--episodes 10000] [--workers 2] [--seed 0]
 
-Shapes 1x2..60x60 (square and rectangular), k = 1..8, random agent failures, every
+Grids 1x2..60x60 (square and rectangular) of every maze family and shape, k = 1..8, random agent failures, every
 method (``bamax`` with the shipped model when present, and an untrained network),
 random and adversarial policies under :class:`bamax.explorers.assisted.AssistedExplorer`.
 Every episode is replay-checked; every episode of a backtrack-assisted method must

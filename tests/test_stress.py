@@ -11,6 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bamax.experiments import stress
+from bamax.families import FAMILIES
+from bamax.shapes import SHAPES, cell_count, shape_fits
 
 METHODS = stress.available(["nearest-frontier", "minpos", "hungarian", "bamax", "bamax-untrained",
                             "assisted-random", "assisted-worst", "assisted-wall",
@@ -21,10 +23,13 @@ METHODS = stress.available(["nearest-frontier", "minpos", "hungarian", "bamax", 
 def cases(draw):
     rows = draw(st.integers(1, 9))
     cols = draw(st.integers(2 if rows == 1 else 1, 9))
-    k = draw(st.integers(1, min(8, rows * cols)))
+    family = draw(st.sampled_from(FAMILIES))
+    shape = draw(st.sampled_from([s for s in SHAPES if shape_fits(s, rows, cols)]))
+    k = draw(st.integers(1, min(8, cell_count(shape, rows, cols))))
     method = draw(st.sampled_from(METHODS))
     seeds = tuple(draw(st.lists(st.integers(0, 2**31 - 1), min_size=1, max_size=4)))
-    return stress.Case(rows, cols, k, method, seeds, draw(st.booleans()), draw(st.integers(0, 10**6)))
+    return stress.Case(rows, cols, k, method, seeds, draw(st.booleans()), draw(st.integers(0, 10**6)),
+                       family, shape)
 
 
 @settings(max_examples=120, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
@@ -50,3 +55,4 @@ def test_random_cases_cover_every_method_and_both_failure_modes():
     assert {c.method for c in cases_} == {"nearest-frontier", "dfs"}
     assert {c.failures for c in cases_} == {True, False}
     assert min(c.cells for c in cases_) >= 2 and max(c.cells for c in cases_) <= 3600
+    assert {c.family for c in cases_} == set(FAMILIES) and {c.shape for c in cases_} == set(SHAPES)

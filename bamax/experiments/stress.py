@@ -1,7 +1,8 @@
 """Stress test of the coverage guarantee (issue 5): many random episodes, every method.
 
-A **case** is one batch: ``B`` mazes of one shape, ``k`` agents, one method, optional
-random agent failures, stepped in lockstep in one :class:`~bamax.world.World`. Each
+A **case** is one batch: ``B`` mazes of one grid, family and shape (SPEC section 9),
+``k`` agents, one method, optional random agent failures, stepped in lockstep in one
+:class:`~bamax.world.World`. Each
 episode of a case is checked twice, independently of the code under test:
 
 1. **Replay**: its ``bamax-episode/1`` record passes :func:`bamax.episode.check_episode`
@@ -27,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..families import FAMILIES
+from ..shapes import SHAPES, cell_count, shape_fits
 from ..world import NEVER
 
 GUARANTEED = ["nearest-frontier", "minpos", "hungarian", "bamax", "bamax-untrained",
@@ -45,16 +48,19 @@ class Case:
     seeds: tuple
     failures: bool
     fail_seed: int
+    family: str = "paper"
+    shape: str = "rect"
 
     @property
     def cells(self) -> int:
-        return self.rows * self.cols
+        """Cells of the case's shape (the cap counts the bounding grid, as SPEC's default)."""
+        return cell_count(self.shape, self.rows, self.cols)
 
     @property
     def cap(self) -> int:
         if self.method == "bamax-no-backtrack":  # loops by design; replay-checked only
-            return self.cells
-        return (10 if self.method in ADVERSARIES else 4) * self.cells
+            return self.rows * self.cols
+        return (10 if self.method in ADVERSARIES else 4) * self.rows * self.cols
 
 
 def available(methods) -> list[str]:
@@ -133,12 +139,13 @@ def run_case(case: Case) -> dict:
     start = time.perf_counter()
     explorer = make_stress_explorer(case.method)
     world = run_method(explorer, case.rows, case.cols, list(case.seeds), case.agents,
-                       record=True, max_steps=case.cap, fail_at=failure_schedule(case))
+                       record=True, max_steps=case.cap, fail_at=failure_schedule(case),
+                       family=case.family, shape=case.shape)
     guaranteed = case.method in GUARANTEED
     result = {"method": case.method, "episodes": 0, "complete": 0, "unreachable": 0, "capped": 0,
               "failed_agents": int(world.failed.sum()), "problems": [], "seconds": 0.0}
     for b, seed in enumerate(case.seeds):
-        where = f"{case.method} {case.rows}x{case.cols} k={case.agents} seed={seed}"
+        where = f"{case.method} {case.family} {case.shape} {case.rows}x{case.cols} k={case.agents} seed={seed}"
         metrics = world.metrics(b)
         result["episodes"] += 1
         result[{"complete": "complete", "unreachable": "unreachable"}.get(metrics["end_reason"], "capped")] += 1
@@ -157,20 +164,31 @@ def run_case(case: Case) -> dict:
 
 
 def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6) -> list[Case]:
-    """``count`` episodes' worth of cases: random shapes 1x2..60x60 (square and not),
-    k = 1..min(8, cells), every method on the same shapes, mazes and failure draws."""
+    """``count`` episodes' worth of cases: random grids 1x2..60x60 (square and not), a
+    random family and a random shape that fits the grid (``rect`` half the time),
+    k = 1..min(8, cells), every method on the same mazes and failure draws."""
     rng = np.random.default_rng(seed)
     cases: list[Case] = []
     group = 0
     while len(cases) * batch < count:
         rows, cols = _shape(rng)
-        k = int(rng.integers(1, min(8, rows * cols) + 1))
+        family, shape = random_kind(rng, rows, cols)
+        k = int(rng.integers(1, min(8, cell_count(shape, rows, cols)) + 1))
         seeds = tuple(int(s) for s in rng.integers(0, 2**31, batch))
         failures = bool(rng.random() < 0.6)
         for method in methods:
-            cases.append(Case(rows, cols, k, method, seeds, failures, fail_seed=seed * 100_003 + group))
+            cases.append(Case(rows, cols, k, method, seeds, failures, seed * 100_003 + group, family, shape))
         group += 1
     return cases
+
+
+def random_kind(rng: np.random.Generator, rows: int, cols: int) -> tuple[str, str]:
+    """A uniformly drawn family; shape ``rect`` half the time, else one of the others that fits."""
+    family = FAMILIES[int(rng.integers(len(FAMILIES)))]
+    others = [s for s in SHAPES[1:] if shape_fits(s, rows, cols)]
+    if rng.random() < 0.5 or not others:
+        return family, "rect"
+    return family, others[int(rng.integers(len(others)))]
 
 
 def _shape(rng: np.random.Generator) -> tuple[int, int]:
