@@ -146,6 +146,16 @@ def _add_episode(sub) -> None:
 
 
 # -- benchmark --------------------------------------------------------------------------
+def add_sweep_arguments(parser: argparse.ArgumentParser, out: str) -> None:
+    """What every sweep of episodes takes: seeds, output folder, workers, checkpoint, resume."""
+    parser.add_argument("--seed", type=nonnegative_int,
+                        help="derive maze seeds from S (default: the documented evaluation set)")
+    parser.add_argument("--out", default=out, help=f"output folder (default {out}/)")
+    parser.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
+    parser.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
+    parser.add_argument("--resume", action="store_true", help="skip episodes already in the folder's results.jsonl")
+
+
 def _add_benchmark(sub) -> None:
     p = sub.add_parser("benchmark", help="run methods x sizes x mazes; write results, table and plots")
     p.add_argument("--methods", help="comma-separated method names (default: all available)")
@@ -155,12 +165,7 @@ def _add_benchmark(sub) -> None:
     p.add_argument("--agents", type=positive_int, nargs="+", default=[4],
                    help="agents per maze; several values sweep the team size (default 4)")
     add_maze_kind_arguments(p, several=True)
-    p.add_argument("--seed", type=nonnegative_int,
-                   help="derive maze seeds from S (default: the documented evaluation set)")
-    p.add_argument("--out", default="results", help="output folder (default results/)")
-    p.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
-    p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
-    p.add_argument("--resume", action="store_true", help="skip episodes already in results.jsonl")
+    add_sweep_arguments(p, "results")
     p.add_argument("--no-plots", action="store_true", help="skip the coverage plots")
     p.add_argument("--shard", metavar="I/N", help="run only the mazes whose index is I mod N (0 <= I < N)")
     p.add_argument("--report-only", action="store_true",
@@ -179,12 +184,7 @@ def _add_generalise(sub) -> None:
                    help="team sizes (default 1 4 16)")
     p.add_argument("--size", type=positive_int, default=20, help="square grid G_D (default 20)")
     p.add_argument("--mazes", type=positive_int, default=20, help="mazes per cell (default 20)")
-    p.add_argument("--seed", type=nonnegative_int,
-                   help="derive maze seeds from S (default: the documented evaluation set)")
-    p.add_argument("--out", default="generalisation", help="output folder (default generalisation/)")
-    p.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
-    p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
-    p.add_argument("--resume", action="store_true", help="skip episodes already in the folder's results.jsonl")
+    add_sweep_arguments(p, "generalisation")
 
 
 # -- train ------------------------------------------------------------------------------

@@ -70,15 +70,11 @@ def wilson_tree(nbr: np.ndarray, exists: np.ndarray, rng: np.random.Generator) -
         while not in_tree[cell]:
             in_tree[cell] = True
             nxt = exit_to[cell]
-            d = choices_dir(nbr, cell, nxt)
+            d = int(np.nonzero(nbr[cell] == nxt)[0][0])
             is_open[cell, d] = True
             is_open[nxt, opposite(d)] = True
             cell = nxt
     return is_open
-
-
-def choices_dir(nbr: np.ndarray, cell: int, other: int) -> int:
-    return int(np.nonzero(nbr[cell] == other)[0][0])
 
 
 class BraidGenerator(MazeGenerator):

@@ -178,9 +178,11 @@ def load_mask_file(path: str | Path) -> np.ndarray:
     if not path.is_file():
         raise MazeError(f"cannot read mask file {path}: no such file")
     mask = _read_png_mask(path) if path.suffix.lower() == ".png" else _read_text_mask(path)
-    from .maze import check_shape
+    from .maze import MAX_SIDE
 
-    check_shape(*mask.shape)
+    if max(mask.shape) > MAX_SIDE:
+        raise MazeError(f"mask file {path} is {mask.shape[0]}x{mask.shape[1]} cells (one pixel or character "
+                        f"per cell); at most {MAX_SIDE}x{MAX_SIDE} are allowed")
     return check_mask(mask, f"mask file {path}")
 
 
