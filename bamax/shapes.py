@@ -211,7 +211,7 @@ def _read_png_mask(path: Path) -> np.ndarray:
     import imageio.v3 as iio
 
     try:
-        image = np.asarray(iio.imread(path))
+        image = np.asarray(iio.imread(path, plugin="pillow"))
     except Exception as exc:  # noqa: BLE001 - any decoder error is a bad file
         raise MazeError(f"mask file {path} is not a readable PNG ({exc})") from None
     if image.ndim == 3:

@@ -77,11 +77,28 @@ def make_files(folder: Path) -> None:
     _wrong_architecture(f / "good.safetensors", f / "wrongarch.safetensors")
     (f / "exploit.pkl").write_bytes(pickle.dumps(_Exploit()))
     _torch_exploit(f / "exploit.pt")
+    _mask_files(f)
     (f / "keep.json").write_text(json.dumps(_maze()))
     (f / "results").mkdir()
     (f / "results" / "results.jsonl").write_text('{"kept": true}\n')
     (f / "afile").write_text("a file, not a folder\n")
     (f / "adir").mkdir()
+
+
+def _mask_files(f: Path) -> None:
+    """Custom shapes (SPEC section 9): one good, the bad ones, and a /2 maze file whose
+    walls open a side toward a missing cell."""
+    from bamax.maze import generate_maze
+
+    (f / "plan.txt").write_text("####\n#..#\n####\n")
+    (f / "mask_empty.txt").write_text("...\n...\n")
+    (f / "mask_split.txt").write_text("##..##\n##..##\n")
+    (f / "mask_one.txt").write_text("...\n.#.\n")
+    (f / "mask_char.txt").write_text("#x#\n###\n")
+    (f / "mask_fake.png").write_bytes(os.urandom(256))
+    data = generate_maze(8, 8, 1, "open", "lshape").to_dict()
+    data["walls"][0][3] &= ~1  # the E side of the L's top row faces the missing quadrant
+    (f / "contradict.json").write_text(json.dumps(data))
 
 
 def _disconnected() -> dict:
@@ -138,6 +155,19 @@ CASES: list[tuple[str, list[str]]] = [
     ("maze --out missing", ["maze", "--size", "5"]),
     ("maze --out in a missing folder", ["maze", "--size", "5", "--out", "nowhere/m.json"]),
     ("maze --out is a folder", ["maze", "--size", "5", "--out", "adir"]),
+    ("unknown family", ["maze", "--size", "5", "--family", "spiral", "--out", "keep.json"]),
+    ("unknown shape", ["maze", "--size", "5", "--shape", "donut", "--out", "keep.json"]),
+    ("shape does not fit the grid", ["maze", "--size", "2", "--shape", "ring", "--out", "keep.json"]),
+    ("--shape with --mask", ["maze", "--mask", "plan.txt", "--shape", "ring", "--out", "keep.json"]),
+    ("--mask disagrees with --size", ["maze", "--mask", "plan.txt", "--size", "5", "--out", "keep.json"]),
+    ("mask file missing", ["maze", "--mask", "absent.txt", "--out", "keep.json"]),
+    ("mask: empty", ["maze", "--mask", "mask_empty.txt", "--out", "keep.json"]),
+    ("mask: disconnected", ["maze", "--mask", "mask_split.txt", "--out", "keep.json"]),
+    ("mask: one cell", ["maze", "--mask", "mask_one.txt", "--out", "keep.json"]),
+    ("mask: not # or .", ["maze", "--mask", "mask_char.txt", "--out", "keep.json"]),
+    ("mask: PNG of random bytes", ["maze", "--mask", "mask_fake.png", "--out", "keep.json"]),
+    ("more agents than the shape's cells", ["episode", "--size", "3", "--shape", "ring", "--method", "nearest-frontier", "--agents", "7"]),
+    ("--maze with --family", ["episode", "--maze", "keep.json", "--family", "perfect", "--method", "nearest-frontier"]),
     ("unknown method", ["episode", "--size", "5", "--method", "teleport"]),
     ("0 agents", ["episode", "--size", "5", "--method", "nearest-frontier", "--agents", "0"]),
     ("more agents than cells", ["episode", "--size", "3", "--method", "nearest-frontier", "--agents", "10"]),
@@ -164,6 +194,7 @@ CASES: list[tuple[str, list[str]]] = [
     ("maze file: asymmetric walls", ["episode", "--maze", "asym.json", "--method", "nearest-frontier"]),
     ("maze file: disconnected", ["episode", "--maze", "disconnected.json", "--method", "nearest-frontier"]),
     ("maze file: 500 rows (> 200)", ["episode", "--maze", "big.json", "--method", "nearest-frontier"]),
+    ("maze file /2: walls contradict the mask", ["episode", "--maze", "contradict.json", "--method", "nearest-frontier"]),
     ("episode --out in a missing folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--out", "nowhere/e.json"]),
     ("episode --out is a folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--out", "adir"]),
     ("episode --gif in a missing folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--gif", "nowhere/e.gif"]),
@@ -182,6 +213,9 @@ CASES: list[tuple[str, list[str]]] = [
     ("benchmark: 0 agents", ["benchmark", "--agents", "0", "--out", "results"]),
     ("benchmark: more agents than cells", ["benchmark", "--methods", "dfs", "--sizes", "3", "--agents", "10", "--mazes", "2", "--out", "results"]),
     ("benchmark: 0 workers", ["benchmark", "--workers", "0", "--out", "results"]),
+    ("benchmark: unknown family in a list", ["benchmark", "--methods", "dfs", "--family", "paper,spiral", "--out", "results"]),
+    ("benchmark: --mask with --sizes", ["benchmark", "--methods", "dfs", "--mask", "plan.txt", "--sizes", "5", "--out", "results"]),
+    ("benchmark: team larger than a ring", ["benchmark", "--methods", "dfs", "--shape", "ring", "--sizes", "3", "--agents", "2", "7", "--out", "results"]),
     ("benchmark: bad --shard", ["benchmark", "--methods", "dfs", "--shard", "3/2", "--out", "results"]),
     ("benchmark: --out is a file", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--out", "afile"]),
     ("benchmark: --out cannot be created", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--out", "/proc/bamax-results"]),
