@@ -1,6 +1,7 @@
 """bamax: Backtrack Assisted Multi-Agent Exploration in hexagonal mazes.
 
-The data flows one way: ``hexgrid`` (geometry) -> ``maze`` (generator, file) ->
+The data flows one way: ``hexgrid`` (geometry) -> ``shapes`` / ``maze`` / ``families``
+(cell masks, generators, file) ->
 ``world`` (lockstep step rule, maps, metrics) -> ``planner`` / ``explorers`` /
 ``learner`` -> ``experiments`` (benchmark, lower bound, report, plots).
 """

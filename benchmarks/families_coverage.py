@@ -13,6 +13,8 @@ missed an episode.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import sys
 import time
 from collections import defaultdict
@@ -30,7 +32,9 @@ def sweep(out: Path, args, family: str, agents: list[int]) -> list[dict]:
     argv = ["benchmark", "--sizes", str(args.size), "--mazes", str(args.mazes), "--agents", *map(str, agents),
             "--family", family, "--shape", ",".join(SHAPES), "--workers", str(args.workers),
             "--out", str(out), "--no-plots", "--resume"]
-    if bamax(argv) != 0:
+    with contextlib.redirect_stdout(io.StringIO()):  # the benchmark's tables: in DIR/table.md
+        code = bamax(argv)
+    if code != 0:
         raise SystemExit(f"benchmark failed: {' '.join(argv)}")
     return read_results(out / RESULTS)
 
