@@ -203,9 +203,9 @@ def _int_grid(value: object, rows: int, cols: int, what: str, top: int) -> np.nd
             raise MazeError(f"{what} row {r} must be a list of {cols} integers")
         for c, item in enumerate(row):
             if isinstance(item, bool) or not isinstance(item, int):
-                raise MazeError(f"{what} value at ({r}, {c}) must be an integer, got {item!r}")
+                raise MazeError(f"{what.rstrip('s')} value at ({r}, {c}) must be an integer, got {item!r}")
             if not 0 <= item <= top:
-                raise MazeError(f"{what} value at ({r}, {c}) must be 0..{top}, got {item}")
+                raise MazeError(f"{what.rstrip('s')} value at ({r}, {c}) must be 0..{top}, got {item}")
     return np.array(value, dtype=np.uint8).reshape(rows, cols)
 
 

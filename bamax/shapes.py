@@ -212,8 +212,8 @@ def _read_png_mask(path: Path) -> np.ndarray:
 
     try:
         image = np.asarray(iio.imread(path, plugin="pillow"))
-    except Exception as exc:  # noqa: BLE001 - any decoder error is a bad file
-        raise MazeError(f"mask file {path} is not a readable PNG ({exc})") from None
+    except Exception:  # noqa: BLE001 - any decoder error is a bad file
+        raise MazeError(f"mask file {path} is not a readable PNG image") from None
     if image.ndim == 3:
         image = image[..., :3].mean(-1) if image.shape[-1] >= 3 else image[..., 0]
     if image.ndim != 2:
