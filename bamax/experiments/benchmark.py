@@ -12,7 +12,8 @@ Files in ``--out DIR``:
     one JSON record per episode: ``method, rows, cols, maze_seed, agents, run_seed,
     family, shape`` (the episode's key; ``bamax episode --rows R --cols C --seed maze_seed
     --agents k --method m --family F --shape S`` replays it; a custom shape's records
-    also carry ``mask_file`` and ``cells``, replayed with ``--mask FILE``), ``max_steps``, SPEC section 4's metrics (and whatever
+    also carry ``mask_file`` and ``cells``, replayed with ``--mask FILE``; one folder
+    holds one custom mask), ``max_steps``, SPEC section 4's metrics (and whatever
     else ``World.metrics`` reports), ``lower_bound`` (:mod:`.lower_bound`) and
     ``wall_s`` — the run time of its work unit divided by the unit's mazes, the only
     field that differs between two runs of one command (:data:`report.TIMING_FIELDS`).
