@@ -1,6 +1,7 @@
 """bamax: Backtrack Assisted Multi-Agent Exploration in hexagonal mazes.
 
-The data flows one way: ``hexgrid`` (geometry) -> ``maze`` (generator, file) ->
+The data flows one way: ``hexgrid`` (geometry) -> ``shapes`` / ``maze`` / ``families``
+(cell masks, generators, file) ->
 ``world`` (lockstep step rule, maps, metrics) -> ``planner`` / ``explorers`` /
 ``learner`` -> ``experiments`` (benchmark, lower bound, report, plots).
 
@@ -12,12 +13,14 @@ For people who train their own policies: :func:`parallel_env` (PettingZoo),
 __version__ = "0.1.0"
 
 
-def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs_type="dict", max_cycles=None):
-    """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.env` for agents, spaces, rewards)."""
+def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs_type="dict", max_cycles=None,
+                 family="paper", shape="rect", mask=None):
+    """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.env` for agents, spaces, rewards) on mazes
+    of ``family`` and ``shape`` (or a custom ``mask``: a cell grid, 1 = the cell exists)."""
     from .env import BamaxParallelEnv
 
     return BamaxParallelEnv(rows, cols, num_agents=num_agents, max_steps=max_steps, render_mode=render_mode,
-                            obs_type=obs_type, max_cycles=max_cycles)
+                            obs_type=obs_type, max_cycles=max_cycles, family=family, shape=shape, mask=mask)
 
 
 def vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True):

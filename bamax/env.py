@@ -1,14 +1,18 @@
 """A PettingZoo ``ParallelEnv`` over one bamax hexagonal maze.
 
 ``bamax.parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None,
-obs_type="dict", max_cycles=None)`` builds it (:func:`env` gives the AEC form). It wraps
+obs_type="dict", max_cycles=None, family="paper", shape="rect", mask=None)`` builds it (:func:`env` gives the AEC form). It wraps
 a single :class:`~bamax.world.World`, so its step rule, coverage and metrics are
 exactly those of ``bamax benchmark``.
 
 The maze: ``rows x cols`` pointy-top hexagonal cells in odd-r offset layout (odd rows
 shifted half a cell right), ``(row, col)`` with row 0 at the top. Every maze is
-connected; every cell has at least ``min(3, its in-grid neighbours)`` open sides; sides
-facing outside are walls. Agents start on distinct cells drawn from the maze seed.
+connected, its walls symmetric, and sides facing outside (or a cell missing from the
+maze's shape) are walls; the ``paper`` family (the default) gives every cell at least
+``min(3, its neighbours)`` open sides, other families (``perfect``, ``braid``, ``rooms``,
+``open``) and shapes (``hexagon``, ``ring``, ``lshape``, ``blob``, a custom ``mask``) are
+described in :mod:`bamax.families` and :mod:`bamax.shapes`. Agents start on distinct
+existing cells drawn from the maze seed.
 
 ====================  =========================================================================
 Agents                ``agent_0 .. agent_{k-1}``; all act every step, in index order: when
@@ -22,7 +26,7 @@ Observation space     by ``obs_type`` (all built once: ``observation_space(a)`` 
 
                       ``"dict"`` (default) ``explored``, ``walls`` (bitmask), ``wall_sides``
                       ``(rows, cols, 6)`` 0/1, ``position``, ``agent_positions``,
-                      ``action_mask``
+                      ``action_mask``, ``cells`` ``(rows, cols)`` (1 = the cell exists)
                       ``"image"`` ``{"observation": (10, rows, cols) float32,
                       "action_mask": (6,) int8}``; channels: explored, wall on side E, NE,
                       NW, W, SW, SE (of explored cells), self, others, cell exists
@@ -52,7 +56,7 @@ Render                ``"rgb_array"``: ``render()`` returns an ``(H, W, 3)`` uin
 ====================  =========================================================================
 
 Seeding: ``reset(seed=S)`` puts the env on the maze and starts of ``S``
-(``generate_maze(rows, cols, S)``, ``start_cells(rows, cols, S, k)``) and reseeds the
+(``generate_maze(rows, cols, S, family, shape)`` and its seeded starts) and reseeds the
 env's own generator with ``S``; ``reset()`` without a seed draws the next maze seed
 from that generator, in the training range ``[0, 10_000_000)`` (seeded from OS
 entropy if the env was never seeded), so evaluation mazes (``bamax benchmark``'s
@@ -70,7 +74,7 @@ from pettingzoo import ParallelEnv
 from . import observations as views
 from .errors import BamaxError
 from .seeds import TRAINING_END
-from .maze import check_agents, check_shape, generate_maze, start_cells
+from .maze import check_agents, check_shape
 from .render import RENDER_MODES, Display
 from .world import STAY, World
 
@@ -85,10 +89,14 @@ class BamaxParallelEnv(ParallelEnv):
                 "is_parallelizable": True}
 
     def __init__(self, rows: int, cols: int, num_agents: int = 4, max_steps: int | None = None,
-                 render_mode: str | None = None, obs_type: str = "dict", max_cycles: int | None = None):
+                 render_mode: str | None = None, obs_type: str = "dict", max_cycles: int | None = None,
+                 family: str = "paper", shape: str = "rect", mask=None):
+        from .families import make_generator
+
         check_shape(rows, cols)
         self.rows, self.cols = int(rows), int(cols)
-        self._k = check_agents(num_agents, self.rows * self.cols)
+        self._generator = make_generator(family, self.rows, self.cols, shape, mask)
+        self._k = check_agents(num_agents, int(self._generator.mask_of(0).sum()))
         self.max_steps = step_cap(max_steps, max_cycles)
         self._display = Display(render_mode, f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
         self.render_mode = render_mode
@@ -132,8 +140,8 @@ class BamaxParallelEnv(ParallelEnv):
         else:
             maze_seed = int(self._np_random.integers(0, MAX_DRAWN_SEED))
         self.maze_seed = maze_seed
-        self.maze = generate_maze(self.rows, self.cols, maze_seed)
-        starts = start_cells(self.rows, self.cols, maze_seed, self._k)
+        self.maze = self._generator(maze_seed)
+        starts = self.maze.starts(self._k)
         self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True)
         self.agents = list(self.possible_agents)
         return self._observations(), {agent: {} for agent in self.agents}

@@ -15,7 +15,8 @@ Observation modes (``obs_type``)
     ``wall_sides`` ``(rows, cols, 6)`` int8 the same walls as one 0/1 flag per side (what
     a network should read: the bitmask is a code, not a magnitude), ``position`` ``(2,)``
     int64 ``[row, col]``, ``agent_positions`` ``(k, 2)`` int64 (row ``i`` = ``agent_i``),
-    ``action_mask`` ``(6,)`` int8.
+    ``action_mask`` ``(6,)`` int8, ``cells`` ``(rows, cols)`` int8 (1 = the cell exists: the
+    maze's shape; all 1 for ``rect``).
 ``"image"``
     PettingZoo-classic: ``{"observation": (C, rows, cols) float32 in [0, 1],
     "action_mask": (6,) int8}`` with the channels of :data:`IMAGE_CHANNELS`.
@@ -88,6 +89,7 @@ def observation_space(obs_type: str, rows: int, cols: int, num_agents: int) -> s
         "agent_positions": spaces.Box(np.zeros((num_agents, 2), np.int64),
                                       np.broadcast_to(cell_high, (num_agents, 2)).copy(), (num_agents, 2), np.int64),
         "action_mask": mask,
+        "cells": spaces.Box(0, 1, (rows, cols), np.int8),
     })
 
 
@@ -193,6 +195,7 @@ def _dict_observations(world, maze, agents: list[int], maze_index: int) -> list:
     sides = side_flags(walls).astype(np.int8)
     rowcol = np.stack(np.divmod(world.pos[maze_index], cols), axis=1).astype(np.int64)
     masks = action_masks(world, maze_index).astype(np.int8)
+    cells = cells_exist(maze).reshape(rows, cols).astype(np.int8)
     return [{
         "explored": explored.copy(),
         "walls": walls.copy(),
@@ -200,6 +203,7 @@ def _dict_observations(world, maze, agents: list[int], maze_index: int) -> list:
         "position": rowcol[i].copy(),
         "agent_positions": rowcol.copy(),
         "action_mask": masks[i],
+        "cells": cells.copy(),
     } for i in agents]
 
 

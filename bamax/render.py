@@ -84,15 +84,19 @@ class MazeCanvas:
         self.width = int(np.ceil(SQRT3 * r * (maze.cols + 0.5) + 2 * m))
         self.height = int(np.ceil(r * (1.5 * (maze.rows - 1) + 2) + 2 * m))
         cell, inside_core = self._pixel_cells()
+        # A cell outside the maze's shape is background, with no walls (SPEC section 9).
+        exists = np.asarray(getattr(maze, "exists", np.ones(n, bool)), dtype=bool)
+        cell = np.where(exists[np.maximum(cell, 0)], cell, -1)
         # Slots: 0..n-1 rim of a cell, n..2n-1 core of a cell, 2n wall, 2n+1 background,
         # 2n+2 the faint outline of open sides (so that the hexagons show everywhere).
         slot = np.where(inside_core, cell + n, cell)
         slot = np.where(cell < 0, 2 * n + 1, slot)
         if r >= _SMALL_RADIUS:
-            slot[self._side_mask(np.ones_like(maze.open_sides), thin=True) & (cell >= 0)] = 2 * n + 2
-        # Walls: each wall pixel with the cells whose sides it draws (seen once one is explored)
-        # and the slot it would have without walls (how an unseen wall is drawn).
-        pixels, self._wall_owner = self._side_pixels(~maze.open_sides)
+            slot[self._side_mask(np.ones_like(maze.open_sides) & exists[:, None], thin=True) & (cell >= 0)] = 2 * n + 2
+        # Walls of existing cells: each wall pixel with the cells whose sides it draws (seen
+        # once one is explored) and the slot it would have without walls (how an unseen wall
+        # is drawn). A missing cell is background, not walls.
+        pixels, self._wall_owner = self._side_pixels(~maze.open_sides & exists[:, None])
         self._wall_pixels, self._owner_pixel = np.unique(pixels, return_inverse=True)
         self._under_wall = slot.reshape(-1)[self._wall_pixels].astype(np.int32)
         slot.reshape(-1)[self._wall_pixels] = 2 * n

@@ -46,10 +46,10 @@ def _next_failure(world: World) -> int:
 
 
 @lru_cache(maxsize=1024)
-def _maze(rows: int, cols: int, seed: int) -> Maze:
+def _maze(rows: int, cols: int, seed: int, family: str = "paper", shape: str = "rect") -> Maze:
     """The maze of a seed, generated once per process: a sweep runs every method on the
     same mazes, and generating a G60 maze costs more than a compiled episode on it."""
-    return generate_maze(rows, cols, seed)
+    return generate_maze(rows, cols, seed, family=family, shape=shape)
 
 
 def run_method(
@@ -63,16 +63,23 @@ def run_method(
     max_steps: int | None = None,
     mazes=None,
     fail_at: np.ndarray | None = None,
+    family: str = "paper",
+    shape: str = "rect",
+    mask: np.ndarray | None = None,
     **explorer_options,
 ) -> World:
     """One batch: ``method`` on the mazes (and starts) of ``maze_seeds``, all in lockstep.
 
     ``fail_at`` ``(B, k)``: the step at which each agent fails (see :class:`World`).
+    ``family``, ``shape`` (or a custom ``mask``) choose the generated mazes (SPEC section 9).
     """
     explorer = make_explorer(method, **explorer_options) if isinstance(method, str) else method
     options = dict(record=record, max_steps=max_steps, fail_at=fail_at)
     if mazes is None:
-        mazes = [_maze(rows, cols, int(s)) for s in maze_seeds]
+        if mask is None:
+            mazes = [_maze(rows, cols, int(s), family, shape) for s in maze_seeds]
+        else:  # a custom shape: not cached (an array is no cache key)
+            mazes = [generate_maze(rows, cols, int(s), family=family, shape=shape, mask=mask) for s in maze_seeds]
     world = World.from_mazes(mazes, num_agents, **options)
     keys = method_keys(run_seed, np.asarray(maze_seeds), explorer.name)
     return run_world(world, explorer, keys)
