@@ -221,6 +221,8 @@ def _add_train(sub) -> None:
     p.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint (paper recipe)")
     p.add_argument("--reward", help="reward function of the paper recipe: paper (default), pocket or team")
     p.add_argument("--agents", type=positive_int, help="agents per maze")
+    p.add_argument("--family", help="maze families to train on, comma-separated (bamax recipe; default paper)")
+    p.add_argument("--shape", help="maze shapes to train on, comma-separated (bamax recipe; default rect)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="override any training hyperparameter (repeatable)")
 

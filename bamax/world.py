@@ -349,21 +349,23 @@ def _kernel_state(world: World, explored_reachable: np.ndarray) -> tuple:
 def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     """Advance every running maze to step ``stop`` (or its end) with one ``kernel`` call.
 
-    ``kernel(state, t0, stop, goal, max_steps, coverage, history, record, *explorer_state)``
+    ``kernel(state, t0, stop, goal, max_steps, coverage, history, record, *explorer_state)``,
+    ``goal`` ``(B,)`` each maze's number of existing cells,
     plays each maze from step ``t0 = world.t`` with ``step_maze`` and returns each maze's
     last step. No failure may fall due before ``stop`` (the caller stops short of it:
     failures need :meth:`World.fail_agents`). Coverage and position history of mazes that
     end early are held at their last value, as :meth:`World.step` leaves them.
     """
     t0, b, k = world.t, world.num_mazes, world.num_agents
-    # ``goal`` (world.num_cells below) is the explored count at which _finish_if_complete
-    # calls a maze complete: the two must change together.
+    # ``goal`` (world.cell_counts below: each maze's existing cells) is the explored count
+    # at which _finish_if_complete calls a maze complete: the two must change together.
     # Maze-major buffers: a maze's episode writes one contiguous row, not one cache line per step.
     coverage = np.empty((b, stop - t0 + 1), dtype=np.int64)
     history = np.empty((b, stop - t0 + 1, k) if world.history is not None else (b, 1, k), dtype=np.int64)
     explored_reachable = (world.explored & world.reachable).sum(1)
     state = _kernel_state(world, explored_reachable)
-    last = kernel(state, t0, stop, world.num_cells, world.max_steps, coverage, history,
+    goal = np.ascontiguousarray(world.cell_counts, dtype=np.int64)
+    last = kernel(state, t0, stop, goal, world.max_steps, coverage, history,
                   world.history is not None, *explorer_state)
     end = int(last.max())
     held = np.arange(1, end - t0 + 1)[:, None] > (last - t0)[None, :]  # rows after a maze ended
@@ -420,7 +422,7 @@ def end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, 
         for i in range(pos_b.shape[0]):
             history[b, t - t0, i] = pos_b[i]
     reason = 0
-    if explored_count[b] == goal:
+    if explored_count[b] == goal[b]:
         reason = 1
     elif explored_reachable[b] == reachable_count[b]:
         reason = 2

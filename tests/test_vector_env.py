@@ -40,8 +40,8 @@ def test_vector_episodes_equal_parallel_env_episodes(mode):
         for e, p in enumerate(penvs):
             if not restart[e]:
                 for i, agent in enumerate(p.possible_agents):
-                    for key, value in pobs[e][agent].items():
-                        np.testing.assert_array_equal(parallel_obs(obs, e, i)[key], value, err_msg=key)
+                    for key, value in parallel_obs(obs, e, i).items():  # the vector env's fields
+                        np.testing.assert_array_equal(value, pobs[e][agent][key], err_msg=key)
         actions = random_masked_actions(rng, obs["action_mask"])
         actions[rng.random(actions.shape) < 0.1] = 7  # some invalid actions: collisions
         obs, rewards, terminated, truncated, infos = venv.step(actions)

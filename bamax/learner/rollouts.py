@@ -33,6 +33,7 @@ deterministic algorithms -- the same command gives the same weights bit for bit.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import time
 from dataclasses import dataclass
@@ -52,6 +53,12 @@ class RolloutConfig:
     """Team sizes trained on, each on its own G10 mazes every round. A pair of agents on G10
     has as many cells per agent as four agents on G14: the pocket rule's value, which four
     agents on G10 barely show, is visible there (docs/learner.md)."""
+    family: str = "paper"
+    """Maze families trained on, comma-separated (:mod:`bamax.families`); every round plays
+    ``mazes_per_round`` mazes of each family, shape and team size. Validation stays on
+    ``paper`` mazes."""
+    shape: str = "rect"
+    """Maze shapes trained on, comma-separated (:mod:`bamax.shapes`)."""
     seed: int = 1
     """Seed of everything: network init, training maze seeds, decision sampling, minibatches."""
     rounds: int = 2
@@ -83,12 +90,25 @@ class RolloutConfig:
             raise BamaxError(f"agents must be team sizes separated by commas, got {self.agents!r}") from None
         return sizes
 
+    @property
+    def maze_kinds(self) -> list[tuple[str, str]]:
+        """Every ``(family, shape)`` trained on."""
+        from ..families import check_family
+        from ..shapes import check_shape_name
+
+        families = [check_family(f.strip()) for f in str(self.family).split(",")]
+        shapes = [check_shape_name(s.strip()) for s in str(self.shape).split(",")]
+        return [(f, s) for f in families for s in shapes]
+
     def check(self) -> None:
+        from ..families import make_generator
         from ..maze import check_agents, check_shape
 
         check_shape(self.size, self.size)
-        for k in self.team_sizes:
-            check_agents(k, self.size * self.size)
+        for family, shape in self.maze_kinds:
+            cells = int(make_generator(family, self.size, self.size, shape).mask_of(0).sum())
+            for k in self.team_sizes:
+                check_agents(k, cells)
         for name in ("rounds", "mazes_per_round", "epochs", "batch_size", "hidden", "rollout_batch",
                      "eval_mazes", "threads"):
             if getattr(self, name) < 1:
@@ -162,13 +182,14 @@ def _policy(net):
 
 
 # -- one round ----------------------------------------------------------------------------
-def play(config: RolloutConfig, net, seeds: np.ndarray, agents: int, rng: np.random.Generator):
+def play(config: RolloutConfig, net, seeds: np.ndarray, agents: int, rng: np.random.Generator,
+         family: str = "paper", shape: str = "rect"):
     """Step 1: play ``seeds`` with ``agents`` agents and the current policy; returns (world, keys, records)."""
     from ..rng import method_keys
     from ..runner import run_world
     from ..world import World
 
-    world = World.from_seeds(config.size, config.size, seeds.tolist(), agents)
+    world = World.from_seeds(config.size, config.size, seeds.tolist(), agents, family, shape)
     keys = method_keys(config.seed, seeds, "bamax")
     recorder = RecordingPolicy(_policy(net), rng, config.record_prob)
     run_world(world, _explorer(recorder), keys)
@@ -271,10 +292,11 @@ def train(config: RolloutConfig, out: str | Path, progress: bool = True) -> dict
     bar = tqdm(total=config.rounds, unit="round", disable=not progress, dynamic_ncols=True)
     for round_index in range(config.rounds):
         playing = None if round_index == 0 else net
-        for agents in config.team_sizes:
+        for (family, shape), agents in itertools.product(config.maze_kinds, config.team_sizes):
             seeds = training_seeds(rng, config.mazes_per_round)
-            world, keys, records = play(config, playing, seeds, agents, rng)
-            writer.add_scalar(f"charts/episode_steps_k{agents}", float(world.steps.mean()), round_index)
+            world, keys, records = play(config, playing, seeds, agents, rng, family, shape)
+            tag = f"k{agents}" if (family, shape) == ("paper", "rect") else f"{family}_{shape}_k{agents}"
+            writer.add_scalar(f"charts/episode_steps_{tag}", float(world.steps.mean()), round_index)
             if records is not None:
                 lengths = rollouts(config, playing, world, keys, records)
                 n_rollouts += int(records[3].sum())
@@ -314,6 +336,9 @@ def config_from_args(args, size: int, seed: int) -> RolloutConfig:
     config = RolloutConfig(size=size, seed=seed)
     if args.agents is not None:
         config.agents = str(args.agents)
+    for flag in ("family", "shape"):
+        if getattr(args, flag, None):
+            setattr(config, flag, getattr(args, flag))
     parse_overrides(config, args.set)
     config.check()
     return config

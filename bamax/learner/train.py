@@ -486,6 +486,9 @@ def _apply_flags(config: TrainConfig, args) -> TrainConfig:
 
 def config_from_args(args, size: int, seed: int) -> TrainConfig:
     """The checked :class:`TrainConfig` of ``bamax train --recipe paper`` flags (bad input: BamaxError)."""
+    for flag in ("family", "shape"):
+        if getattr(args, flag, None) not in (None, "paper", "rect"):
+            raise BamaxError(f"--{flag} belongs to the bamax recipe; the paper recipe trains on paper rect mazes")
     config = _apply_flags(TrainConfig(size=size, seed=seed), args)
     config.check()
     return config
