@@ -307,6 +307,7 @@ def run_sweep(args) -> list[dict]:
     if not seeds:
         raise BamaxError(f"--shard {shard_index}/{shard_count} selects none of the {args.mazes} mazes")
     run_seed = 0
+    ray = _ray(args)  # connect (or fail) before anything is written
     out = ensure_dir(args.out)
     results_path, partial_path = out / RESULTS, out / PARTIAL
 
@@ -319,7 +320,6 @@ def run_sweep(args) -> list[dict]:
     policies = {m: policy_fingerprint(m, args) for m in methods}
     check_same_policies(kept, policies)
     done = {report.episode_key(r) for r in kept}
-    ray = _ray(args)
     workers = args.workers or (ray_runner.cluster_cpus(ray) if ray else os.cpu_count() or 1)
     options = {m: explorer_options(m, args) for m in methods}
     units = plan_units(methods, sizes, seeds, args.agents, run_seed, workers, done, options, policies)

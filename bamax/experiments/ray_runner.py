@@ -17,6 +17,7 @@ a remote cluster through Ray Client. Every node needs the same bamax installed
 
 from __future__ import annotations
 
+import socket
 from typing import Callable, Sequence
 
 from ..errors import BamaxError
@@ -32,11 +33,28 @@ def connect(address: str | None):
     except ImportError:
         raise BamaxError("--ray needs Ray: pip install 'bamax[ray]'") from None
     if not ray.is_initialized():
+        _check_reachable(address)
         try:
             ray.init(address=address or None, logging_level="ERROR", log_to_driver=False)
         except (ConnectionError, ValueError, RuntimeError) as exc:
             raise BamaxError(f"cannot connect to Ray at {address or 'a local instance'}: {exc}") from None
     return ray
+
+
+def _check_reachable(address: str | None) -> None:
+    """Fail at once, with one clear error, when nothing listens at ``HOST:PORT`` (Ray itself
+    would retry for a minute and log as it goes)."""
+    target = (address or "").removeprefix("ray://")
+    if target in ("", "auto", "local"):
+        return
+    host, _, port = target.rpartition(":")
+    if not host or not port.isdigit():
+        raise BamaxError(f"--ray takes HOST:PORT, ray://HOST:PORT or auto, got {address!r}")
+    try:
+        with socket.create_connection((host, int(port)), timeout=5):
+            pass
+    except OSError as exc:
+        raise BamaxError(f"cannot reach a Ray cluster at {address}: {exc.strerror or exc}") from None
 
 
 def cluster_cpus(ray) -> int:

@@ -64,6 +64,7 @@ def main(args) -> int:
     seeds = list(dict.fromkeys(args.seeds))
     check_flags(args, seeds[0])
     jobs = [(seed, train_arguments(args, seed)) for seed in seeds]
+    ray = ray_runner.connect(args.ray) if getattr(args, "ray", None) is not None else None
     Path(args.out).mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
 
@@ -73,8 +74,7 @@ def main(args) -> int:
             results[result[0]] = result
             bar.update(1)
 
-        if getattr(args, "ray", None) is not None:
-            ray = ray_runner.connect(args.ray)
+        if ray:
             ray_runner.run_tasks(ray, train_one, jobs, on_done)
         else:
             for job in jobs:
