@@ -67,7 +67,7 @@ _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_
 PER_MAZE_FIELDS = (
     "open_sides", "starts", "pos", "explored", "occupied", "visited", "explored_count", "failed", "fail_at",
     "reachable", "reachable_count", "end_reason", "done", "completed", "steps", "collisions",
-    "backtrack_moves", "backtracks", "_in_trip",
+    "backtrack_moves", "backtracks", "_in_trip", "exists", "cell_counts",
 )
 
 

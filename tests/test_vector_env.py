@@ -59,8 +59,8 @@ def test_vector_episodes_equal_parallel_env_episodes(mode):
                 if mode == "same_step":
                     assert infos["_final_obs"][e]
                     for i, agent in enumerate(p.possible_agents):
-                        for key, value in pobs[e][agent].items():
-                            np.testing.assert_array_equal(parallel_obs(infos["final_obs"], e, i)[key], value)
+                        for key, value in parallel_obs(infos["final_obs"], e, i).items():
+                            np.testing.assert_array_equal(value, pobs[e][agent][key])
                     pobs[e] = p.reset()[0]
                 else:
                     restart[e] = True
