@@ -23,11 +23,12 @@ def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs
                             obs_type=obs_type, max_cycles=max_cycles, family=family, shape=shape, mask=mask)
 
 
-def vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True):
+def vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True,
+               obs_type="dict"):
     """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.vector`)."""
     from .vector import BamaxVectorEnv
 
-    return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy)
+    return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy, obs_type)
 
 
 def aec_env(rows, cols, **kwargs):

@@ -1,7 +1,7 @@
 """A batched multi-agent env for RL users: ``num_envs`` mazes stepped in lockstep, arrays in and out.
 
 ``bamax.vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step",
-copy=True)`` builds it (``copy=False``: ``explored`` is the live map, changed by the next ``step``). One :class:`~bamax.world.World` holds every env's maze (``B = num_envs``), so one
+copy=True, obs_type="dict")`` builds it (``copy=False``: ``explored`` is the live map, changed by the next ``step``). One :class:`~bamax.world.World` holds every env's maze (``B = num_envs``), so one
 ``step`` call moves all agents of all envs through the world's compiled move loop - the
 same step rule, rewards, termination and seeding as :func:`bamax.parallel_env`, without a
 Python dict per agent. It follows Gymnasium's ``VectorEnv`` conventions (``reset`` /
@@ -14,7 +14,8 @@ Envs / agents         ``num_envs`` mazes (``E``) with ``num_agents`` (``k``) age
 Actions               ``(E, k)`` ints, ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE`` (``action_space``:
                       ``MultiDiscrete``). A value outside ``0..5`` is an invalid action: the agent
                       stays and it counts as a collision (as in ``parallel_env``)
-Observations          dict of arrays, one entry per env (the map is shared by its agents):
+Observations          ``obs_type="dict"`` (default): a dict of arrays, one entry per env (the
+                      map is shared by its agents):
 
                       ``explored``         ``(E, rows, cols)`` int8, 1 = some agent stood there
                       ``walls``            ``(E, rows, cols)`` uint8 wall bits of explored cells, 0
@@ -22,6 +23,12 @@ Observations          dict of arrays, one entry per env (the map is shared by it
                       ``agent_positions``  ``(E, k, 2)`` int64 ``[row, col]`` of every agent
                       ``action_mask``      ``(E, k, 6)`` int8, 1 = that side of the agent's cell is
                                            open
+
+                      ``obs_type="image"``, ``"ego"`` or ``"paper"``: every field of that mode of
+                      :func:`bamax.parallel_env` (:mod:`bamax.observations`) with two leading
+                      axes ``(E, k, ...)`` -- e.g. ``observation (E, k, 10, rows, cols)`` float32
+                      and ``action_mask (E, k, 6)`` for ``"image"``; built per env, so slower
+                      than ``"dict"``
 Rewards               ``(E, k)`` float32: ``+1`` for a move into a new cell, ``-1`` for a collision
 Termination           ``(E,)`` bool: the env's last cell was explored this step
 Truncation            ``(E,)`` bool: ``max_steps`` (default ``4 * rows * cols``) steps without
@@ -57,6 +64,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .env import MAX_DRAWN_SEED
+from . import observations as views
 from .errors import BamaxError
 from .maze import MazeGenerator, check_agents, check_shape, start_cells
 from .world import NEVER, STAY, World
@@ -77,7 +85,7 @@ class BamaxVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, rows: int, cols: int, num_agents: int = 4, max_steps: int | None = None,
-                 autoreset_mode: str = "next_step", copy: bool = True):
+                 autoreset_mode: str = "next_step", copy: bool = True, obs_type: str = "dict"):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise BamaxError(f"num_envs must be a positive integer, got {num_envs!r}")
         check_shape(rows, cols)
@@ -97,12 +105,16 @@ class BamaxVectorEnv(VectorEnv):
         self.single_action_space = spaces.MultiDiscrete(np.full(k, 6))
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         high = np.broadcast_to(np.array([r - 1, c - 1]), (k, 2)).astype(np.int64)
-        self.single_observation_space = spaces.Dict({
-            "explored": spaces.Box(0, 1, (r, c), np.int8),
-            "walls": spaces.Box(0, 63, (r, c), np.uint8),
-            "agent_positions": spaces.Box(np.zeros((k, 2), np.int64), high, (k, 2), np.int64),
-            "action_mask": spaces.Box(0, 1, (k, 6), np.int8),
-        })
+        self.obs_type = views.check_obs_type(obs_type)
+        if self.obs_type == "dict":
+            self.single_observation_space = spaces.Dict({
+                "explored": spaces.Box(0, 1, (r, c), np.int8),
+                "walls": spaces.Box(0, 63, (r, c), np.uint8),
+                "agent_positions": spaces.Box(np.zeros((k, 2), np.int64), high, (k, 2), np.int64),
+                "action_mask": spaces.Box(0, 1, (k, 6), np.int8),
+            })
+        else:  # one parallel_env observation per agent, stacked along the agent axis
+            self.single_observation_space = batch_space(views.observation_space(self.obs_type, r, c, k), k)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.world: World | None = None
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
@@ -185,6 +197,8 @@ class BamaxVectorEnv(VectorEnv):
 
     # -- observations --------------------------------------------------------------------
     def _observations(self) -> dict:
+        if self.obs_type != "dict":
+            return self._mode_observations()
         world, shape = self.world, (self.num_envs, self.rows, self.cols)
         explored = world.explored.view(np.int8).reshape(shape)
         walls = np.where(world.explored, self._walls, 0).astype(np.uint8).reshape(shape)
@@ -200,3 +214,11 @@ class BamaxVectorEnv(VectorEnv):
 
     def close(self, **kwargs) -> None:
         self.world = None
+
+    def _mode_observations(self) -> dict:
+        """``obs_type`` other than ``dict``: parallel_env's observations stacked to ``(E, k, ...)``."""
+        agents = list(range(self.num_agents))
+        per_env = [views.observations(self.obs_type, self.world, self.world.mazes[e], agents, e)
+                   for e in range(self.num_envs)]
+        return {key: np.stack([np.stack([obs[key] for obs in env]) for env in per_env])
+                for key in per_env[0][0]}

@@ -104,3 +104,29 @@ def test_bad_input_is_a_bamax_error():
         venv.step(np.zeros((3, 2), dtype=int))
     with pytest.raises(BamaxError):
         venv.reset(seed=[1, 2, 3])
+
+
+@pytest.mark.parametrize("obs_type", ["image", "ego", "paper"])
+def test_observation_modes_stack_parallel_env_observations(obs_type):
+    """Every obs_type of parallel_env, with the env and agent axes in front; episodes equal."""
+    num_envs, rows, cols, k, seed = 2, 5, 6, 3, 4
+    venv = bamax.vector_env(num_envs, rows, cols, k, obs_type=obs_type)
+    penvs = [bamax.parallel_env(rows, cols, k, obs_type=obs_type) for _ in range(num_envs)]
+    obs, _ = venv.reset(seed=seed)
+    pobs = [p.reset(seed=seed + e)[0] for e, p in enumerate(penvs)]
+    rng = np.random.default_rng(1)
+    for _ in range(8):
+        assert venv.observation_space.contains(obs)
+        for e, p in enumerate(penvs):
+            for i, agent in enumerate(p.possible_agents):
+                for key, value in pobs[e][agent].items():
+                    np.testing.assert_array_equal(obs[key][e, i], value, err_msg=key)
+        actions = random_masked_actions(rng, obs["action_mask"])
+        obs, *_ = venv.step(actions)
+        pobs = [p.step({a: int(actions[e, i]) for i, a in enumerate(p.possible_agents)})[0]
+                for e, p in enumerate(penvs)]
+
+
+def test_unknown_obs_type_is_a_clear_error():
+    with pytest.raises(BamaxError, match="obs_type"):
+        bamax.vector_env(2, 4, 4, 2, obs_type="pixels")
