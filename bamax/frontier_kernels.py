@@ -188,6 +188,32 @@ def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_
     return out
 
 
+def match_targets(which: np.ndarray, cost: np.ndarray, columns: np.ndarray, n_columns: np.ndarray,
+                  full_costs=None) -> np.ndarray:
+    """``(B, k)`` target cell of each agent of ``which`` from a candidate kernel's output (-1: none).
+
+    Per maze, ``scipy.optimize.linear_sum_assignment`` matches the agents to distinct
+    columns at minimum total cost; with fewer columns than agents the unmatched ones take
+    their cheapest column. A maze the kernel gave up on (``n_columns == -1``) gets its
+    ``(cells, matrix)`` from ``full_costs(b, agents)``.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    target = np.full(which.shape, -1, dtype=np.int64)
+    for b in np.flatnonzero(n_columns != 0):
+        agents = np.flatnonzero(which[b])
+        if n_columns[b] > 0:
+            cells, matrix = columns[b, : n_columns[b]], cost[b, agents, : n_columns[b]]
+        else:
+            cells, matrix = full_costs(b, agents)
+        rows, cols = linear_sum_assignment(matrix)
+        target[b, agents[rows]] = cells[cols]
+        if rows.size < agents.size:
+            unmatched = np.setdiff1d(np.arange(agents.size), rows)
+            target[b, agents[unmatched]] = cells[matrix[unmatched].argmin(1)]
+    return target
+
+
 @njit(cache=True)
 def assignment_candidates(nbr, open_sides, explored, pos, active, blocked):
     """Cost matrices of the frontier assignment, restricted to each agent's nearest cells.
@@ -199,45 +225,8 @@ def assignment_candidates(nbr, open_sides, explored, pos, active, blocked):
     search did not reach it (or ``i`` is inactive).
     """
     b_count, k = pos.shape
-    n = nbr.shape[0]
-    width = k * k
-    cost = np.full((b_count, k, width), FAR, dtype=np.int64)
-    columns = np.full((b_count, width), -1, dtype=np.int64)
-    n_columns = np.zeros(b_count, dtype=np.int64)
-    dist = np.full((k, n), -1, dtype=np.int32)
-    queue = np.empty((k, n), dtype=np.int64)
-    reached = np.zeros(k, dtype=np.int64)  # queue length of each agent's search
-    flag = np.zeros(n, dtype=np.bool_)
-    for b in range(b_count):
-        agents = 0
-        for i in range(k):
-            agents += active[b, i]
-        if agents == 0:
-            continue
-        count = 0
-        for i in range(k):
-            reached[i] = 0
-            if not active[b, i]:
-                continue
-            reached[i] = _bfs_distances(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i], queue[i], agents)
-            for q in range(reached[i]):
-                c = queue[i, q]
-                if not explored[b, c] and not flag[c]:
-                    flag[c] = True
-                    columns[b, count] = c
-                    count += 1
-        columns[b, :count].sort()
-        n_columns[b] = count
-        for col in range(count):
-            c = columns[b, col]
-            flag[c] = False
-            for i in range(k):
-                if dist[i, c] >= 0:
-                    cost[b, i, col] = dist[i, c]
-        for i in range(k):  # reset the touched distances (keeps the reset O(visited))
-            for q in range(reached[i]):
-                dist[i, queue[i, q]] = -1
-    return cost, columns, n_columns
+    nothing = np.zeros((b_count, nbr.shape[0]), dtype=np.bool_)
+    return _candidates(nbr, open_sides, explored, pos, active, blocked, nothing, 0, k * k, False)
 
 
 @njit(cache=True)
@@ -255,28 +244,43 @@ def assisted_candidates(nbr, open_sides, explored, pos, assisted, blocked, reser
     caller then computes it in full: it needs the rare maze with many cells at one distance).
     """
     b_count, k = pos.shape
+    width = min(nbr.shape[0], 8 * k * k + 16)
+    return _candidates(nbr, open_sides, explored, pos, assisted, blocked, reserved, penalty, width, True)
+
+
+@njit(cache=True)
+def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalty, width, levels):
+    """The shared body of the two candidate kernels: per maze, each agent of ``which``
+    searches (``levels``: :func:`_bfs_levels`, else :func:`_bfs_distances` stopping after
+    as many frontier cells as there are agents), the frontier cells met form the columns
+    (in cell order) and ``cost`` is distance plus ``penalty`` for ``reserved`` cells.
+    A maze that meets more than ``width`` cells gets ``n_columns = -1``."""
+    b_count, k = pos.shape
     n = nbr.shape[0]
-    width = min(n, 8 * k * k + 16)
     cost = np.full((b_count, k, width), FAR, dtype=np.int64)
     columns = np.full((b_count, width), -1, dtype=np.int64)
     n_columns = np.zeros(b_count, dtype=np.int64)
     dist = np.full((k, n), -1, dtype=np.int32)
     queue = np.empty((k, n), dtype=np.int64)
-    reached = np.zeros(k, dtype=np.int64)
+    reached = np.zeros(k, dtype=np.int64)  # queue length of each agent's search
     flag = np.zeros(n, dtype=np.bool_)
     for b in range(b_count):
         agents = 0
         for i in range(k):
-            agents += assisted[b, i]
+            agents += which[b, i]
         if agents == 0:
             continue
         count = 0
         for i in range(k):
             reached[i] = 0
-            if not assisted[b, i]:
+            if not which[b, i]:
                 continue
-            reached[i] = _bfs_levels(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], reserved[b],
-                                     dist[i], queue[i], agents)
+            if levels:
+                reached[i] = _bfs_levels(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], reserved[b],
+                                         dist[i], queue[i], agents)
+            else:
+                reached[i] = _bfs_distances(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i],
+                                            queue[i], agents)
             for q in range(reached[i]):
                 c = queue[i, q]
                 if not explored[b, c] and not flag[c]:
@@ -284,22 +288,21 @@ def assisted_candidates(nbr, open_sides, explored, pos, assisted, blocked, reser
                     if count < width:
                         columns[b, count] = c
                     count += 1
-        if count > width:  # too many to hold: reset and let the caller do this maze in full
+        if count > width:  # too many to hold: the caller does this maze in full
             for i in range(k):
                 for q in range(reached[i]):
                     flag[queue[i, q]] = False
-                    dist[i, queue[i, q]] = -1
             n_columns[b] = -1
-            continue
-        columns[b, :count].sort()
-        n_columns[b] = count
-        for col in range(count):
-            c = columns[b, col]
-            flag[c] = False
-            for i in range(k):
-                if dist[i, c] >= 0:
-                    cost[b, i, col] = dist[i, c] + penalty * reserved[b, c]
-        for i in range(k):
+        else:
+            columns[b, :count].sort()
+            n_columns[b] = count
+            for col in range(count):
+                c = columns[b, col]
+                flag[c] = False
+                for i in range(k):
+                    if dist[i, c] >= 0:
+                        cost[b, i, col] = dist[i, c] + penalty * reserved[b, c]
+        for i in range(k):  # reset the touched distances (keeps the reset O(visited))
             for q in range(reached[i]):
                 dist[i, queue[i, q]] = -1
     return cost, columns, n_columns

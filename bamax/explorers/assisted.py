@@ -83,7 +83,7 @@ from typing import Callable
 import numpy as np
 
 from .. import planner
-from ..frontier_kernels import assisted_candidates
+from ..frontier_kernels import assisted_candidates, match_targets
 from ..rng import tie_keys
 from ..world import STAY, World
 from .base import Explorer
@@ -210,30 +210,16 @@ def assigned_targets(world: World, assisted: np.ndarray, deciding: np.ndarray) -
     With fewer frontier cells than assisted agents, the unmatched ones head to their
     cheapest cell.
     """
-    from scipy.optimize import linear_sum_assignment
-
     failed = world.failed_cells()
     blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool) if failed is None else failed
     reserved = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
     b, i, d = np.nonzero(world.open_unexplored_sides() & deciding[..., None])
     reserved[b, world.nbr[world.pos[b, i], d]] = True
-    cost, columns, n_columns = assisted_candidates(
+    candidates = assisted_candidates(
         world.nbr, world.open_sides, world.explored, world.pos, assisted, blocked, reserved, RESERVED_COST
     )
-    target = np.full(assisted.shape, -1, dtype=np.int64)
-    for b in np.flatnonzero(n_columns != 0):
-        agents = np.flatnonzero(assisted[b])
-        if n_columns[b] > 0:
-            cells = columns[b, : n_columns[b]]
-            matrix = cost[b, agents, : n_columns[b]]
-        else:
-            cells, matrix = _full_costs(world, b, agents, blocked[b], reserved[b])
-        rows, cols = linear_sum_assignment(matrix)
-        target[b, agents[rows]] = cells[cols]
-        if rows.size < agents.size:
-            unmatched = np.setdiff1d(np.arange(agents.size), rows)
-            target[b, agents[unmatched]] = cells[matrix[unmatched].argmin(1)]
-    return target
+    return match_targets(assisted, *candidates,
+                         full_costs=lambda b, agents: _full_costs(world, b, agents, blocked[b], reserved[b]))
 
 
 def _full_costs(world: World, b: int, agents: np.ndarray, blocked: np.ndarray, reserved: np.ndarray):

@@ -15,8 +15,6 @@ deterministic and a maze alone behaves as inside a batch.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
-
 from .. import frontier_kernels, planner
 from ..hexgrid import cube_coords
 from ..rng import splitmix64
@@ -124,21 +122,10 @@ class HungarianExplorer(_AssignmentExplorer):
     name = "hungarian"
 
     def targets(self, world, blocked):
-        cost, columns, n_columns = frontier_kernels.assignment_candidates(
+        candidates = frontier_kernels.assignment_candidates(
             world.nbr, world.open_sides, world.explored, world.pos, world.active, blocked,
         )
-        target = np.full((world.num_mazes, world.num_agents), -1, dtype=np.int64)
-        active = world.active
-        for b in np.flatnonzero(n_columns > 0):
-            agents = np.flatnonzero(active[b])
-            cells = columns[b, : n_columns[b]]
-            matrix = cost[b, agents, : n_columns[b]]
-            rows, cols = linear_sum_assignment(matrix)
-            target[b, agents[rows]] = cells[cols]
-            if rows.size < agents.size:
-                unmatched = np.setdiff1d(np.arange(agents.size), rows)
-                target[b, agents[unmatched]] = cells[matrix[unmatched].argmin(1)]
-        return target
+        return frontier_kernels.match_targets(world.active, *candidates)
 
 
 __all__ = ["NearestFrontierExplorer", "MinPosExplorer", "HungarianExplorer"]
