@@ -68,16 +68,23 @@ def load_network(checkpoint=None, default: Path = PAPER_MODEL, architecture: str
     """
     from ..errors import CheckpointError
 
-    path = Path(checkpoint) if checkpoint is not None else default
-    if not path.exists():
-        what = "the shipped model" if checkpoint is None else "checkpoint"
-        raise CheckpointError(f"{what} {path} does not exist")
-    network, config = _cached_policy(str(path.resolve()), path.stat().st_mtime)
+    network, config = _read(default if checkpoint is None else checkpoint, shipped=checkpoint is None)
     found = network_architecture(network)
     if found != architecture:
         fits = {"bamax-q": "bamax-paper", "bamax-move-q": "bamax"}[found]
+        path = default if checkpoint is None else checkpoint
         raise CheckpointError(f"checkpoint {path} holds a {found} network (a {fits} policy), not {architecture}")
     return network, config
+
+
+def _read(path, shipped: bool = False):
+    """``(network, config)`` of the checkpoint file ``path``, cached per file and change time."""
+    from ..errors import CheckpointError
+
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"{'the shipped model' if shipped else 'checkpoint'} {path} does not exist")
+    return _cached_policy(str(path.resolve()), path.stat().st_mtime)
 
 
 def network_architecture(network) -> str:
@@ -102,13 +109,8 @@ def checkpoint_for(method: str, checkpoint=None) -> Path | None:
     default, architecture = LEARNED[method]
     if checkpoint is None:
         return default
-    path = Path(checkpoint)
-    if not path.exists():
-        from ..errors import CheckpointError
-
-        raise CheckpointError(f"checkpoint {path} does not exist")
-    network, _ = _cached_policy(str(path.resolve()), path.stat().st_mtime)
-    return path if network_architecture(network) == architecture else default
+    network, _ = _read(checkpoint)
+    return Path(checkpoint) if network_architecture(network) == architecture else default
 
 
 def action_mask(world, mask: str) -> np.ndarray:

@@ -12,7 +12,7 @@ centralized training has anyway:
    (round 0: the ``pocket`` rule; later rounds: the network), all agents sharing one
    policy, with ``bamax``'s own backtrack assistance (:func:`~bamax.explorers.assisted.
    assigned_assistance`). Record, with probability ``record_prob``, the decisions where
-   an agent has two or more open unexplored sides: the six move views and the mask.
+   an agent has two or more open unexplored sides: the move features and the mask.
 2. **Counterfactual rollouts**: for each recorded decision and each allowed move ``a``,
    replay that maze from the start with the same policy and tie-break streams, except
    that at that step that agent takes ``a``; the team's episode length ``T_a`` is the
