@@ -310,7 +310,8 @@ def picture_ids(maze, cells: np.ndarray, t: int, options: PictureOptions = Pictu
     if not options.legend:
         return ids
     counter = f"step {t}" + ("" if total_steps is None else f"/{total_steps}")
-    counter += f"   explored {int(explored.sum())}/{maze.num_cells} ({100 * explored.mean():.0f}%)"
+    total = maze.cell_count  # cells of the maze's shape
+    counter += f"   explored {int(explored.sum())}/{total} ({100 * explored.sum() / total:.0f}%)"
     return np.vstack([ids, legend_panel(canvas.width, cells.shape[1], counter)])
 
 

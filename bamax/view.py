@@ -68,6 +68,7 @@ def page_data(record: dict) -> dict:
         "rows": maze.rows,
         "cols": maze.cols,
         "walls": np.asarray(maze.walls, dtype=int).tolist(),
+        "exists": np.asarray(maze.exists, dtype=int).reshape(-1).tolist(),  # the maze's shape
         "method": record["method"],
         "seed": maze.seed,
         "agents": int(record["agents"]),

@@ -125,3 +125,22 @@ def test_view_bad_input(tmp_path):
         run = subprocess.run([sys.executable, "-m", "bamax.cli", "view", *args], capture_output=True, text=True)
         assert run.returncode == 2 and run.stderr.count("\n") == 1 and run.stderr.startswith("error: "), run.stderr
     assert not (tmp_path / "v.html").exists()
+
+
+def test_view_of_a_shaped_maze_counts_only_the_cells_that_exist(tmp_path, browser):
+    episode, view = tmp_path / "ring.json", tmp_path / "ring.html"
+    for argv in (["episode", "--size", "9", "--shape", "ring", "--seed", "2", "--method", "nearest-frontier",
+                  "--out", str(episode)], ["view", str(episode), "--out", str(view), "--fps", "60"]):
+        run = subprocess.run([sys.executable, "-m", "bamax.cli", *argv], capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr
+    record = json.loads(episode.read_text())
+    cells = int(np.sum(record["maze"]["mask"]))
+    assert cells < 81
+    page = browser.new_page()
+    page.goto(view.as_uri())
+    page.click("#play")
+    steps = record["steps"]
+    page.wait_for_function(f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'",
+                           timeout=30000)
+    assert page.inner_text("#coverage-label") == f"explored {cells} / {cells} (100%)"
+    page.close()
