@@ -12,6 +12,7 @@ import sys
 from importlib import import_module
 
 from .errors import BamaxError
+from .grid_flags import maze_kind_from_args, shape_from_args
 
 EXIT_BAD_INPUT = 2
 
@@ -51,21 +52,6 @@ def add_shape_arguments(parser: argparse.ArgumentParser, required: bool = True) 
     parser.add_argument("--cols", type=positive_int, help="columns of a rectangular grid")
 
 
-def shape_from_args(args: argparse.Namespace, required: bool = True) -> tuple[int, int] | None:
-    """The ``(rows, cols)`` the shape flags name; a clear error when they conflict."""
-    if args.size is not None:
-        if args.rows is not None or args.cols is not None:
-            raise BamaxError("give either --size or --rows/--cols, not both")
-        return args.size, args.size
-    if (args.rows is None) != (args.cols is None):
-        raise BamaxError("--rows and --cols go together")
-    if args.rows is None:
-        if required:
-            raise BamaxError("give the grid as --size D or --rows R --cols C")
-        return None
-    return args.rows, args.cols
-
-
 def add_maze_kind_arguments(parser: argparse.ArgumentParser, several: bool = False) -> None:
     """``--family``, ``--shape`` and ``--mask FILE`` (SPEC section 9)."""
     from .families import FAMILIES
@@ -76,28 +62,6 @@ def add_maze_kind_arguments(parser: argparse.ArgumentParser, several: bool = Fal
     parser.add_argument("--shape", help=f"maze shape{many}: {', '.join(SHAPES)} (default rect)")
     parser.add_argument("--mask", metavar="FILE",
                         help="custom shape: a text file of '#'/'.' rows or a black-and-white PNG (white = cell)")
-
-
-def maze_kind_from_args(args: argparse.Namespace):
-    """``(family, shape, mask)`` the flags name; ``mask`` is None unless ``--mask`` is given.
-
-    With ``--mask`` the grid is the mask's; ``--size``/``--rows``/``--cols``, if given,
-    must agree with it, and ``--shape`` cannot be given too.
-    """
-    from .families import check_family
-    from .shapes import CUSTOM, check_shape_name, load_mask_file
-
-    family = check_family(args.family or "paper")
-    if args.mask is None:
-        return family, check_shape_name(args.shape or "rect"), None
-    if args.shape not in (None, CUSTOM):
-        raise BamaxError("give either --shape or --mask, not both")
-    mask = load_mask_file(args.mask)
-    grid = shape_from_args(args, required=False) if hasattr(args, "size") else None
-    if grid is not None and grid != mask.shape:
-        raise BamaxError(f"--mask {args.mask} is {mask.shape[0]}x{mask.shape[1]}, "
-                         f"but the grid flags say {grid[0]}x{grid[1]}")
-    return family, CUSTOM, mask
 
 
 # -- maze -------------------------------------------------------------------------------

@@ -284,7 +284,7 @@ def parse_failures(texts: list[str], num_agents: int) -> dict[int, list[int]]:
 
 
 def _maze_from_args(args: argparse.Namespace) -> Maze:
-    from .cli import maze_kind_from_args, shape_from_args
+    from .grid_flags import maze_kind_from_args, shape_from_args
 
     if args.maze is not None:
         flags = (args.size, args.rows, args.cols, args.seed, args.family, args.shape, args.mask)
