@@ -174,3 +174,13 @@ def test_compiled_episodes_equal_step_by_step_play(method, options):
             assert compiled.positions(b) == stepwise.positions(b)
     if "fail_at" in options:
         assert compiled.failed.any()  # failures happened mid-episode, between compiled stretches
+
+
+def test_dfs_agents_queued_in_a_dead_end_corridor_retreat_instead_of_waiting_forever():
+    """Agents behind one that wants out of a dead end used to wait for each other until
+    the cap; after DFS_RETREAT_STEPS failed moves they backtrack and the corridor clears."""
+    from bamax.families import make_generator
+
+    maze = make_generator("rooms", 20, 20, "blob")(10_000_000)
+    world = run_method("dfs", 20, 20, [maze.seed], 4, mazes=[maze])
+    assert world.completed[0] and world.steps[0] < 4 * 400

@@ -107,9 +107,14 @@ def _best_of(draws_b, i, allowed):
 
 
 # -- DFS ---------------------------------------------------------------------------------
+#: Consecutive failed moves after which a DFS agent stops waiting for an occupied cell and
+#: backtracks instead: in a dead-end corridor the agents queued behind one that wants out
+#: would otherwise wait for each other forever (a livelock the give-way rule cannot break:
+#: there is no side cell to step into).
+DFS_RETREAT_STEPS = 4 * JAM_STEPS
 @step_kernel
 def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
-                finished_b, draws_b, out_b, allowed, free, key, t, lazy):
+                finished_b, draws_b, out_b, allowed, free, key, t, lazy, streak_b):
     """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY),
     before the give-way rule (``_dfs_give_way``, when ``_anyone_blocked``). With ``lazy``,
     an agent's tie draws are computed (from ``key``, step ``t``) only when it has a choice."""
@@ -145,7 +150,9 @@ def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, fai
         if lazy and (allowed[0] | allowed[1] | allowed[2] | allowed[3] | allowed[4] | allowed[5]):
             for e in range(6):
                 draws_b[i, e] = tie_draw(key, t, k * 6, i * 6 + e)
-        d = _best_of(draws_b, i, free) if any_free else _best_of(draws_b, i, allowed)
+        d = _best_of(draws_b, i, free) if any_free else -1
+        if d < 0 and not (streak_b[i] >= DFS_RETREAT_STEPS and depth_b[i] >= 2):
+            d = _best_of(draws_b, i, allowed)  # wait for the occupied cell (unless blocked too long)
         if d >= 0:
             out_b[i] = d
             kind_b[i] = _PUSH
@@ -167,7 +174,8 @@ def _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yiel
 
 
 @njit(cache=True)
-def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws, jammed):
+def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws, jammed,
+             streak):
     """One DFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
@@ -176,7 +184,7 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
     yielded = np.zeros(k, dtype=np.bool_)
     for b in range(b_count):
         _dfs_choose(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
-                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False)
+                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False, streak[b])
         if _anyone_blocked(nbr, pos[b], active[b], out[b]):
             _dfs_give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b],
                           kind[b], finished[b])
@@ -208,7 +216,7 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
         t = t0
         while t < stop:
             _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
-                        kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True)
+                        kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True, streak_b)
             if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _draws_into(key, t, draws_b)
                 _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
@@ -250,7 +258,7 @@ class _DFSBase(Explorer):
         return _dfs_act(
             world.nbr, world.open_sides, known, self.private, world.pos, world.occupied,
             world.active, world.failed, self.stack, self.depth, self.kind, self.finished, draws,
-            self.jam.jammed,
+            self.jam.jammed, self.jam.streak,
         )
 
     def run_until(self, world: World, stop: int) -> None:
