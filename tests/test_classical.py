@@ -176,11 +176,17 @@ def test_compiled_episodes_equal_step_by_step_play(method, options):
         assert compiled.failed.any()  # failures happened mid-episode, between compiled stretches
 
 
-def test_dfs_agents_queued_in_a_dead_end_corridor_retreat_instead_of_waiting_forever():
-    """Agents behind one that wants out of a dead end used to wait for each other until
-    the cap; after DFS_RETREAT_STEPS failed moves they backtrack and the corridor clears."""
+@pytest.mark.parametrize("family, shape, seed, agents", [
+    ("rooms", "blob", 10_000_000, 4),  # queued in a dead-end corridor, the one at the end wants out
+    ("perfect", "rect", 10_000_012, 4),  # four in a tree corridor, each waiting for the next one's cell
+    ("perfect", "rect", 10_000_010, 4),  # side-stepping and popping back in a cycle, every move succeeding
+])
+def test_dfs_agents_blocking_each_other_in_corridors_retreat_instead_of_waiting_forever(family, shape, seed, agents):
+    """These episodes used to end at the cap (agents waiting for each other, or side-steps
+    resetting the jam count); after DFS_RETREAT_STEPS turns without progress an agent
+    backtracks instead of waiting, and the corridor clears."""
     from bamax.families import make_generator
 
-    maze = make_generator("rooms", 20, 20, "blob")(10_000_000)
-    world = run_method("dfs", 20, 20, [maze.seed], 4, mazes=[maze])
+    maze = make_generator(family, 20, 20, shape)(seed)
+    world = run_method("dfs", 20, 20, [maze.seed], agents, mazes=[maze])
     assert world.completed[0] and world.steps[0] < 4 * 400

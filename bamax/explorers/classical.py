@@ -64,7 +64,7 @@ from ..world import STAY, StepInfo, World, end_step, maze_views, run_compiled, s
 from .base import Explorer
 
 # DFS move kinds, remembered between ``act`` and the next ``act``.
-_NONE, _PUSH, _POP = 0, 1, 2
+_NONE, _PUSH, _POP, _ASIDE = 0, 1, 2, 3  # _ASIDE: a give-way step, pushed like _PUSH
 
 
 # -- shared pieces of the whole-episode kernels ---------------------------------------------
@@ -107,14 +107,18 @@ def _best_of(draws_b, i, allowed):
 
 
 # -- DFS ---------------------------------------------------------------------------------
-#: Consecutive failed moves after which a DFS agent stops waiting for an occupied cell and
-#: backtracks instead: in a dead-end corridor the agents queued behind one that wants out
-#: would otherwise wait for each other forever (a livelock the give-way rule cannot break:
-#: there is no side cell to step into).
+#: Turns without progress (a move into a cell new to the agent, or a pop below the
+#: shallowest stack depth since its last new cell) after which a DFS agent stops waiting
+#: for an occupied cell and backtracks instead. Agents queued in a dead-end corridor, or
+#: lined up in a tree corridor each waiting for the next one's cell, would otherwise wait
+#: for each other forever: the give-way rule finds no side cell to step into there, and
+#: side-steps that succeed reset the jam count without freeing anybody.
 DFS_RETREAT_STEPS = 4 * JAM_STEPS
+
+
 @step_kernel
 def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
-                finished_b, draws_b, out_b, allowed, free, key, t, lazy, streak_b):
+                finished_b, draws_b, out_b, allowed, free, key, t, lazy, low_b, stale_b):
     """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY),
     before the give-way rule (``_dfs_give_way``, when ``_anyone_blocked``). With ``lazy``,
     an agent's tie draws are computed (from ``key``, step ``t``) only when it has a choice."""
@@ -128,12 +132,21 @@ def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, fai
             continue
         here = pos_b[i]
         # Learn what the last move did: a pop reached stack[depth-2]; anything else is a push.
+        # Progress: a chosen push (always a cell new to the agent) or a pop below ``low``.
+        progress = False
         if here != stack_b[i, depth_b[i] - 1]:
             if kind_b[i] == _POP:
                 depth_b[i] -= 1
+                progress = depth_b[i] < low_b[i]
             else:
                 stack_b[i, depth_b[i]] = here
                 depth_b[i] += 1
+                progress = kind_b[i] == _PUSH
+        if progress:
+            low_b[i] = depth_b[i]
+            stale_b[i] = 0
+        else:
+            stale_b[i] += 1
         kind_b[i] = _NONE
         row = b * k + i if private else b
         any_free = False
@@ -151,7 +164,7 @@ def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, fai
             for e in range(6):
                 draws_b[i, e] = tie_draw(key, t, k * 6, i * 6 + e)
         d = _best_of(draws_b, i, free) if any_free else -1
-        if d < 0 and not (streak_b[i] >= DFS_RETREAT_STEPS and depth_b[i] >= 2):
+        if d < 0 and not (stale_b[i] >= DFS_RETREAT_STEPS and depth_b[i] >= 2):
             d = _best_of(draws_b, i, allowed)  # wait for the occupied cell (unless blocked too long)
         if d >= 0:
             out_b[i] = d
@@ -170,12 +183,12 @@ def _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yiel
     _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
     for i in range(pos_b.shape[0]):
         if yielded[i] and not finished_b[i]:
-            kind_b[i] = _PUSH
+            kind_b[i] = _ASIDE
 
 
 @njit(cache=True)
 def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws, jammed,
-             streak):
+             low, stale):
     """One DFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
@@ -184,7 +197,8 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
     yielded = np.zeros(k, dtype=np.bool_)
     for b in range(b_count):
         _dfs_choose(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
-                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False, streak[b])
+                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False, low[b],
+                    stale[b])
         if _anyone_blocked(nbr, pos[b], active[b], out[b]):
             _dfs_give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b],
                           kind[b], finished[b])
@@ -193,7 +207,7 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
 
 @njit(cache=True)
 def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
-                  mixed_keys, known, private, stack, depth, kind, finished, streak):
+                  mixed_keys, known, private, stack, depth, kind, finished, streak, low, stale):
     """Whole DFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
     (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
      done, completed, steps, end_reason, failed) = state
@@ -212,11 +226,12 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
             maze_views(state, b))
         failed_b, streak_b = failed[b], streak[b]
         stack_b, depth_b, kind_b, finished_b, key = stack[b], depth[b], kind[b], finished[b], mixed_keys[b]
+        low_b, stale_b = low[b], stale[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
             _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
-                        kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True, streak_b)
+                        kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True, low_b, stale_b)
             if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _draws_into(key, t, draws_b)
                 _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
@@ -247,6 +262,8 @@ class _DFSBase(Explorer):
         self.depth = np.ones((b, k), dtype=np.int64)
         self.kind = np.zeros((b, k), dtype=np.int8)
         self.finished = np.zeros((b, k), dtype=bool)
+        self.low = np.ones((b, k), dtype=np.int64)  # shallowest depth since the last progress
+        self.stale = np.zeros((b, k), dtype=np.int64)  # turns since then (DFS_RETREAT_STEPS)
         self.jam = JamTracker((b, k))
 
     def update(self, world: World, info: StepInfo) -> None:
@@ -258,13 +275,14 @@ class _DFSBase(Explorer):
         return _dfs_act(
             world.nbr, world.open_sides, known, self.private, world.pos, world.occupied,
             world.active, world.failed, self.stack, self.depth, self.kind, self.finished, draws,
-            self.jam.jammed, self.jam.streak,
+            self.jam.jammed, self.low, self.stale,
         )
 
     def run_until(self, world: World, stop: int) -> None:
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
         run_compiled(world, stop, _dfs_episodes, splitmix64(self.keys), known_rows(world, self.private),
-                     self.private, self.stack, self.depth, self.kind, self.finished, self.jam.streak)
+                     self.private, self.stack, self.depth, self.kind, self.finished, self.jam.streak, self.low,
+                     self.stale)
 
 
 class DFSExplorer(_DFSBase):
