@@ -190,3 +190,14 @@ def test_dfs_agents_blocking_each_other_in_corridors_retreat_instead_of_waiting_
     maze = make_generator(family, 20, 20, shape)(seed)
     world = run_method("dfs", 20, 20, [maze.seed], agents, mazes=[maze])
     assert world.completed[0] and world.steps[0] < 4 * 400
+
+
+def test_bfs_agents_facing_each_other_in_a_tree_corridor_defer_their_targets():
+    """On these spanning-tree mazes four private-map BFS agents used to block each other for
+    good (one in a dead end, another wanting into it, more queued behind: no side cell, no
+    other route) and never finished, however long they ran; an agent that gets no closer to
+    its target for BFS_DEFER_STEPS turns now puts it at the back of its queue. BFS needs more
+    than 4 * rows * cols steps on a tree (its travel), hence the longer cap."""
+    seeds = [10_000_003, 10_000_004, 10_000_005, 10_000_006]
+    world = run_method("bfs", 20, 20, seeds, 4, family="perfect", max_steps=40 * 400)
+    assert world.completed.all()

@@ -35,6 +35,13 @@ Collisions and the give-way rule (this project's, the paper is silent)
        and whose wanted cell is held steps aside as well (a cycle walled in by
        other agents cannot step aside itself; the side-steps around it free a cell).
 
+    4. *Long blocks*: in tree corridors there may be no side cell at all (one agent in a
+       dead end, another wanting into it, more lined up behind). A DFS agent that has made
+       no progress for :data:`DFS_RETREAT_STEPS` turns backtracks instead of waiting for an
+       occupied cell; a BFS agent that has got no closer to its target for
+       :data:`BFS_DEFER_STEPS` turns puts the target at the back of its queue. Both are
+       longer than any block on the paper's mazes: their records are the same as without.
+
     "Stepping aside" means moving through an open side of one's own cell (always
     known) into a cell that is neither occupied nor wanted by another agent this
     step, the choice by tie draws; if there is none the agent keeps its move.
@@ -320,9 +327,11 @@ class CollabDFSExplorer(_DFSBase):
 @step_kernel
 def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
               queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b, leg_target_b, leg_from_b,
-              draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order):
+              draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order, stuck_b):
     """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY), before
-    the give-way rule; the arrays after ``out_b`` are scratch (``_bfs_scratch``)."""
+    the give-way rule; the arrays from ``g`` to ``order`` are scratch (``_bfs_scratch``).
+    ``stuck_b[i]``: the fewest moves left to the current target so far, and the turns since
+    that last fell (:data:`BFS_DEFER_STEPS`)."""
     k = pos_b.shape[0]
     for j in range(k):
         if failed_b[j]:
@@ -345,12 +354,16 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
                     enqueued_b[i, n] = True
                     queue_b[i, tail_b[i]] = n
                     tail_b[i] += 1
+        if stuck_b[i, 1] >= BFS_DEFER_STEPS and tail_b[i] - head_b[i] >= 2:
+            _defer_head(queue_b, i, head_b[i], tail_b[i])
+            stuck_b[i, 1] = 0
         # The next target: the first queued cell still unknown (to me / to anyone).
         while head_b[i] < tail_b[i] and (known[row, queue_b[i, head_b[i]]] or blocked[queue_b[i, head_b[i]]]):
             head_b[i] += 1
         if head_b[i] == tail_b[i]:
             continue  # finished: stays
         target = queue_b[i, head_b[i]]
+        new_target = leg_target_b[i] != target
         # Follow the current leg; plan a new one when the target changed or we left it.
         if path_idx_b[i] < path_len_b[i] and here == path_b[i, path_idx_b[i]]:
             path_idx_b[i] += 1
@@ -371,10 +384,32 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
             path_idx_b[i] = 0
             leg_target_b[i] = target
             leg_from_b[i] = here
+        left = path_len_b[i] - path_idx_b[i]
+        if new_target or left < stuck_b[i, 0]:
+            stuck_b[i, 0] = left
+            stuck_b[i, 1] = 0
+        else:
+            stuck_b[i, 1] += 1
         out_b[i] = _direction(nbr, here, path_b[i, path_idx_b[i]])
     for j in range(k):
         if failed_b[j]:
             blocked[pos_b[j]] = False
+
+
+#: Turns without getting closer to its target after which a BFS agent puts that target at
+#: the back of its queue and heads for the next one. Agents facing each other in a tree
+#: corridor (one in a dead end, the other wanting into it, more queued behind) would
+#: otherwise block each other forever: no side cell to give way into, no other route.
+BFS_DEFER_STEPS = 16 * JAM_STEPS
+
+
+@step_kernel
+def _defer_head(queue_b, i, head, tail):
+    """Move agent ``i``'s queued target ``queue_b[i, head]`` behind the others (to ``tail - 1``)."""
+    first = queue_b[i, head]
+    for j in range(head, tail - 1):
+        queue_b[i, j] = queue_b[i, j + 1]
+    queue_b[i, tail - 1] = first
 
 
 @njit(cache=True)
@@ -388,7 +423,7 @@ def _bfs_scratch(n_cells, k):
 @njit(cache=True)
 def _bfs_act(
     nbr, cube, open_sides, known, private, pos, occupied, active, failed, fresh, expanded,
-    queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, draws, jammed,
+    queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, draws, jammed, stuck,
 ):
     """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
@@ -398,7 +433,7 @@ def _bfs_act(
         _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
                     expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b], path_idx[b],
                     leg_target[b], leg_from[b], draws[b], out[b], g, parent, touched, heap_key, heap_cell, blocked,
-                    order)
+                    order, stuck[b])
         if _anyone_blocked(nbr, pos[b], active[b], out[b]):
             _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
@@ -406,7 +441,8 @@ def _bfs_act(
 
 @njit(cache=True)
 def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, known, private, cube,
-                  fresh, expanded, queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, streak):
+                  fresh, expanded, queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, streak,
+                  stuck):
     """Whole BFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
     (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
      done, completed, steps, end_reason, failed) = state
@@ -425,6 +461,7 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
         failed_b, streak_b, fresh_b, expanded_b, queue_b = failed[b], streak[b], fresh[b], expanded[b], queue[b]
         head_b, tail_b, enqueued_b, path_b, path_len_b = head[b], tail[b], enqueued[b], path[b], path_len[b]
         path_idx_b, leg_target_b, leg_from_b, key = path_idx[b], leg_target[b], leg_from[b], mixed_keys[b]
+        stuck_b = stuck[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
@@ -432,7 +469,7 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
             _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
                         expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b,
                         leg_target_b, leg_from_b, draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked,
-                        order)
+                        order, stuck_b)
             if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1
@@ -482,6 +519,7 @@ class _BFSBase(Explorer):
         self.path_idx = np.zeros((b, k), dtype=np.int64)
         self.leg_target = np.full((b, k), -1, dtype=np.int64)
         self.leg_from = np.full((b, k), -1, dtype=np.int64)
+        self.stuck = np.zeros((b, k, 2), dtype=np.int64)  # see BFS_DEFER_STEPS
         self.jam = JamTracker((b, k))
 
     def act(self, world: World) -> np.ndarray:
@@ -491,7 +529,7 @@ class _BFSBase(Explorer):
             world.nbr, self.cube, world.open_sides, known, self.private, world.pos, world.occupied,
             world.active, world.failed, self.fresh, self.expanded, self.queue, self.head, self.tail,
             self.enqueued, self.path, self.path_len, self.path_idx, self.leg_target, self.leg_from, draws,
-            self.jam.jammed,
+            self.jam.jammed, self.stuck,
         )
 
     def run_until(self, world: World, stop: int) -> None:
@@ -499,7 +537,7 @@ class _BFSBase(Explorer):
         run_compiled(
             world, stop, _bfs_episodes, splitmix64(self.keys), known_rows(world, self.private), self.private,
             self.cube, self.fresh, self.expanded, self.queue, self.head, self.tail, self.enqueued, self.path,
-            self.path_len, self.path_idx, self.leg_target, self.leg_from, self.jam.streak,
+            self.path_len, self.path_idx, self.leg_target, self.leg_from, self.jam.streak, self.stuck,
         )
 
     def update(self, world: World, info: StepInfo) -> None:
