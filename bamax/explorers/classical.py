@@ -324,14 +324,18 @@ class CollabDFSExplorer(_DFSBase):
 
 
 # -- BFS ---------------------------------------------------------------------------------
+#: Columns of a BFS agent's travel leg ``leg[b, i]``: the path's length, how far along it
+#: the agent is, the leg's target and start cell, the fewest moves left to the target so
+#: far and the turns since that last fell (:data:`BFS_DEFER_STEPS`).
+LEG_LEN, LEG_IDX, LEG_TARGET, LEG_FROM, LEG_BEST, LEG_STALE = range(6)
+LEG_FIELDS = 6
 @step_kernel
 def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
-              queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b, leg_target_b, leg_from_b,
-              draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked, order, stuck_b):
+              queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent, touched, heap_key,
+              heap_cell, blocked, order):
     """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY), before
     the give-way rule; the arrays from ``g`` to ``order`` are scratch (``_bfs_scratch``).
-    ``stuck_b[i]``: the fewest moves left to the current target so far, and the turns since
-    that last fell (:data:`BFS_DEFER_STEPS`)."""
+    ``leg_b[i]``: agent ``i``'s travel leg (columns ``LEG_*``)."""
     k = pos_b.shape[0]
     for j in range(k):
         if failed_b[j]:
@@ -354,22 +358,22 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
                     enqueued_b[i, n] = True
                     queue_b[i, tail_b[i]] = n
                     tail_b[i] += 1
-        if stuck_b[i, 1] >= BFS_DEFER_STEPS and tail_b[i] - head_b[i] >= 2:
+        if leg_b[i, LEG_STALE] >= BFS_DEFER_STEPS and tail_b[i] - head_b[i] >= 2:
             _defer_head(queue_b, i, head_b[i], tail_b[i])
-            stuck_b[i, 1] = 0
+            leg_b[i, LEG_STALE] = 0
         # The next target: the first queued cell still unknown (to me / to anyone).
         while head_b[i] < tail_b[i] and (known[row, queue_b[i, head_b[i]]] or blocked[queue_b[i, head_b[i]]]):
             head_b[i] += 1
         if head_b[i] == tail_b[i]:
             continue  # finished: stays
         target = queue_b[i, head_b[i]]
-        new_target = leg_target_b[i] != target
+        new_target = leg_b[i, LEG_TARGET] != target
         # Follow the current leg; plan a new one when the target changed or we left it.
-        if path_idx_b[i] < path_len_b[i] and here == path_b[i, path_idx_b[i]]:
-            path_idx_b[i] += 1
-        on_leg = leg_target_b[i] == target and path_idx_b[i] < path_len_b[i]
+        if leg_b[i, LEG_IDX] < leg_b[i, LEG_LEN] and here == path_b[i, leg_b[i, LEG_IDX]]:
+            leg_b[i, LEG_IDX] += 1
+        on_leg = leg_b[i, LEG_TARGET] == target and leg_b[i, LEG_IDX] < leg_b[i, LEG_LEN]
         if on_leg:
-            expected = leg_from_b[i] if path_idx_b[i] == 0 else path_b[i, path_idx_b[i] - 1]
+            expected = leg_b[i, LEG_FROM] if leg_b[i, LEG_IDX] == 0 else path_b[i, leg_b[i, LEG_IDX] - 1]
             on_leg = here == expected
         if not on_leg:
             length = _astar_path(
@@ -378,19 +382,19 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
             )
             if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
                 head_b[i] += 1
-                leg_target_b[i] = -1
+                leg_b[i, LEG_TARGET] = -1
                 continue
-            path_len_b[i] = length
-            path_idx_b[i] = 0
-            leg_target_b[i] = target
-            leg_from_b[i] = here
-        left = path_len_b[i] - path_idx_b[i]
-        if new_target or left < stuck_b[i, 0]:
-            stuck_b[i, 0] = left
-            stuck_b[i, 1] = 0
+            leg_b[i, LEG_LEN] = length
+            leg_b[i, LEG_IDX] = 0
+            leg_b[i, LEG_TARGET] = target
+            leg_b[i, LEG_FROM] = here
+        left = leg_b[i, LEG_LEN] - leg_b[i, LEG_IDX]
+        if new_target or left < leg_b[i, LEG_BEST]:
+            leg_b[i, LEG_BEST] = left
+            leg_b[i, LEG_STALE] = 0
         else:
-            stuck_b[i, 1] += 1
-        out_b[i] = _direction(nbr, here, path_b[i, path_idx_b[i]])
+            leg_b[i, LEG_STALE] += 1
+        out_b[i] = _direction(nbr, here, path_b[i, leg_b[i, LEG_IDX]])
     for j in range(k):
         if failed_b[j]:
             blocked[pos_b[j]] = False
@@ -423,7 +427,7 @@ def _bfs_scratch(n_cells, k):
 @njit(cache=True)
 def _bfs_act(
     nbr, cube, open_sides, known, private, pos, occupied, active, failed, fresh, expanded,
-    queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, draws, jammed, stuck,
+    queue, head, tail, enqueued, path, leg, draws, jammed,
 ):
     """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
@@ -431,9 +435,8 @@ def _bfs_act(
     g, parent, touched, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     for b in range(b_count):
         _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
-                    expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], path_len[b], path_idx[b],
-                    leg_target[b], leg_from[b], draws[b], out[b], g, parent, touched, heap_key, heap_cell, blocked,
-                    order, stuck[b])
+                    expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], leg[b], draws[b], out[b], g, parent,
+                    touched, heap_key, heap_cell, blocked, order)
         if _anyone_blocked(nbr, pos[b], active[b], out[b]):
             _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
@@ -441,8 +444,7 @@ def _bfs_act(
 
 @njit(cache=True)
 def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, known, private, cube,
-                  fresh, expanded, queue, head, tail, enqueued, path, path_len, path_idx, leg_target, leg_from, streak,
-                  stuck):
+                  fresh, expanded, queue, head, tail, enqueued, path, leg, streak):
     """Whole BFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
     (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
      done, completed, steps, end_reason, failed) = state
@@ -459,17 +461,15 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
         open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
             maze_views(state, b))
         failed_b, streak_b, fresh_b, expanded_b, queue_b = failed[b], streak[b], fresh[b], expanded[b], queue[b]
-        head_b, tail_b, enqueued_b, path_b, path_len_b = head[b], tail[b], enqueued[b], path[b], path_len[b]
-        path_idx_b, leg_target_b, leg_from_b, key = path_idx[b], leg_target[b], leg_from[b], mixed_keys[b]
-        stuck_b = stuck[b]
+        head_b, tail_b, enqueued_b, path_b, leg_b = head[b], tail[b], enqueued[b], path[b], leg[b]
+        key = mixed_keys[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
             _draws_into(key, t, draws_b)
             _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
-                        expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, path_len_b, path_idx_b,
-                        leg_target_b, leg_from_b, draws_b, out_b, g, parent, touched, heap_key, heap_cell, blocked,
-                        order, stuck_b)
+                        expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent,
+                        touched, heap_key, heap_cell, blocked, order)
             if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1
@@ -515,11 +515,8 @@ class _BFSBase(Explorer):
         self.expanded = np.zeros((b, k, n), dtype=bool)
         self.fresh = np.ones((b, k), dtype=bool)  # collab: the start cell is the agent's own discovery
         self.path = np.zeros((b, k, n), dtype=np.int64)
-        self.path_len = np.zeros((b, k), dtype=np.int64)
-        self.path_idx = np.zeros((b, k), dtype=np.int64)
-        self.leg_target = np.full((b, k), -1, dtype=np.int64)
-        self.leg_from = np.full((b, k), -1, dtype=np.int64)
-        self.stuck = np.zeros((b, k, 2), dtype=np.int64)  # see BFS_DEFER_STEPS
+        self.leg = np.zeros((b, k, LEG_FIELDS), dtype=np.int64)
+        self.leg[:, :, LEG_TARGET] = self.leg[:, :, LEG_FROM] = -1
         self.jam = JamTracker((b, k))
 
     def act(self, world: World) -> np.ndarray:
@@ -528,8 +525,7 @@ class _BFSBase(Explorer):
         return _bfs_act(
             world.nbr, self.cube, world.open_sides, known, self.private, world.pos, world.occupied,
             world.active, world.failed, self.fresh, self.expanded, self.queue, self.head, self.tail,
-            self.enqueued, self.path, self.path_len, self.path_idx, self.leg_target, self.leg_from, draws,
-            self.jam.jammed, self.stuck,
+            self.enqueued, self.path, self.leg, draws, self.jam.jammed,
         )
 
     def run_until(self, world: World, stop: int) -> None:
@@ -537,7 +533,7 @@ class _BFSBase(Explorer):
         run_compiled(
             world, stop, _bfs_episodes, splitmix64(self.keys), known_rows(world, self.private), self.private,
             self.cube, self.fresh, self.expanded, self.queue, self.head, self.tail, self.enqueued, self.path,
-            self.path_len, self.path_idx, self.leg_target, self.leg_from, self.jam.streak, self.stuck,
+            self.leg, self.jam.streak,
         )
 
     def update(self, world: World, info: StepInfo) -> None:
