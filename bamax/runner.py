@@ -21,12 +21,13 @@ def run_world(
 ) -> World:
     """Step ``world`` with ``explorer`` until every maze is complete or capped.
 
-    Explorers with a compiled episode (``run_until``, the classical baselines) play many
-    steps per call; only the steps at which an agent fails go through ``World.step``
-    here (failures recompute what survivors can reach). Results are the same either way.
+    Explorers with a compiled episode (``compiled_episodes``: the classical baselines,
+    nearest-frontier, pocket) play many steps per ``run_until`` call; only the steps at
+    which an agent fails go through ``World.step`` here (failures recompute what
+    survivors can reach). Results are the same either way.
     """
     explorer.reset(world, keys)
-    compiled = on_step is None and hasattr(explorer, "run_until")
+    compiled = on_step is None and getattr(explorer, "compiled_episodes", False)
     while not world.done.all():
         stop = _next_failure(world) - 1
         if compiled and stop > world.t:

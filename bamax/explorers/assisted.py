@@ -84,8 +84,9 @@ import numpy as np
 
 from .. import planner
 from ..frontier_kernels import assisted_candidates, match_targets
-from ..rng import tie_keys
-from ..world import STAY, World
+from ..rng import splitmix64, tie_keys
+from ..world import STAY, World, run_compiled
+from .assisted_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, assisted_episodes
 from .base import Explorer
 
 #: ``policy(world, deciding) -> (B, k) actions``; ``deciding`` is ``(B, k)`` bool.
@@ -119,9 +120,17 @@ class ConvoyRule:
         self.limit = default_stall_limit(world) if self.stall_limit is None else int(self.stall_limit)
         self.stall = np.zeros(world.num_mazes, dtype=np.int64)
         self.last_count = world.explored_count.copy()
-        self.paths: dict[int, np.ndarray] = {}
+        # each maze's convoy path, path[b, :path_len[b]] (NO_PATH: none planned); arrays, so
+        # that compiled episodes (assisted_episodes) carry the plan on where this left it
+        self.path = np.zeros((world.num_mazes, world.num_cells), dtype=np.int64)
+        self.path_len = np.full(world.num_mazes, NO_PATH, dtype=np.int64)
         self.failed_seen = world.failed.sum(1)
-        self.convoy_steps = 0  # how many maze-steps ran in convoy mode (for reports)
+        self.maze_convoy_steps = np.zeros(world.num_mazes, dtype=np.int64)
+
+    @property
+    def convoy_steps(self) -> int:
+        """How many maze-steps ran in convoy mode (for reports)."""
+        return int(self.maze_convoy_steps.sum())
 
     def apply(self, world: World, actions: np.ndarray) -> np.ndarray:
         stalled = np.flatnonzero((self.stall >= self.limit) & ~world.done)
@@ -131,15 +140,16 @@ class ConvoyRule:
         blocked = world.failed_cells()
         for b in stalled:
             actions[b] = self._convoy_moves(world, int(b), None if blocked is None else blocked[b])
-            self.convoy_steps += 1
+            self.maze_convoy_steps[b] += 1
         return actions
 
     def _convoy_moves(self, world: World, b: int, blocked) -> np.ndarray:
-        path = self.paths.get(b)
-        if path is None or world.failed[b].sum() != self.failed_seen[b]:
-            path = self._plan(world, b, blocked)
-            self.paths[b] = path
+        if self.path_len[b] == NO_PATH or world.failed[b].sum() != self.failed_seen[b]:
+            planned = self._plan(world, b, blocked)
+            self.path[b, : planned.size] = planned
+            self.path_len[b] = planned.size
             self.failed_seen[b] = world.failed[b].sum()
+        path = self.path[b, : self.path_len[b]]
         moves = np.full(world.num_agents, STAY, dtype=np.int64)
         index = {int(c): j for j, c in enumerate(path[:-1])}
         for i in np.flatnonzero(world.active[b]):
@@ -160,8 +170,7 @@ class ConvoyRule:
         progress = world.explored_count > self.last_count
         self.stall = np.where(progress, 0, self.stall + 1)
         self.last_count = world.explored_count.copy()
-        for b in np.flatnonzero(progress):
-            self.paths.pop(int(b), None)
+        self.path_len[progress] = NO_PATH
 
 
 def claimed_choices(world: World, scores: np.ndarray, deciding: np.ndarray):
@@ -313,17 +322,43 @@ class AssistedExplorer(Explorer):
         self.idle = np.where(info.new_cell, 0, self.idle + self.idle_turn)
         self.convoy.update(world)
 
+    @property
+    def compiled_episodes(self) -> bool:
+        """Whether :meth:`run_until` can play this configuration: a policy with a compiled
+        rule (``compiled_rule``), nearest assistance, no claims, the default patience and
+        stall limit (:mod:`bamax.explorers.assisted_episodes`)."""
+        return self._compiled_rule() is not None
+
+    def _compiled_rule(self) -> int | None:
+        default = (self.assistance is nearest_assistance and not self.claims and self.patience == PATIENCE
+                   and self.convoy.stall_limit is None)
+        return getattr(self.policy, "compiled_rule", None) if default else None
+
+    def run_until(self, world: World, stop: int) -> None:
+        """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
+        rule = self._compiled_rule()
+        if rule is None:
+            raise TypeError(f"{self.name}: this configuration has no compiled episode (compiled_episodes)")
+        convoy = self.convoy
+        run_compiled(world, stop, assisted_episodes, splitmix64(self.keys), rule, world.exists, self.patience,
+                     convoy.limit, self.jam.streak, self.idle, convoy.stall, convoy.last_count, convoy.path,
+                     convoy.path_len, convoy.failed_seen, convoy.maze_convoy_steps)
+
 
 # -- policies --------------------------------------------------------------------------
 class _SeededPolicy:
     """A policy that breaks ties with the explorer's per-maze streams."""
+
+    #: The rule's number in compiled episodes (:mod:`bamax.explorers.assisted_episodes`);
+    #: None: the policy runs in Python only. A subclass changing the rule must reset it.
+    compiled_rule: int | None = None
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         self.keys = keys
 
     def draws(self, world: World) -> np.ndarray:
         # a stream apart from the explorer's own tie draws (step offset by 2**40)
-        return tie_keys(self.keys, world.t + (1 << 40), (world.num_agents, 6))
+        return tie_keys(self.keys, world.t + POLICY_STREAM, (world.num_agents, 6))
 
 
 def _pick(draws: np.ndarray, allowed: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
@@ -338,6 +373,8 @@ def _pick(draws: np.ndarray, allowed: np.ndarray, fallback: np.ndarray | None = 
 class first_unexplored_policy(_SeededPolicy):
     """nearest-frontier's fixed rule: the open unexplored side with the largest tie draw
     of ``tie_keys(keys, t, (k, 6))`` (the explorer's own stream, as before the rules)."""
+
+    compiled_rule = FIRST_UNEXPLORED
 
     def draws(self, world: World) -> np.ndarray:
         return tie_keys(self.keys, world.t, (world.num_agents, 6))

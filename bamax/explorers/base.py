@@ -24,6 +24,9 @@ class Explorer(ABC):
 
     #: The method's name in SPEC section 5 / the CLI.
     name: str = ""
+    #: Whether ``run_until(world, stop)`` plays whole episodes in compiled code, with the
+    #: same results as ``act`` / ``update`` step by step (:func:`bamax.runner.run_world`).
+    compiled_episodes: bool = False
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         """Start a new batch of episodes; ``keys`` are ``(B,)`` uint64 tie-break streams."""

@@ -237,6 +237,7 @@ class _DFSBase(Explorer):
     """Depth-first search with an explicit per-agent stack of cells (see subclasses)."""
 
     private = True
+    compiled_episodes = True
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
@@ -447,6 +448,7 @@ class _BFSBase(Explorer):
     """Breadth-first search with physical travel between consecutive targets (see subclasses)."""
 
     private = True
+    compiled_episodes = True
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)

@@ -22,9 +22,7 @@ import numpy as np
 
 from ..world import STAY
 from .assisted import AssistedExplorer, _SeededPolicy
-
-#: Look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
-NOTHING_AHEAD = 6
+from .assisted_episodes import NOTHING_AHEAD, POCKET, POCKET_LOOKAHEAD
 
 
 def _unexplored(world) -> np.ndarray:
@@ -69,6 +67,10 @@ class pocket_policy(_SeededPolicy):
 
     def __init__(self, lookahead: bool = True):
         self.lookahead = lookahead
+
+    @property
+    def compiled_rule(self) -> int:
+        return POCKET_LOOKAHEAD if self.lookahead else POCKET
 
     def rank(self, world) -> np.ndarray:
         """``(B, k, 6)`` int: lower is better (pocket count, then look-ahead)."""

@@ -1,0 +1,232 @@
+"""Whole episodes of the assisted explorer in compiled code, for its fixed-rule policies.
+
+:class:`~bamax.explorers.assisted.AssistedExplorer` decides with numpy every step and calls
+its policy, which may be anything (a network, an adversary). For the fixed rules -
+``nearest-frontier``'s first-unexplored rule and ``pocket``'s pocket-first rule - and the
+explorer's default configuration (nearest assistance, no claims, default patience and
+stall limit) ``AssistedExplorer.run_until`` plays whole episodes in one kernel call
+instead (:func:`bamax.world.run_compiled`): each maze's step runs the rules of
+:mod:`bamax.explorers.assisted` in their order - policy turn or backtrack assistance,
+idle turns, give-way, convoy - then the world's move loop (:func:`bamax.world.step_maze`)
+and the explorer's update (jams, idle counts, stall counter). The results are the very
+same as ``act`` + ``World.step`` step by step (``tests/test_assisted_episodes.py`` holds
+it, failures and caps included).
+
+Tie draws are those of the Python path: the explorer's stream
+``tie_keys(keys, t, (k, 6))`` for the first-unexplored rule, the assistance's direction
+order and the give-way rule; the pocket rule's own stream at step ``t + 2**40``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..planner import _anyone_blocked, _direction, _give_way, _nearest_path, _nearest_unexplored, tie_draw
+from ..world import end_step, maze_views, step_kernel, step_maze
+from .classical import _agents_now, _count_jams, _draws_into
+
+#: The policies with a compiled rule (``compiled_rule`` of a policy; None: Python only).
+FIRST_UNEXPLORED, POCKET, POCKET_LOOKAHEAD = 0, 1, 2
+#: ``ConvoyRule.path_len`` of a maze with no convoy path planned.
+NO_PATH = -1
+#: Step offset of a seeded policy's tie draws: a stream apart from the explorer's (``_SeededPolicy.draws``).
+POLICY_STREAM = 1 << 40
+#: The pocket rule's look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
+NOTHING_AHEAD = 6
+
+
+# -- the policy turn ---------------------------------------------------------------------
+@step_kernel
+def _first_unexplored_choice(draws_b, i, sides):
+    """``first_unexplored_policy``: the open unexplored side with the largest ``(draw >> 1) + 1``
+    (``_pick``'s score; equal scores: the lower direction, as ``argmax``)."""
+    best, best_d = np.uint64(0), -1
+    for d in range(6):
+        score = (draws_b[i, d] >> np.uint64(1)) + np.uint64(1)
+        if sides[d] and score > best:
+            best, best_d = score, d
+    return best_d
+
+
+@step_kernel
+def _unexplored_around(nbr, explored_b, exists_b, c):
+    """Existing unexplored cells around cell ``c`` (``pocket._count_around``)."""
+    count = 0
+    for e in range(6):
+        x = nbr[c, e]
+        if x >= 0 and exists_b[x] and not explored_b[x]:
+            count += 1
+    return count
+
+
+@step_kernel
+def _pocket_rank(nbr, explored_b, exists_b, c, lookahead):
+    """``pocket_policy.rank`` of the unexplored candidate cell ``c``: its pocket count times
+    ``NOTHING_AHEAD + 1``, plus (``lookahead``) the fewest unexplored cells around any
+    unexplored neighbour of ``c``, ``c`` not counted (``NOTHING_AHEAD`` when there is none)."""
+    rank = _unexplored_around(nbr, explored_b, exists_b, c) * (NOTHING_AHEAD + 1)
+    if not lookahead:
+        return rank
+    ahead = NOTHING_AHEAD
+    for e in range(6):
+        x = nbr[c, e]
+        if x >= 0 and exists_b[x] and not explored_b[x]:
+            ahead = min(ahead, _unexplored_around(nbr, explored_b, exists_b, x) - 1)
+    return rank + ahead
+
+
+@step_kernel
+def _pocket_choice(nbr, explored_b, exists_b, here, sides, key, t, k, i, lookahead):
+    """``pocket_policy``: the open unexplored side of lowest rank, then largest policy draw
+    (the score ``(64 - rank) << 56 | draw >> 8``; equal scores: the lower direction)."""
+    best, best_d = np.uint64(0), -1
+    for d in range(6):
+        if not sides[d]:
+            continue
+        rank = _pocket_rank(nbr, explored_b, exists_b, nbr[here, d], lookahead)
+        draw = tie_draw(key, t + POLICY_STREAM, k * 6, i * 6 + d)
+        score = (np.uint64(64 - rank) << np.uint64(56)) | (draw >> np.uint64(8))
+        if score > best:
+            best, best_d = score, d
+    return best_d
+
+
+# -- rules 1-3: policy turn, stuck rule, backtrack assistance ------------------------------
+@step_kernel
+def _ascending_order(draws_b, i, order):
+    """``planner.direction_orders``: directions by increasing draw ``draws_b[i]``, ties in
+    direction order (a stable insertion sort of six)."""
+    for d in range(6):
+        order[d] = d
+    for a in range(1, 6):
+        j = a
+        while j > 0 and draws_b[i, order[j]] < draws_b[i, order[j - 1]]:
+            order[j], order[j - 1] = order[j - 1], order[j]
+            j -= 1
+
+
+@njit(cache=True)
+def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t, draws_b,
+                     sides, order, blocked, seen, queue, first, out_b, idle_turn_b):
+    """``AssistedExplorer.act`` before give-way and convoy, for maze ``b``'s agents: the policy
+    turn for a deciding agent (an open unexplored side, fewer than ``patience`` idle turns),
+    else the first move toward the nearest unexplored cell; ``idle_turn_b``: a policy turn
+    not spent on an open unexplored side (never, for these rules)."""
+    k = pos_b.shape[0]
+    for i in range(k):
+        out_b[i] = -1
+        idle_turn_b[i] = False
+        if not active_b[i]:
+            continue
+        here = pos_b[i]
+        any_side = False
+        for d in range(6):
+            m = nbr[here, d]
+            sides[d] = (m >= 0) and open_b[here, d] and not explored_b[m]
+            any_side |= sides[d]
+        if any_side and idle_b[i] < patience:
+            if rule == FIRST_UNEXPLORED:
+                d = _first_unexplored_choice(draws_b, i, sides)
+            else:
+                d = _pocket_choice(nbr, explored_b, exists_b, here, sides, key, t, k, i, rule == POCKET_LOOKAHEAD)
+            out_b[i] = d
+            idle_turn_b[i] = not (d >= 0 and sides[d])
+        else:
+            _ascending_order(draws_b, i, order)
+            out_b[i] = _nearest_unexplored(nbr, open_b, explored_b, here, order, blocked, seen, queue, first)
+
+
+# -- rule 5: the convoy ------------------------------------------------------------------
+@njit(cache=True)
+def _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len, failed_seen,
+                  parent, queue, out_b):
+    """``ConvoyRule._convoy_moves`` for the stalled maze ``b``: (re-)plan the path when there is
+    none or an agent failed since, then every active agent on it moves one cell forward,
+    everyone else stays."""
+    k = pos_b.shape[0]
+    path_b = path[b]
+    if path_len[b] == NO_PATH or n_failed != failed_seen[b]:
+        path_len[b] = 0
+        for i in range(k):  # the leader: the lowest-index active agent that reaches an unexplored cell
+            if active_b[i]:
+                path_len[b] = _nearest_path(nbr, open_b, explored_b, pos_b[i], blocked, parent, queue, path_b)
+                if path_len[b] > 0:
+                    break
+        failed_seen[b] = n_failed
+    for i in range(k):
+        out_b[i] = -1
+        if not active_b[i]:
+            continue
+        for j in range(path_len[b] - 1):
+            if path_b[j] == pos_b[i]:
+                out_b[i] = _direction(nbr, path_b[j], path_b[j + 1])
+                break
+
+
+# -- whole episodes ----------------------------------------------------------------------
+@njit(cache=True)
+def assisted_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, rule, exists, patience,
+                      stall_limit, streak, idle, stall, last_count, path, path_len, failed_seen, convoy_steps):
+    """Whole assisted-explorer episodes (kernel of :func:`bamax.world.run_compiled`): each maze
+    from step ``t0`` to its end or ``stop``; returns each one's last step. The explorer's
+    state - jam ``streak``, ``idle`` counts, the convoy's ``stall``, ``last_count``, ``path``,
+    ``path_len``, ``failed_seen`` and per-maze ``convoy_steps`` - is updated in place."""
+    (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
+     done, completed, steps, end_reason, failed) = state
+    b_count, k = pos.shape
+    n = nbr.shape[0]
+    draws_b = np.empty((k, 6), dtype=np.uint64)
+    active_b, jammed_b, yielded = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
+    moved_b, new_cell_b, collided_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
+    idle_turn_b = np.zeros(k, np.bool_)
+    out_b = np.empty(k, dtype=np.int64)
+    sides, order = np.zeros(6, np.bool_), np.empty(6, np.int64)
+    blocked, seen = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+    queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
+    last = np.full(b_count, t0, dtype=np.int64)
+    for b in range(b_count):
+        if done[b]:
+            continue
+        open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
+            maze_views(state, b))
+        failed_b, streak_b, idle_b, exists_b, key = failed[b], streak[b], idle[b], exists[b], mixed_keys[b]
+        _agents_now(failed_b, streak_b, active_b, jammed_b)
+        n_failed = 0
+        for j in range(k):  # failed agents' cells are walls for every search (nobody fails in here)
+            if failed_b[j]:
+                blocked[pos_b[j]] = True
+                n_failed += 1
+        t = t0
+        while t < stop:
+            _draws_into(key, t, draws_b)
+            _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
+                             draws_b, sides, order, blocked, seen, queue, first, out_b, idle_turn_b)
+            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+                _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
+            if stall[b] >= stall_limit:
+                _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len,
+                              failed_seen, parent, queue, out_b)
+                convoy_steps[b] += 1
+            t += 1
+            found, found_reachable = step_maze(
+                nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
+                reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
+            _count_jams(collided_b, streak_b, jammed_b)
+            for i in range(k):
+                idle_b[i] = 0 if new_cell_b[i] else idle_b[i] + idle_turn_b[i]
+            ended = end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
+                             reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b)
+            if explored_count[b] > last_count[b]:  # ConvoyRule.update
+                stall[b] = 0
+                path_len[b] = NO_PATH
+            else:
+                stall[b] += 1
+            last_count[b] = explored_count[b]
+            if ended:
+                break
+        for j in range(k):
+            if failed_b[j]:
+                blocked[pos_b[j]] = False
+        last[b] = t
+    return last
