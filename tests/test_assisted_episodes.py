@@ -1,0 +1,101 @@
+"""Compiled episodes of the assisted explorers (``nearest-frontier``, ``pocket``) equal step-by-step play."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bamax.explorers import make_explorer
+from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
+from bamax.explorers.frontier import NearestFrontierExplorer
+from bamax.explorers.pocket import PocketExplorer
+from bamax.rng import method_keys
+from bamax.runner import run_method, run_world
+from bamax.world import World
+
+METHODS = ["nearest-frontier", "pocket"]
+SEEDS = list(range(1000, 1012))
+FAILURES = np.array([[0, 10**9, 10**9, 5], [3, 3, 40, 10**9], [10**9] * 4, [7, 1, 2, 60]] * 3)
+
+
+def short_stall(cls, limit: int):
+    """``cls`` with a convoy after ``limit`` steps without a new cell, so the convoy runs often
+    (with the default limit it hardly ever does on small mazes)."""
+
+    class ShortStall(cls):
+        def reset(self, world, keys):
+            super().reset(world, keys)
+            self.convoy.limit = limit
+
+    return ShortStall()
+
+
+def assert_same_play(make, rows, cols, k, **options):
+    """``run_until`` leaves the world as ``act`` / ``World.step`` one step at a time; returns both explorers."""
+    compiled_explorer, stepwise_explorer = make(), make()
+    assert compiled_explorer.compiled_episodes
+    compiled = run_method(compiled_explorer, rows, cols, SEEDS, k, record=True, **options)
+    world = World.from_seeds(rows, cols, SEEDS, k, record=True, **options)
+    keys = method_keys(0, np.array(SEEDS), stepwise_explorer.name)
+    stepwise = run_world(world, stepwise_explorer, keys, on_step=lambda w: None)
+    assert compiled.t == stepwise.t
+    for b in range(len(SEEDS)):
+        assert compiled.metrics(b) == stepwise.metrics(b)
+        assert compiled.positions(b) == stepwise.positions(b)
+    np.testing.assert_array_equal(compiled_explorer.idle, stepwise_explorer.idle)
+    assert compiled_explorer.convoy.convoy_steps == stepwise_explorer.convoy.convoy_steps
+    return compiled_explorer, compiled
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("options", [
+    {},
+    {"max_steps": 23},
+    {"fail_at": FAILURES},
+    {"family": "rooms", "shape": "ring"},
+    {"family": "braid", "shape": "blob", "fail_at": FAILURES},
+])
+def test_compiled_episodes_equal_step_by_step_play(method, options):
+    """Metrics, trajectories, caps, failures mid-episode (between compiled stretches), a shape, a family."""
+    _, world = assert_same_play(lambda: make_explorer(method), 9, 8, 4, **options)
+    if "fail_at" in options:
+        assert world.failed.any()
+    if "max_steps" in options:
+        assert (world.end_reason == 3).any()  # some maze hit the cap
+
+
+@pytest.mark.parametrize("cls", [NearestFrontierExplorer, PocketExplorer])
+@pytest.mark.parametrize("limit", [0, 4])
+@pytest.mark.parametrize("options", [{}, {"fail_at": FAILURES}])
+def test_convoys_in_compiled_episodes_equal_step_by_step_play(cls, limit, options):
+    """The convoy rule (path planning, re-planning after a failure, the moves along the path)."""
+    explorer, _ = assert_same_play(lambda: short_stall(cls, limit), 10, 10, 4, **options)
+    assert explorer.convoy.convoy_steps > 0
+
+
+def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
+    assert_same_play(lambda: make_explorer("nearest-frontier"), 7, 9, 1, family="open", shape="hexagon")
+    assert_same_play(lambda: make_explorer("pocket"), 7, 9, 8, family="perfect")
+    assert_same_play(lambda: PocketExplorer(lookahead=False), 9, 8, 4)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: NearestFrontierExplorer(patience=3),
+    lambda: NearestFrontierExplorer(stall_limit=5),
+    lambda: NearestFrontierExplorer(assistance="assigned"),
+    lambda: NearestFrontierExplorer(claims=True),
+    lambda: adversarial_explorer("random"),
+    lambda: AssistedExplorer(lambda world, deciding: np.zeros(deciding.shape, dtype=np.int64)),
+    lambda: make_explorer("pocket-assigned"),
+])
+def test_other_configurations_keep_the_python_path(make):
+    explorer = make()
+    assert not explorer.compiled_episodes
+    with pytest.raises(TypeError):
+        explorer.run_until(World.from_seeds(5, 5, [1], 2), 3)
+
+
+def test_the_compiled_configurations():
+    assert make_explorer("nearest-frontier").compiled_episodes
+    assert make_explorer("pocket").compiled_episodes
+    assert AssistedExplorer(first_unexplored_policy()).compiled_episodes
