@@ -41,49 +41,74 @@ UNREACHABLE = -1
 
 
 # -- kernels ---------------------------------------------------------------------------
-@njit(cache=True)
-def _nearest_unexplored(nbr, open_sides, known, source, order, blocked, seen, queue, first):
-    """First move from ``source`` toward the nearest cell not in ``known``; -1 if none.
+@step_kernel
+def _nearest_unexplored(nbr, open_sides, known, source, order, blocked, seen, queue, first, depth, lower, bound,
+                        learn):
+    """Nearest cell not in ``known`` from ``source``: ``(first move, that cell, its distance)``,
+    ``(-1, -1, -1)`` if none.
 
-    ``seen`` (all False on entry and on return), ``queue`` and ``first`` are scratch
+    ``seen`` (all False on entry and on return), ``queue``, ``first`` and ``depth`` are scratch
     arrays of size N. ``blocked`` cells are neither entered nor targeted. Stopping at
     the first unknown cell *generated* is exact: cells leave the queue in order of
-    distance, so the first unknown neighbour found is a nearest one.
+    distance, so the first unknown neighbour found is a nearest one. ``bound = -1`` and
+    ``learn = False`` give this plain search (``lower`` is not read).
+
+    Pruning, for searches repeated while a map fills in (compiled episodes): ``lower[x]``
+    is a lower bound of cell ``x``'s distance to its nearest unknown cell and ``bound >= 0``
+    an upper bound of the source's. A cell reached at distance ``j`` with
+    ``j + lower[x] > bound`` lies on no shortest path to a nearest unknown cell and is not
+    entered. Every cell on such a path keeps its distance and the first move it is reached
+    by (the earliest in ``order`` among its shortest paths), so the answer is unchanged.
+    With ``learn`` every cell entered at distance ``j`` gets ``lower >= distance - j`` (were
+    it nearer an unknown cell, so would the source be). Exploring a cell or blocking one
+    never brings an unknown cell nearer, so the bounds stay valid as the map fills in.
     """
     head, tail = 0, 0
     seen[source] = True
+    move, found, distance = -1, -1, -1
     for j in range(6):
         d = order[j]
         n = nbr[source, d]
         if n < 0 or not open_sides[source, d] or seen[n] or blocked[n]:
             continue
         if not known[n]:
-            _clear(seen, queue, tail, source)
-            return d
+            move, found, distance = d, n, 1
+            break
+        if bound >= 0 and 1 + lower[n] > bound:
+            continue
         seen[n] = True
         queue[tail] = n
         first[tail] = d
+        depth[tail] = 1
         tail += 1
-    while head < tail:
+    while found < 0 and head < tail:
         c = queue[head]
-        f = first[head]
-        head += 1
+        reach = depth[head] + 1
         for d in range(6):
             n = nbr[c, d]
             if n < 0 or not open_sides[c, d] or seen[n] or blocked[n]:
                 continue
             if not known[n]:
-                _clear(seen, queue, tail, source)
-                return f
+                move, found, distance = first[head], n, reach
+                break
+            if bound >= 0 and reach + lower[n] > bound:
+                continue
             seen[n] = True
             queue[tail] = n
-            first[tail] = f
+            first[tail] = first[head]
+            depth[tail] = reach
             tail += 1
+        head += 1
+    if learn:
+        far = distance if found >= 0 else nbr.shape[0]  # nothing reachable: farther than any path
+        lower[source] = max(lower[source], far)
+        for q in range(tail):
+            lower[queue[q]] = max(lower[queue[q]], far - depth[q] if found >= 0 else far)
     _clear(seen, queue, tail, source)
-    return -1
+    return move, found, distance
 
 
-@njit(cache=True)
+@step_kernel
 def _clear(seen, queue, tail, source):
     """Reset the scratch ``seen`` flags touched by one search (keeps a search O(visited))."""
     seen[source] = False
@@ -102,8 +127,7 @@ def _nearest_batch(nbr, open_sides, known, pos, which, order, blocked):
     n_cells = nbr.shape[0]
     out = np.full((b_count, k), -1, dtype=np.int64)
     seen = np.zeros(n_cells, dtype=np.bool_)
-    queue = np.empty(n_cells, dtype=np.int64)
-    first = np.empty(n_cells, dtype=np.int64)
+    queue, first, depth = np.empty(n_cells, np.int64), np.empty(n_cells, np.int64), np.empty(n_cells, np.int64)
     private = known.shape[0] == b_count * k and known.shape[0] != b_count
     for b in range(b_count):
         for i in range(k):
@@ -111,8 +135,9 @@ def _nearest_batch(nbr, open_sides, known, pos, which, order, blocked):
                 continue
             row = b * k + i if private else b
             out[b, i] = _nearest_unexplored(
-                nbr, open_sides[b], known[row], pos[b, i], order[b, i], blocked[b], seen, queue, first
-            )
+                nbr, open_sides[b], known[row], pos[b, i], order[b, i], blocked[b], seen, queue, first, depth, depth,
+                -1, False,
+            )[0]
     return out
 
 

@@ -106,18 +106,26 @@ def _ascending_order(draws_b, i, order):
             j -= 1
 
 
-@njit(cache=True)
+@step_kernel
 def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t, draws_b,
-                     sides, order, blocked, seen, queue, first, out_b, idle_turn_b):
+                     sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b, idle_turn_b):
     """``AssistedExplorer.act`` before give-way and convoy, for maze ``b``'s agents: the policy
     turn for a deciding agent (an open unexplored side, fewer than ``patience`` idle turns),
     else the first move toward the nearest unexplored cell; ``idle_turn_b``: a policy turn
-    not spent on an open unexplored side (never, for these rules)."""
+    not spent on an open unexplored side (never, for these rules).
+
+    The searches are pruned (``planner._nearest_unexplored``, same answers): ``lower`` keeps
+    what earlier searches of the episode learnt, and an agent assisted in the last step
+    too knows an upper bound of its distance to the cell that search found, ``goal_b[i]``
+    = ``(cell, distance, cell searched from, cell after the first move)``, while that cell
+    is unexplored: one less if it made that move, one more if it stepped aside.
+    """
     k = pos_b.shape[0]
     for i in range(k):
         out_b[i] = -1
         idle_turn_b[i] = False
         if not active_b[i]:
+            goal_b[i, 0] = -1
             continue
         here = pos_b[i]
         any_side = False
@@ -132,9 +140,17 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
                 d = _pocket_choice(nbr, explored_b, exists_b, here, sides, key, t, k, i, rule == POCKET_LOOKAHEAD)
             out_b[i] = d
             idle_turn_b[i] = not (d >= 0 and sides[d])
+            goal_b[i, 0] = -1
         else:
+            bound = -1
+            if goal_b[i, 0] >= 0 and not explored_b[goal_b[i, 0]]:
+                moved_on, stayed = here == goal_b[i, 3], here == goal_b[i, 2]
+                bound = goal_b[i, 1] - 1 if moved_on else (goal_b[i, 1] if stayed else goal_b[i, 1] + 1)
             _ascending_order(draws_b, i, order)
-            out_b[i] = _nearest_unexplored(nbr, open_b, explored_b, here, order, blocked, seen, queue, first)
+            d, goal_b[i, 0], goal_b[i, 1] = _nearest_unexplored(
+                nbr, open_b, explored_b, here, order, blocked, seen, queue, first, depth, lower, bound, True)
+            goal_b[i, 2], goal_b[i, 3] = here, nbr[here, d] if d >= 0 else -1
+            out_b[i] = d
 
 
 # -- rule 5: the convoy ------------------------------------------------------------------
@@ -184,6 +200,7 @@ def assisted_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     sides, order = np.zeros(6, np.bool_), np.empty(6, np.int64)
     blocked, seen = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
+    depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
     last = np.full(b_count, t0, dtype=np.int64)
     for b in range(b_count):
         if done[b]:
@@ -192,6 +209,8 @@ def assisted_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
             maze_views(state, b))
         failed_b, streak_b, idle_b, exists_b, key = failed[b], streak[b], idle[b], exists[b], mixed_keys[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
+        lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
+        goal_b[:, 0] = -1
         n_failed = 0
         for j in range(k):  # failed agents' cells are walls for every search (nobody fails in here)
             if failed_b[j]:
@@ -201,7 +220,8 @@ def assisted_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
         while t < stop:
             _draws_into(key, t, draws_b)
             _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
-                             draws_b, sides, order, blocked, seen, queue, first, out_b, idle_turn_b)
+                             draws_b, sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b,
+                             idle_turn_b)
             if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             if stall[b] >= stall_limit:
