@@ -160,32 +160,41 @@ def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_
     or equal with ``j < i``. ``cube`` are the cells' cube coordinates (hex bound).
     """
     b_count, k = pos.shape
+    out = np.full((b_count, k), -1, dtype=np.int64)
+    dist, queue, state = minpos_scratch(nbr.shape[0], k)
+    for b in range(b_count):
+        minpos_maze(nbr, cube, open_sides[b], explored[b], pos[b], active[b], blocked[b], mixed_keys[b], step,
+                    dist, queue, state, out[b])
+    return out
+
+
+@njit(cache=True)
+def minpos_scratch(n_cells, k):
+    """Scratch of :func:`minpos_maze`: per-agent distances (all -1), queues and search states."""
+    return np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64), np.zeros((k, 2), np.int64)
+
+
+@njit(cache=True)
+def minpos_maze(nbr, cube, open_b, explored_b, pos_b, active_b, blocked_b, mixed_key, step, dist, queue, state, out_b):
+    """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes)."""
+    k = pos_b.shape[0]
     n = nbr.shape[0]
     n_slots = k * n
-    out = np.full((b_count, k), -1, dtype=np.int64)
-    dist = np.full((k, n), -1, dtype=np.int32)
-    queue = np.empty((k, n), dtype=np.int64)
-    state = np.zeros((k, 2), dtype=np.int64)
-    for b in range(b_count):
-        for i in range(k):
-            if active[b, i]:
-                out[b, i] = _local_minpos(
-                    nbr, open_sides[b], explored[b], blocked[b], pos[b], active[b], i, mixed_keys[b], step, n_slots, n
-                )
-        for j in range(k):  # fresh searches, started only where needed
-            state[j, 0], state[j, 1] = 0, 1
-            queue[j, 0] = pos[b, j]
-            dist[j, pos[b, j]] = 0
-        for i in range(k):
-            if active[b, i] and out[b, i] < 0:
-                out[b, i] = _searched_minpos(
-                    nbr, cube, open_sides[b], explored[b], blocked[b], pos[b], active[b], i, dist, queue, state,
-                    mixed_keys[b], step, n_slots, n,
-                )
-        for j in range(k):
-            for q in range(state[j, 1]):
-                dist[j, queue[j, q]] = -1
-    return out
+    for i in range(k):
+        out_b[i] = -1
+        if active_b[i]:
+            out_b[i] = _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots, n)
+    for j in range(k):  # fresh searches, started only where needed
+        state[j, 0], state[j, 1] = 0, 1
+        queue[j, 0] = pos_b[j]
+        dist[j, pos_b[j]] = 0
+    for i in range(k):
+        if active_b[i] and out_b[i] < 0:
+            out_b[i] = _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, i, dist, queue,
+                                        state, mixed_key, step, n_slots, n)
+    for j in range(k):
+        for q in range(state[j, 1]):
+            dist[j, queue[j, q]] = -1
 
 
 def match_targets(which: np.ndarray, cost: np.ndarray, columns: np.ndarray, n_columns: np.ndarray,

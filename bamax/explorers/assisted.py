@@ -84,9 +84,9 @@ import numpy as np
 
 from .. import planner
 from ..frontier_kernels import assisted_candidates, match_targets
-from ..rng import splitmix64, tie_keys
-from ..world import STAY, World, run_compiled
-from .assisted_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, assisted_episodes
+from ..rng import tie_keys
+from ..world import STAY, World
+from .frontier_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, run_frontier_episodes
 from .base import Explorer
 
 #: ``policy(world, deciding) -> (B, k) actions``; ``deciding`` is ``(B, k)`` bool.
@@ -121,7 +121,7 @@ class ConvoyRule:
         self.stall = np.zeros(world.num_mazes, dtype=np.int64)
         self.last_count = world.explored_count.copy()
         # each maze's convoy path, path[b, :path_len[b]] (NO_PATH: none planned); arrays, so
-        # that compiled episodes (assisted_episodes) carry the plan on where this left it
+        # that compiled episodes (frontier_episodes) carry the plan on where this left it
         self.path = np.zeros((world.num_mazes, world.num_cells), dtype=np.int64)
         self.path_len = np.full(world.num_mazes, NO_PATH, dtype=np.int64)
         self.failed_seen = world.failed.sum(1)
@@ -326,7 +326,7 @@ class AssistedExplorer(Explorer):
     def compiled_episodes(self) -> bool:
         """Whether :meth:`run_until` can play this configuration: a policy with a compiled
         rule (``compiled_rule``), nearest assistance, no claims, the default patience and
-        stall limit (:mod:`bamax.explorers.assisted_episodes`)."""
+        stall limit (:mod:`bamax.explorers.frontier_episodes`)."""
         return self._compiled_rule() is not None
 
     def _compiled_rule(self) -> int | None:
@@ -339,17 +339,14 @@ class AssistedExplorer(Explorer):
         rule = self._compiled_rule()
         if rule is None:
             raise TypeError(f"{self.name}: this configuration has no compiled episode (compiled_episodes)")
-        convoy = self.convoy
-        run_compiled(world, stop, assisted_episodes, splitmix64(self.keys), rule, world.exists, self.patience,
-                     convoy.limit, self.jam.streak, self.idle, convoy.stall, convoy.last_count, convoy.path,
-                     convoy.path_len, convoy.failed_seen, convoy.maze_convoy_steps)
+        run_frontier_episodes(world, stop, self.keys, rule, self.jam, self.convoy, self.idle, self.patience)
 
 
 # -- policies --------------------------------------------------------------------------
 class _SeededPolicy:
     """A policy that breaks ties with the explorer's per-maze streams."""
 
-    #: The rule's number in compiled episodes (:mod:`bamax.explorers.assisted_episodes`);
+    #: The rule's number in compiled episodes (:mod:`bamax.explorers.frontier_episodes`);
     #: None: the policy runs in Python only. A subclass changing the rule must reset it.
     compiled_rule: int | None = None
 

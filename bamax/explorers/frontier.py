@@ -21,6 +21,7 @@ from ..rng import splitmix64
 from ..world import World
 from .assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
 from .base import Explorer
+from .frontier_episodes import MINPOS, run_frontier_episodes
 
 
 class NearestFrontierExplorer(AssistedExplorer):
@@ -93,6 +94,11 @@ class MinPosExplorer(_AssignmentExplorer):
     """
 
     name = "minpos"
+    compiled_episodes = True
+
+    def run_until(self, world: World, stop: int) -> None:
+        """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
+        run_frontier_episodes(world, stop, self.keys, MINPOS, self.jam, self.convoy)
 
     def targets(self, world, blocked):
         cube = cube_coords(world.rows, world.cols).astype(np.int64)

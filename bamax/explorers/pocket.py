@@ -22,7 +22,7 @@ import numpy as np
 
 from ..world import STAY
 from .assisted import AssistedExplorer, _SeededPolicy
-from .assisted_episodes import NOTHING_AHEAD, POCKET, POCKET_LOOKAHEAD
+from .frontier_episodes import NOTHING_AHEAD, POCKET, POCKET_LOOKAHEAD
 
 
 def _unexplored(world) -> np.ndarray:

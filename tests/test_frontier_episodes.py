@@ -1,4 +1,4 @@
-"""Compiled episodes of the assisted explorers (``nearest-frontier``, ``pocket``) equal step-by-step play."""
+"""Compiled episodes of the frontier explorers (``nearest-frontier``, ``pocket``, ``minpos``) equal step-by-step play."""
 
 from __future__ import annotations
 
@@ -7,13 +7,13 @@ import pytest
 
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
-from bamax.explorers.frontier import NearestFrontierExplorer
+from bamax.explorers.frontier import MinPosExplorer, NearestFrontierExplorer
 from bamax.explorers.pocket import PocketExplorer
 from bamax.rng import method_keys
 from bamax.runner import run_method, run_world
 from bamax.world import World
 
-METHODS = ["nearest-frontier", "pocket"]
+METHODS = ["nearest-frontier", "pocket", "minpos"]
 SEEDS = list(range(1000, 1012))
 FAILURES = np.array([[0, 10**9, 10**9, 5], [3, 3, 40, 10**9], [10**9] * 4, [7, 1, 2, 60]] * 3)
 
@@ -42,7 +42,8 @@ def assert_same_play(make, rows, cols, k, **options):
     for b in range(len(SEEDS)):
         assert compiled.metrics(b) == stepwise.metrics(b)
         assert compiled.positions(b) == stepwise.positions(b)
-    np.testing.assert_array_equal(compiled_explorer.idle, stepwise_explorer.idle)
+    if hasattr(stepwise_explorer, "idle"):
+        np.testing.assert_array_equal(compiled_explorer.idle, stepwise_explorer.idle)
     assert compiled_explorer.convoy.convoy_steps == stepwise_explorer.convoy.convoy_steps
     return compiled_explorer, compiled
 
@@ -64,8 +65,8 @@ def test_compiled_episodes_equal_step_by_step_play(method, options):
         assert (world.end_reason == 3).any()  # some maze hit the cap
 
 
-@pytest.mark.parametrize("cls", [NearestFrontierExplorer, PocketExplorer])
-@pytest.mark.parametrize("limit", [0, 4])
+@pytest.mark.parametrize("cls", [NearestFrontierExplorer, PocketExplorer, MinPosExplorer])
+@pytest.mark.parametrize("limit", [0, 2])
 @pytest.mark.parametrize("options", [{}, {"fail_at": FAILURES}])
 def test_convoys_in_compiled_episodes_equal_step_by_step_play(cls, limit, options):
     """The convoy rule (path planning, re-planning after a failure, the moves along the path)."""
@@ -76,6 +77,7 @@ def test_convoys_in_compiled_episodes_equal_step_by_step_play(cls, limit, option
 def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
     assert_same_play(lambda: make_explorer("nearest-frontier"), 7, 9, 1, family="open", shape="hexagon")
     assert_same_play(lambda: make_explorer("pocket"), 7, 9, 8, family="perfect")
+    assert_same_play(lambda: make_explorer("minpos"), 7, 9, 8, family="braid", shape="hexagon")
     assert_same_play(lambda: PocketExplorer(lookahead=False), 9, 8, 4)
 
 
@@ -87,15 +89,18 @@ def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
     lambda: adversarial_explorer("random"),
     lambda: AssistedExplorer(lambda world, deciding: np.zeros(deciding.shape, dtype=np.int64)),
     lambda: make_explorer("pocket-assigned"),
+    lambda: make_explorer("hungarian"),
 ])
 def test_other_configurations_keep_the_python_path(make):
     explorer = make()
     assert not explorer.compiled_episodes
-    with pytest.raises(TypeError):
-        explorer.run_until(World.from_seeds(5, 5, [1], 2), 3)
+    if hasattr(explorer, "run_until"):
+        with pytest.raises(TypeError):
+            explorer.run_until(World.from_seeds(5, 5, [1], 2), 3)
 
 
 def test_the_compiled_configurations():
     assert make_explorer("nearest-frontier").compiled_episodes
     assert make_explorer("pocket").compiled_episodes
+    assert make_explorer("minpos").compiled_episodes
     assert AssistedExplorer(first_unexplored_policy()).compiled_episodes

@@ -9,7 +9,7 @@ instead (:func:`bamax.world.run_compiled`): each maze's step runs the rules of
 :mod:`bamax.explorers.assisted` in their order - policy turn or backtrack assistance,
 idle turns, give-way, convoy - then the world's move loop (:func:`bamax.world.step_maze`)
 and the explorer's update (jams, idle counts, stall counter). The results are the very
-same as ``act`` + ``World.step`` step by step (``tests/test_assisted_episodes.py`` holds
+same as ``act`` + ``World.step`` step by step (``tests/test_frontier_episodes.py`` holds
 it, failures and caps included).
 
 Tie draws are those of the Python path: the explorer's stream
@@ -22,18 +22,34 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..planner import _anyone_blocked, _direction, _give_way, _nearest_path, _nearest_unexplored, tie_draw
-from ..world import end_step, maze_views, step_kernel, step_maze
+from ..frontier_kernels import minpos_maze, minpos_scratch
+from ..hexgrid import cube_coords
+from ..planner import (
+    _anyone_blocked, _astar_first_move, _direction, _give_way, _nearest_path, _nearest_unexplored, astar_scratch, tie_draw,
+)
+from ..rng import splitmix64
+from ..world import end_step, maze_views, run_compiled, step_kernel, step_maze
 from .classical import _agents_now, _count_jams, _draws_into
 
-#: The policies with a compiled rule (``compiled_rule`` of a policy; None: Python only).
-FIRST_UNEXPLORED, POCKET, POCKET_LOOKAHEAD = 0, 1, 2
+#: The compiled decision rules: the assisted explorer's policies with one (``compiled_rule``
+#: of a policy; None: Python only), and ``minpos``'s targets.
+FIRST_UNEXPLORED, POCKET, POCKET_LOOKAHEAD, MINPOS = 0, 1, 2, 3
 #: ``ConvoyRule.path_len`` of a maze with no convoy path planned.
 NO_PATH = -1
 #: Step offset of a seeded policy's tie draws: a stream apart from the explorer's (``_SeededPolicy.draws``).
 POLICY_STREAM = 1 << 40
 #: The pocket rule's look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
 NOTHING_AHEAD = 6
+
+
+def run_frontier_episodes(world, stop: int, keys, rule: int, jam, convoy, idle=None, patience: int = 0) -> None:
+    """``run_until`` of the explorers compiled here: play every maze of ``world`` to its end or
+    step ``stop`` with ``rule``, the explorer's ``JamTracker``, ``ConvoyRule`` and ``idle`` counts."""
+    cube = cube_coords(world.rows, world.cols).astype(np.int64)
+    idle = np.zeros(world.pos.shape, dtype=np.int64) if idle is None else idle
+    run_compiled(world, stop, frontier_episodes, splitmix64(keys), rule, world.exists, cube, patience, convoy.limit,
+                 jam.streak, idle, convoy.stall, convoy.last_count, convoy.path, convoy.path_len, convoy.failed_seen,
+                 convoy.maze_convoy_steps)
 
 
 # -- the policy turn ---------------------------------------------------------------------
@@ -153,6 +169,20 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
             out_b[i] = d
 
 
+# -- minpos --------------------------------------------------------------------------------
+@njit(cache=True)
+def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, key, t, dist, queue, search, target_b,
+                  g, parent, heap_key, heap_cell, touched, path, out_b):
+    """``MinPosExplorer.act`` before give-way and convoy, for maze ``b``: each active agent's
+    MinPos target, then the first move of a shortest known path to it (A*)."""
+    minpos_maze(nbr, cube, open_b, explored[b], pos_b, active_b, blocked, key, t, dist, queue, search, target_b)
+    for i in range(pos_b.shape[0]):
+        out_b[i] = -1
+        if target_b[i] >= 0:
+            out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
+                                         heap_key, heap_cell, touched, path)
+
+
 # -- rule 5: the convoy ------------------------------------------------------------------
 @njit(cache=True)
 def _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len, failed_seen,
@@ -182,13 +212,15 @@ def _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b
 
 # -- whole episodes ----------------------------------------------------------------------
 @njit(cache=True)
-def assisted_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, rule, exists, patience,
-                      stall_limit, streak, idle, stall, last_count, path, path_len, failed_seen, convoy_steps):
-    """Whole assisted-explorer episodes (kernel of :func:`bamax.world.run_compiled`): each maze
-    from step ``t0`` to its end or ``stop``; returns each one's last step. The explorer's
-    state - jam ``streak``, ``idle`` counts, the convoy's ``stall``, ``last_count``, ``path``,
-    ``path_len``, ``failed_seen`` and per-maze ``convoy_steps`` - is updated in place."""
-    (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
+def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, rule, exists, cube,
+                      patience, stall_limit, streak, idle, stall, last_count, path, path_len, failed_seen, convoy_steps):
+    """Whole episodes of a frontier explorer with the convoy rule (kernel of
+    :func:`bamax.world.run_compiled`): each maze from step ``t0`` to its end or ``stop``;
+    returns each one's last step. ``rule``: an assisted explorer's policy (with ``patience``
+    and ``idle`` counts) or :data:`MINPOS` (``idle`` is not read). The explorer's state -
+    jam ``streak``, ``idle``, the convoy's ``stall``, ``last_count``, ``path``, ``path_len``,
+    ``failed_seen`` and per-maze ``convoy_steps`` - is updated in place."""
+    (nbr, open_sides, pos, occupied, explored, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
      done, completed, steps, end_reason, failed) = state
     b_count, k = pos.shape
     n = nbr.shape[0]
@@ -196,11 +228,14 @@ def assisted_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     active_b, jammed_b, yielded = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
     moved_b, new_cell_b, collided_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
     idle_turn_b = np.zeros(k, np.bool_)
-    out_b = np.empty(k, dtype=np.int64)
+    out_b, target_b = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
     sides, order = np.zeros(6, np.bool_), np.empty(6, np.int64)
     blocked, seen = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
     depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
+    dist, minpos_queue, search = minpos_scratch(n, k)
+    g, a_parent, touched, a_path, heap_key, heap_cell = astar_scratch(n)
+    a_path = a_path.reshape(1, n)
     last = np.full(b_count, t0, dtype=np.int64)
     for b in range(b_count):
         if done[b]:
@@ -219,9 +254,13 @@ def assisted_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
         t = t0
         while t < stop:
             _draws_into(key, t, draws_b)
-            _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
-                             draws_b, sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b,
-                             idle_turn_b)
+            if rule == MINPOS:
+                _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, key, t, dist, minpos_queue,
+                              search, target_b, g, a_parent, heap_key, heap_cell, touched, a_path, out_b)
+            else:
+                _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
+                                 draws_b, sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b,
+                                 idle_turn_b)
             if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             if stall[b] >= stall_limit:
