@@ -21,6 +21,8 @@ than ``nearest-frontier``. These kernels avoid most of that work, each exactly:
   the matching found is still of minimum total distance.
 
 Everything reads only the known state: ``open_sides`` of explored cells.
+:func:`minpos_maze` (one maze's targets) also serves ``minpos``'s compiled episodes
+(:mod:`bamax.explorers.frontier_episodes`).
 """
 
 from __future__ import annotations

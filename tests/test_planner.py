@@ -181,3 +181,35 @@ def test_tie_draw_equals_tie_keys():
     mixed = splitmix64(keys)
     got = [[planner.tie_draw(mixed[b], 37, 40, s) for s in range(40)] for b in range(3)]
     np.testing.assert_array_equal(np.array(got, dtype=np.uint64), expected)
+
+
+def test_pruned_nearest_searches_give_the_plain_answers():
+    """Bounds learnt by earlier searches (lower) and an upper bound of the source's distance
+    prune ``_nearest_unexplored`` without changing its answer, as cells get explored and
+    agents fail (what compiled episodes rely on)."""
+    from bamax.explorers import make_explorer
+
+    seeds = list(range(40, 46))
+    fail_at = np.array([[10**9, 30, 10**9, 10**9], [5, 10**9, 10**9, 12]] * 3)
+    world = World.from_seeds(12, 12, seeds, 4, fail_at=fail_at)
+    explorer = make_explorer("nearest-frontier")
+    explorer.reset(world, method_keys(0, np.array(seeds), explorer.name))
+    n = world.num_cells
+    seen, queue, first, depth = np.zeros(n, bool), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    lower = np.zeros((len(seeds), n), dtype=np.int64)
+    pruned = 0
+    while not world.done.all():
+        orders = planner.direction_orders(explorer.keys, world.t, world.num_mazes, world.num_agents)
+        blocked = planner._blocked(world, world.failed_cells())
+        for b, i in zip(*np.nonzero(world.active)):
+            args = (world.nbr, world.open_sides[b], world.explored[b], world.pos[b, i], orders[b, i], blocked[b],
+                    seen, queue, first, depth)
+            plain = planner._nearest_unexplored(*args, lower[b], -1, False)
+            if plain[1] < 0:
+                continue
+            for slack in (0, 1, 3):
+                assert planner._nearest_unexplored(*args, lower[b], plain[2] + slack, True) == plain
+            pruned += 1
+        explorer.update(world, world.step(explorer.act(world)))
+    assert pruned > 1000 and world.failed.any()
+    assert (lower > 1).any()  # the searches learnt more than the trivial bounds

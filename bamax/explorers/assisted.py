@@ -74,6 +74,14 @@ Policies shipped here (the stress test's adversaries): :func:`random_policy` (an
 the six directions, walls included), :func:`worst_policy` (back into explored cells,
 else a wall), :func:`wall_policy` (always a wall, else toward an explored cell) and
 :func:`first_unexplored_policy` (nearest-frontier's fixed rule).
+
+Compiled episodes: a policy with a ``compiled_rule`` (the first-unexplored rule, the
+pocket rule) in the default configuration (nearest assistance, no claims, default
+patience and stall limit) also plays whole episodes in one kernel call
+(:meth:`AssistedExplorer.run_until`, :mod:`bamax.explorers.frontier_episodes`), with the
+same results as ``act`` step by step (``tests/test_frontier_episodes.py``); every other
+configuration (the learned policies, the adversaries, claims, assigned assistance)
+runs step by step.
 """
 
 from __future__ import annotations

@@ -10,6 +10,11 @@ breaks head-on blocks and moves idle agents out of the way.
 
 Ties are broken by ``tie_keys`` draws (per-maze streams), so every method is
 deterministic and a maze alone behaves as inside a batch.
+
+``nearest-frontier`` and ``minpos`` also play whole episodes in compiled code
+(``run_until``, :mod:`bamax.explorers.frontier_episodes`), which
+:func:`bamax.runner.run_world` uses; ``tests/test_frontier_episodes.py`` holds the
+results equal to step-by-step play. ``hungarian`` runs step by step (SciPy's matching).
 """
 
 from __future__ import annotations

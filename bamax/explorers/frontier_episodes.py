@@ -1,4 +1,4 @@
-"""Whole episodes of the assisted explorer in compiled code, for its fixed-rule policies.
+"""Whole episodes of the frontier explorers in compiled code: nearest-frontier, pocket, minpos.
 
 :class:`~bamax.explorers.assisted.AssistedExplorer` decides with numpy every step and calls
 its policy, which may be anything (a network, an adversary). For the fixed rules -
@@ -8,13 +8,19 @@ stall limit) ``AssistedExplorer.run_until`` plays whole episodes in one kernel c
 instead (:func:`bamax.world.run_compiled`): each maze's step runs the rules of
 :mod:`bamax.explorers.assisted` in their order - policy turn or backtrack assistance,
 idle turns, give-way, convoy - then the world's move loop (:func:`bamax.world.step_maze`)
-and the explorer's update (jams, idle counts, stall counter). The results are the very
-same as ``act`` + ``World.step`` step by step (``tests/test_frontier_episodes.py`` holds
-it, failures and caps included).
+and the explorer's update (jams, idle counts, stall counter). ``minpos`` shares the
+kernel: its targets (:func:`bamax.frontier_kernels.minpos_maze`) and A* first moves take
+the place of the policy turn and the assistance. The results are the very same as
+``act`` + ``World.step`` step by step (``tests/test_frontier_episodes.py`` holds it,
+failures, caps and convoys included).
 
 Tie draws are those of the Python path: the explorer's stream
 ``tie_keys(keys, t, (k, 6))`` for the first-unexplored rule, the assistance's direction
 order and the give-way rule; the pocket rule's own stream at step ``t + 2**40``.
+
+The backtrack assistance's searches are where the time goes; inside an episode they are
+pruned by what earlier searches learnt (``planner._nearest_unexplored``), with the same
+answers. ``minpos``'s time is in its target searches (``minpos_maze``), compiled or not.
 """
 
 from __future__ import annotations

@@ -14,6 +14,10 @@ policy: the same backtrack assistance (A* to the nearest unexplored cell), stuck
 give-way and convoy rules as ``nearest-frontier`` and ``bamax-paper`` (SPEC section 5).
 Only the known state is read: which cells are explored (the walls of an unexplored
 cell are unknown, so every in-grid neighbour of a candidate counts).
+
+The rule also exists compiled (``compiled_rule``): ``pocket`` plays whole episodes in one
+kernel call (:mod:`bamax.explorers.frontier_episodes`), with the same results as the
+numpy rule step by step (``tests/test_frontier_episodes.py``).
 """
 
 from __future__ import annotations
