@@ -185,7 +185,8 @@ def minpos_maze(nbr, cube, open_b, explored_b, pos_b, active_b, blocked_b, mixed
     for i in range(k):
         out_b[i] = -1
         if active_b[i]:
-            out_b[i] = _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots, n)
+            out_b[i] = _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots,
+                                     n)
     for j in range(k):  # fresh searches, started only where needed
         state[j, 0], state[j, 1] = 0, 1
         queue[j, 0] = pos_b[j]

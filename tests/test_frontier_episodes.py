@@ -1,4 +1,4 @@
-"""Compiled episodes of the frontier explorers (``nearest-frontier``, ``pocket``, ``minpos``) equal step-by-step play."""
+"""Compiled episodes of the frontier explorers (nearest-frontier, pocket, minpos) equal step-by-step play."""
 
 from __future__ import annotations
 

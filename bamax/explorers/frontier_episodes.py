@@ -31,7 +31,8 @@ from numba import njit
 from ..frontier_kernels import minpos_maze, minpos_scratch
 from ..hexgrid import cube_coords
 from ..planner import (
-    _anyone_blocked, _astar_first_move, _direction, _give_way, _nearest_path, _nearest_unexplored, astar_scratch, tie_draw,
+    _anyone_blocked, _astar_first_move, _direction, _give_way, _nearest_path, _nearest_unexplored, astar_scratch,
+    tie_draw,
 )
 from ..rng import splitmix64
 from ..world import end_step, maze_views, run_compiled, step_kernel, step_maze
@@ -219,7 +220,8 @@ def _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b
 # -- whole episodes ----------------------------------------------------------------------
 @njit(cache=True)
 def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, rule, exists, cube,
-                      patience, stall_limit, streak, idle, stall, last_count, path, path_len, failed_seen, convoy_steps):
+                      patience, stall_limit, streak, idle, stall, last_count, path, path_len, failed_seen,
+                      convoy_steps):
     """Whole episodes of a frontier explorer with the convoy rule (kernel of
     :func:`bamax.world.run_compiled`): each maze from step ``t0`` to its end or ``stop``;
     returns each one's last step. ``rule``: an assisted explorer's policy (with ``patience``
