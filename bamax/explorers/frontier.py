@@ -10,6 +10,11 @@ breaks head-on blocks and moves idle agents out of the way.
 
 Ties are broken by ``tie_keys`` draws (per-maze streams), so every method is
 deterministic and a maze alone behaves as inside a batch.
+
+``nearest-frontier`` and ``minpos`` also play whole episodes in compiled code
+(``run_until``, :mod:`bamax.explorers.frontier_episodes`), which
+:func:`bamax.runner.run_world` uses; ``tests/test_frontier_episodes.py`` holds the
+results equal to step-by-step play. ``hungarian`` runs step by step (SciPy's matching).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from ..rng import splitmix64
 from ..world import World
 from .assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
 from .base import Explorer
+from .frontier_episodes import MINPOS, run_frontier_episodes
 
 
 class NearestFrontierExplorer(AssistedExplorer):
@@ -93,6 +99,11 @@ class MinPosExplorer(_AssignmentExplorer):
     """
 
     name = "minpos"
+    compiled_episodes = True
+
+    def run_until(self, world: World, stop: int) -> None:
+        """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
+        run_frontier_episodes(world, stop, self.keys, MINPOS, self.jam, self.convoy)
 
     def targets(self, world, blocked):
         cube = cube_coords(world.rows, world.cols).astype(np.int64)

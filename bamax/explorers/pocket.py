@@ -14,6 +14,10 @@ policy: the same backtrack assistance (A* to the nearest unexplored cell), stuck
 give-way and convoy rules as ``nearest-frontier`` and ``bamax-paper`` (SPEC section 5).
 Only the known state is read: which cells are explored (the walls of an unexplored
 cell are unknown, so every in-grid neighbour of a candidate counts).
+
+The rule also exists compiled (``compiled_rule``): ``pocket`` plays whole episodes in one
+kernel call (:mod:`bamax.explorers.frontier_episodes`), with the same results as the
+numpy rule step by step (``tests/test_frontier_episodes.py``).
 """
 
 from __future__ import annotations
@@ -22,9 +26,7 @@ import numpy as np
 
 from ..world import STAY
 from .assisted import AssistedExplorer, _SeededPolicy
-
-#: Look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
-NOTHING_AHEAD = 6
+from .frontier_episodes import NOTHING_AHEAD, POCKET, POCKET_LOOKAHEAD
 
 
 def _unexplored(world) -> np.ndarray:
@@ -69,6 +71,10 @@ class pocket_policy(_SeededPolicy):
 
     def __init__(self, lookahead: bool = True):
         self.lookahead = lookahead
+
+    @property
+    def compiled_rule(self) -> int:
+        return POCKET_LOOKAHEAD if self.lookahead else POCKET
 
     def rank(self, world) -> np.ndarray:
         """``(B, k, 6)`` int: lower is better (pocket count, then look-ahead)."""
