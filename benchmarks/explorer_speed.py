@@ -116,7 +116,8 @@ def main() -> None:
     parser.add_argument("--mazes", type=int, default=100)
     parser.add_argument("--agents", type=int, default=4)
     parser.add_argument("--methods", default=",".join(METHODS))
-    parser.add_argument("--repeats", type=int, default=2, help="best of this many timings per method")
+    parser.add_argument("--repeats", type=int, default=2,
+                        help="best of this many timings per method (the reference's too)")
     args = parser.parse_args()
     methods = available(args.methods.split(","))
     seeds = evaluation_seeds(args.mazes)
@@ -128,7 +129,7 @@ def main() -> None:
     for size in args.sizes:
         mazes = [generate_maze(size, size, s) for s in seeds]
         starts = [start_cells(size, size, s, args.agents) for s in seeds]
-        wall, steps = time_reference(mazes, starts)
+        wall, steps = min(time_reference(mazes, starts) for _ in range(args.repeats))
         reference_rate = steps * args.agents / wall
         print(f"G{size:<3} {'python reference':<17} {wall:8.3f} {steps * args.agents:12,d} {reference_rate:14,.0f} "
               f"{1.0:11.1f}x", flush=True)
