@@ -137,6 +137,8 @@ def add_sweep_arguments(parser: argparse.ArgumentParser, out: str) -> None:
     parser.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
     parser.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
     parser.add_argument("--resume", action="store_true", help="skip episodes already in the folder's results.jsonl")
+    parser.add_argument("--max-steps", type=positive_int, metavar="N",
+                        help="cap every episode at N steps (default 4 * rows * cols, SPEC section 3)")
 
 
 def _add_benchmark(sub) -> None:

@@ -257,3 +257,23 @@ def test_resume_refuses_episodes_of_another_checkpoint(tmp_path, capsys):
     capsys.readouterr()
     assert main(base + ["--resume"]) == 2
     assert "another checkpoint" in capsys.readouterr().err
+
+
+def test_max_steps_caps_every_episode_and_resume_keeps_to_one_cap(tmp_path, capsys):
+    """``--max-steps`` replaces SPEC's 4 * rows * cols cap (bfs needs more on trees); a folder
+    holds one cap: resuming it under another is refused with exit 2."""
+    from bamax.cli import main
+
+    out = tmp_path / "r"
+    base = ["benchmark", "--methods", "bfs", "--sizes", "12", "--mazes", "3", "--family", "perfect",
+            "--workers", "1", "--no-plots", "--out", str(out)]
+    assert main(base + ["--max-steps", "20"]) == 0
+    records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert {r["max_steps"] for r in records} == {20} and all(r["steps"] <= 20 for r in records)
+    assert not any(r["completed"] for r in records)
+    capsys.readouterr()
+    assert main(base + ["--resume"]) == 2  # the default cap, 4 * 12 * 12
+    assert "capped at 20 steps" in capsys.readouterr().err
+    assert main(base + ["--max-steps", "5000"]) == 0  # a new run (no --resume) replaces the folder's results
+    records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert all(r["completed"] and r["max_steps"] == 5000 for r in records)

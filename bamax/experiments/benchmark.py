@@ -13,7 +13,8 @@ Files in ``--out DIR``:
     family, shape`` (the episode's key; ``bamax episode --rows R --cols C --seed maze_seed
     --agents k --method m --family F --shape S`` replays it; a custom shape's records
     also carry ``mask_file`` and ``cells``, replayed with ``--mask FILE``; one folder
-    holds one custom mask), ``max_steps``, SPEC section 4's metrics (and whatever
+    holds one custom mask), ``max_steps`` (SPEC's ``4 * rows * cols``, or ``--max-steps N``:
+    replay with the same ``--max-steps``; one folder holds one cap), SPEC section 4's metrics (and whatever
     else ``World.metrics`` reports), ``lower_bound`` (:mod:`.lower_bound`) and
     ``wall_s`` — the run time of its work unit divided by the unit's mazes, the only
     field that differs between two runs of one command (:data:`report.TIMING_FIELDS`).
@@ -95,6 +96,7 @@ class Unit:
     family: str = "paper"
     shape: str = "rect"
     mask: MaskSource | None = field(default=None, hash=False, compare=False)
+    max_steps: int | None = None  # None: SPEC's 4 * rows * cols
 
     @property
     def cost(self) -> float:
@@ -109,7 +111,7 @@ def run_unit(unit: Unit) -> list[dict]:
 
     start = time.perf_counter()
     world = run_method(unit.method, unit.rows, unit.cols, list(unit.maze_seeds), unit.agents,
-                       run_seed=unit.run_seed, family=unit.family, shape=unit.shape,
+                       run_seed=unit.run_seed, family=unit.family, shape=unit.shape, max_steps=unit.max_steps,
                        mask=None if unit.mask is None else unit.mask.mask, **unit.options)
     wall = (time.perf_counter() - start) / len(unit.maze_seeds)
     bounds = lower_bounds(world)
@@ -206,6 +208,17 @@ def check_same_policies(records: list[dict], policies: dict[str, str | None]) ->
             raise BamaxError(
                 f"the results in this folder hold {record['method']} episodes of another checkpoint "
                 f"(policy {record.get('policy')}, this run's is {wanted}); use a new --out or the same --checkpoint"
+            )
+
+
+def check_same_cap(records: list[dict], max_steps: int | None) -> None:
+    """Refuse to resume when recorded episodes ran under another step cap (``--max-steps``)."""
+    for record in records:
+        wanted = max_steps or 4 * record["rows"] * record["cols"]
+        if record.get("max_steps", wanted) != wanted:
+            raise BamaxError(
+                f"the results in this folder were capped at {record['max_steps']} steps ({record['method']}, "
+                f"G{record['rows']}), this run caps at {wanted}; use a new --out or the same --max-steps"
             )
 
 
@@ -332,7 +345,8 @@ def choose_agents(agents, kinds: list[MazeKind]) -> list[int]:
     return agents
 
 
-def plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None) -> list[Unit]:
+def plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None,
+               max_steps=None) -> list[Unit]:
     """Units for every (method, maze kind, team size) episode not in ``done``, longest first."""
     units = []
     for method in methods:
@@ -347,7 +361,7 @@ def plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, opt
                 for i in range(0, len(todo), size):
                     units.append(Unit(method, kind.rows, kind.cols, agents, run_seed, tuple(todo[i:i + size]),
                                       options[method], (policies or {}).get(method), kind.family, kind.shape,
-                                      kind.mask))
+                                      kind.mask, max_steps))
     return sorted(units, key=lambda u: -u.cost)
 
 
@@ -410,10 +424,12 @@ def run_sweep(args) -> list[dict]:
         note(f"an unfinished run's records were moved to {PARTIAL}.old (use --resume to continue a run)")
     policies = {m: policy_fingerprint(m, args) for m in methods}
     check_same_policies(kept, policies)
+    max_steps = getattr(args, "max_steps", None)
+    check_same_cap(kept, max_steps)
     done = {report.episode_key(r) for r in kept}
     workers = args.workers or (ray_runner.cluster_cpus(ray) if ray else os.cpu_count() or 1)
     options = {m: explorer_options(m, args) for m in methods}
-    units = plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies)
+    units = plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies, max_steps)
     episodes = sum(len(u.maze_seeds) for u in units)
     if done:
         note(f"resuming: {len(done)} episodes already recorded, {episodes} to run")

@@ -179,6 +179,7 @@ def main(args) -> int:
         methods=args.methods, sizes=[args.size], mazes=args.mazes, agents=args.agents, seed=args.seed,
         out=args.out, workers=args.workers, checkpoint=args.checkpoint, resume=args.resume, shard=None,
         family=args.family or ",".join(FAMILIES), shape=args.shape or ",".join(SHAPES), mask=None,
+        max_steps=args.max_steps,
     )
     records = run_sweep(sweep)
     out = ensure_dir(args.out)
