@@ -213,6 +213,8 @@ CASES: list[tuple[str, list[str]]] = [
     ("benchmark: 0 agents", ["benchmark", "--agents", "0", "--out", "results"]),
     ("benchmark: more agents than cells", ["benchmark", "--methods", "dfs", "--sizes", "3", "--agents", "10", "--mazes", "2", "--out", "results"]),
     ("benchmark: 0 workers", ["benchmark", "--workers", "0", "--out", "results"]),
+    ("benchmark: --max-steps 0", ["benchmark", "--methods", "dfs", "--max-steps", "0", "--out", "results"]),
+    ("generalise: non-integer --max-steps", ["generalise", "--methods", "dfs", "--max-steps", "many", "--out", "results"]),
     ("benchmark: unknown family in a list", ["benchmark", "--methods", "dfs", "--family", "paper,spiral", "--out", "results"]),
     ("benchmark: --mask with --sizes", ["benchmark", "--methods", "dfs", "--mask", "plan.txt", "--sizes", "5", "--out", "results"]),
     ("benchmark: team larger than a ring", ["benchmark", "--methods", "dfs", "--shape", "ring", "--sizes", "3", "--agents", "2", "7", "--out", "results"]),
