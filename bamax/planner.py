@@ -250,10 +250,10 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
 @step_kernel
 def _direction(nbr, src, dst):
     """Direction from ``src`` to the adjacent cell ``dst``; -1 if not adjacent."""
-    for d in range(6):
-        if nbr[src, d] == dst:
-            return d
-    return -1
+    found = -1
+    for d in range(5, -1, -1):  # no early exit: a branch it would mispredict
+        found = d if nbr[src, d] == dst else found
+    return found
 
 
 @njit(cache=True)
@@ -365,7 +365,7 @@ def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_
     steps aside too - the last resort when a cycle is walled in by other agents.
     """
     k = pos_b.shape[0]
-    if not _anyone_blocked(nbr, pos_b, active_b, out_b):
+    if not _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):
         return  # the common case, decided without allocating anything
     wanted = np.full(k, -1, dtype=np.int64)
     for i in range(k):
@@ -413,15 +413,19 @@ def _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded_
 
 
 @step_kernel
-def _anyone_blocked(nbr, pos_b, active_b, out_b):
-    """Whether some active agent wants the cell of another active agent (else the rule does nothing)."""
+def _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):
+    """Whether some active agent wants the cell of another active agent (else the rule does nothing).
+
+    Only a wanted cell that is ``occupied_b`` is looked up among the agents: most steps
+    nobody's is, and then the answer needs no pass over the other agents."""
     k = pos_b.shape[0]
     for i in range(k):
         if active_b[i] and out_b[i] >= 0:
             wanted = nbr[pos_b[i], out_b[i]]
-            for j in range(k):
-                if j != i and active_b[j] and pos_b[j] == wanted:
-                    return True
+            if wanted >= 0 and occupied_b[wanted]:
+                for j in range(k):
+                    if j != i and active_b[j] and pos_b[j] == wanted:
+                        return True
     return False
 
 

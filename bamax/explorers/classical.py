@@ -206,7 +206,7 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
         _dfs_choose(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
                     depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False, low[b],
                     stale[b])
-        if _anyone_blocked(nbr, pos[b], active[b], out[b]):
+        if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
             _dfs_give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b],
                           kind[b], finished[b])
     return out
@@ -239,7 +239,7 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
         while t < stop:
             _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
                         kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True, low_b, stale_b)
-            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+            if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _draws_into(key, t, draws_b)
                 _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
                               finished_b)
@@ -438,7 +438,7 @@ def _bfs_act(
         _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
                     expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], leg[b], draws[b], out[b], g, parent,
                     touched, heap_key, heap_cell, blocked, order)
-        if _anyone_blocked(nbr, pos[b], active[b], out[b]):
+        if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
             _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
 
@@ -471,7 +471,7 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
             _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
                         expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent,
                         touched, heap_key, heap_cell, blocked, order)
-            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+            if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1
             found, found_reachable = step_maze(

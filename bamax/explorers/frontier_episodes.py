@@ -269,7 +269,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
                 _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
                                  draws_b, sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b,
                                  idle_turn_b)
-            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+            if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             if stall[b] >= stall_limit:
                 _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len,
