@@ -264,8 +264,9 @@ class _DFSBase(Explorer):
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
         b, k = world.num_mazes, world.num_agents
-        # Every push follows a successful move, so max_steps + 1 entries always suffice.
-        self.stack = np.zeros((b, k, world.max_steps + 1), dtype=np.int32)
+        # Every push follows a successful move, so max_steps + 1 entries always suffice. Entries
+        # above an agent's depth are never read: not zeroing them saves a 23 MB memset at G60.
+        self.stack = np.empty((b, k, world.max_steps + 1), dtype=np.int32)
         self.stack[:, :, 0] = world.pos
         self.depth = np.ones((b, k), dtype=np.int64)
         self.kind = np.zeros((b, k), dtype=np.int8)
