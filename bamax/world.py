@@ -301,16 +301,21 @@ def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b
         new_cell_b[i] = False
         if d < 0:
             continue
-        here = pos_b[i]
-        there = nbr[here, d]
-        if not open_b[here, d] or occupied_b[there]:
+        # Unsigned cell indices: they are never negative here, and numba then emits no
+        # negative-index fix-up at each array access.
+        here = np.uint64(pos_b[i])
+        ud = np.uint64(d)
+        if not open_b[here, ud]:
+            continue
+        there = np.uint64(nbr[here, ud])
+        if occupied_b[there]:
             continue
         was_explored = explored_b[there]
         occupied_b[here] = False
         occupied_b[there] = True
         explored_b[there] = True
         visited_b[i, there] = True
-        pos_b[i] = there
+        pos_b[i] = np.int64(there)
         moved_b[i] = True
         if was_explored:
             backtrack_moves_b[i] += 1

@@ -155,17 +155,19 @@ def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, fai
         else:
             stale_b[i] += 1
         kind_b[i] = _NONE
-        row = b * k + i if private else b
+        row = np.uint64(b * k + i if private else b)
+        cell = np.uint64(here)  # unsigned indices: numba adds no negative-index fix-up
         any_free = False
-        for d in range(6):  # & rather than `and`: no branch to mispredict (n = -1 reads a wrapped cell, masked)
-            n = nbr[here, d]
-            ok = (n >= 0) & open_b[here, d] & (not known[row, n])
+        for d in range(6):  # & rather than `and`: no branch to mispredict (n = -1 reads cell 0, masked)
+            n = nbr[cell, d]
+            un = np.uint64(max(n, 0))
+            ok = (n >= 0) & open_b[cell, d] & (not known[row, un])
             if ok and any_failed:
                 for j in range(k):  # a failed agent's cell is a wall from now on
                     if failed_b[j] and pos_b[j] == n:
                         ok = False
             allowed[d] = ok
-            free[d] = ok & (not occupied_b[n])
+            free[d] = ok & (not occupied_b[un])
             any_free |= free[d]
         if lazy and (allowed[0] | allowed[1] | allowed[2] | allowed[3] | allowed[4] | allowed[5]):
             for e in range(6):
