@@ -373,11 +373,25 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     last = kernel(state, t0, stop, goal, world.max_steps, coverage, history,
                   world.history is not None, *explorer_state)
     end = int(last.max())
-    held = np.arange(1, end - t0 + 1)[:, None] > (last - t0)[None, :]  # rows after a maze ended
-    world.coverage.extend(np.where(held, world.explored_count, coverage[:, 1 : end - t0 + 1].T))
+    world.coverage.extend(_step_major(coverage[:, :, None], last - t0, end - t0, world.explored_count[:, None])[:, :, 0])
     if world.history is not None:
-        world.history.extend(np.where(held[:, :, None], world.pos, history[:, 1 : end - t0 + 1].transpose(1, 0, 2)))
+        world.history.extend(_step_major(history, last - t0, end - t0, world.pos))
     world.t = end
+
+
+@njit(cache=True)
+def _step_major(rows, ends, count, final):
+    """``out[s - 1] = rows[:, s]`` for ``s = 1..count``, each maze's values after its end
+    (``s > ends[b]``) held at ``final[b]``: a compiled episode's maze-major buffer
+    (coverage ``(B, T, 1)`` or positions ``(B, T, k)``) as the World's per-step rows."""
+    b_count = rows.shape[0]
+    width = final.shape[1]
+    out = np.empty((count, b_count, width), dtype=rows.dtype)
+    for b in range(b_count):
+        for s in range(1, count + 1):
+            for j in range(width):
+                out[s - 1, b, j] = rows[b, s, j] if s <= ends[b] else final[b, j]
+    return out
 
 
 @njit(cache=True)
