@@ -296,36 +296,44 @@ def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b
     """
     found = 0
     for i in range(pos_b.shape[0]):
-        d = actions_b[i]
-        moved_b[i] = False
-        new_cell_b[i] = False
-        if d < 0:
-            continue
-        # Unsigned cell indices: they are never negative here, and numba then emits no
-        # negative-index fix-up at each array access.
-        here = np.uint64(pos_b[i])
-        ud = np.uint64(d)
-        if not open_b[here, ud]:
-            continue
-        there = np.uint64(nbr[here, ud])
-        if occupied_b[there]:
-            continue
-        was_explored = explored_b[there]
-        occupied_b[here] = False
-        occupied_b[there] = True
-        explored_b[there] = True
-        visited_b[i, there] = True
-        pos_b[i] = np.int64(there)
-        moved_b[i] = True
-        if was_explored:
-            backtrack_moves_b[i] += 1
-            if not in_trip_b[i]:
-                backtracks_b[i] += 1
-        else:
-            new_cell_b[i] = True
-            found += 1
-        in_trip_b[i] = was_explored
+        found += _move_agent(i, actions_b[i], nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                             backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
     return found
+
+
+@step_kernel
+def _move_agent(i, d, nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b,
+                backtracks_b, moved_b, new_cell_b):
+    """Agent ``i``'s move ``d`` (-1: none) in ``move_agents``: 1 if it explored a new cell, else 0."""
+    moved_b[i] = False
+    new_cell_b[i] = False
+    if d < 0:
+        return 0
+    # Unsigned cell indices: they are never negative here, and numba then emits no
+    # negative-index fix-up at each array access.
+    here = np.uint64(pos_b[i])
+    ud = np.uint64(d)
+    if not open_b[here, ud]:
+        return 0
+    there = np.uint64(nbr[here, ud])
+    if occupied_b[there]:
+        return 0
+    was_explored = explored_b[there]
+    occupied_b[here] = False
+    occupied_b[there] = True
+    explored_b[there] = True
+    visited_b[i, there] = True
+    pos_b[i] = np.int64(there)
+    moved_b[i] = True
+    in_trip = in_trip_b[i]
+    in_trip_b[i] = was_explored
+    if was_explored:
+        backtrack_moves_b[i] += 1
+        if not in_trip:
+            backtracks_b[i] += 1
+        return 0
+    new_cell_b[i] = True
+    return 1
 
 
 @njit(cache=True)
@@ -414,16 +422,16 @@ def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, 
     ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
     and ``collided_b``.
     """
-    for i in range(actions_b.shape[0]):
-        if not active_b[i]:
-            actions_b[i] = -1
-    found = move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
-                        backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
-    found_reachable = 0
-    for i in range(actions_b.shape[0]):
-        collided_b[i] = actions_b[i] >= 0 and not moved_b[i]
+    found, found_reachable = 0, 0
+    for i in range(actions_b.shape[0]):  # one pass: agent i's move sees the moves of agents 0..i-1
+        d = actions_b[i] if active_b[i] else -1
+        actions_b[i] = d
+        fresh = _move_agent(i, d, nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                            backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
+        found += fresh
+        collided_b[i] = d >= 0 and not moved_b[i]
         collisions_b[i] += collided_b[i]
-        if new_cell_b[i] and reachable_b[pos_b[i]]:
+        if fresh and reachable_b[pos_b[i]]:
             found_reachable += 1
     return found, found_reachable
 
