@@ -381,7 +381,8 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     last = kernel(state, t0, stop, goal, world.max_steps, coverage, history,
                   world.history is not None, *explorer_state)
     end = int(last.max())
-    world.coverage.extend(_step_major(coverage[:, :, None], last - t0, end - t0, world.explored_count[:, None])[:, :, 0])
+    coverage_rows = _step_major(coverage[:, :, None], last - t0, end - t0, world.explored_count[:, None])
+    world.coverage.extend(coverage_rows[:, :, 0])
     if world.history is not None:
         world.history.extend(_step_major(history, last - t0, end - t0, world.pos))
     world.t = end
