@@ -155,17 +155,19 @@ def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, fai
         else:
             stale_b[i] += 1
         kind_b[i] = _NONE
-        row = b * k + i if private else b
+        row = np.uint64(b * k + i if private else b)
+        cell = np.uint64(here)  # unsigned indices: numba adds no negative-index fix-up
         any_free = False
-        for d in range(6):  # & rather than `and`: no branch to mispredict (n = -1 reads a wrapped cell, masked)
-            n = nbr[here, d]
-            ok = (n >= 0) & open_b[here, d] & (not known[row, n])
+        for d in range(6):  # & rather than `and`: no branch to mispredict (n = -1 reads cell 0, masked)
+            n = nbr[cell, d]
+            un = np.uint64(max(n, 0))
+            ok = (n >= 0) & open_b[cell, d] & (not known[row, un])
             if ok and any_failed:
                 for j in range(k):  # a failed agent's cell is a wall from now on
                     if failed_b[j] and pos_b[j] == n:
                         ok = False
             allowed[d] = ok
-            free[d] = ok & (not occupied_b[n])
+            free[d] = ok & (not occupied_b[un])
             any_free |= free[d]
         if lazy and (allowed[0] | allowed[1] | allowed[2] | allowed[3] | allowed[4] | allowed[5]):
             for e in range(6):
@@ -206,7 +208,7 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
         _dfs_choose(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
                     depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False, low[b],
                     stale[b])
-        if _anyone_blocked(nbr, pos[b], active[b], out[b]):
+        if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
             _dfs_give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b],
                           kind[b], finished[b])
     return out
@@ -239,7 +241,7 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
         while t < stop:
             _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
                         kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True, low_b, stale_b)
-            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+            if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _draws_into(key, t, draws_b)
                 _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
                               finished_b)
@@ -264,8 +266,9 @@ class _DFSBase(Explorer):
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
         b, k = world.num_mazes, world.num_agents
-        # Every push follows a successful move, so max_steps + 1 entries always suffice.
-        self.stack = np.zeros((b, k, world.max_steps + 1), dtype=np.int32)
+        # Every push follows a successful move, so max_steps + 1 entries always suffice. Entries
+        # above an agent's depth are never read: not zeroing them saves a 23 MB memset at G60.
+        self.stack = np.empty((b, k, world.max_steps + 1), dtype=np.int32)
         self.stack[:, :, 0] = world.pos
         self.depth = np.ones((b, k), dtype=np.int64)
         self.kind = np.zeros((b, k), dtype=np.int8)
@@ -438,7 +441,7 @@ def _bfs_act(
         _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
                     expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], leg[b], draws[b], out[b], g, parent,
                     touched, heap_key, heap_cell, blocked, order)
-        if _anyone_blocked(nbr, pos[b], active[b], out[b]):
+        if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
             _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
 
@@ -471,7 +474,7 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
             _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
                         expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent,
                         touched, heap_key, heap_cell, blocked, order)
-            if _anyone_blocked(nbr, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+            if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1
             found, found_reachable = step_maze(
