@@ -275,40 +275,52 @@ def _hex_to(cube, a, tx, ty, tz):
 
 @step_kernel
 def _heap_push(heap_key, heap_cell, size, key, cell):
-    """Push onto a binary min-heap of int64 keys; returns the new size."""
-    i = size
+    """Push onto a binary min-heap of int64 keys; returns the new size.
+
+    The new entry climbs by moving parents down into the hole (no swaps): the same
+    layout as swapping it up, so ties pop in the same order."""
+    i = np.uint64(size)
+    while i > 0:
+        p = (i - np.uint64(1)) >> np.uint64(1)
+        parent_key = heap_key[p]
+        if parent_key <= key:
+            break
+        heap_key[i] = parent_key
+        heap_cell[i] = heap_cell[p]
+        i = p
     heap_key[i] = key
     heap_cell[i] = cell
-    while i > 0:
-        p = (i - 1) >> 1
-        if heap_key[p] <= heap_key[i]:
-            break
-        heap_key[p], heap_key[i] = heap_key[i], heap_key[p]
-        heap_cell[p], heap_cell[i] = heap_cell[i], heap_cell[p]
-        i = p
     return size + 1
 
 
 @step_kernel
 def _heap_pop(heap_key, heap_cell, size):
-    """Pop the smallest key: returns ``(key, cell, new size)``."""
+    """Pop the smallest key: returns ``(key, cell, new size)``.
+
+    The last entry sinks from the root by moving children up into the hole: the same
+    layout as swapping it down."""
     key = heap_key[0]
     cell = heap_cell[0]
     size -= 1
-    heap_key[0] = heap_key[size]
-    heap_cell[0] = heap_cell[size]
-    i = 0
+    n = np.uint64(size)
+    last_key = heap_key[n]
+    last_cell = heap_cell[n]
+    i = np.uint64(0)
     while True:
-        child = 2 * i + 1
-        if child >= size:
+        child = (i << np.uint64(1)) + np.uint64(1)
+        if child >= n:
             break
-        if child + 1 < size and heap_key[child + 1] < heap_key[child]:
-            child += 1
-        if heap_key[i] <= heap_key[child]:
+        child_key = heap_key[child]
+        if child + np.uint64(1) < n and heap_key[child + np.uint64(1)] < child_key:
+            child += np.uint64(1)
+            child_key = heap_key[child]
+        if last_key <= child_key:
             break
-        heap_key[i], heap_key[child] = heap_key[child], heap_key[i]
-        heap_cell[i], heap_cell[child] = heap_cell[child], heap_cell[i]
+        heap_key[i] = child_key
+        heap_cell[i] = heap_cell[child]
         i = child
+    heap_key[i] = last_key
+    heap_cell[i] = last_cell
     return key, cell, size
 
 
