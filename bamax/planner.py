@@ -209,41 +209,49 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     while scale <= nbr.shape[0]:
         scale <<= 1
     mask = scale - 1
-    tx, ty, tz = cube[target, 0], cube[target, 1], cube[target, 2]
+    # Unsigned cell and row indices: numba then adds no negative-index fix-up per access.
+    urow, utarget = np.uint64(row), np.uint64(target)
+    tx, ty, tz = cube[utarget, 0], cube[utarget, 1], cube[utarget, 2]
     n_touched = 1
     touched[0] = source
-    g[source] = 0
-    parent[source] = -1
-    size = _heap_push(heap_key, heap_cell, 0, _hex_to(cube, source, tx, ty, tz) * scale + mask, source)
+    g[np.uint64(source)] = 0
+    parent[np.uint64(source)] = -1
+    size = _heap_push(heap_key, heap_cell, 0, _hex_to(cube, np.uint64(source), tx, ty, tz) * scale + mask, source)
     length = -1
     while size > 0:
         key, c, size = _heap_pop(heap_key, heap_cell, size)
+        uc = np.uint64(c)
         if c == target:
-            length = g[c]
+            length = g[uc]
             break
-        if mask - (key & mask) > g[c] or not known[row, c]:  # stale entry (pushed with a larger g) / frontier
+        gc = g[uc]
+        if mask - (key & mask) > gc or not known[urow, uc]:  # stale entry (pushed with a larger g) / frontier
             continue
-        gc = g[c] + 1
+        gc += 1
         for d in range(6):
-            n = nbr[c, d]
-            if n < 0 or not open_sides[c, d] or blocked[n] or (not known[row, n] and n != target):
+            n = nbr[uc, d]
+            if n < 0 or not open_sides[uc, d]:
                 continue
-            if g[n] >= 0 and g[n] <= gc:
+            un = np.uint64(n)
+            if blocked[un] or (not known[urow, un] and n != target):
                 continue
-            if g[n] < 0:
+            gn = g[un]
+            if gn >= 0 and gn <= gc:
+                continue
+            if gn < 0:
                 touched[n_touched] = n
                 n_touched += 1
-            g[n] = gc
-            parent[n] = c
+            g[un] = gc
+            parent[un] = c
             # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
-            size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, n, tx, ty, tz)) * scale + mask - gc, n)
+            size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, un, tx, ty, tz)) * scale + mask - gc, n)
     if length > 0:
         c = target
         for j in range(length - 1, -1, -1):
             path[path_row, j] = c
-            c = parent[c]
+            c = parent[np.uint64(c)]
     for i in range(n_touched):
-        g[touched[i]] = -1
+        g[np.uint64(touched[i])] = -1
     return length
 
 
