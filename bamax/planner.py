@@ -199,7 +199,9 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     ``target`` itself may be unknown (a frontier cell): it is entered, never expanded.
     The hex distance is consistent for unit edges, so the first time the target is
     popped its ``g`` is optimal. Scratch: ``g`` (all -1 on entry and on return),
-    ``parent``, ``touched`` of size N; the heap arrays of size 6N+1.
+    ``parent``, ``touched`` of size N; ``heap_key`` of size 6N+1 (each cell is expanded at
+    most once, so at most 6N+1 pushes) and ``heap_cell`` 6 longer (its last 6 entries hold the
+    sides one expansion pushes).
     """
     if source == target:
         return 0
@@ -211,6 +213,7 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     mask = scale - 1
     # Unsigned cell and row indices: numba then adds no negative-index fix-up per access.
     urow, utarget = np.uint64(row), np.uint64(target)
+    spare = np.uint64(heap_cell.shape[0] - 6)
     tx, ty, tz = cube[utarget, 0], cube[utarget, 1], cube[utarget, 2]
     n_touched = 1
     touched[0] = source
@@ -228,16 +231,22 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
         if mask - (key & mask) > gc or not known[urow, uc]:  # stale entry (pushed with a larger g) / frontier
             continue
         gc += 1
+        # The sides to push, gathered without a branch per side (& evaluates every test; n = -1
+        # reads cell 0, masked off; g = -1, not reached, is the largest as unsigned) into the
+        # heap arrays' spare tail, then pushed in direction order: each side leads to another
+        # cell, so the pushes change none of the tests.
+        count = np.uint64(0)
         for d in range(6):
             n = nbr[uc, d]
-            if n < 0 or not open_sides[uc, d]:
-                continue
+            un = np.uint64(max(n, 0))
+            ok = ((n >= 0) & open_sides[uc, d] & (not blocked[un]) & (known[urow, un] | (n == target))
+                  & (np.uint64(g[un]) > np.uint64(gc)))
+            heap_cell[spare + count] = n
+            count += np.uint64(ok)
+        for j in range(count):
+            n = heap_cell[spare + j]
             un = np.uint64(n)
-            if blocked[un] or (not known[urow, un] and n != target):
-                continue
             gn = g[un]
-            if gn >= 0 and gn <= gc:
-                continue
             if gn < 0:
                 touched[n_touched] = n
                 n_touched += 1
@@ -335,11 +344,11 @@ def _heap_pop(heap_key, heap_cell, size):
 @njit(cache=True)
 def astar_scratch(n_cells):
     """Scratch arrays of the A* kernels, reused across searches (``g`` starts all -1):
-    ``g, parent, touched, path, heap_key, heap_cell``."""
+    ``g, parent, touched, path, heap_key, heap_cell`` (sizes: see ``_astar_path``)."""
     return (
         np.full(n_cells, -1, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
         np.empty(n_cells, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
-        np.empty(6 * n_cells + 1, dtype=np.int64), np.empty(6 * n_cells + 1, dtype=np.int64),
+        np.empty(6 * n_cells + 1, dtype=np.int64), np.empty(6 * n_cells + 7, dtype=np.int64),
     )
 
 
