@@ -380,10 +380,12 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
             expected = leg_b[i, LEG_FROM] if leg_b[i, LEG_IDX] == 0 else path_b[i, leg_b[i, LEG_IDX] - 1]
             on_leg = here == expected
         if not on_leg:
-            length = _astar_path(
-                nbr, cube, open_b, known, row, here, target, blocked,
-                g, parent, heap_key, heap_cell, touched, path_b, i,
-            )
+            length = _next_door(nbr, open_b, known, row, here, target, blocked, path_b, i)
+            if length == 0:
+                length = _astar_path(
+                    nbr, cube, open_b, known, row, here, target, blocked,
+                    g, parent, heap_key, heap_cell, touched, path_b, i,
+                )
             if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
                 head_b[i] += 1
                 leg_b[i, LEG_TARGET] = -1
@@ -402,6 +404,20 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
     for j in range(k):
         if failed_b[j]:
             blocked[pos_b[j]] = False
+
+
+@step_kernel
+def _next_door(nbr, open_b, known, row, here, target, blocked, path_b, i):
+    """``_astar_path``'s answer when ``target`` is an open, unblocked neighbour of ``here``
+    (a fifth of the legs): 1, with ``path_b[i, 0] = target``; else 0 (search).
+
+    A* expands ``here`` first; ``target`` enters the heap with f = 1 and every other
+    neighbour with f >= 2, so ``target`` is popped next: the path is ``[target]``."""
+    d = _direction(nbr, here, target)
+    if d < 0 or not open_b[here, d] or blocked[target] or not known[row, here]:
+        return 0
+    path_b[i, 0] = target
+    return 1
 
 
 #: Turns without getting closer to its target after which a BFS agent puts that target at
