@@ -213,3 +213,115 @@ def test_pruned_nearest_searches_give_the_plain_answers():
         explorer.update(world, world.step(explorer.act(world)))
     assert pruned > 1000 and world.failed.any()
     assert (lower > 1).any()  # the searches learnt more than the trivial bounds
+
+
+# -- A* and its heap against the plain binary-heap A* (the BFS explorers' paths depend on its ties)
+def _plain_push(heap, key, cell):
+    """Textbook binary min-heap of ``(key, cell)``: the new entry swaps up while its parent is larger."""
+    heap.append((key, cell))
+    i = len(heap) - 1
+    while i > 0 and heap[(i - 1) // 2][0] > heap[i][0]:
+        heap[(i - 1) // 2], heap[i] = heap[i], heap[(i - 1) // 2]
+        i = (i - 1) // 2
+
+
+def _plain_pop(heap):
+    """Pop the root; the last entry swaps down with its smaller child (the left one on ties)."""
+    top, last = heap[0], heap.pop()
+    if heap:
+        heap[0] = last
+        i = 0
+        while 2 * i + 1 < len(heap):
+            child = 2 * i + 1
+            if child + 1 < len(heap) and heap[child + 1][0] < heap[child][0]:
+                child += 1
+            if heap[i][0] <= heap[child][0]:
+                break
+            heap[i], heap[child] = heap[child], heap[i]
+            i = child
+    return top
+
+
+def _plain_astar(nbr, cube, open_sides, known, source, target, blocked):
+    """The A* ``_astar_path`` reproduces: same keys, a textbook heap; the path as a list, None if unreachable."""
+    if source == target:
+        return []
+    scale = 1
+    while scale <= nbr.shape[0]:
+        scale <<= 1
+    mask = scale - 1
+
+    def h(a):
+        return int(np.abs(cube[a] - cube[target]).max())
+
+    g, parent, heap = {source: 0}, {source: -1}, []
+    _plain_push(heap, h(source) * scale + mask, source)
+    while heap:
+        key, c = _plain_pop(heap)
+        if c == target:
+            path = [c]
+            while parent[path[-1]] != source:
+                path.append(parent[path[-1]])
+            return path[::-1]
+        if mask - (key & mask) > g[c] or not known[c]:
+            continue
+        for d in range(6):
+            n = int(nbr[c, d])
+            if n < 0 or not open_sides[c, d] or blocked[n] or (not known[n] and n != target):
+                continue
+            if n in g and g[n] <= g[c] + 1:
+                continue
+            g[n], parent[n] = g[c] + 1, c
+            _plain_push(heap, (g[n] + h(n)) * scale + mask - g[n], n)
+    return None
+
+
+def test_heap_pops_equal_keys_in_the_order_of_a_textbook_binary_heap():
+    rng = np.random.default_rng(11)
+    heap_key, heap_cell = np.empty(400, np.int64), np.empty(400, np.int64)
+    for _ in range(30):
+        plain, size, popped, ties = [], 0, [], 0
+        for cell in range(300):
+            if size and rng.random() < 0.45:
+                key, got, size = planner._heap_pop(heap_key, heap_cell, size)
+                popped.append((key, got))
+                ties += popped[-1] != _plain_pop(plain)
+            else:
+                key = int(rng.integers(0, 8))  # few keys: many ties
+                size = planner._heap_push(heap_key, heap_cell, size, key, cell)
+                _plain_push(plain, key, cell)
+        assert ties == 0
+
+
+def test_astar_paths_are_those_of_the_textbook_heap_astar():
+    """Same path, tie for tie, on random known maps (with frontier targets and blocked cells);
+    and where the BFS legs skip the search (a target next door) they give the same answer."""
+    from bamax.explorers.classical import _next_door
+    from bamax.hexgrid import cube_coords
+
+    rng = np.random.default_rng(5)
+    checked = next_door = 0
+    for _ in range(40):
+        world = random_world(rng, walk=bool(rng.integers(2)))
+        n = world.num_cells
+        cube = cube_coords(world.rows, world.cols).astype(np.int64)
+        g, parent, touched, _, heap_key, heap_cell = planner.astar_scratch(n)
+        path = np.zeros((1, n), dtype=np.int64)
+        for b in range(world.num_mazes):
+            blocked = rng.random(n) < 0.05
+            for _ in range(15):
+                source, target = (int(c) for c in rng.integers(0, n, size=2))
+                if blocked[source]:
+                    continue
+                expected = _plain_astar(world.nbr, cube, world.open_sides[b], world.explored[b], source, target,
+                                        blocked)
+                args = (world.nbr, cube, world.open_sides[b], world.explored, b, source, target, blocked)
+                length = planner._astar_path(*args, g, parent, heap_key, heap_cell, touched, path, 0)
+                assert length == (-1 if expected is None else len(expected))
+                assert path[0, : max(length, 0)].tolist() == (expected or [])
+                assert (g == -1).all()
+                checked += expected is not None and len(expected) > 1
+                if _next_door(world.nbr, world.open_sides[b], world.explored, b, source, target, blocked, path, 0):
+                    assert expected == [target] == path[0, :1].tolist()
+                    next_door += 1
+    assert checked > 200 and next_door > 10
