@@ -199,7 +199,9 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     ``target`` itself may be unknown (a frontier cell): it is entered, never expanded.
     The hex distance is consistent for unit edges, so the first time the target is
     popped its ``g`` is optimal. Scratch: ``g`` (all -1 on entry and on return),
-    ``parent``, ``touched`` of size N; the heap arrays of size 6N+1.
+    ``parent``, ``touched`` of size N; ``heap_key`` of size 6N+1 (each cell is expanded at
+    most once, so at most 6N+1 pushes) and ``heap_cell`` 6 longer (its last 6 entries hold the
+    sides one expansion pushes).
     """
     if source == target:
         return 0
@@ -209,41 +211,56 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     while scale <= nbr.shape[0]:
         scale <<= 1
     mask = scale - 1
-    tx, ty, tz = cube[target, 0], cube[target, 1], cube[target, 2]
+    # Unsigned cell and row indices: numba then adds no negative-index fix-up per access.
+    urow, utarget = np.uint64(row), np.uint64(target)
+    spare = np.uint64(heap_cell.shape[0] - 6)
+    tx, ty, tz = cube[utarget, 0], cube[utarget, 1], cube[utarget, 2]
     n_touched = 1
     touched[0] = source
-    g[source] = 0
-    parent[source] = -1
-    size = _heap_push(heap_key, heap_cell, 0, _hex_to(cube, source, tx, ty, tz) * scale + mask, source)
+    g[np.uint64(source)] = 0
+    parent[np.uint64(source)] = -1
+    size = _heap_push(heap_key, heap_cell, 0, _hex_to(cube, np.uint64(source), tx, ty, tz) * scale + mask, source)
     length = -1
     while size > 0:
         key, c, size = _heap_pop(heap_key, heap_cell, size)
+        uc = np.uint64(c)
         if c == target:
-            length = g[c]
+            length = g[uc]
             break
-        if mask - (key & mask) > g[c] or not known[row, c]:  # stale entry (pushed with a larger g) / frontier
+        gc = g[uc]
+        if mask - (key & mask) > gc or not known[urow, uc]:  # stale entry (pushed with a larger g) / frontier
             continue
-        gc = g[c] + 1
+        gc += 1
+        # The sides to push, gathered without a branch per side (& evaluates every test; n = -1
+        # reads cell 0, masked off; g = -1, not reached, is the largest as unsigned) into the
+        # heap arrays' spare tail, then pushed in direction order: each side leads to another
+        # cell, so the pushes change none of the tests.
+        count = np.uint64(0)
         for d in range(6):
-            n = nbr[c, d]
-            if n < 0 or not open_sides[c, d] or blocked[n] or (not known[row, n] and n != target):
-                continue
-            if g[n] >= 0 and g[n] <= gc:
-                continue
-            if g[n] < 0:
+            n = nbr[uc, d]
+            un = np.uint64(max(n, 0))
+            ok = ((n >= 0) & open_sides[uc, d] & (not blocked[un]) & (known[urow, un] | (n == target))
+                  & (np.uint64(g[un]) > np.uint64(gc)))
+            heap_cell[spare + count] = n
+            count += np.uint64(ok)
+        for j in range(count):
+            n = heap_cell[spare + j]
+            un = np.uint64(n)
+            gn = g[un]
+            if gn < 0:
                 touched[n_touched] = n
                 n_touched += 1
-            g[n] = gc
-            parent[n] = c
+            g[un] = gc
+            parent[un] = c
             # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
-            size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, n, tx, ty, tz)) * scale + mask - gc, n)
+            size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, un, tx, ty, tz)) * scale + mask - gc, n)
     if length > 0:
         c = target
         for j in range(length - 1, -1, -1):
             path[path_row, j] = c
-            c = parent[c]
+            c = parent[np.uint64(c)]
     for i in range(n_touched):
-        g[touched[i]] = -1
+        g[np.uint64(touched[i])] = -1
     return length
 
 
@@ -275,51 +292,63 @@ def _hex_to(cube, a, tx, ty, tz):
 
 @step_kernel
 def _heap_push(heap_key, heap_cell, size, key, cell):
-    """Push onto a binary min-heap of int64 keys; returns the new size."""
-    i = size
+    """Push onto a binary min-heap of int64 keys; returns the new size.
+
+    The new entry climbs by moving parents down into the hole (no swaps): the same
+    layout as swapping it up, so ties pop in the same order."""
+    i = np.uint64(size)
+    while i > 0:
+        p = (i - np.uint64(1)) >> np.uint64(1)
+        parent_key = heap_key[p]
+        if parent_key <= key:
+            break
+        heap_key[i] = parent_key
+        heap_cell[i] = heap_cell[p]
+        i = p
     heap_key[i] = key
     heap_cell[i] = cell
-    while i > 0:
-        p = (i - 1) >> 1
-        if heap_key[p] <= heap_key[i]:
-            break
-        heap_key[p], heap_key[i] = heap_key[i], heap_key[p]
-        heap_cell[p], heap_cell[i] = heap_cell[i], heap_cell[p]
-        i = p
     return size + 1
 
 
 @step_kernel
 def _heap_pop(heap_key, heap_cell, size):
-    """Pop the smallest key: returns ``(key, cell, new size)``."""
+    """Pop the smallest key: returns ``(key, cell, new size)``.
+
+    The last entry sinks from the root by moving children up into the hole: the same
+    layout as swapping it down."""
     key = heap_key[0]
     cell = heap_cell[0]
     size -= 1
-    heap_key[0] = heap_key[size]
-    heap_cell[0] = heap_cell[size]
-    i = 0
+    n = np.uint64(size)
+    last_key = heap_key[n]
+    last_cell = heap_cell[n]
+    i = np.uint64(0)
     while True:
-        child = 2 * i + 1
-        if child >= size:
+        child = (i << np.uint64(1)) + np.uint64(1)
+        if child >= n:
             break
-        if child + 1 < size and heap_key[child + 1] < heap_key[child]:
-            child += 1
-        if heap_key[i] <= heap_key[child]:
+        child_key = heap_key[child]
+        if child + np.uint64(1) < n and heap_key[child + np.uint64(1)] < child_key:
+            child += np.uint64(1)
+            child_key = heap_key[child]
+        if last_key <= child_key:
             break
-        heap_key[i], heap_key[child] = heap_key[child], heap_key[i]
-        heap_cell[i], heap_cell[child] = heap_cell[child], heap_cell[i]
+        heap_key[i] = child_key
+        heap_cell[i] = heap_cell[child]
         i = child
+    heap_key[i] = last_key
+    heap_cell[i] = last_cell
     return key, cell, size
 
 
 @njit(cache=True)
 def astar_scratch(n_cells):
     """Scratch arrays of the A* kernels, reused across searches (``g`` starts all -1):
-    ``g, parent, touched, path, heap_key, heap_cell``."""
+    ``g, parent, touched, path, heap_key, heap_cell`` (sizes: see ``_astar_path``)."""
     return (
         np.full(n_cells, -1, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
         np.empty(n_cells, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
-        np.empty(6 * n_cells + 1, dtype=np.int64), np.empty(6 * n_cells + 1, dtype=np.int64),
+        np.empty(6 * n_cells + 1, dtype=np.int64), np.empty(6 * n_cells + 7, dtype=np.int64),
     )
 
 
