@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .lsap import assign
 from .planner import _bfs_distances, tie_draw
 
 #: Cost of a pair whose distance is unknown or infinite (larger than any path).
@@ -293,13 +294,7 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
             else:
                 reached[i] = _bfs_distances(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i],
                                             queue[i], agents)
-            for q in range(reached[i]):
-                c = queue[i, q]
-                if not explored[b, c] and not flag[c]:
-                    flag[c] = True
-                    if count < width:
-                        columns[b, count] = c
-                    count += 1
+            count = _add_columns(explored[b], queue[i], reached[i], flag, columns[b], count, width)
         if count > width:  # too many to hold: the caller does this maze in full
             for i in range(k):
                 for q in range(reached[i]):
@@ -318,6 +313,20 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
             for q in range(reached[i]):
                 dist[i, queue[i, q]] = -1
     return cost, columns, n_columns
+
+
+@njit(cache=True)
+def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
+    """The frontier cells of ``queue_i[:reached_i]`` not yet ``flag``-ged join the columns (the
+    first ``width`` of them fit); returns the new column count."""
+    for q in range(reached_i):
+        c = queue_i[q]
+        if not explored_b[c] and not flag[c]:
+            flag[c] = True
+            if count < width:
+                columns_b[count] = c
+            count += 1
+    return count
 
 
 @njit(cache=True)
@@ -346,3 +355,206 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
                 if found == wanted:
                     stop_level = dc
     return tail
+
+
+# -- hungarian's targets, one maze at a time (compiled episodes) ------------------------------
+#: ``memo`` slots of :func:`hungarian_maze`: search work since ``lower`` was last refreshed, and
+#: the number of frontier cells (-1: not counted yet, :func:`_track_frontier`).
+WORK, FRONTIER = 0, 1
+
+
+@njit(cache=True)
+def hungarian_scratch(n_cells, k):
+    """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
+    column flags (all False), columns, and the maze's search memory - ``lower``, ``reach``,
+    ``memo`` and the frontier cells ``frontier`` - which :func:`hungarian_forget` resets."""
+    memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
+              np.zeros(n_cells, dtype=np.bool_))
+    hungarian_forget(*memory)
+    return (np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64),
+            np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64)) + memory
+
+
+@njit(cache=True)
+def hungarian_forget(lower, reach, memo, frontier):
+    """Reset the search memory of :func:`hungarian_maze`: before a new maze and after a failure."""
+    lower[:] = 0
+    reach[:] = -1
+    memo[WORK] = 0
+    memo[FRONTIER] = -1
+
+
+@njit(cache=True)
+def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
+                   columns, lower, reach, memo, frontier, target_b):
+    """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
+    columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
+    (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`.
+
+    The searches are pruned by lower bounds of each cell's distance to the unexplored cells
+    (:func:`_nearest_frontier_cells`), with the same results; the bounds are brought up to
+    date (:func:`_refresh_lower`) whenever the searches since the last time have met more
+    cells than the maze has explored ones."""
+    k = pos_b.shape[0]
+    agents = 0
+    for i in range(k):
+        target_b[i] = -1
+        agents += active_b[i]
+    if memo[WORK] > explored_count:
+        _refresh_lower(nbr, open_b, explored_b, blocked_b, lower, queue[0])
+        memo[WORK] = 0
+    _track_frontier(nbr, open_b, explored_b, pos_b, active_b, blocked_b, memo, frontier)
+    count = 0
+    for i in range(k):
+        reached[i] = 0
+        if active_b[i]:
+            reached[i] = _nearest_frontier_cells(nbr, open_b, explored_b, pos_b[i], blocked_b, dist[i], queue[i],
+                                                 agents, lower, reach, memo, i)
+            memo[WORK] += reached[i]
+            count = _add_columns(explored_b, queue[i], reached[i], flag, columns, count, columns.shape[0])
+    if count > 0:
+        columns[:count].sort()
+        matrix = np.empty((agents, count), dtype=np.float64)  # rows: the active agents in index order
+        row = 0
+        for i in range(k):
+            if active_b[i]:
+                for col in range(count):
+                    matrix[row, col] = dist[i, columns[col]] if dist[i, columns[col]] >= 0 else FAR
+                row += 1
+        col4row = np.empty(agents, dtype=np.int64)
+        assign(matrix, col4row)
+        row = 0
+        for i in range(k):
+            if active_b[i]:  # an agent left out (fewer columns than agents) takes its cheapest column
+                target_b[i] = columns[col4row[row] if col4row[row] >= 0 else np.argmin(matrix[row])]
+                row += 1
+        for col in range(count):
+            flag[columns[col]] = False
+    for i in range(k):
+        for q in range(reached[i]):
+            dist[i, queue[i, q]] = -1
+
+
+@njit(cache=True)
+def _nearest_frontier_cells(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted, lower, reach, memo, i):
+    """``_bfs_distances(..., stop_after=wanted)`` from agent ``i``'s cell ``source``, pruned; returns
+    the queue length. ``queue[:length]`` and their ``dist`` hold the plain search's frontier
+    cells, in its order and with its distances - all that the candidates read.
+
+    Pruning (as ``planner._nearest_unexplored``): ``lower[x]`` is a lower bound of cell ``x``'s
+    distance to its nearest unexplored cell, so a cell reached at distance ``j`` with
+    ``j + lower[x] > B`` lies on no shortest path to an unexplored cell within distance ``B``
+    and is not entered. The cells on such paths keep their distances and their order in the
+    queue (breadth-first order is the order of the least direction sequence of a shortest
+    path, and every cell on such a path stays), so the frontier cells within ``B`` come out
+    as in the plain search. When those are ``wanted`` cells, or every frontier cell of the
+    maze, the answer is the plain search's; else ``B`` doubles. The first ``B`` is one more
+    than the farthest cell of the agent's last search (``reach[i]``): it moved one cell.
+    """
+    bound = max(reach[i] + 1, lower[source] + 1)
+    while True:
+        tail, found, last = _bounded_bfs(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted, lower,
+                                         bound)
+        if found == wanted or bound < 0:
+            break
+        if found == memo[FRONTIER]:
+            break
+        for q in range(tail):
+            dist[queue[q]] = -1
+        bound = 2 * bound if 2 * bound < nbr.shape[0] else -1
+    reach[i] = last
+    return tail
+
+
+@njit(cache=True)
+def _bounded_bfs(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted, lower, bound):
+    """``_bfs_distances`` until ``wanted`` frontier cells, entering no cell reached at ``j`` with
+    ``j + lower[cell] > bound`` (``bound < 0``: no pruning). Returns ``(queue length, frontier
+    cells found, distance of the last one found)``."""
+    dist[source] = 0
+    queue[0] = source
+    head, tail, found, last = 0, 1, 0, -1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        if not explored_b[c]:
+            continue
+        dc = dist[c] + 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n < 0 or not open_b[c, d] or dist[n] >= 0 or blocked_b[n] or (bound >= 0 and dc + lower[n] > bound):
+                continue
+            dist[n] = dc
+            queue[tail] = n
+            tail += 1
+            if not explored_b[n]:
+                found += 1
+                last = dc
+                if found == wanted:
+                    return tail, found, last
+    return tail, found, last
+
+
+@njit(cache=True)
+def _track_frontier(nbr, open_b, explored_b, pos_b, active_b, blocked_b, memo, frontier):
+    """Keep ``frontier`` (the cells a search can meet as unexplored: not blocked, one open side
+    from an explored cell that is not blocked) and their number ``memo[FRONTIER]`` up to date.
+
+    Counted in full the first time; after that the only cells explored since are where
+    agents stand (entering a cell explores it): such a cell leaves the frontier, and its
+    unexplored open neighbours join it (walls are symmetric: a cell's own sides are read)."""
+    if memo[FRONTIER] < 0:
+        memo[FRONTIER] = 0
+        for n in range(nbr.shape[0]):
+            frontier[n] = False
+            if not explored_b[n] and not blocked_b[n]:
+                for d in range(6):
+                    c = nbr[n, d]
+                    if c >= 0 and open_b[n, d] and explored_b[c] and not blocked_b[c]:
+                        frontier[n] = True
+                        memo[FRONTIER] += 1
+                        break
+        return
+    for i in range(pos_b.shape[0]):
+        x = pos_b[i]
+        if not active_b[i] or not frontier[x]:
+            continue
+        frontier[x] = False
+        memo[FRONTIER] -= 1
+        for d in range(6):
+            n = nbr[x, d]
+            if n >= 0 and open_b[x, d] and not explored_b[n] and not blocked_b[n] and not frontier[n]:
+                frontier[n] = True
+                memo[FRONTIER] += 1
+
+
+@njit(cache=True)
+def _refresh_lower(nbr, open_b, explored_b, blocked_b, lower, queue):
+    """Raise ``lower`` to each explored cell's distance to its nearest unexplored cell now (a
+    search from every unexplored cell at once; walls are symmetric; ``nbr.shape[0]`` where none
+    is reachable). Exploring cells only makes those distances grow, so they stay lower bounds."""
+    n_cells = nbr.shape[0]
+    h = np.full(n_cells, -1, dtype=np.int64)
+    tail = 0
+    for c in range(n_cells):
+        if explored_b[c] and not blocked_b[c]:
+            for d in range(6):
+                n = nbr[c, d]
+                if n >= 0 and open_b[c, d] and not explored_b[n] and not blocked_b[n]:
+                    h[c] = 1
+                    queue[tail] = c
+                    tail += 1
+                    break
+    head = 0
+    while head < tail:
+        c = queue[head]
+        head += 1
+        for d in range(6):
+            n = nbr[c, d]
+            if n >= 0 and open_b[c, d] and explored_b[n] and not blocked_b[n] and h[n] < 0:
+                h[n] = h[c] + 1
+                queue[tail] = n
+                tail += 1
+    for c in range(n_cells):
+        if explored_b[c]:
+            lower[c] = max(lower[c], h[c] if h[c] >= 0 else n_cells)

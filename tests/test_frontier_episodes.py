@@ -1,4 +1,4 @@
-"""Compiled episodes of the frontier explorers (nearest-frontier, pocket, minpos) equal step-by-step play."""
+"""Compiled episodes of the frontier explorers (nearest-frontier, pocket, minpos, hungarian) equal step-by-step play."""
 
 from __future__ import annotations
 
@@ -7,13 +7,13 @@ import pytest
 
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
-from bamax.explorers.frontier import MinPosExplorer, NearestFrontierExplorer
+from bamax.explorers.frontier import HungarianExplorer, MinPosExplorer, NearestFrontierExplorer
 from bamax.explorers.pocket import PocketExplorer
 from bamax.rng import method_keys
 from bamax.runner import run_method, run_world
 from bamax.world import World
 
-METHODS = ["nearest-frontier", "pocket", "minpos"]
+METHODS = ["nearest-frontier", "pocket", "minpos", "hungarian"]
 SEEDS = list(range(1000, 1012))
 FAILURES = np.array([[0, 10**9, 10**9, 5], [3, 3, 40, 10**9], [10**9] * 4, [7, 1, 2, 60]] * 3)
 
@@ -65,7 +65,7 @@ def test_compiled_episodes_equal_step_by_step_play(method, options):
         assert (world.end_reason == 3).any()  # some maze hit the cap
 
 
-@pytest.mark.parametrize("cls", [NearestFrontierExplorer, PocketExplorer, MinPosExplorer])
+@pytest.mark.parametrize("cls", [NearestFrontierExplorer, PocketExplorer, MinPosExplorer, HungarianExplorer])
 @pytest.mark.parametrize("limit", [0, 2])
 @pytest.mark.parametrize("options", [{}, {"fail_at": FAILURES}])
 def test_convoys_in_compiled_episodes_equal_step_by_step_play(cls, limit, options):
@@ -78,6 +78,8 @@ def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
     assert_same_play(lambda: make_explorer("nearest-frontier"), 7, 9, 1, family="open", shape="hexagon")
     assert_same_play(lambda: make_explorer("pocket"), 7, 9, 8, family="perfect")
     assert_same_play(lambda: make_explorer("minpos"), 7, 9, 8, family="braid", shape="hexagon")
+    assert_same_play(lambda: make_explorer("hungarian"), 7, 9, 1, family="open", shape="hexagon")
+    assert_same_play(lambda: make_explorer("hungarian"), 7, 9, 8, family="braid", shape="hexagon")
     assert_same_play(lambda: PocketExplorer(lookahead=False), 9, 8, 4)
 
 
@@ -89,7 +91,6 @@ def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
     lambda: adversarial_explorer("random"),
     lambda: AssistedExplorer(lambda world, deciding: np.zeros(deciding.shape, dtype=np.int64)),
     lambda: make_explorer("pocket-assigned"),
-    lambda: make_explorer("hungarian"),
 ])
 def test_other_configurations_keep_the_python_path(make):
     explorer = make()
@@ -103,4 +104,5 @@ def test_the_compiled_configurations():
     assert make_explorer("nearest-frontier").compiled_episodes
     assert make_explorer("pocket").compiled_episodes
     assert make_explorer("minpos").compiled_episodes
+    assert make_explorer("hungarian").compiled_episodes
     assert AssistedExplorer(first_unexplored_policy()).compiled_episodes

@@ -26,7 +26,7 @@ from ..rng import splitmix64
 from ..world import World
 from .assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
 from .base import Explorer
-from .frontier_episodes import MINPOS, run_frontier_episodes
+from .frontier_episodes import HUNGARIAN, MINPOS, run_frontier_episodes
 
 
 class NearestFrontierExplorer(AssistedExplorer):
@@ -131,6 +131,11 @@ class HungarianExplorer(_AssignmentExplorer):
     """
 
     name = "hungarian"
+    compiled_episodes = True
+
+    def run_until(self, world: World, stop: int) -> None:
+        """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
+        run_frontier_episodes(world, stop, self.keys, HUNGARIAN, self.jam, self.convoy)
 
     def targets(self, world, blocked):
         candidates = frontier_kernels.assignment_candidates(

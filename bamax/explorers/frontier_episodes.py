@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..frontier_kernels import minpos_maze, minpos_scratch
+from ..frontier_kernels import hungarian_forget, hungarian_maze, hungarian_scratch, minpos_maze, minpos_scratch
 from ..hexgrid import cube_coords
 from ..planner import (
     _anyone_blocked, _astar_first_move, _direction, _give_way, _nearest_path, _nearest_unexplored, astar_scratch,
@@ -39,8 +39,8 @@ from ..world import end_step, maze_views, run_compiled, step_kernel, step_maze
 from .classical import _agents_now, _count_jams, _draws_into
 
 #: The compiled decision rules: the assisted explorer's policies with one (``compiled_rule``
-#: of a policy; None: Python only), and ``minpos``'s targets.
-FIRST_UNEXPLORED, POCKET, POCKET_LOOKAHEAD, MINPOS = 0, 1, 2, 3
+#: of a policy; None: Python only), ``minpos``'s and ``hungarian``'s targets.
+FIRST_UNEXPLORED, POCKET, POCKET_LOOKAHEAD, MINPOS, HUNGARIAN = 0, 1, 2, 3, 4
 #: ``ConvoyRule.path_len`` of a maze with no convoy path planned.
 NO_PATH = -1
 #: Step offset of a seeded policy's tie draws: a stream apart from the explorer's (``_SeededPolicy.draws``).
@@ -190,6 +190,21 @@ def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, key,
                                          heap_key, heap_cell, touched, path)
 
 
+# -- hungarian -----------------------------------------------------------------------------
+@njit(cache=True)
+def _hungarian_moves(nbr, cube, open_b, explored, explored_count, b, pos_b, active_b, blocked, search, target_b, g,
+                     parent, heap_key, heap_cell, touched, path, out_b):
+    """``HungarianExplorer.act`` before give-way and convoy, for maze ``b``: the matched targets
+    (``search``: :func:`~bamax.frontier_kernels.hungarian_scratch`), then the first move of a
+    shortest known path to each (A*)."""
+    hungarian_maze(nbr, open_b, explored[b], explored_count, pos_b, active_b, blocked, *search, target_b)
+    for i in range(pos_b.shape[0]):
+        out_b[i] = -1
+        if target_b[i] >= 0:
+            out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
+                                         heap_key, heap_cell, touched, path)
+
+
 # -- rule 5: the convoy ------------------------------------------------------------------
 @njit(cache=True)
 def _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len, failed_seen,
@@ -242,6 +257,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
     depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
     dist, minpos_queue, search = minpos_scratch(n, k)
+    hungarian_search = hungarian_scratch(n, k)
     g, a_parent, touched, a_path, heap_key, heap_cell = astar_scratch(n)
     a_path = a_path.reshape(1, n)
     last = np.full(b_count, t0, dtype=np.int64)
@@ -254,6 +270,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
         goal_b[:, 0] = -1
+        hungarian_forget(*hungarian_search[5:])
         n_failed = 0
         for j in range(k):  # failed agents' cells are walls for every search (nobody fails in here)
             if failed_b[j]:
@@ -265,6 +282,9 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
             if rule == MINPOS:
                 _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, key, t, dist, minpos_queue,
                               search, target_b, g, a_parent, heap_key, heap_cell, touched, a_path, out_b)
+            elif rule == HUNGARIAN:
+                _hungarian_moves(nbr, cube, open_b, explored, explored_count[b], b, pos_b, active_b, blocked,
+                                 hungarian_search, target_b, g, a_parent, heap_key, heap_cell, touched, a_path, out_b)
             else:
                 _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
                                  draws_b, sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b,
