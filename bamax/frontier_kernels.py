@@ -358,25 +358,28 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
 
 
 # -- hungarian's targets, one maze at a time (compiled episodes) ------------------------------
-#: ``memo`` slots of :func:`hungarian_maze`: search work since ``lower`` was last refreshed, and
-#: the number of frontier cells (-1: not counted yet, :func:`_track_frontier`).
+#: ``memo`` slots of :func:`hungarian_maze`: cells met by the searches since ``lower`` was last
+#: refreshed, and the number of frontier cells (-1: a new maze, see :func:`_start_maze`).
 WORK, FRONTIER = 0, 1
+#: ``lower`` is refreshed once the searches have met this many times the maze's explored cells
+#: (a refresh costs about one search over every explored cell).
+REFRESH_AFTER = 16
 
 
 @njit(cache=True)
 def hungarian_scratch(n_cells, k):
     """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
     column flags (all False), columns, and the maze's search memory - ``lower``, ``reach``,
-    ``memo`` and the frontier cells ``frontier`` - which :func:`hungarian_forget` resets."""
+    ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets."""
     memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
-              np.zeros(n_cells, dtype=np.bool_))
+              np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
     hungarian_forget(*memory)
     return (np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64),
             np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64)) + memory
 
 
 @njit(cache=True)
-def hungarian_forget(lower, reach, memo, frontier):
+def hungarian_forget(lower, reach, memo, frontier, links):
     """Reset the search memory of :func:`hungarian_maze`: before a new maze and after a failure."""
     lower[:] = 0
     reach[:] = -1
@@ -386,30 +389,34 @@ def hungarian_forget(lower, reach, memo, frontier):
 
 @njit(cache=True)
 def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
-                   columns, lower, reach, memo, frontier, target_b):
+                   columns, lower, reach, memo, frontier, links, target_b):
     """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
     columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
     (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`.
 
-    The searches are pruned by lower bounds of each cell's distance to the unexplored cells
-    (:func:`_nearest_frontier_cells`), with the same results; the bounds are brought up to
-    date (:func:`_refresh_lower`) whenever the searches since the last time have met more
-    cells than the maze has explored ones."""
+    Called step after step on one maze (``blocked`` fixed, cells only ever explored), it keeps
+    a memory: the open ``links`` between cells, the ``frontier``, lower bounds ``lower`` of each
+    cell's distance to the unexplored cells (refreshed now and then, :func:`_refresh_lower`) and
+    each agent's last ``reach``; the searches are pruned with them
+    (:func:`_nearest_frontier_cells`), with the same results."""
     k = pos_b.shape[0]
     agents = 0
     for i in range(k):
         target_b[i] = -1
         agents += active_b[i]
-    if memo[WORK] > explored_count:
-        _refresh_lower(nbr, open_b, explored_b, blocked_b, lower, queue[0])
+    if memo[FRONTIER] < 0:
+        _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links)
+    else:
+        _track_frontier(explored_b, pos_b, active_b, memo, frontier, links)
+    if memo[WORK] > REFRESH_AFTER * explored_count:
+        _refresh_lower(explored_b, lower, links, dist[0], queue[0])
         memo[WORK] = 0
-    _track_frontier(nbr, open_b, explored_b, pos_b, active_b, blocked_b, memo, frontier)
     count = 0
     for i in range(k):
         reached[i] = 0
         if active_b[i]:
-            reached[i] = _nearest_frontier_cells(nbr, open_b, explored_b, pos_b[i], blocked_b, dist[i], queue[i],
-                                                 agents, lower, reach, memo, i)
+            reached[i] = _nearest_frontier_cells(links, explored_b, pos_b[i], dist[i], queue[i], agents, lower, reach,
+                                                 memo, i)
             memo[WORK] += reached[i]
             count = _add_columns(explored_b, queue[i], reached[i], flag, columns, count, columns.shape[0])
     if count > 0:
@@ -436,7 +443,46 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
 
 
 @njit(cache=True)
-def _nearest_frontier_cells(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted, lower, reach, memo, i):
+def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
+    """The memory of a maze met for the first time: ``links[c, d]``, the neighbour one open side
+    ``d`` away from ``c`` unless it is blocked (else -1; only explored cells' links are ever
+    followed), and the frontier: cells not blocked, not explored, linked to an explored one."""
+    n_cells = nbr.shape[0]
+    for c in range(n_cells):
+        frontier[c] = False
+        for d in range(6):
+            n = nbr[c, d]
+            links[c, d] = n if n >= 0 and open_b[c, d] and not blocked_b[n] else -1
+    memo[FRONTIER] = 0
+    for c in range(n_cells):
+        if explored_b[c] and not blocked_b[c]:
+            for d in range(6):
+                n = links[c, d]
+                if n >= 0 and not explored_b[n] and not frontier[n]:
+                    frontier[n] = True
+                    memo[FRONTIER] += 1
+
+
+@njit(cache=True)
+def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
+    """Bring the frontier up to date: the only cells explored since the last step are where
+    agents stand (entering a cell explores it); such a cell leaves the frontier and its
+    unexplored linked neighbours join it."""
+    for i in range(pos_b.shape[0]):
+        x = pos_b[i]
+        if not active_b[i] or not frontier[x]:
+            continue
+        frontier[x] = False
+        memo[FRONTIER] -= 1
+        for d in range(6):
+            n = links[x, d]
+            if n >= 0 and not explored_b[n] and not frontier[n]:
+                frontier[n] = True
+                memo[FRONTIER] += 1
+
+
+@njit(cache=True)
+def _nearest_frontier_cells(links, explored_b, source, dist, queue, wanted, lower, reach, memo, i):
     """``_bfs_distances(..., stop_after=wanted)`` from agent ``i``'s cell ``source``, pruned; returns
     the queue length. ``queue[:length]`` and their ``dist`` hold the plain search's frontier
     cells, in its order and with its distances - all that the candidates read.
@@ -451,29 +497,29 @@ def _nearest_frontier_cells(nbr, open_b, explored_b, source, blocked_b, dist, qu
     maze, the answer is the plain search's; else ``B`` doubles. The first ``B`` is one more
     than the farthest cell of the agent's last search (``reach[i]``): it moved one cell.
     """
+    n_cells = links.shape[0]
     bound = max(reach[i] + 1, lower[source] + 1)
     while True:
-        tail, found, last = _bounded_bfs(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted, lower,
-                                         bound)
-        if found == wanted or bound < 0:
-            break
-        if found == memo[FRONTIER]:
+        tail, found, last = _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound)
+        if found == wanted or found == memo[FRONTIER] or bound < 0:
             break
         for q in range(tail):
             dist[queue[q]] = -1
-        bound = 2 * bound if 2 * bound < nbr.shape[0] else -1
+        bound = 2 * bound if 2 * bound < n_cells else -1
     reach[i] = last
     return tail
 
 
 @njit(cache=True)
-def _bounded_bfs(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted, lower, bound):
-    """``_bfs_distances`` until ``wanted`` frontier cells, entering no cell reached at ``j`` with
-    ``j + lower[cell] > bound`` (``bound < 0``: no pruning). Returns ``(queue length, frontier
-    cells found, distance of the last one found)``."""
+def _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound):
+    """``_bfs_distances`` over ``links`` until ``wanted`` frontier cells, entering no cell reached at
+    ``j`` with ``j + lower[cell] > bound`` (``bound < 0``: no pruning). Returns ``(queue length,
+    frontier cells found, distance of the last one found)``."""
     dist[source] = 0
     queue[0] = source
     head, tail, found, last = 0, 1, 0, -1
+    if bound < 0:
+        bound = links.shape[0] + 1  # farther than any path: nothing is cut off
     while head < tail:
         c = queue[head]
         head += 1
@@ -481,8 +527,8 @@ def _bounded_bfs(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted
             continue
         dc = dist[c] + 1
         for d in range(6):
-            n = nbr[c, d]
-            if n < 0 or not open_b[c, d] or dist[n] >= 0 or blocked_b[n] or (bound >= 0 and dc + lower[n] > bound):
+            n = links[c, d]
+            if n < 0 or dist[n] >= 0 or dc + lower[n] > bound:
                 continue
             dist[n] = dc
             queue[tail] = n
@@ -496,51 +542,18 @@ def _bounded_bfs(nbr, open_b, explored_b, source, blocked_b, dist, queue, wanted
 
 
 @njit(cache=True)
-def _track_frontier(nbr, open_b, explored_b, pos_b, active_b, blocked_b, memo, frontier):
-    """Keep ``frontier`` (the cells a search can meet as unexplored: not blocked, one open side
-    from an explored cell that is not blocked) and their number ``memo[FRONTIER]`` up to date.
-
-    Counted in full the first time; after that the only cells explored since are where
-    agents stand (entering a cell explores it): such a cell leaves the frontier, and its
-    unexplored open neighbours join it (walls are symmetric: a cell's own sides are read)."""
-    if memo[FRONTIER] < 0:
-        memo[FRONTIER] = 0
-        for n in range(nbr.shape[0]):
-            frontier[n] = False
-            if not explored_b[n] and not blocked_b[n]:
-                for d in range(6):
-                    c = nbr[n, d]
-                    if c >= 0 and open_b[n, d] and explored_b[c] and not blocked_b[c]:
-                        frontier[n] = True
-                        memo[FRONTIER] += 1
-                        break
-        return
-    for i in range(pos_b.shape[0]):
-        x = pos_b[i]
-        if not active_b[i] or not frontier[x]:
-            continue
-        frontier[x] = False
-        memo[FRONTIER] -= 1
-        for d in range(6):
-            n = nbr[x, d]
-            if n >= 0 and open_b[x, d] and not explored_b[n] and not blocked_b[n] and not frontier[n]:
-                frontier[n] = True
-                memo[FRONTIER] += 1
-
-
-@njit(cache=True)
-def _refresh_lower(nbr, open_b, explored_b, blocked_b, lower, queue):
-    """Raise ``lower`` to each explored cell's distance to its nearest unexplored cell now (a
-    search from every unexplored cell at once; walls are symmetric; ``nbr.shape[0]`` where none
-    is reachable). Exploring cells only makes those distances grow, so they stay lower bounds."""
-    n_cells = nbr.shape[0]
-    h = np.full(n_cells, -1, dtype=np.int64)
+def _refresh_lower(explored_b, lower, links, h, queue):
+    """Raise ``lower`` to each explored cell's distance to its nearest unexplored cell now: a
+    search from every unexplored cell at once over the (symmetric) links; ``h`` is scratch, all
+    -1 on entry and on return. Cells that reach none get the number of cells. Exploring cells
+    only makes those distances grow, so they stay lower bounds."""
+    n_cells = links.shape[0]
     tail = 0
     for c in range(n_cells):
-        if explored_b[c] and not blocked_b[c]:
+        if explored_b[c]:
             for d in range(6):
-                n = nbr[c, d]
-                if n >= 0 and open_b[c, d] and not explored_b[n] and not blocked_b[n]:
+                n = links[c, d]
+                if n >= 0 and not explored_b[n]:
                     h[c] = 1
                     queue[tail] = c
                     tail += 1
@@ -550,11 +563,13 @@ def _refresh_lower(nbr, open_b, explored_b, blocked_b, lower, queue):
         c = queue[head]
         head += 1
         for d in range(6):
-            n = nbr[c, d]
-            if n >= 0 and open_b[c, d] and explored_b[n] and not blocked_b[n] and h[n] < 0:
+            n = links[c, d]
+            if n >= 0 and explored_b[n] and h[n] < 0:
                 h[n] = h[c] + 1
                 queue[tail] = n
                 tail += 1
     for c in range(n_cells):
         if explored_b[c]:
             lower[c] = max(lower[c], h[c] if h[c] >= 0 else n_cells)
+    for q in range(tail):
+        h[queue[q]] = -1
