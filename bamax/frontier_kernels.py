@@ -21,8 +21,9 @@ than ``nearest-frontier``. These kernels avoid most of that work, each exactly:
   the matching found is still of minimum total distance.
 
 Everything reads only the known state: ``open_sides`` of explored cells.
-:func:`minpos_maze` (one maze's targets) also serves ``minpos``'s compiled episodes
-(:mod:`bamax.explorers.frontier_episodes`).
+:func:`minpos_maze` and :func:`hungarian_maze` (one maze's targets) serve the compiled
+episodes (:mod:`bamax.explorers.frontier_episodes`); :func:`hungarian_maze` keeps a memory
+from step to step of one maze and prunes the candidate searches with it, exactly.
 """
 
 from __future__ import annotations

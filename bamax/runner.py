@@ -22,7 +22,7 @@ def run_world(
     """Step ``world`` with ``explorer`` until every maze is complete or capped.
 
     Explorers with a compiled episode (``compiled_episodes``: the classical baselines,
-    nearest-frontier, pocket, minpos) play many steps per ``run_until`` call; only the steps at
+    nearest-frontier, pocket, minpos, hungarian) play many steps per ``run_until`` call; only the steps at
     which an agent fails go through ``World.step`` here (failures recompute what
     survivors can reach). Results are the same either way.
     """

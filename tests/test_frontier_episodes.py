@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bamax import frontier_kernels
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
 from bamax.explorers.frontier import HungarianExplorer, MinPosExplorer, NearestFrontierExplorer
@@ -81,6 +82,42 @@ def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
     assert_same_play(lambda: make_explorer("hungarian"), 7, 9, 1, family="open", shape="hexagon")
     assert_same_play(lambda: make_explorer("hungarian"), 7, 9, 8, family="braid", shape="hexagon")
     assert_same_play(lambda: PocketExplorer(lookahead=False), 9, 8, 4)
+
+
+@pytest.mark.parametrize("fail_at", [None, np.array([[10**9, 30, 10**9, 10**9], [5, 10**9, 10**9, 80]] * 2)])
+def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
+    """The compiled targets with their memory kept from step to step of each maze (as in an
+    episode; forgotten when an agent fails) equal ``HungarianExplorer.targets`` at every step,
+    through refreshes of the lower bounds, re-searches and the last frontier cells."""
+    world = World.from_seeds(24, 24, [5, 6, 7, 8], 4, fail_at=fail_at)
+    explorer = HungarianExplorer()
+    explorer.reset(world, method_keys(0, np.array([5, 6, 7, 8]), explorer.name))
+    scratch = [frontier_kernels.hungarian_scratch(world.num_cells, 4) for _ in range(world.num_mazes)]
+    failed = world.failed.copy()
+    refreshed = endgame = 0
+    while not world.done.all():
+        blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
+        b_failed, i_failed = np.nonzero(world.failed)
+        blocked[b_failed, world.pos[b_failed, i_failed]] = True
+        want = explorer.targets(world, blocked)
+        for b in np.flatnonzero(~world.done):
+            memory = scratch[b][5:]
+            if (world.failed[b] != failed[b]).any():
+                frontier_kernels.hungarian_forget(*memory)
+            work = memory[2][frontier_kernels.WORK]
+            got = np.empty(4, dtype=np.int64)
+            frontier_kernels.hungarian_maze(world.nbr, world.open_sides[b], world.explored[b],
+                                            world.explored_count[b], world.pos[b], world.active[b], blocked[b],
+                                            *scratch[b], got)
+            np.testing.assert_array_equal(got[world.active[b]], want[b][world.active[b]])
+            refreshed += memory[2][frontier_kernels.WORK] < work
+            endgame += 0 < memory[2][frontier_kernels.FRONTIER] < world.active[b].sum()
+        failed = world.failed.copy()
+        info = world.step(explorer.act(world))
+        explorer.update(world, info)
+    assert refreshed > 0 and endgame > 0
+    if fail_at is not None:
+        assert world.failed.any()
 
 
 @pytest.mark.parametrize("make", [

@@ -11,10 +11,11 @@ breaks head-on blocks and moves idle agents out of the way.
 Ties are broken by ``tie_keys`` draws (per-maze streams), so every method is
 deterministic and a maze alone behaves as inside a batch.
 
-``nearest-frontier`` and ``minpos`` also play whole episodes in compiled code
-(``run_until``, :mod:`bamax.explorers.frontier_episodes`), which
-:func:`bamax.runner.run_world` uses; ``tests/test_frontier_episodes.py`` holds the
-results equal to step-by-step play. ``hungarian`` runs step by step (SciPy's matching).
+All three also play whole episodes in compiled code (``run_until``,
+:mod:`bamax.explorers.frontier_episodes`), which :func:`bamax.runner.run_world` uses;
+``tests/test_frontier_episodes.py`` holds the results equal to step-by-step play (``act``,
+where ``hungarian`` calls SciPy's matching; its compiled episodes use the port
+:mod:`bamax.lsap`, which returns the same pairs).
 """
 
 from __future__ import annotations
@@ -128,6 +129,11 @@ class HungarianExplorer(_AssignmentExplorer):
     differently). With fewer candidate cells than agents (then every reachable
     frontier cell is a candidate) the unmatched agents head to their nearest one.
     Agents move along shortest known paths (A*).
+
+    Speed: ``run_until`` plays whole episodes in compiled code
+    (:func:`bamax.frontier_kernels.hungarian_maze`: the same candidates from searches pruned
+    by what the earlier steps learnt, matched by :func:`bamax.lsap.assign`, SciPy's
+    algorithm ported), with the same moves as ``act``.
     """
 
     name = "hungarian"

@@ -1,4 +1,4 @@
-"""Whole episodes of the frontier explorers in compiled code: nearest-frontier, pocket, minpos.
+"""Whole episodes of the frontier explorers in compiled code: nearest-frontier, pocket, minpos, hungarian.
 
 :class:`~bamax.explorers.assisted.AssistedExplorer` decides with numpy every step and calls
 its policy, which may be anything (a network, an adversary). For the fixed rules -
@@ -8,9 +8,10 @@ stall limit) ``AssistedExplorer.run_until`` plays whole episodes in one kernel c
 instead (:func:`bamax.world.run_compiled`): each maze's step runs the rules of
 :mod:`bamax.explorers.assisted` in their order - policy turn or backtrack assistance,
 idle turns, give-way, convoy - then the world's move loop (:func:`bamax.world.step_maze`)
-and the explorer's update (jams, idle counts, stall counter). ``minpos`` shares the
-kernel: its targets (:func:`bamax.frontier_kernels.minpos_maze`) and A* first moves take
-the place of the policy turn and the assistance. The results are the very same as
+and the explorer's update (jams, idle counts, stall counter). ``minpos`` and ``hungarian``
+share the kernel: their targets (:func:`bamax.frontier_kernels.minpos_maze`,
+:func:`bamax.frontier_kernels.hungarian_maze`) and A* first moves take the place of the
+policy turn and the assistance. The results are the very same as
 ``act`` + ``World.step`` step by step (``tests/test_frontier_episodes.py`` holds it,
 failures, caps and convoys included).
 
@@ -20,7 +21,8 @@ order and the give-way rule; the pocket rule's own stream at step ``t + 2**40``.
 
 The backtrack assistance's searches are where the time goes; inside an episode they are
 pruned by what earlier searches learnt (``planner._nearest_unexplored``), with the same
-answers. ``minpos``'s time is in its target searches (``minpos_maze``), compiled or not.
+answers. ``minpos``'s time is in its target searches (``minpos_maze``), compiled or not;
+``hungarian``'s candidate searches are pruned the same way (``hungarian_maze``).
 """
 
 from __future__ import annotations
@@ -240,7 +242,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     """Whole episodes of a frontier explorer with the convoy rule (kernel of
     :func:`bamax.world.run_compiled`): each maze from step ``t0`` to its end or ``stop``;
     returns each one's last step. ``rule``: an assisted explorer's policy (with ``patience``
-    and ``idle`` counts) or :data:`MINPOS` (``idle`` is not read). The explorer's state -
+    and ``idle`` counts), :data:`MINPOS` or :data:`HUNGARIAN` (``idle`` is not read). The explorer's state -
     jam ``streak``, ``idle``, the convoy's ``stall``, ``last_count``, ``path``, ``path_len``,
     ``failed_seen`` and per-maze ``convoy_steps`` - is updated in place."""
     (nbr, open_sides, pos, occupied, explored, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
