@@ -365,18 +365,25 @@ WORK, FRONTIER = 0, 1
 #: ``lower`` is refreshed once the searches have met this many times the maze's explored cells
 #: (a refresh costs about one search over every explored cell).
 REFRESH_AFTER = 16
+#: :func:`_forced_first_move`'s answer when the shortest paths to a target start differently
+#: (or are too many to follow): the caller runs A*.
+UNDECIDED = -2
+#: The most cells of one distance :func:`_forced_first_move` follows before it gives up.
+TRACE_WIDTH = 8
 
 
 @njit(cache=True)
 def hungarian_scratch(n_cells, k):
     """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
-    column flags (all False), columns, and the maze's search memory - ``lower``, ``reach``,
-    ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets."""
+    column flags (all False), columns, the maze's search memory - ``lower``, ``reach``,
+    ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets,
+    and the ``trace`` of :func:`_forced_first_move`."""
     memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
               np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
     hungarian_forget(*memory)
-    return (np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64),
-            np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64)) + memory
+    return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64),
+             np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64))
+            + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64),))
 
 
 @njit(cache=True)
@@ -390,10 +397,12 @@ def hungarian_forget(lower, reach, memo, frontier, links):
 
 @njit(cache=True)
 def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
-                   columns, lower, reach, memo, frontier, links, target_b):
+                   columns, lower, reach, memo, frontier, links, trace, target_b, first_b):
     """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
     columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
-    (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`.
+    (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`. ``first_b``:
+    each agent's first move toward its target where every shortest path starts with it
+    (:func:`_forced_first_move`), else :data:`UNDECIDED` (-1: no target).
 
     Called step after step on one maze (``blocked`` fixed, cells only ever explored), it keeps
     a memory: the open ``links`` between cells, the ``frontier``, lower bounds ``lower`` of each
@@ -404,6 +413,7 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
     agents = 0
     for i in range(k):
         target_b[i] = -1
+        first_b[i] = -1
         agents += active_b[i]
     if memo[FRONTIER] < 0:
         _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links)
@@ -438,9 +448,50 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
                 row += 1
         for col in range(count):
             flag[columns[col]] = False
+        for i in range(k):
+            if target_b[i] >= 0:
+                first_b[i] = _forced_first_move(links, explored_b, dist[i], pos_b[i], target_b[i], flag, trace)
     for i in range(k):
         for q in range(reached[i]):
             dist[i, queue[i, q]] = -1
+
+
+@njit(cache=True)
+def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
+    """The direction every shortest known path ``source -> target`` starts with, found from the
+    search's distances ``dist`` by following the cells one step nearer the source back from
+    ``target``, one distance at a time; :data:`UNDECIDED` when those paths start in different
+    directions, more than :data:`TRACE_WIDTH` cells lie at one distance, or the target was
+    not met. Any shortest path then starts this way, A*'s too (the caller's ``path_step``).
+
+    ``dist`` holds exact distances of every cell on those paths (see
+    :func:`_nearest_frontier_cells`); a cell one nearer that links to one on a path is on one
+    too. ``flag`` (all False) and ``trace`` ``(2, 6 * TRACE_WIDTH)`` are scratch."""
+    if dist[target] < 1:
+        return UNDECIDED
+    level, count, side = dist[target], 1, 0
+    trace[0, 0] = target
+    while level > 1:
+        nearer = 0
+        for q in range(count):
+            c = trace[side, q]
+            for d in range(6):
+                p = links[c, d]  # walls are symmetric: p links to c as well
+                if p >= 0 and dist[p] == level - 1 and explored_b[p] and not flag[p]:
+                    flag[p] = True
+                    trace[1 - side, nearer] = p
+                    nearer += 1
+        for q in range(nearer):
+            flag[trace[1 - side, q]] = False
+        if nearer > TRACE_WIDTH:
+            return UNDECIDED
+        side, count, level = 1 - side, nearer, level - 1
+    if count != 1:
+        return UNDECIDED
+    for d in range(6):
+        if links[source, d] == trace[side, 0]:
+            return d
+    return UNDECIDED
 
 
 @njit(cache=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bamax import frontier_kernels
+from bamax import frontier_kernels, planner
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
 from bamax.explorers.frontier import HungarianExplorer, MinPosExplorer, NearestFrontierExplorer
@@ -88,34 +88,40 @@ def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
 def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
     """The compiled targets with their memory kept from step to step of each maze (as in an
     episode; forgotten when an agent fails) equal ``HungarianExplorer.targets`` at every step,
-    through refreshes of the lower bounds, re-searches and the last frontier cells."""
+    through refreshes of the lower bounds, re-searches and the last frontier cells; the first
+    moves it decides without A* are A*'s."""
     world = World.from_seeds(24, 24, [5, 6, 7, 8], 4, fail_at=fail_at)
     explorer = HungarianExplorer()
     explorer.reset(world, method_keys(0, np.array([5, 6, 7, 8]), explorer.name))
     scratch = [frontier_kernels.hungarian_scratch(world.num_cells, 4) for _ in range(world.num_mazes)]
     failed = world.failed.copy()
-    refreshed = endgame = 0
+    refreshed = endgame = decided = undecided = 0
     while not world.done.all():
         blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
         b_failed, i_failed = np.nonzero(world.failed)
         blocked[b_failed, world.pos[b_failed, i_failed]] = True
-        want = explorer.targets(world, blocked)
+        want = np.where(world.active, explorer.targets(world, blocked), -1)
+        astar = planner.path_step(world, want, blocked=blocked)
         for b in np.flatnonzero(~world.done):
-            memory = scratch[b][5:]
+            memory = scratch[b][5:10]
             if (world.failed[b] != failed[b]).any():
                 frontier_kernels.hungarian_forget(*memory)
             work = memory[2][frontier_kernels.WORK]
-            got = np.empty(4, dtype=np.int64)
+            got, first = np.empty(4, dtype=np.int64), np.empty(4, dtype=np.int64)
             frontier_kernels.hungarian_maze(world.nbr, world.open_sides[b], world.explored[b],
                                             world.explored_count[b], world.pos[b], world.active[b], blocked[b],
-                                            *scratch[b], got)
+                                            *scratch[b], got, first)
             np.testing.assert_array_equal(got[world.active[b]], want[b][world.active[b]])
+            forced = first >= 0
+            np.testing.assert_array_equal(first[forced], astar[b][forced])
+            decided += forced.sum()
+            undecided += (first == frontier_kernels.UNDECIDED).sum()
             refreshed += memory[2][frontier_kernels.WORK] < work
             endgame += 0 < memory[2][frontier_kernels.FRONTIER] < world.active[b].sum()
         failed = world.failed.copy()
         info = world.step(explorer.act(world))
         explorer.update(world, info)
-    assert refreshed > 0 and endgame > 0
+    assert refreshed > 0 and endgame > 0 and decided > 0 and undecided > 0
     if fail_at is not None:
         assert world.failed.any()
 

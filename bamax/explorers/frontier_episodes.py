@@ -30,7 +30,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..frontier_kernels import hungarian_forget, hungarian_maze, hungarian_scratch, minpos_maze, minpos_scratch
+from ..frontier_kernels import (
+    UNDECIDED, hungarian_forget, hungarian_maze, hungarian_scratch, minpos_maze, minpos_scratch,
+)
 from ..hexgrid import cube_coords
 from ..planner import (
     _anyone_blocked, _astar_first_move, _direction, _give_way, _nearest_path, _nearest_unexplored, astar_scratch,
@@ -198,11 +200,10 @@ def _hungarian_moves(nbr, cube, open_b, explored, explored_count, b, pos_b, acti
                      parent, heap_key, heap_cell, touched, path, out_b):
     """``HungarianExplorer.act`` before give-way and convoy, for maze ``b``: the matched targets
     (``search``: :func:`~bamax.frontier_kernels.hungarian_scratch`), then the first move of a
-    shortest known path to each (A*)."""
-    hungarian_maze(nbr, open_b, explored[b], explored_count, pos_b, active_b, blocked, *search, target_b)
+    shortest known path to each: the one all such paths share, else A*'s."""
+    hungarian_maze(nbr, open_b, explored[b], explored_count, pos_b, active_b, blocked, *search, target_b, out_b)
     for i in range(pos_b.shape[0]):
-        out_b[i] = -1
-        if target_b[i] >= 0:
+        if out_b[i] == UNDECIDED:
             out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
                                          heap_key, heap_cell, touched, path)
 
@@ -272,7 +273,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
         goal_b[:, 0] = -1
-        hungarian_forget(*hungarian_search[5:])
+        hungarian_forget(*hungarian_search[5:10])
         n_failed = 0
         for j in range(k):  # failed agents' cells are walls for every search (nobody fails in here)
             if failed_b[j]:
