@@ -508,11 +508,7 @@ def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
     memo[FRONTIER] = 0
     for c in range(n_cells):
         if explored_b[c] and not blocked_b[c]:
-            for d in range(6):
-                n = links[c, d]
-                if n >= 0 and not explored_b[n] and not frontier[n]:
-                    frontier[n] = True
-                    memo[FRONTIER] += 1
+            _join_frontier(explored_b, c, memo, frontier, links)
 
 
 @njit(cache=True)
@@ -522,15 +518,20 @@ def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
     unexplored linked neighbours join it."""
     for i in range(pos_b.shape[0]):
         x = pos_b[i]
-        if not active_b[i] or not frontier[x]:
-            continue
-        frontier[x] = False
-        memo[FRONTIER] -= 1
-        for d in range(6):
-            n = links[x, d]
-            if n >= 0 and not explored_b[n] and not frontier[n]:
-                frontier[n] = True
-                memo[FRONTIER] += 1
+        if active_b[i] and frontier[x]:
+            frontier[x] = False
+            memo[FRONTIER] -= 1
+            _join_frontier(explored_b, x, memo, frontier, links)
+
+
+@njit(cache=True)
+def _join_frontier(explored_b, c, memo, frontier, links):
+    """The unexplored cells linked to the explored cell ``c`` join the frontier (and its count)."""
+    for d in range(6):
+        n = links[c, d]
+        if n >= 0 and not explored_b[n] and not frontier[n]:
+            frontier[n] = True
+            memo[FRONTIER] += 1
 
 
 @njit(cache=True)
