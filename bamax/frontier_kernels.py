@@ -20,7 +20,8 @@ than ``nearest-frontier``. These kernels avoid most of that work, each exactly:
   ``a * a`` cells, in cell order), and a pair the BFS did not reach costs ``FAR``:
   the matching found is still of minimum total distance.
 
-Everything reads only the known state: ``open_sides`` of explored cells.
+Everything reads only the known state: ``open_sides`` of explored cells (``hungarian_maze``'s
+``links`` copy every cell's sides, and are followed only out of explored cells).
 :func:`minpos_maze` and :func:`hungarian_maze` (one maze's targets) serve the compiled
 episodes (:mod:`bamax.explorers.frontier_episodes`); :func:`hungarian_maze` keeps a memory
 from step to step of one maze and prunes the candidate searches with it, exactly.
@@ -462,7 +463,7 @@ def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
     search's distances ``dist`` by following the cells one step nearer the source back from
     ``target``, one distance at a time; :data:`UNDECIDED` when those paths start in different
     directions, more than :data:`TRACE_WIDTH` cells lie at one distance, or the target was
-    not met. Any shortest path then starts this way, A*'s too (the caller's ``path_step``).
+    not met. Any shortest path then starts this way, so A*'s does too (``planner.path_step``, in ``act``).
 
     ``dist`` holds exact distances of every cell on those paths (see
     :func:`_nearest_frontier_cells`); a cell one nearer that links to one on a path is on one
@@ -476,8 +477,8 @@ def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
         for q in range(count):
             c = trace[side, q]
             for d in range(6):
-                p = links[c, d]  # walls are symmetric: p links to c as well
-                if p >= 0 and dist[p] == level - 1 and explored_b[p] and not flag[p]:
+                p = links[c, d]  # a neighbour; the explored p's own side, opposite, must link it to c
+                if p >= 0 and dist[p] == level - 1 and explored_b[p] and links[p, (d + 3) % 6] == c and not flag[p]:
                     flag[p] = True
                     trace[1 - side, nearer] = p
                     nearer += 1

@@ -243,9 +243,9 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     """Whole episodes of a frontier explorer with the convoy rule (kernel of
     :func:`bamax.world.run_compiled`): each maze from step ``t0`` to its end or ``stop``;
     returns each one's last step. ``rule``: an assisted explorer's policy (with ``patience``
-    and ``idle`` counts), :data:`MINPOS` or :data:`HUNGARIAN` (``idle`` is not read). The explorer's state -
-    jam ``streak``, ``idle``, the convoy's ``stall``, ``last_count``, ``path``, ``path_len``,
-    ``failed_seen`` and per-maze ``convoy_steps`` - is updated in place."""
+    and ``idle`` counts), :data:`MINPOS` or :data:`HUNGARIAN` (``idle`` is not read). The
+    explorer's state - jam ``streak``, ``idle``, the convoy's ``stall``, ``last_count``,
+    ``path``, ``path_len``, ``failed_seen`` and per-maze ``convoy_steps`` - is updated in place."""
     (nbr, open_sides, pos, occupied, explored, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
      done, completed, steps, end_reason, failed) = state
     b_count, k = pos.shape
@@ -260,7 +260,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
     depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
     dist, minpos_queue, search = minpos_scratch(n, k)
-    hungarian_search = hungarian_scratch(n, k)
+    hungarian_search = hungarian_scratch(n if rule == HUNGARIAN else 1, k)  # (the other rules need none)
     g, a_parent, touched, a_path, heap_key, heap_cell = astar_scratch(n)
     a_path = a_path.reshape(1, n)
     last = np.full(b_count, t0, dtype=np.int64)
@@ -273,7 +273,8 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
         goal_b[:, 0] = -1
-        hungarian_forget(*hungarian_search[5:10])
+        if rule == HUNGARIAN:
+            hungarian_forget(*hungarian_search[5:10])  # a new maze; failures change what the searches learnt
         n_failed = 0
         for j in range(k):  # failed agents' cells are walls for every search (nobody fails in here)
             if failed_b[j]:
