@@ -20,9 +20,11 @@ than ``nearest-frontier``. These kernels avoid most of that work, each exactly:
   ``a * a`` cells, in cell order), and a pair the BFS did not reach costs ``FAR``:
   the matching found is still of minimum total distance.
 
-Everything reads only the known state: ``open_sides`` of explored cells.
-:func:`minpos_maze` (one maze's targets) also serves ``minpos``'s compiled episodes
-(:mod:`bamax.explorers.frontier_episodes`).
+Everything reads only the known state: ``open_sides`` of explored cells (``hungarian_maze``'s
+``links`` copy every cell's sides, and are followed only out of explored cells).
+:func:`minpos_maze` and :func:`hungarian_maze` (one maze's targets) serve the compiled
+episodes (:mod:`bamax.explorers.frontier_episodes`); :func:`hungarian_maze` keeps a memory
+from step to step of one maze and prunes the candidate searches with it, exactly.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .lsap import assign
 from .planner import _bfs_distances, tie_draw
 
 #: Cost of a pair whose distance is unknown or infinite (larger than any path).
@@ -293,13 +296,7 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
             else:
                 reached[i] = _bfs_distances(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i],
                                             queue[i], agents)
-            for q in range(reached[i]):
-                c = queue[i, q]
-                if not explored[b, c] and not flag[c]:
-                    flag[c] = True
-                    if count < width:
-                        columns[b, count] = c
-                    count += 1
+            count = _add_columns(explored[b], queue[i], reached[i], flag, columns[b], count, width)
         if count > width:  # too many to hold: the caller does this maze in full
             for i in range(k):
                 for q in range(reached[i]):
@@ -318,6 +315,20 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
             for q in range(reached[i]):
                 dist[i, queue[i, q]] = -1
     return cost, columns, n_columns
+
+
+@njit(cache=True)
+def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
+    """The frontier cells of ``queue_i[:reached_i]`` not yet ``flag``-ged join the columns (the
+    first ``width`` of them fit); returns the new column count."""
+    for q in range(reached_i):
+        c = queue_i[q]
+        if not explored_b[c] and not flag[c]:
+            flag[c] = True
+            if count < width:
+                columns_b[count] = c
+            count += 1
+    return count
 
 
 @njit(cache=True)
@@ -346,3 +357,273 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
                 if found == wanted:
                     stop_level = dc
     return tail
+
+
+# -- hungarian's targets, one maze at a time (compiled episodes) ------------------------------
+#: ``memo`` slots of :func:`hungarian_maze`: cells met by the searches since ``lower`` was last
+#: refreshed, and the number of frontier cells (-1: a new maze, see :func:`_start_maze`).
+WORK, FRONTIER = 0, 1
+#: ``lower`` is refreshed once the searches have met this many times the maze's explored cells
+#: (a refresh costs about one search over every explored cell).
+REFRESH_AFTER = 16
+#: :func:`_forced_first_move`'s answer when the shortest paths to a target start differently
+#: (or are too many to follow): the caller runs A*.
+UNDECIDED = -2
+#: The most cells of one distance :func:`_forced_first_move` follows before it gives up.
+TRACE_WIDTH = 8
+
+
+@njit(cache=True)
+def hungarian_scratch(n_cells, k):
+    """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
+    column flags (all False), columns, the maze's search memory - ``lower``, ``reach``,
+    ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets,
+    and the ``trace`` of :func:`_forced_first_move`."""
+    memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
+              np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
+    hungarian_forget(*memory)
+    return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64),
+             np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64))
+            + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64),))
+
+
+@njit(cache=True)
+def hungarian_forget(lower, reach, memo, frontier, links):
+    """Reset the search memory of :func:`hungarian_maze`: before a new maze and after a failure."""
+    lower[:] = 0
+    reach[:] = -1
+    memo[WORK] = 0
+    memo[FRONTIER] = -1
+
+
+@njit(cache=True)
+def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
+                   columns, lower, reach, memo, frontier, links, trace, target_b, first_b):
+    """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
+    columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
+    (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`. ``first_b``:
+    each agent's first move toward its target where every shortest path starts with it
+    (:func:`_forced_first_move`), else :data:`UNDECIDED` (-1: no target).
+
+    Called step after step on one maze (``blocked`` fixed, cells only ever explored), it keeps
+    a memory: the open ``links`` between cells, the ``frontier``, lower bounds ``lower`` of each
+    cell's distance to the unexplored cells (refreshed now and then, :func:`_refresh_lower`) and
+    each agent's last ``reach``; the searches are pruned with them
+    (:func:`_nearest_frontier_cells`), with the same results."""
+    k = pos_b.shape[0]
+    agents = 0
+    for i in range(k):
+        target_b[i] = -1
+        first_b[i] = -1
+        agents += active_b[i]
+    if memo[FRONTIER] < 0:
+        _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links)
+    else:
+        _track_frontier(explored_b, pos_b, active_b, memo, frontier, links)
+    if memo[WORK] > REFRESH_AFTER * explored_count:
+        _refresh_lower(explored_b, lower, links, dist[0], queue[0])
+        memo[WORK] = 0
+    count = 0
+    for i in range(k):
+        reached[i] = 0
+        if active_b[i]:
+            reached[i] = _nearest_frontier_cells(links, explored_b, pos_b[i], dist[i], queue[i], agents, lower, reach,
+                                                 memo, i)
+            memo[WORK] += reached[i]
+            count = _add_columns(explored_b, queue[i], reached[i], flag, columns, count, columns.shape[0])
+    if count > 0:
+        columns[:count].sort()
+        matrix = np.empty((agents, count), dtype=np.float64)  # rows: the active agents in index order
+        row = 0
+        for i in range(k):
+            if active_b[i]:
+                for col in range(count):
+                    matrix[row, col] = dist[i, columns[col]] if dist[i, columns[col]] >= 0 else FAR
+                row += 1
+        col4row = np.empty(agents, dtype=np.int64)
+        assign(matrix, col4row)
+        row = 0
+        for i in range(k):
+            if active_b[i]:  # an agent left out (fewer columns than agents) takes its cheapest column
+                target_b[i] = columns[col4row[row] if col4row[row] >= 0 else np.argmin(matrix[row])]
+                row += 1
+        for col in range(count):
+            flag[columns[col]] = False
+        for i in range(k):
+            if target_b[i] >= 0:
+                first_b[i] = _forced_first_move(links, explored_b, dist[i], pos_b[i], target_b[i], flag, trace)
+    for i in range(k):
+        for q in range(reached[i]):
+            dist[i, queue[i, q]] = -1
+
+
+@njit(cache=True)
+def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
+    """The direction every shortest known path ``source -> target`` starts with, found from the
+    search's distances ``dist`` by following the cells one step nearer the source back from
+    ``target``, one distance at a time; :data:`UNDECIDED` when those paths start in different
+    directions, more than :data:`TRACE_WIDTH` cells lie at one distance, or the target was
+    not met. Any shortest path then starts this way, so A*'s does too (``planner.path_step``, in ``act``).
+
+    ``dist`` holds exact distances of every cell on those paths (see
+    :func:`_nearest_frontier_cells`); a cell one nearer that links to one on a path is on one
+    too. ``flag`` (all False) and ``trace`` ``(2, 6 * TRACE_WIDTH)`` are scratch."""
+    if dist[target] < 1:
+        return UNDECIDED
+    level, count, side = dist[target], 1, 0
+    trace[0, 0] = target
+    while level > 1:
+        nearer = 0
+        for q in range(count):
+            c = trace[side, q]
+            for d in range(6):
+                p = links[c, d]  # a neighbour; the explored p's own side, opposite, must link it to c
+                if p >= 0 and dist[p] == level - 1 and explored_b[p] and links[p, (d + 3) % 6] == c and not flag[p]:
+                    flag[p] = True
+                    trace[1 - side, nearer] = p
+                    nearer += 1
+        for q in range(nearer):
+            flag[trace[1 - side, q]] = False
+        if nearer > TRACE_WIDTH:
+            return UNDECIDED
+        side, count, level = 1 - side, nearer, level - 1
+    if count != 1:
+        return UNDECIDED
+    for d in range(6):
+        if links[source, d] == trace[side, 0]:
+            return d
+    return UNDECIDED
+
+
+@njit(cache=True)
+def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
+    """The memory of a maze met for the first time: ``links[c, d]``, the neighbour one open side
+    ``d`` away from ``c`` unless it is blocked (else -1; only explored cells' links are ever
+    followed), and the frontier: cells not blocked, not explored, linked to an explored one."""
+    n_cells = nbr.shape[0]
+    for c in range(n_cells):
+        frontier[c] = False
+        for d in range(6):
+            n = nbr[c, d]
+            links[c, d] = n if n >= 0 and open_b[c, d] and not blocked_b[n] else -1
+    memo[FRONTIER] = 0
+    for c in range(n_cells):
+        if explored_b[c] and not blocked_b[c]:
+            _join_frontier(explored_b, c, memo, frontier, links)
+
+
+@njit(cache=True)
+def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
+    """Bring the frontier up to date: the only cells explored since the last step are where
+    agents stand (entering a cell explores it); such a cell leaves the frontier and its
+    unexplored linked neighbours join it."""
+    for i in range(pos_b.shape[0]):
+        x = pos_b[i]
+        if active_b[i] and frontier[x]:
+            frontier[x] = False
+            memo[FRONTIER] -= 1
+            _join_frontier(explored_b, x, memo, frontier, links)
+
+
+@njit(cache=True)
+def _join_frontier(explored_b, c, memo, frontier, links):
+    """The unexplored cells linked to the explored cell ``c`` join the frontier (and its count)."""
+    for d in range(6):
+        n = links[c, d]
+        if n >= 0 and not explored_b[n] and not frontier[n]:
+            frontier[n] = True
+            memo[FRONTIER] += 1
+
+
+@njit(cache=True)
+def _nearest_frontier_cells(links, explored_b, source, dist, queue, wanted, lower, reach, memo, i):
+    """``_bfs_distances(..., stop_after=wanted)`` from agent ``i``'s cell ``source``, pruned; returns
+    the queue length. ``queue[:length]`` and their ``dist`` hold the plain search's frontier
+    cells, in its order and with its distances - all that the candidates read.
+
+    Pruning (as ``planner._nearest_unexplored``): ``lower[x]`` is a lower bound of cell ``x``'s
+    distance to its nearest unexplored cell, so a cell reached at distance ``j`` with
+    ``j + lower[x] > B`` lies on no shortest path to an unexplored cell within distance ``B``
+    and is not entered. The cells on such paths keep their distances and their order in the
+    queue (breadth-first order is the order of the least direction sequence of a shortest
+    path, and every cell on such a path stays), so the frontier cells within ``B`` come out
+    as in the plain search. When those are ``wanted`` cells, or every frontier cell of the
+    maze, the answer is the plain search's; else ``B`` doubles. The first ``B`` is one more
+    than the farthest cell of the agent's last search (``reach[i]``): it moved one cell.
+    """
+    n_cells = links.shape[0]
+    bound = max(reach[i] + 1, lower[source] + 1)
+    while True:
+        tail, found, last = _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound)
+        if found == wanted or found == memo[FRONTIER] or bound < 0:
+            break
+        for q in range(tail):
+            dist[queue[q]] = -1
+        bound = 2 * bound if 2 * bound < n_cells else -1
+    reach[i] = last
+    return tail
+
+
+@njit(cache=True)
+def _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound):
+    """``_bfs_distances`` over ``links`` until ``wanted`` frontier cells, entering no cell reached at
+    ``j`` with ``j + lower[cell] > bound`` (``bound < 0``: no pruning). Returns ``(queue length,
+    frontier cells found, distance of the last one found)``."""
+    dist[source] = 0
+    queue[0] = source
+    head, tail, found, last = 0, 1, 0, -1
+    if bound < 0:
+        bound = links.shape[0] + 1  # farther than any path: nothing is cut off
+    while head < tail:
+        c = queue[head]
+        head += 1
+        if not explored_b[c]:
+            continue
+        dc = dist[c] + 1
+        for d in range(6):
+            n = links[c, d]
+            if n < 0 or dist[n] >= 0 or dc + lower[n] > bound:
+                continue
+            dist[n] = dc
+            queue[tail] = n
+            tail += 1
+            if not explored_b[n]:
+                found += 1
+                last = dc
+                if found == wanted:
+                    return tail, found, last
+    return tail, found, last
+
+
+@njit(cache=True)
+def _refresh_lower(explored_b, lower, links, h, queue):
+    """Raise ``lower`` to each explored cell's distance to its nearest unexplored cell now: a
+    search from every unexplored cell at once over the (symmetric) links; ``h`` is scratch, all
+    -1 on entry and on return. Cells that reach none get the number of cells. Exploring cells
+    only makes those distances grow, so they stay lower bounds."""
+    n_cells = links.shape[0]
+    tail = 0
+    for c in range(n_cells):
+        if explored_b[c]:
+            for d in range(6):
+                n = links[c, d]
+                if n >= 0 and not explored_b[n]:
+                    h[c] = 1
+                    queue[tail] = c
+                    tail += 1
+                    break
+    head = 0
+    while head < tail:
+        c = queue[head]
+        head += 1
+        for d in range(6):
+            n = links[c, d]
+            if n >= 0 and explored_b[n] and h[n] < 0:
+                h[n] = h[c] + 1
+                queue[tail] = n
+                tail += 1
+    for c in range(n_cells):
+        if explored_b[c]:
+            lower[c] = max(lower[c], h[c] if h[c] >= 0 else n_cells)
+    for q in range(tail):
+        h[queue[q]] = -1

@@ -1,19 +1,20 @@
-"""Compiled episodes of the frontier explorers (nearest-frontier, pocket, minpos) equal step-by-step play."""
+"""Compiled episodes of the frontier explorers (nearest-frontier, pocket, minpos, hungarian) equal step-by-step play."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from bamax import frontier_kernels, planner
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
-from bamax.explorers.frontier import MinPosExplorer, NearestFrontierExplorer
+from bamax.explorers.frontier import HungarianExplorer, MinPosExplorer, NearestFrontierExplorer
 from bamax.explorers.pocket import PocketExplorer
 from bamax.rng import method_keys
 from bamax.runner import run_method, run_world
 from bamax.world import World
 
-METHODS = ["nearest-frontier", "pocket", "minpos"]
+METHODS = ["nearest-frontier", "pocket", "minpos", "hungarian"]
 SEEDS = list(range(1000, 1012))
 FAILURES = np.array([[0, 10**9, 10**9, 5], [3, 3, 40, 10**9], [10**9] * 4, [7, 1, 2, 60]] * 3)
 
@@ -65,7 +66,7 @@ def test_compiled_episodes_equal_step_by_step_play(method, options):
         assert (world.end_reason == 3).any()  # some maze hit the cap
 
 
-@pytest.mark.parametrize("cls", [NearestFrontierExplorer, PocketExplorer, MinPosExplorer])
+@pytest.mark.parametrize("cls", [NearestFrontierExplorer, PocketExplorer, MinPosExplorer, HungarianExplorer])
 @pytest.mark.parametrize("limit", [0, 2])
 @pytest.mark.parametrize("options", [{}, {"fail_at": FAILURES}])
 def test_convoys_in_compiled_episodes_equal_step_by_step_play(cls, limit, options):
@@ -78,7 +79,51 @@ def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
     assert_same_play(lambda: make_explorer("nearest-frontier"), 7, 9, 1, family="open", shape="hexagon")
     assert_same_play(lambda: make_explorer("pocket"), 7, 9, 8, family="perfect")
     assert_same_play(lambda: make_explorer("minpos"), 7, 9, 8, family="braid", shape="hexagon")
+    assert_same_play(lambda: make_explorer("hungarian"), 7, 9, 1, family="open", shape="hexagon")
+    assert_same_play(lambda: make_explorer("hungarian"), 7, 9, 8, family="braid", shape="hexagon")
     assert_same_play(lambda: PocketExplorer(lookahead=False), 9, 8, 4)
+
+
+@pytest.mark.parametrize("fail_at", [None, np.array([[10**9, 30, 10**9, 10**9], [5, 10**9, 10**9, 80]] * 2)])
+def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
+    """The compiled targets with their memory kept from step to step of each maze (as in an
+    episode; forgotten when an agent fails) equal ``HungarianExplorer.targets`` at every step,
+    through refreshes of the lower bounds, re-searches and the last frontier cells; the first
+    moves it decides without A* are A*'s."""
+    world = World.from_seeds(24, 24, [5, 6, 7, 8], 4, fail_at=fail_at)
+    explorer = HungarianExplorer()
+    explorer.reset(world, method_keys(0, np.array([5, 6, 7, 8]), explorer.name))
+    scratch = [frontier_kernels.hungarian_scratch(world.num_cells, 4) for _ in range(world.num_mazes)]
+    failed = world.failed.copy()
+    refreshed = endgame = decided = undecided = 0
+    while not world.done.all():
+        blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
+        b_failed, i_failed = np.nonzero(world.failed)
+        blocked[b_failed, world.pos[b_failed, i_failed]] = True
+        want = np.where(world.active, explorer.targets(world, blocked), -1)
+        astar = planner.path_step(world, want, blocked=blocked)
+        for b in np.flatnonzero(~world.done):
+            memory = scratch[b][5:10]
+            if (world.failed[b] != failed[b]).any():
+                frontier_kernels.hungarian_forget(*memory)
+            work = memory[2][frontier_kernels.WORK]
+            got, first = np.empty(4, dtype=np.int64), np.empty(4, dtype=np.int64)
+            frontier_kernels.hungarian_maze(world.nbr, world.open_sides[b], world.explored[b],
+                                            world.explored_count[b], world.pos[b], world.active[b], blocked[b],
+                                            *scratch[b], got, first)
+            np.testing.assert_array_equal(got[world.active[b]], want[b][world.active[b]])
+            forced = first >= 0
+            np.testing.assert_array_equal(first[forced], astar[b][forced])
+            decided += forced.sum()
+            undecided += (first == frontier_kernels.UNDECIDED).sum()
+            refreshed += memory[2][frontier_kernels.WORK] < work
+            endgame += 0 < memory[2][frontier_kernels.FRONTIER] < world.active[b].sum()
+        failed = world.failed.copy()
+        info = world.step(explorer.act(world))
+        explorer.update(world, info)
+    assert refreshed > 0 and endgame > 0 and decided > 0 and undecided > 0
+    if fail_at is not None:
+        assert world.failed.any()
 
 
 @pytest.mark.parametrize("make", [
@@ -89,7 +134,6 @@ def test_one_agent_and_eight_agents_and_the_one_step_pocket_rule():
     lambda: adversarial_explorer("random"),
     lambda: AssistedExplorer(lambda world, deciding: np.zeros(deciding.shape, dtype=np.int64)),
     lambda: make_explorer("pocket-assigned"),
-    lambda: make_explorer("hungarian"),
 ])
 def test_other_configurations_keep_the_python_path(make):
     explorer = make()
@@ -103,4 +147,5 @@ def test_the_compiled_configurations():
     assert make_explorer("nearest-frontier").compiled_episodes
     assert make_explorer("pocket").compiled_episodes
     assert make_explorer("minpos").compiled_episodes
+    assert make_explorer("hungarian").compiled_episodes
     assert AssistedExplorer(first_unexplored_policy()).compiled_episodes
