@@ -130,7 +130,7 @@ class World:
         self.backtrack_moves = np.zeros((b, k), dtype=np.int64)
         self.backtracks = np.zeros((b, k), dtype=np.int64)
         self._in_trip = np.zeros((b, k), dtype=bool)
-        self.coverage = [self.explored_count.copy()]
+        self.coverage = CoverageRows(self.explored_count.copy())
         self.history = [self.pos.copy()] if record else None
         self._apply_failures()
         self._finish_if_complete()
@@ -269,7 +269,7 @@ class World:
             "backtracks": int(self.backtracks[maze].sum()),
             "backtrack_moves": int(self.backtrack_moves[maze].sum()),
             "collisions": int(self.collisions[maze].sum()),
-            "coverage": [int(c[maze]) for c in self.coverage[: steps + 1]],
+            "coverage": self.coverage.of_maze(maze, steps + 1),
             "end_reason": END_REASONS[self.end_reason[maze]],
             "unreachable_cells": int(self.cell_counts[maze] - self.reachable_count[maze]),
         }
@@ -281,6 +281,62 @@ class World:
         steps = self.metrics(maze)["steps"]
         cells = np.stack([h[maze] for h in self.history[: steps + 1]])
         return to_rowcol(cells, self.cols).tolist()
+
+
+class CoverageRows:
+    """``World.coverage``: the explored count of every maze after each step, one ``(B,)`` row
+    per step (row 0: at the start), read like a list of rows.
+
+    A compiled episode hands over its maze-major buffer whole (``add_block``); it is turned
+    into per-step rows only when rows are read, and :meth:`of_maze` (what ``metrics`` reads)
+    takes a maze's counts straight from it.
+    """
+
+    def __init__(self, first: np.ndarray):
+        self._rows = [first]
+        self._blocks = []  # (buffer (B, T), ends (B,), count, final (B,)), after the rows
+        self._pending = 0  # rows held in the blocks
+
+    def add_block(self, buffer: np.ndarray, ends: np.ndarray, count: int, final: np.ndarray) -> None:
+        """Rows ``buffer[:, s]`` for ``s = 1..count``, each maze's counts held at ``final[b]``
+        after ``s > ends[b]`` (``run_compiled``'s buffer)."""
+        self._blocks.append((buffer, ends, count, final))
+        self._pending += count
+
+    def _rows_now(self) -> list:
+        for buffer, ends, count, final in self._blocks:
+            self._rows.extend(_step_major(buffer[:, :, None], ends, count, final[:, None])[:, :, 0])
+        self._blocks.clear()
+        self._pending = 0
+        return self._rows
+
+    def of_maze(self, maze: int, count: int) -> list:
+        """Maze ``maze``'s counts in rows ``0..count-1`` (ints)."""
+        values = [int(row[maze]) for row in self._rows[:count]]
+        for buffer, ends, rows, final in self._blocks:
+            if len(values) >= count:
+                break
+            take = min(rows, count - len(values))
+            played = min(take, int(ends[maze]))
+            values += buffer[maze, 1: played + 1].tolist() + [int(final[maze])] * (take - played)
+        return values
+
+    def append(self, row: np.ndarray) -> None:
+        self._rows_now().append(row)
+
+    def clear(self) -> None:
+        self._rows.clear()
+        self._blocks.clear()
+        self._pending = 0
+
+    def __len__(self) -> int:
+        return len(self._rows) + self._pending
+
+    def __getitem__(self, index):
+        return self._rows_now()[index]
+
+    def __iter__(self):
+        return iter(self._rows_now())
 
 
 # -- the move loop, compiled ---------------------------------------------------------------
@@ -381,8 +437,7 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     last = kernel(state, t0, stop, goal, world.max_steps, coverage, history,
                   world.history is not None, *explorer_state)
     end = int(last.max())
-    coverage_rows = _step_major(coverage[:, :, None], last - t0, end - t0, world.explored_count[:, None])
-    world.coverage.extend(coverage_rows[:, :, 0])
+    world.coverage.add_block(coverage, last - t0, end - t0, world.explored_count.copy())
     if world.history is not None:
         world.history.extend(_step_major(history, last - t0, end - t0, world.pos))
     world.t = end

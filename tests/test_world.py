@@ -103,3 +103,24 @@ def test_bad_world_input():
     w = World.from_mazes([maze], 2)
     with pytest.raises(ValueError):
         w.step(np.array([[6, 0]]))
+
+
+def test_coverage_rows_of_compiled_episodes_read_like_stepped_rows():
+    """Compiled episodes hand ``World.coverage`` whole buffers; each maze's counts read by
+    ``metrics`` (straight from them) and the per-step rows agree, held after a maze's end."""
+    from bamax.explorers import make_explorer
+    from bamax.rng import method_keys
+    from bamax.runner import run_world
+
+    mazes = [generate_maze(7, 7, s) for s in range(4)]
+    world = World.from_mazes(mazes, 2, fail_at=np.array([[5, 10**9], [10**9, 10**9], [9, 10**9], [10**9, 10**9]]))
+    run_world(world, make_explorer("collab-dfs"), method_keys(0, np.arange(4), "collab-dfs"))
+    assert len(set(world.steps.tolist())) > 1  # mazes ending at different steps: some rows are held
+    per_maze = [world.metrics(b)["coverage"] for b in range(4)]  # before any row is materialised
+    assert len(world.coverage) == world.t + 1
+    rows = np.stack(list(world.coverage))
+    assert rows.shape == (world.t + 1, 4)
+    for b in range(4):
+        assert per_maze[b] == rows[: world.steps[b] + 1, b].tolist()
+        assert (rows[world.steps[b]:, b] == world.explored_count[b]).all()
+    assert (np.diff(rows, axis=0) >= 0).all()
