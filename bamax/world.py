@@ -98,7 +98,8 @@ class World:
             raise BamaxError("start cells must lie inside the grid")
         if not np.take_along_axis(self.exists, starts, 1).all():
             raise BamaxError("start cells must be cells of the maze's shape")
-        if any(len(set(row.tolist())) != k for row in starts):
+        ordered = np.sort(starts, axis=1)
+        if (ordered[:, 1:] == ordered[:, :-1]).any():
             raise BamaxError("start cells of one maze must be distinct")
         self.max_steps = 4 * n if max_steps is None else int(max_steps)
         if self.max_steps < 1:
@@ -114,7 +115,7 @@ class World:
         self.explored[rows_b, starts] = True
         self.occupied[rows_b, starts] = True
         self.visited[rows_b, np.arange(k)[None, :], starts] = True
-        self.explored_count = self.explored.sum(1)
+        self.explored_count = np.full(b, k, dtype=np.int64)  # the k distinct start cells
         self.failed = np.zeros((b, k), dtype=bool)
         self.fail_at = np.full((b, k), NEVER, dtype=np.int64)
         if fail_at is not None:
