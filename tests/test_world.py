@@ -124,3 +124,12 @@ def test_coverage_rows_of_compiled_episodes_read_like_stepped_rows():
         assert per_maze[b] == rows[: world.steps[b] + 1, b].tolist()
         assert (rows[world.steps[b]:, b] == world.explored_count[b]).all()
     assert (np.diff(rows, axis=0) >= 0).all()
+
+
+def test_start_cells_of_one_maze_must_be_distinct():
+    from bamax.errors import BamaxError
+
+    mazes = [generate_maze(5, 5, s) for s in range(2)]
+    World(mazes, np.array([[0, 1, 2], [2, 0, 1]]))  # the same cells in two mazes are fine
+    with pytest.raises(BamaxError, match="distinct"):
+        World(mazes, np.array([[0, 1, 2], [3, 4, 3]]))
