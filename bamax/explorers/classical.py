@@ -123,7 +123,7 @@ def _best_of(draws_b, i, allowed):
 DFS_RETREAT_STEPS = 4 * JAM_STEPS
 
 
-@step_kernel
+@njit(cache=True, _nrt=False, inline="always")
 def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
                 finished_b, draws_b, out_b, allowed, free, key, t, lazy, low_b, stale_b):
     """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY),
