@@ -301,6 +301,8 @@ class CoverageRows:
     def add_block(self, buffer: np.ndarray, ends: np.ndarray, count: int, final: np.ndarray) -> None:
         """Rows ``buffer[:, s]`` for ``s = 1..count``, each maze's counts held at ``final[b]``
         after ``s > ends[b]`` (``run_compiled``'s buffer)."""
+        # Kept whole, not copied: past each maze's end it was never written (the fresh pages of
+        # a large buffer take no memory until written).
         self._blocks.append((buffer, ends, count, final))
         self._pending += count
 

@@ -123,6 +123,9 @@ def _best_of(draws_b, i, allowed):
 DFS_RETREAT_STEPS = 4 * JAM_STEPS
 
 
+# Inlined by numba into its callers: as a step kernel, LLVM keeps this big function out of
+# line, and each call passes its 22 arguments as some 150 words (every array as a struct).
+# Inlined, a whole collab-dfs run takes a sixth less time.
 @njit(cache=True, _nrt=False, inline="always")
 def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
                 finished_b, draws_b, out_b, allowed, free, key, t, lazy, low_b, stale_b):
