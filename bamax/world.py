@@ -98,7 +98,8 @@ class World:
             raise BamaxError("start cells must lie inside the grid")
         if not np.take_along_axis(self.exists, starts, 1).all():
             raise BamaxError("start cells must be cells of the maze's shape")
-        if any(len(set(row.tolist())) != k for row in starts):
+        ordered = np.sort(starts, axis=1)
+        if (ordered[:, 1:] == ordered[:, :-1]).any():
             raise BamaxError("start cells of one maze must be distinct")
         self.max_steps = 4 * n if max_steps is None else int(max_steps)
         if self.max_steps < 1:
@@ -114,7 +115,7 @@ class World:
         self.explored[rows_b, starts] = True
         self.occupied[rows_b, starts] = True
         self.visited[rows_b, np.arange(k)[None, :], starts] = True
-        self.explored_count = self.explored.sum(1)
+        self.explored_count = np.full(b, k, dtype=np.int64)  # the k distinct start cells
         self.failed = np.zeros((b, k), dtype=bool)
         self.fail_at = np.full((b, k), NEVER, dtype=np.int64)
         if fail_at is not None:
@@ -130,7 +131,7 @@ class World:
         self.backtrack_moves = np.zeros((b, k), dtype=np.int64)
         self.backtracks = np.zeros((b, k), dtype=np.int64)
         self._in_trip = np.zeros((b, k), dtype=bool)
-        self.coverage = [self.explored_count.copy()]
+        self.coverage = CoverageRows(self.explored_count.copy())
         self.history = [self.pos.copy()] if record else None
         self._apply_failures()
         self._finish_if_complete()
@@ -269,7 +270,7 @@ class World:
             "backtracks": int(self.backtracks[maze].sum()),
             "backtrack_moves": int(self.backtrack_moves[maze].sum()),
             "collisions": int(self.collisions[maze].sum()),
-            "coverage": [int(c[maze]) for c in self.coverage[: steps + 1]],
+            "coverage": self.coverage.of_maze(maze, steps + 1),
             "end_reason": END_REASONS[self.end_reason[maze]],
             "unreachable_cells": int(self.cell_counts[maze] - self.reachable_count[maze]),
         }
@@ -281,6 +282,64 @@ class World:
         steps = self.metrics(maze)["steps"]
         cells = np.stack([h[maze] for h in self.history[: steps + 1]])
         return to_rowcol(cells, self.cols).tolist()
+
+
+class CoverageRows:
+    """``World.coverage``: the explored count of every maze after each step, one ``(B,)`` row
+    per step (row 0: at the start), read like a list of rows.
+
+    A compiled episode hands over its maze-major buffer whole (``add_block``); it is turned
+    into per-step rows only when rows are read, and :meth:`of_maze` (what ``metrics`` reads)
+    takes a maze's counts straight from it.
+    """
+
+    def __init__(self, first: np.ndarray):
+        self._rows = [first]
+        self._blocks = []  # (buffer (B, T), ends (B,), count, final (B,)), after the rows
+        self._pending = 0  # rows held in the blocks
+
+    def add_block(self, buffer: np.ndarray, ends: np.ndarray, count: int, final: np.ndarray) -> None:
+        """Rows ``buffer[:, s]`` for ``s = 1..count``, each maze's counts held at ``final[b]``
+        after ``s > ends[b]`` (``run_compiled``'s buffer)."""
+        # Kept whole, not copied: past each maze's end it was never written (the fresh pages of
+        # a large buffer take no memory until written).
+        self._blocks.append((buffer, ends, count, final))
+        self._pending += count
+
+    def _rows_now(self) -> list:
+        for buffer, ends, count, final in self._blocks:
+            self._rows.extend(_step_major(buffer[:, :, None], ends, count, final[:, None])[:, :, 0])
+        self._blocks.clear()
+        self._pending = 0
+        return self._rows
+
+    def of_maze(self, maze: int, count: int) -> list:
+        """Maze ``maze``'s counts in rows ``0..count-1`` (ints)."""
+        values = [int(row[maze]) for row in self._rows[:count]]
+        for buffer, ends, rows, final in self._blocks:
+            if len(values) >= count:
+                break
+            take = min(rows, count - len(values))
+            played = min(take, int(ends[maze]))
+            values += buffer[maze, 1: played + 1].tolist() + [int(final[maze])] * (take - played)
+        return values
+
+    def append(self, row: np.ndarray) -> None:
+        self._rows_now().append(row)
+
+    def clear(self) -> None:
+        self._rows.clear()
+        self._blocks.clear()
+        self._pending = 0
+
+    def __len__(self) -> int:
+        return len(self._rows) + self._pending
+
+    def __getitem__(self, index):
+        return self._rows_now()[index]
+
+    def __iter__(self):
+        return iter(self._rows_now())
 
 
 # -- the move loop, compiled ---------------------------------------------------------------
@@ -381,8 +440,7 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     last = kernel(state, t0, stop, goal, world.max_steps, coverage, history,
                   world.history is not None, *explorer_state)
     end = int(last.max())
-    coverage_rows = _step_major(coverage[:, :, None], last - t0, end - t0, world.explored_count[:, None])
-    world.coverage.extend(coverage_rows[:, :, 0])
+    world.coverage.add_block(coverage, last - t0, end - t0, world.explored_count.copy())
     if world.history is not None:
         world.history.extend(_step_major(history, last - t0, end - t0, world.pos))
     world.t = end
