@@ -189,8 +189,8 @@ def _distances_batch(nbr, open_sides, known, sources, blocked, stop_after):
 
 
 @step_kernel
-def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell, touched,
-                path, path_row):
+def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell, path,
+                path_row):
     """Shortest path ``source -> target`` on the known map ``known[row]`` (A*, hex heuristic),
     written into ``path[path_row]`` (2-D arrays and row numbers: no views, no reference counting).
 
@@ -198,8 +198,8 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     ending at ``target``), 0 when ``source == target``, -1 when unreachable.
     ``target`` itself may be unknown (a frontier cell): it is entered, never expanded.
     The hex distance is consistent for unit edges, so the first time the target is
-    popped its ``g`` is optimal. Scratch: ``g`` (all -1 on entry and on return),
-    ``parent``, ``touched`` of size N; ``heap_key`` of size 6N+1 (each cell is expanded at
+    popped its ``g`` is optimal. Scratch: ``g`` of size N+1 (from ``astar_scratch``: stamped,
+    see below, never reset), ``parent`` of size N; ``heap_key`` of size 6N+1 (each cell is expanded at
     most once, so at most 6N+1 pushes) and ``heap_cell`` 6 longer (its last 6 entries hold the
     sides one expansion pushes).
     """
@@ -215,9 +215,12 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     urow, utarget = np.uint64(row), np.uint64(target)
     spare = np.uint64(heap_cell.shape[0] - 6)
     tx, ty, tz = cube[utarget, 0], cube[utarget, 1], cube[utarget, 2]
-    n_touched = 1
-    touched[0] = source
-    g[np.uint64(source)] = 0
+    # g is stamped: g[c] - base is this search's g of c, and anything older (below base) reads
+    # as a huge unsigned number, "not reached": no per-search reset. g[N] keeps the last base.
+    n_cells = np.uint64(nbr.shape[0])
+    base = g[n_cells] + scale
+    g[n_cells] = base
+    g[np.uint64(source)] = base
     parent[np.uint64(source)] = -1
     size = _heap_push(heap_key, heap_cell, 0, _hex_to(cube, np.uint64(source), tx, ty, tz) * scale + mask, source)
     length = -1
@@ -225,9 +228,9 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
         key, c, size = _heap_pop(heap_key, heap_cell, size)
         uc = np.uint64(c)
         if c == target:
-            length = g[uc]
+            length = g[uc] - base
             break
-        gc = g[uc]
+        gc = g[uc] - base
         if mask - (key & mask) > gc or not known[urow, uc]:  # stale entry (pushed with a larger g) / frontier
             continue
         gc += 1
@@ -240,17 +243,13 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
             n = nbr[uc, d]
             un = np.uint64(max(n, 0))
             ok = ((n >= 0) & open_sides[uc, d] & (not blocked[un]) & (known[urow, un] | (n == target))
-                  & (np.uint64(g[un]) > np.uint64(gc)))
+                  & (np.uint64(g[un] - base) > np.uint64(gc)))
             heap_cell[spare + count] = n
             count += np.uint64(ok)
         for j in range(count):
             n = heap_cell[spare + j]
             un = np.uint64(n)
-            gn = g[un]
-            if gn < 0:
-                touched[n_touched] = n
-                n_touched += 1
-            g[un] = gc
+            g[un] = base + gc
             parent[un] = c
             # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
             size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, un, tx, ty, tz)) * scale + mask - gc, n)
@@ -259,8 +258,6 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
         for j in range(length - 1, -1, -1):
             path[path_row, j] = c
             c = parent[np.uint64(c)]
-    for i in range(n_touched):
-        g[np.uint64(touched[i])] = -1
     return length
 
 
@@ -275,10 +272,10 @@ def _direction(nbr, src, dst):
 
 @njit(cache=True)
 def _astar_first_move(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell,
-                      touched, path):
+                      path):
     """First move of a shortest path ``source -> target`` on ``known[row]``; -1 if none or already there."""
     length = _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell,
-                         touched, path, 0)
+                         path, 0)
     if length <= 0:
         return -1
     return _direction(nbr, source, path[0, 0])
@@ -344,10 +341,9 @@ def _heap_pop(heap_key, heap_cell, size):
 @njit(cache=True)
 def astar_scratch(n_cells):
     """Scratch arrays of the A* kernels, reused across searches (``g`` starts all -1):
-    ``g, parent, touched, path, heap_key, heap_cell`` (sizes: see ``_astar_path``)."""
+    ``g, parent, path, heap_key, heap_cell`` (sizes: see ``_astar_path``)."""
     return (
-        np.full(n_cells, -1, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
-        np.empty(n_cells, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
+        np.full(n_cells + 1, -1, dtype=np.int64), np.empty(n_cells, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
         np.empty(6 * n_cells + 1, dtype=np.int64), np.empty(6 * n_cells + 7, dtype=np.int64),
     )
 
@@ -358,7 +354,7 @@ def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
     b_count, k = pos.shape
     n_cells = nbr.shape[0]
     out = np.full((b_count, k), -1, dtype=np.int64)
-    g, parent, touched, path, heap_key, heap_cell = astar_scratch(n_cells)
+    g, parent, path, heap_key, heap_cell = astar_scratch(n_cells)
     path = path.reshape(1, n_cells)
     private = known.shape[0] == b_count * k and known.shape[0] != b_count
     for b in range(b_count):
@@ -368,7 +364,7 @@ def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
             row = b * k + i if private else b
             out[b, i] = _astar_first_move(
                 nbr, cube, open_sides[b], known, row, pos[b, i], target[b, i], blocked[b],
-                g, parent, heap_key, heap_cell, touched, path,
+                g, parent, heap_key, heap_cell, path,
             )
     return out
 

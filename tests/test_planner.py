@@ -305,7 +305,7 @@ def test_astar_paths_are_those_of_the_textbook_heap_astar():
         world = random_world(rng, walk=bool(rng.integers(2)))
         n = world.num_cells
         cube = cube_coords(world.rows, world.cols).astype(np.int64)
-        g, parent, touched, _, heap_key, heap_cell = planner.astar_scratch(n)
+        g, parent, _, heap_key, heap_cell = planner.astar_scratch(n)
         path = np.zeros((1, n), dtype=np.int64)
         for b in range(world.num_mazes):
             blocked = rng.random(n) < 0.05
@@ -316,10 +316,9 @@ def test_astar_paths_are_those_of_the_textbook_heap_astar():
                 expected = _plain_astar(world.nbr, cube, world.open_sides[b], world.explored[b], source, target,
                                         blocked)
                 args = (world.nbr, cube, world.open_sides[b], world.explored, b, source, target, blocked)
-                length = planner._astar_path(*args, g, parent, heap_key, heap_cell, touched, path, 0)
+                length = planner._astar_path(*args, g, parent, heap_key, heap_cell, path, 0)
                 assert length == (-1 if expected is None else len(expected))
                 assert path[0, : max(length, 0)].tolist() == (expected or [])
-                assert (g == -1).all()
                 checked += expected is not None and len(expected) > 1
                 if _next_door(world.nbr, world.open_sides[b], world.explored, b, source, target, blocked, path, 0):
                     assert expected == [target] == path[0, :1].tolist()

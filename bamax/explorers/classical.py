@@ -335,8 +335,8 @@ LEG_LEN, LEG_IDX, LEG_TARGET, LEG_FROM, LEG_BEST, LEG_STALE = range(6)
 LEG_FIELDS = 6
 @step_kernel
 def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
-              queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent, touched, heap_key,
-              heap_cell, blocked, order):
+              queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent, heap_key, heap_cell,
+              blocked, order):
     """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY), before
     the give-way rule; the arrays from ``g`` to ``order`` are scratch (``_bfs_scratch``).
     ``leg_b[i]``: agent ``i``'s travel leg (columns ``LEG_*``)."""
@@ -384,7 +384,7 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
             if length == 0:
                 length = _astar_path(
                     nbr, cube, open_b, known, row, here, target, blocked,
-                    g, parent, heap_key, heap_cell, touched, path_b, i,
+                    g, parent, heap_key, heap_cell, path_b, i,
                 )
             if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
                 head_b[i] += 1
@@ -439,8 +439,8 @@ def _defer_head(queue_b, i, head, tail):
 @njit(cache=True)
 def _bfs_scratch(n_cells, k):
     """Scratch of ``_bfs_choose``, allocated once per kernel call."""
-    g, parent, touched, _, heap_key, heap_cell = astar_scratch(n_cells)
-    return (g, parent, touched, heap_key, heap_cell, np.zeros(n_cells, dtype=np.bool_),
+    g, parent, _, heap_key, heap_cell = astar_scratch(n_cells)
+    return (g, parent, heap_key, heap_cell, np.zeros(n_cells, dtype=np.bool_),
             np.empty(6, dtype=np.int64), np.zeros(k, dtype=np.bool_))
 
 
@@ -452,11 +452,11 @@ def _bfs_act(
     """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
-    g, parent, touched, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
+    g, parent, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     for b in range(b_count):
         _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
                     expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], leg[b], draws[b], out[b], g, parent,
-                    touched, heap_key, heap_cell, blocked, order)
+                    heap_key, heap_cell, blocked, order)
         if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
             _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
@@ -469,7 +469,7 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
     (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
      done, completed, steps, end_reason, failed) = state
     b_count, k = pos.shape
-    g, parent, touched, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
+    g, parent, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     draws_b = np.empty((k, 6), dtype=np.uint64)
     active_b, jammed_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_)
     moved_b, new_cell_b, collided_b = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
@@ -489,7 +489,7 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
             _draws_into(key, t, draws_b)
             _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
                         expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent,
-                        touched, heap_key, heap_cell, blocked, order)
+                        heap_key, heap_cell, blocked, order)
             if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1

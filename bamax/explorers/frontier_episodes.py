@@ -183,7 +183,7 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
 # -- minpos --------------------------------------------------------------------------------
 @njit(cache=True)
 def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, key, t, dist, queue, search, target_b,
-                  g, parent, heap_key, heap_cell, touched, path, out_b):
+                  g, parent, heap_key, heap_cell, path, out_b):
     """``MinPosExplorer.act`` before give-way and convoy, for maze ``b``: each active agent's
     MinPos target, then the first move of a shortest known path to it (A*)."""
     minpos_maze(nbr, cube, open_b, explored[b], pos_b, active_b, blocked, key, t, dist, queue, search, target_b)
@@ -191,13 +191,13 @@ def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, key,
         out_b[i] = -1
         if target_b[i] >= 0:
             out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
-                                         heap_key, heap_cell, touched, path)
+                                         heap_key, heap_cell, path)
 
 
 # -- hungarian -----------------------------------------------------------------------------
 @njit(cache=True)
 def _hungarian_moves(nbr, cube, open_b, explored, explored_count, b, pos_b, active_b, blocked, search, target_b, g,
-                     parent, heap_key, heap_cell, touched, path, out_b):
+                     parent, heap_key, heap_cell, path, out_b):
     """``HungarianExplorer.act`` before give-way and convoy, for maze ``b``: the matched targets
     (``search``: :func:`~bamax.frontier_kernels.hungarian_scratch`), then the first move of a
     shortest known path to each: the one all such paths share, else A*'s."""
@@ -205,7 +205,7 @@ def _hungarian_moves(nbr, cube, open_b, explored, explored_count, b, pos_b, acti
     for i in range(pos_b.shape[0]):
         if out_b[i] == UNDECIDED:
             out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
-                                         heap_key, heap_cell, touched, path)
+                                         heap_key, heap_cell, path)
 
 
 # -- rule 5: the convoy ------------------------------------------------------------------
@@ -261,7 +261,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
     dist, minpos_queue, search = minpos_scratch(n, k)
     hungarian_search = hungarian_scratch(n if rule == HUNGARIAN else 1, k)  # (the other rules need none)
-    g, a_parent, touched, a_path, heap_key, heap_cell = astar_scratch(n)
+    g, a_parent, a_path, heap_key, heap_cell = astar_scratch(n)
     a_path = a_path.reshape(1, n)
     last = np.full(b_count, t0, dtype=np.int64)
     for b in range(b_count):
@@ -285,10 +285,10 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
             _draws_into(key, t, draws_b)
             if rule == MINPOS:
                 _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, key, t, dist, minpos_queue,
-                              search, target_b, g, a_parent, heap_key, heap_cell, touched, a_path, out_b)
+                              search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
             elif rule == HUNGARIAN:
                 _hungarian_moves(nbr, cube, open_b, explored, explored_count[b], b, pos_b, active_b, blocked,
-                                 hungarian_search, target_b, g, a_parent, heap_key, heap_cell, touched, a_path, out_b)
+                                 hungarian_search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
             else:
                 _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
                                  draws_b, sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b,
