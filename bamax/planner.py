@@ -222,37 +222,39 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     g[n_cells] = base
     g[np.uint64(source)] = base
     parent[np.uint64(source)] = -1
-    size = _heap_push(heap_key, heap_cell, 0, _hex_to(cube, np.uint64(source), tx, ty, tz) * scale + mask, source)
+    # The source is expanded first, without a push and pop: they leave the heap as empty as before.
+    key, c, size = np.int64(mask), source, 0
     length = -1
-    while size > 0:
-        key, c, size = _heap_pop(heap_key, heap_cell, size)
+    while True:
         uc = np.uint64(c)
         if c == target:
             length = g[uc] - base
             break
         gc = g[uc] - base
-        if mask - (key & mask) > gc or not known[urow, uc]:  # stale entry (pushed with a larger g) / frontier
-            continue
-        gc += 1
-        # The sides to push, gathered without a branch per side (& evaluates every test; n = -1
-        # reads cell 0, masked off; g = -1, not reached, is the largest as unsigned) into the
-        # heap arrays' spare tail, then pushed in direction order: each side leads to another
-        # cell, so the pushes change none of the tests.
-        count = np.uint64(0)
-        for d in range(6):
-            n = nbr[uc, d]
-            un = np.uint64(max(n, 0))
-            ok = ((n >= 0) & open_sides[uc, d] & (not blocked[un]) & (known[urow, un] | (n == target))
-                  & (np.uint64(g[un] - base) > np.uint64(gc)))
-            heap_cell[spare + count] = n
-            count += np.uint64(ok)
-        for j in range(count):
-            n = heap_cell[spare + j]
-            un = np.uint64(n)
-            g[un] = base + gc
-            parent[un] = c
-            # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
-            size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, un, tx, ty, tz)) * scale + mask - gc, n)
+        if mask - (key & mask) <= gc and known[urow, uc]:  # else a stale entry (pushed with a larger g) / frontier
+            gc += 1
+            # The sides to push, gathered without a branch per side (& evaluates every test; n = -1
+            # reads cell 0, masked off; a cell not reached in this search has the largest unsigned g) into the
+            # heap arrays' spare tail, then pushed in direction order: each side leads to another
+            # cell, so the pushes change none of the tests.
+            count = np.uint64(0)
+            for d in range(6):
+                n = nbr[uc, d]
+                un = np.uint64(max(n, 0))
+                ok = ((n >= 0) & open_sides[uc, d] & (not blocked[un]) & (known[urow, un] | (n == target))
+                      & (np.uint64(g[un] - base) > np.uint64(gc)))
+                heap_cell[spare + count] = n
+                count += np.uint64(ok)
+            for j in range(count):
+                n = heap_cell[spare + j]
+                un = np.uint64(n)
+                g[un] = base + gc
+                parent[un] = c
+                # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
+                size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, un, tx, ty, tz)) * scale + mask - gc, n)
+        if size == 0:
+            break
+        key, c, size = _heap_pop(heap_key, heap_cell, size)
     if length > 0:
         c = target
         for j in range(length - 1, -1, -1):
