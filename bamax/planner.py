@@ -214,7 +214,7 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     # Unsigned cell and row indices: numba then adds no negative-index fix-up per access.
     urow, utarget = np.uint64(row), np.uint64(target)
     spare = np.uint64(heap_cell.shape[0] - 6)
-    tx, ty, tz = cube[utarget, 0], cube[utarget, 1], cube[utarget, 2]
+    tx, tz = cube[utarget, 0], cube[utarget, 2]
     # g is stamped: g[c] - base is this search's g of c, and anything older (below base) reads
     # as a huge unsigned number, "not reached": no per-search reset. g[N] keeps the last base.
     n_cells = np.uint64(nbr.shape[0])
@@ -251,7 +251,8 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
                 g[un] = base + gc
                 parent[un] = c
                 # among equal f prefer the deeper cell (fewer expansions); ties stay deterministic
-                size = _heap_push(heap_key, heap_cell, size, (gc + _hex_to(cube, un, tx, ty, tz)) * scale + mask - gc, n)
+                f = gc + _hex_to(cube, un, tx, tz)
+                size = _heap_push(heap_key, heap_cell, size, f * scale + mask - gc, n)
         if size == 0:
             break
         key, c, size = _heap_pop(heap_key, heap_cell, size)
@@ -284,9 +285,11 @@ def _astar_first_move(nbr, cube, open_sides, known, row, source, target, blocked
 
 
 @step_kernel
-def _hex_to(cube, a, tx, ty, tz):
-    """Hex distance from cell ``a`` to the cell with cube coordinates ``(tx, ty, tz)``."""
-    return max(abs(cube[a, 0] - tx), abs(cube[a, 1] - ty), abs(cube[a, 2] - tz))
+def _hex_to(cube, a, tx, tz):
+    """Hex distance from cell ``a`` to the cell with cube coordinates ``(tx, -tx - tz, tz)``
+    (two of the three: cube coordinates sum to 0, so the middle difference is ``-(dx + dz)``)."""
+    dx, dz = cube[a, 0] - tx, cube[a, 2] - tz
+    return max(abs(dx), abs(dz), abs(dx + dz))
 
 
 @step_kernel
