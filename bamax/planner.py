@@ -215,8 +215,9 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
     urow, utarget = np.uint64(row), np.uint64(target)
     spare = np.uint64(heap_cell.shape[0] - 6)
     tx, tz = cube[utarget, 0], cube[utarget, 2]
-    # g is stamped: g[c] - base is this search's g of c, and anything older (below base) reads
-    # as a huge unsigned number, "not reached": no per-search reset. g[N] keeps the last base.
+    # g is stamped: g[c] - base is this search's g of c. Each search raises base by scale > any g,
+    # so whatever an older search left reads as a huge unsigned number ("not reached") and
+    # nothing is reset afterwards. g[N] keeps the last base.
     n_cells = np.uint64(nbr.shape[0])
     base = g[n_cells] + scale
     g[n_cells] = base
@@ -231,12 +232,13 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
             length = g[uc] - base
             break
         gc = g[uc] - base
-        if mask - (key & mask) <= gc and known[urow, uc]:  # else a stale entry (pushed with a larger g) / frontier
+        # (else a stale entry, pushed with a larger g, or a frontier cell: not expanded)
+        if mask - (key & mask) <= gc and known[urow, uc]:
             gc += 1
             # The sides to push, gathered without a branch per side (& evaluates every test; n = -1
-            # reads cell 0, masked off; a cell not reached in this search has the largest unsigned g) into the
-            # heap arrays' spare tail, then pushed in direction order: each side leads to another
-            # cell, so the pushes change none of the tests.
+            # reads cell 0, masked off; a cell this search has not reached has the largest unsigned
+            # g) into the heap arrays' spare tail, then pushed in direction order: each side leads
+            # to another cell, so the pushes change none of the tests.
             count = np.uint64(0)
             for d in range(6):
                 n = nbr[uc, d]
