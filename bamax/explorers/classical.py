@@ -339,10 +339,11 @@ LEG_FIELDS = 6
 @step_kernel
 def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
               queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent, heap_key, heap_cell,
-              blocked, order):
+              blocked, order, key, t, lazy):
     """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY), before
     the give-way rule; the arrays from ``g`` to ``order`` are scratch (``_bfs_scratch``).
-    ``leg_b[i]``: agent ``i``'s travel leg (columns ``LEG_*``)."""
+    ``leg_b[i]``: agent ``i``'s travel leg (columns ``LEG_*``). With ``lazy``, an agent's tie
+    draws are computed (from ``key``, step ``t``) only when they order two or more new cells."""
     k = pos_b.shape[0]
     for j in range(k):
         if failed_b[j]:
@@ -357,14 +358,30 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
         if (private and not expanded_b[i, here]) or (not private and fresh_b[i]):
             expanded_b[i, here] = True
             fresh_b[i] = False
-            _draw_order(draws_b, i, order)
-            for j in range(6):
-                d = order[j]
+            wanted = 0
+            for d in range(6):
                 n = nbr[here, d]
-                if n >= 0 and open_b[here, d] and not known[row, n] and not enqueued_b[i, n]:
-                    enqueued_b[i, n] = True
-                    queue_b[i, tail_b[i]] = n
-                    tail_b[i] += 1
+                new_side = n >= 0 and open_b[here, d] and not known[row, n] and not enqueued_b[i, n]
+                wanted += new_side
+                order[d] = n if new_side else -1
+            if wanted >= 2:  # the tie draws order them; one alone needs no order
+                if lazy:  # (drawn here only when needed, as _draws_into would have: step t)
+                    for e in range(6):
+                        draws_b[i, e] = tie_draw(key, t, k * 6, i * 6 + e)
+                _draw_order(draws_b, i, order)
+                for j in range(6):
+                    d = order[j]
+                    n = nbr[here, d]
+                    if n >= 0 and open_b[here, d] and not known[row, n] and not enqueued_b[i, n]:
+                        enqueued_b[i, n] = True
+                        queue_b[i, tail_b[i]] = n
+                        tail_b[i] += 1
+            elif wanted == 1:
+                for d in range(6):
+                    if order[d] >= 0:
+                        enqueued_b[i, order[d]] = True
+                        queue_b[i, tail_b[i]] = order[d]
+                        tail_b[i] += 1
         if leg_b[i, LEG_STALE] >= BFS_DEFER_STEPS and tail_b[i] - head_b[i] >= 2:
             _defer_head(queue_b, i, head_b[i], tail_b[i])
             leg_b[i, LEG_STALE] = 0
@@ -459,7 +476,7 @@ def _bfs_act(
     for b in range(b_count):
         _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
                     expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], leg[b], draws[b], out[b], g, parent,
-                    heap_key, heap_cell, blocked, order)
+                    heap_key, heap_cell, blocked, order, np.uint64(0), 0, False)
         if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
             _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
@@ -489,11 +506,11 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
-            _draws_into(key, t, draws_b)
             _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
                         expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent,
-                        heap_key, heap_cell, blocked, order)
+                        heap_key, heap_cell, blocked, order, key, t, True)
             if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+                _draws_into(key, t, draws_b)
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1
             found, found_reachable = step_maze(
