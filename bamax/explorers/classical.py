@@ -359,29 +359,23 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
             expanded_b[i, here] = True
             fresh_b[i] = False
             wanted = 0
-            for d in range(6):
-                n = nbr[here, d]
-                new_side = n >= 0 and open_b[here, d] and not known[row, n] and not enqueued_b[i, n]
-                wanted += new_side
-                order[d] = n if new_side else -1
+            for d in range(6):  # order[d]: the new cell behind side d, else -1
+                order[d] = nbr[here, d] if _new_side(nbr, open_b, known, row, enqueued_b, i, here, d) else -1
+                wanted += order[d] >= 0
             if wanted >= 2:  # the tie draws order them; one alone needs no order
                 if lazy:  # (drawn here only when needed, as _draws_into would have: step t)
                     for e in range(6):
                         draws_b[i, e] = tie_draw(key, t, k * 6, i * 6 + e)
                 _draw_order(draws_b, i, order)
-                for j in range(6):
-                    d = order[j]
-                    n = nbr[here, d]
-                    if n >= 0 and open_b[here, d] and not known[row, n] and not enqueued_b[i, n]:
-                        enqueued_b[i, n] = True
-                        queue_b[i, tail_b[i]] = n
-                        tail_b[i] += 1
-            elif wanted == 1:
-                for d in range(6):
-                    if order[d] >= 0:
-                        enqueued_b[i, order[d]] = True
-                        queue_b[i, tail_b[i]] = order[d]
-                        tail_b[i] += 1
+            for j in range(6 if wanted else 0):
+                if wanted >= 2:  # order now holds directions, in draw order
+                    n = nbr[here, order[j]] if _new_side(nbr, open_b, known, row, enqueued_b, i, here, order[j]) else -1
+                else:
+                    n = order[j]
+                if n >= 0:
+                    enqueued_b[i, n] = True
+                    queue_b[i, tail_b[i]] = n
+                    tail_b[i] += 1
         if leg_b[i, LEG_STALE] >= BFS_DEFER_STEPS and tail_b[i] - head_b[i] >= 2:
             _defer_head(queue_b, i, head_b[i], tail_b[i])
             leg_b[i, LEG_STALE] = 0
@@ -524,6 +518,13 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
                 break
         last[b] = t
     return last
+
+
+@step_kernel
+def _new_side(nbr, open_b, known, row, enqueued_b, i, here, d):
+    """True when side ``d`` of ``here`` opens into a cell agent ``i`` neither knows nor has queued."""
+    n = nbr[here, d]
+    return n >= 0 and open_b[here, d] and not known[row, n] and not enqueued_b[i, n]
 
 
 @step_kernel
