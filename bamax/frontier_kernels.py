@@ -34,22 +34,34 @@ from numba import njit
 
 from .lsap import assign
 from .planner import _bfs_distances, tie_draw
+from .world import step_kernel
 
 #: Cost of a pair whose distance is unknown or infinite (larger than any path).
 FAR = 1 << 30
 
 
-@njit(cache=True)
-def _adjacent(nbr, open_b, blocked_b, here, cell):
+@step_kernel
+def minpos_links(nbr, open_b, blocked_b, links):
+    """``links[c, d]``: the neighbour one open side ``d`` away from ``c``, -1 where that side is a
+    wall, off the grid or leads into a ``blocked`` cell. MinPos's searches follow only the
+    links of explored cells (their sides are known)."""
+    for c in range(nbr.shape[0]):
+        for d in range(6):
+            m = nbr[c, d]
+            links[c, d] = m if m >= 0 and open_b[c, d] and not blocked_b[m] else -1
+
+
+@step_kernel
+def _adjacent(links, here, cell):
     """True when ``cell`` is one known open move from the (explored) cell ``here``."""
     for d in range(6):
-        if nbr[here, d] == cell and open_b[here, d] and not blocked_b[cell]:
+        if links[here, d] == cell:
             return True
     return False
 
 
-@njit(cache=True)
-def _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots, n):
+@step_kernel
+def _local_minpos(links, explored_b, pos_b, active_b, i, mixed_key, step, n_slots, n):
     """MinPos target of agent ``i`` when decided by its own neighbours alone, else -1.
 
     A frontier cell ``f`` next to agent ``i`` has ``d_i(f) = 1``, the least possible
@@ -61,12 +73,12 @@ def _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_
     here = pos_b[i]
     best, best_draw = -1, np.uint64(0)
     for d in range(6):
-        f = nbr[here, d]
-        if f < 0 or not open_b[here, d] or explored_b[f] or blocked_b[f]:
+        f = links[here, d]
+        if f < 0 or explored_b[f]:
             continue
         ahead = False
         for j in range(i):
-            if active_b[j] and _adjacent(nbr, open_b, blocked_b, pos_b[j], f):
+            if active_b[j] and _adjacent(links, pos_b[j], f):
                 ahead = True
                 break
         if ahead:
@@ -77,38 +89,43 @@ def _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_
     return best
 
 
-@njit(cache=True)
-def _advance(nbr, open_b, explored_b, blocked_b, dist, queue, state, radius):
-    """Resume a BFS until every cell at distance ``<= radius`` has its distance.
+@step_kernel
+def _advance(links, explored_b, dist, queue, state, j, radius):
+    """Resume agent ``j``'s BFS until every cell at distance ``<= radius`` has its distance.
 
-    ``state`` = ``[head, tail]``; the search is ``bamax.planner._bfs_distances`` run
-    level by level (unexplored cells get a distance but are not expanded). On return
-    ``queue[state[0]:state[1]]`` are the cells at distance ``radius`` (or nothing)."""
-    head, tail = state[0], state[1]
-    while head < tail and dist[queue[head]] < radius:
-        c = queue[head]
+    ``state[j]`` = ``[head, tail]`` of ``queue[j]``; the search is ``bamax.planner._bfs_distances``
+    run level by level (unexplored cells get a distance but are not expanded). On return
+    ``queue[j, state[j, 0]:state[j, 1]]`` are the cells at distance ``radius`` (or nothing).
+    A cell's sides are pushed without a branch per side, in direction order as the plain
+    search does (each side leads to another cell, so one push changes none of the tests);
+    a side that pushes nothing writes past the tail, where the next push writes again."""
+    head, tail = state[j, 0], state[j, 1]
+    while head < tail:
+        c = queue[j, head]
+        if dist[j, c] >= radius:
+            break
         head += 1
         if not explored_b[c]:
             continue
-        dc = dist[c] + 1
+        dc = dist[j, c] + 1
         for d in range(6):
-            n = nbr[c, d]
-            if n < 0 or not open_b[c, d] or dist[n] >= 0 or blocked_b[n]:
-                continue
-            dist[n] = dc
-            queue[tail] = n
-            tail += 1
-    state[0], state[1] = head, tail
+            m = links[c, d]
+            um = max(m, 0)  # (a wall, -1, reads and rewrites cell 0's distance unchanged)
+            old = dist[j, um]
+            fresh = (m >= 0) & (old < 0)
+            dist[j, um] = dc if fresh else old
+            queue[j, tail] = m
+            tail += fresh
+    state[j, 0], state[j, 1] = head, tail
 
 
-@njit(cache=True)
+@step_kernel
 def _hex(cube, a, b):
     return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
 
 
-@njit(cache=True)
-def _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, i, dist, queue, state,
-                     mixed_key, step, n_slots, n):
+@step_kernel
+def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key, step, n_slots):
     """MinPos target of agent ``i`` by searches that stop as soon as the answer is known.
 
     Frontier cells are scored in order of ``i``'s distance ``r`` (its BFS advanced one
@@ -118,12 +135,13 @@ def _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, 
     only when that bound does not already rule ``j`` out. Equal to the full scoring.
     """
     k = pos_b.shape[0]
+    n = links.shape[0]
     best, best_rank, best_d, best_draw = -1, k + 1, 1 << 30, np.uint64(0)
     radius, scan = 0, 1  # queue[i][scan:] are the cells not yet scored (the source is not a frontier cell)
     while True:
         radius += 1
         # i's search may be ahead already (advanced as another agent's rival): scan by distance
-        _advance(nbr, open_b, explored_b, blocked_b, dist[i], queue[i], state[i], radius)
+        _advance(links, explored_b, dist, queue, state, i, radius)
         level_end = scan
         while level_end < state[i, 1] and dist[i, queue[i, level_end]] == radius:
             level_end += 1
@@ -140,7 +158,7 @@ def _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, 
                 bound = _hex(cube, pos_b[j], f)
                 if bound > radius or (bound == radius and j > i):
                     continue
-                _advance(nbr, open_b, explored_b, blocked_b, dist[j], queue[j], state[j], radius)
+                _advance(links, explored_b, dist, queue, state, j, radius)
                 dj = dist[j, f]
                 if dj >= 0 and (dj < radius or (dj == radius and j < i)):
                     rank += 1
@@ -167,37 +185,40 @@ def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
     dist, queue, state = minpos_scratch(nbr.shape[0], k)
+    links = np.empty((nbr.shape[0], 6), dtype=np.int32)
     for b in range(b_count):
-        minpos_maze(nbr, cube, open_sides[b], explored[b], pos[b], active[b], blocked[b], mixed_keys[b], step,
-                    dist, queue, state, out[b])
+        minpos_links(nbr, open_sides[b], blocked[b], links)
+        minpos_maze(links, cube, explored[b], pos[b], active[b], mixed_keys[b], step, dist, queue, state, out[b])
     return out
 
 
 @njit(cache=True)
 def minpos_scratch(n_cells, k):
-    """Scratch of :func:`minpos_maze`: per-agent distances (all -1), queues and search states."""
-    return np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64), np.zeros((k, 2), np.int64)
+    """Scratch of :func:`minpos_maze`: per-agent distances (all -1), queues (one longer than
+    the cells: :func:`_advance` writes one past its tail) and search states."""
+    return (np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
+            np.zeros((k, 2), np.int64))
 
 
-@njit(cache=True)
-def minpos_maze(nbr, cube, open_b, explored_b, pos_b, active_b, blocked_b, mixed_key, step, dist, queue, state, out_b):
-    """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes)."""
+@step_kernel
+def minpos_maze(links, cube, explored_b, pos_b, active_b, mixed_key, step, dist, queue, state, out_b):
+    """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes);
+    ``links``: the maze's :func:`minpos_links`."""
     k = pos_b.shape[0]
-    n = nbr.shape[0]
+    n = links.shape[0]
     n_slots = k * n
     for i in range(k):
         out_b[i] = -1
         if active_b[i]:
-            out_b[i] = _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots,
-                                     n)
+            out_b[i] = _local_minpos(links, explored_b, pos_b, active_b, i, mixed_key, step, n_slots, n)
     for j in range(k):  # fresh searches, started only where needed
         state[j, 0], state[j, 1] = 0, 1
         queue[j, 0] = pos_b[j]
         dist[j, pos_b[j]] = 0
     for i in range(k):
         if active_b[i] and out_b[i] < 0:
-            out_b[i] = _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, i, dist, queue,
-                                        state, mixed_key, step, n_slots, n)
+            out_b[i] = _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key,
+                                        step, n_slots)
     for j in range(k):
         for q in range(state[j, 1]):
             dist[j, queue[j, q]] = -1
