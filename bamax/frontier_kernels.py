@@ -338,7 +338,7 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
     return cost, columns, n_columns
 
 
-@njit(cache=True)
+@step_kernel
 def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
     """The frontier cells of ``queue_i[:reached_i]`` not yet ``flag``-ged join the columns (the
     first ``width`` of them fit); returns the new column count."""
@@ -399,16 +399,17 @@ def hungarian_scratch(n_cells, k):
     """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
     column flags (all False), columns, the maze's search memory - ``lower``, ``reach``,
     ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets,
-    and the ``trace`` of :func:`_forced_first_move`."""
+    the ``trace`` of :func:`_forced_first_move`, and room for the cost matrix and the matching."""
     memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
               np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
     hungarian_forget(*memory)
-    return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64),
+    return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
              np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64))
-            + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64),))
+            + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64), np.empty(k * k * k, dtype=np.float64),
+                        np.empty(k, dtype=np.int64)))
 
 
-@njit(cache=True)
+@step_kernel
 def hungarian_forget(lower, reach, memo, frontier, links):
     """Reset the search memory of :func:`hungarian_maze`: before a new maze and after a failure."""
     lower[:] = 0
@@ -419,7 +420,7 @@ def hungarian_forget(lower, reach, memo, frontier, links):
 
 @njit(cache=True)
 def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
-                   columns, lower, reach, memo, frontier, links, trace, target_b, first_b):
+                   columns, lower, reach, memo, frontier, links, trace, grid, col4row, target_b, first_b):
     """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
     columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
     (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`. ``first_b``:
@@ -453,15 +454,14 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
             memo[WORK] += reached[i]
             count = _add_columns(explored_b, queue[i], reached[i], flag, columns, count, columns.shape[0])
     if count > 0:
-        columns[:count].sort()
-        matrix = np.empty((agents, count), dtype=np.float64)  # rows: the active agents in index order
+        _sort_small(columns, count)
+        matrix = grid[: agents * count].reshape(agents, count)  # rows: the active agents in index order
         row = 0
         for i in range(k):
             if active_b[i]:
                 for col in range(count):
                     matrix[row, col] = dist[i, columns[col]] if dist[i, columns[col]] >= 0 else FAR
                 row += 1
-        col4row = np.empty(agents, dtype=np.int64)
         assign(matrix, col4row)
         row = 0
         for i in range(k):
@@ -478,7 +478,19 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
             dist[i, queue[i, q]] = -1
 
 
-@njit(cache=True)
+@step_kernel
+def _sort_small(values, count):
+    """Sort ``values[:count]`` in place (insertion sort: the few candidate columns of a step)."""
+    for a in range(1, count):
+        v = values[a]
+        b = a - 1
+        while b >= 0 and values[b] > v:
+            values[b + 1] = values[b]
+            b -= 1
+        values[b + 1] = v
+
+
+@step_kernel
 def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
     """The direction every shortest known path ``source -> target`` starts with, found from the
     search's distances ``dist`` by following the cells one step nearer the source back from
@@ -516,7 +528,7 @@ def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
     return UNDECIDED
 
 
-@njit(cache=True)
+@step_kernel
 def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
     """The memory of a maze met for the first time: ``links[c, d]``, the neighbour one open side
     ``d`` away from ``c`` unless it is blocked (else -1; only explored cells' links are ever
@@ -533,7 +545,7 @@ def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
             _join_frontier(explored_b, c, memo, frontier, links)
 
 
-@njit(cache=True)
+@step_kernel
 def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
     """Bring the frontier up to date: the only cells explored since the last step are where
     agents stand (entering a cell explores it); such a cell leaves the frontier and its
@@ -546,7 +558,7 @@ def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
             _join_frontier(explored_b, x, memo, frontier, links)
 
 
-@njit(cache=True)
+@step_kernel
 def _join_frontier(explored_b, c, memo, frontier, links):
     """The unexplored cells linked to the explored cell ``c`` join the frontier (and its count)."""
     for d in range(6):
@@ -556,7 +568,7 @@ def _join_frontier(explored_b, c, memo, frontier, links):
             memo[FRONTIER] += 1
 
 
-@njit(cache=True)
+@step_kernel
 def _nearest_frontier_cells(links, explored_b, source, dist, queue, wanted, lower, reach, memo, i):
     """``_bfs_distances(..., stop_after=wanted)`` from agent ``i``'s cell ``source``, pruned; returns
     the queue length. ``queue[:length]`` and their ``dist`` hold the plain search's frontier
@@ -585,11 +597,15 @@ def _nearest_frontier_cells(links, explored_b, source, dist, queue, wanted, lowe
     return tail
 
 
-@njit(cache=True)
+@step_kernel
 def _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound):
     """``_bfs_distances`` over ``links`` until ``wanted`` frontier cells, entering no cell reached at
     ``j`` with ``j + lower[cell] > bound`` (``bound < 0``: no pruning). Returns ``(queue length,
-    frontier cells found, distance of the last one found)``."""
+    frontier cells found, distance of the last one found)``.
+
+    A cell's sides are pushed without a branch per side, in direction order (as
+    :func:`_advance`); when they hold the ``wanted``-th frontier cell, the ones pushed after
+    it are taken back, so the queue ends where the plain search stops."""
     dist[source] = 0
     queue[0] = source
     head, tail, found, last = 0, 1, 0, -1
@@ -601,22 +617,35 @@ def _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound):
         if not explored_b[c]:
             continue
         dc = dist[c] + 1
+        first = tail
         for d in range(6):
-            n = links[c, d]
-            if n < 0 or dist[n] >= 0 or dc + lower[n] > bound:
-                continue
-            dist[n] = dc
-            queue[tail] = n
-            tail += 1
-            if not explored_b[n]:
+            m = links[c, d]
+            um = max(m, 0)  # (a wall, -1, reads and rewrites cell 0's distance unchanged)
+            old = dist[um]
+            fresh = (m >= 0) & (old < 0) & (dc + lower[um] <= bound)
+            dist[um] = dc if fresh else old
+            queue[tail] = m
+            tail += fresh
+        met = 0
+        for q in range(first, tail):
+            met += not explored_b[queue[q]]
+        if met == 0:
+            continue
+        last = dc
+        if found + met < wanted:
+            found += met
+            continue
+        for q in range(first, tail):  # the wanted-th frontier cell ends the search
+            if not explored_b[queue[q]]:
                 found += 1
-                last = dc
                 if found == wanted:
-                    return tail, found, last
+                    for r in range(q + 1, tail):
+                        dist[queue[r]] = -1
+                    return q + 1, found, last
     return tail, found, last
 
 
-@njit(cache=True)
+@step_kernel
 def _refresh_lower(explored_b, lower, links, h, queue):
     """Raise ``lower`` to each explored cell's distance to its nearest unexplored cell now: a
     search from every unexplored cell at once over the (symmetric) links; ``h`` is scratch, all
@@ -634,15 +663,18 @@ def _refresh_lower(explored_b, lower, links, h, queue):
                     tail += 1
                     break
     head = 0
-    while head < tail:
+    while head < tail:  # (sides pushed without a branch per side, as in _advance)
         c = queue[head]
         head += 1
+        hc = h[c] + 1
         for d in range(6):
             n = links[c, d]
-            if n >= 0 and explored_b[n] and h[n] < 0:
-                h[n] = h[c] + 1
-                queue[tail] = n
-                tail += 1
+            un = max(n, 0)
+            old = h[un]
+            fresh = (n >= 0) & explored_b[un] & (old < 0)
+            h[un] = hc if fresh else old
+            queue[tail] = n
+            tail += fresh
     for c in range(n_cells):
         if explored_b[c]:
             lower[c] = max(lower[c], h[c] if h[c] >= 0 else n_cells)
