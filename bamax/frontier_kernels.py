@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .lsap import assign
+from .lsap import assign_into, assign_scratch
 from .planner import _bfs_distances, tie_draw
 from .world import step_kernel
 
@@ -399,14 +399,14 @@ def hungarian_scratch(n_cells, k):
     """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
     column flags (all False), columns, the maze's search memory - ``lower``, ``reach``,
     ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets,
-    the ``trace`` of :func:`_forced_first_move`, and room for the cost matrix and the matching."""
+    the ``trace`` of :func:`_forced_first_move`, and room for the cost matrix and the matching (:func:`bamax.lsap.assign_scratch`)."""
     memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
               np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
     hungarian_forget(*memory)
     return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
              np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64))
             + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64), np.empty(k * k * k, dtype=np.float64),
-                        np.empty(k, dtype=np.int64)))
+                        np.empty(k, dtype=np.int64), assign_scratch(k, k * k)))
 
 
 @step_kernel
@@ -418,9 +418,9 @@ def hungarian_forget(lower, reach, memo, frontier, links):
     memo[FRONTIER] = -1
 
 
-@njit(cache=True)
+@step_kernel
 def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
-                   columns, lower, reach, memo, frontier, links, trace, grid, col4row, target_b, first_b):
+                   columns, lower, reach, memo, frontier, links, trace, grid, col4row, lsap, target_b, first_b):
     """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
     columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
     (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`. ``first_b``:
@@ -462,7 +462,7 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
                 for col in range(count):
                     matrix[row, col] = dist[i, columns[col]] if dist[i, columns[col]] >= 0 else FAR
                 row += 1
-        assign(matrix, col4row)
+        assign_into(matrix, col4row, lsap)
         row = 0
         for i in range(k):
             if active_b[i]:  # an agent left out (fewer columns than agents) takes its cheapest column

@@ -25,30 +25,45 @@ def assign(cost, col4row):
     Writes ``col4row[i]``: the column of row ``i``, -1 for a row left out (only when
     ``nr > nc``). The pairs are those of ``scipy.optimize.linear_sum_assignment(cost)``."""
     nr, nc = cost.shape
+    assign_into(cost, col4row, assign_scratch(min(nr, nc), max(nr, nc)))
+
+
+@njit(cache=True)
+def assign_scratch(rows, cols):
+    """Room for :func:`assign_into` on matrices of up to ``rows`` rows and ``cols`` columns
+    (either way round: a tall matrix is solved transposed)."""
+    return (np.empty(rows * cols, dtype=np.float64), np.empty(rows), np.empty(cols), np.empty(cols),
+            np.empty(cols, dtype=np.int64), np.empty(rows, dtype=np.int64), np.empty(cols, dtype=np.int64),
+            np.empty(rows, dtype=np.bool_), np.empty(cols, dtype=np.bool_), np.empty(cols, dtype=np.int64))
+
+
+@njit(cache=True, _nrt=False)
+def assign_into(cost, col4row, scratch):
+    """:func:`assign` in the arrays of ``scratch`` (:func:`assign_scratch`): it allocates nothing,
+    so compiled episodes call it every step without the allocator."""
+    nr, nc = cost.shape
     for i in range(nr):
         col4row[i] = -1
     if nr == 0 or nc == 0:
         return
     transpose = nc < nr
     rows, cols = (nc, nr) if transpose else (nr, nc)
+    grid, u, v, shortest, path, col_of, row_of, in_rows, in_cols, remaining = scratch
+    work = grid[: rows * cols].reshape(rows, cols)
     lowest = cost[0, 0]
     for i in range(nr):
         for j in range(nc):
             lowest = min(lowest, cost[i, j])
-    work = np.empty((rows, cols), dtype=np.float64)
     for i in range(nr):
         for j in range(nc):
             if transpose:
                 work[j, i] = cost[i, j] - lowest
             else:
                 work[i, j] = cost[i, j] - lowest
-    u, v, shortest = np.zeros(rows), np.zeros(cols), np.empty(cols)
-    path = np.full(cols, -1, dtype=np.int64)
-    col_of = np.full(rows, -1, dtype=np.int64)
-    row_of = np.full(cols, -1, dtype=np.int64)
-    in_rows = np.zeros(rows, dtype=np.bool_)
-    in_cols = np.zeros(cols, dtype=np.bool_)
-    remaining = np.empty(cols, dtype=np.int64)
+    for i in range(rows):
+        u[i], col_of[i] = 0.0, -1
+    for j in range(cols):
+        v[j], path[j], row_of[j] = 0.0, -1, -1
     for current in range(rows):
         min_val, sink = _augmenting_path(work, u, v, path, row_of, shortest, current, in_rows, in_cols, remaining)
         u[current] += min_val  # update the dual variables
@@ -73,17 +88,19 @@ def assign(cost, col4row):
             col4row[i] = col_of[i]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _augmenting_path(cost, u, v, path, row_of, shortest, i, in_rows, in_cols, remaining):
     """SciPy's ``augmenting_path``: the shortest augmenting path from row ``i``; returns
     ``(its length, the sink column)``. Costs are finite, so a sink is always found."""
-    cols = cost.shape[1]
+    rows, cols = cost.shape
     n_remaining = cols
     for it in range(cols):  # reverse order: a constant matrix gets the identity (SciPy #11602)
         remaining[it] = cols - it - 1
-    in_rows[:] = False
-    in_cols[:] = False
-    shortest[:] = np.inf
+    for r in range(rows):
+        in_rows[r] = False
+    for j in range(cols):
+        in_cols[j] = False
+        shortest[j] = np.inf
     min_val = 0.0
     sink = -1
     while sink == -1:

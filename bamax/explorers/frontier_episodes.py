@@ -181,7 +181,7 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
 
 
 # -- minpos --------------------------------------------------------------------------------
-@njit(cache=True)
+@step_kernel
 def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, key, t, dist, queue, search,
                   target_b, g, parent, heap_key, heap_cell, path, out_b):
     """``MinPosExplorer.act`` before give-way and convoy, for maze ``b``: each active agent's
@@ -196,7 +196,7 @@ def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, link
 
 
 # -- hungarian -----------------------------------------------------------------------------
-@njit(cache=True)
+@step_kernel
 def _hungarian_moves(nbr, cube, open_b, explored, explored_count, b, pos_b, active_b, blocked, search, target_b, g,
                      parent, heap_key, heap_cell, path, out_b):
     """``HungarianExplorer.act`` before give-way and convoy, for maze ``b``: the matched targets
