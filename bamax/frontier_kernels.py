@@ -32,24 +32,36 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .lsap import assign
+from .lsap import assign_into, assign_scratch
 from .planner import _bfs_distances, tie_draw
+from .world import step_kernel
 
 #: Cost of a pair whose distance is unknown or infinite (larger than any path).
 FAR = 1 << 30
 
 
-@njit(cache=True)
-def _adjacent(nbr, open_b, blocked_b, here, cell):
+@step_kernel
+def minpos_links(nbr, open_b, blocked_b, links):
+    """``links[c, d]``: the neighbour one open side ``d`` away from ``c``, -1 where that side is a
+    wall, off the grid or leads into a ``blocked`` cell. MinPos's searches follow only the
+    links of explored cells (their sides are known)."""
+    for c in range(nbr.shape[0]):
+        for d in range(6):
+            m = nbr[c, d]
+            links[c, d] = m if m >= 0 and open_b[c, d] and not blocked_b[m] else -1
+
+
+@step_kernel
+def _adjacent(links, here, cell):
     """True when ``cell`` is one known open move from the (explored) cell ``here``."""
     for d in range(6):
-        if nbr[here, d] == cell and open_b[here, d] and not blocked_b[cell]:
+        if links[here, d] == cell:
             return True
     return False
 
 
-@njit(cache=True)
-def _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots, n):
+@step_kernel
+def _local_minpos(links, explored_b, pos_b, active_b, i, mixed_key, step, n_slots, n):
     """MinPos target of agent ``i`` when decided by its own neighbours alone, else -1.
 
     A frontier cell ``f`` next to agent ``i`` has ``d_i(f) = 1``, the least possible
@@ -61,12 +73,12 @@ def _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_
     here = pos_b[i]
     best, best_draw = -1, np.uint64(0)
     for d in range(6):
-        f = nbr[here, d]
-        if f < 0 or not open_b[here, d] or explored_b[f] or blocked_b[f]:
+        f = links[here, d]
+        if f < 0 or explored_b[f]:
             continue
         ahead = False
         for j in range(i):
-            if active_b[j] and _adjacent(nbr, open_b, blocked_b, pos_b[j], f):
+            if active_b[j] and _adjacent(links, pos_b[j], f):
                 ahead = True
                 break
         if ahead:
@@ -77,38 +89,43 @@ def _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_
     return best
 
 
-@njit(cache=True)
-def _advance(nbr, open_b, explored_b, blocked_b, dist, queue, state, radius):
-    """Resume a BFS until every cell at distance ``<= radius`` has its distance.
+@step_kernel
+def _advance(links, explored_b, dist, queue, state, j, radius):
+    """Resume agent ``j``'s BFS until every cell at distance ``<= radius`` has its distance.
 
-    ``state`` = ``[head, tail]``; the search is ``bamax.planner._bfs_distances`` run
-    level by level (unexplored cells get a distance but are not expanded). On return
-    ``queue[state[0]:state[1]]`` are the cells at distance ``radius`` (or nothing)."""
-    head, tail = state[0], state[1]
-    while head < tail and dist[queue[head]] < radius:
-        c = queue[head]
+    ``state[j]`` = ``[head, tail]`` of ``queue[j]``; the search is ``bamax.planner._bfs_distances``
+    run level by level (unexplored cells get a distance but are not expanded). On return
+    ``queue[j, state[j, 0]:state[j, 1]]`` are the cells at distance ``radius`` (or nothing).
+    A cell's sides are pushed without a branch per side, in direction order as the plain
+    search does (each side leads to another cell, so one push changes none of the tests);
+    a side that pushes nothing writes past the tail, where the next push writes again."""
+    head, tail = state[j, 0], state[j, 1]
+    while head < tail:
+        c = queue[j, head]
+        if dist[j, c] >= radius:
+            break
         head += 1
         if not explored_b[c]:
             continue
-        dc = dist[c] + 1
+        dc = dist[j, c] + 1
         for d in range(6):
-            n = nbr[c, d]
-            if n < 0 or not open_b[c, d] or dist[n] >= 0 or blocked_b[n]:
-                continue
-            dist[n] = dc
-            queue[tail] = n
-            tail += 1
-    state[0], state[1] = head, tail
+            m = links[c, d]
+            um = max(m, 0)  # (a wall, -1, reads and rewrites cell 0's distance unchanged)
+            old = dist[j, um]
+            fresh = (m >= 0) & (old < 0)
+            dist[j, um] = dc if fresh else old
+            queue[j, tail] = m
+            tail += fresh
+    state[j, 0], state[j, 1] = head, tail
 
 
-@njit(cache=True)
+@step_kernel
 def _hex(cube, a, b):
     return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
 
 
-@njit(cache=True)
-def _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, i, dist, queue, state,
-                     mixed_key, step, n_slots, n):
+@step_kernel
+def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key, step, n_slots):
     """MinPos target of agent ``i`` by searches that stop as soon as the answer is known.
 
     Frontier cells are scored in order of ``i``'s distance ``r`` (its BFS advanced one
@@ -118,12 +135,13 @@ def _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, 
     only when that bound does not already rule ``j`` out. Equal to the full scoring.
     """
     k = pos_b.shape[0]
+    n = links.shape[0]
     best, best_rank, best_d, best_draw = -1, k + 1, 1 << 30, np.uint64(0)
     radius, scan = 0, 1  # queue[i][scan:] are the cells not yet scored (the source is not a frontier cell)
     while True:
         radius += 1
         # i's search may be ahead already (advanced as another agent's rival): scan by distance
-        _advance(nbr, open_b, explored_b, blocked_b, dist[i], queue[i], state[i], radius)
+        _advance(links, explored_b, dist, queue, state, i, radius)
         level_end = scan
         while level_end < state[i, 1] and dist[i, queue[i, level_end]] == radius:
             level_end += 1
@@ -140,7 +158,7 @@ def _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, 
                 bound = _hex(cube, pos_b[j], f)
                 if bound > radius or (bound == radius and j > i):
                     continue
-                _advance(nbr, open_b, explored_b, blocked_b, dist[j], queue[j], state[j], radius)
+                _advance(links, explored_b, dist, queue, state, j, radius)
                 dj = dist[j, f]
                 if dj >= 0 and (dj < radius or (dj == radius and j < i)):
                     rank += 1
@@ -167,37 +185,40 @@ def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
     dist, queue, state = minpos_scratch(nbr.shape[0], k)
+    links = np.empty((nbr.shape[0], 6), dtype=np.int32)
     for b in range(b_count):
-        minpos_maze(nbr, cube, open_sides[b], explored[b], pos[b], active[b], blocked[b], mixed_keys[b], step,
-                    dist, queue, state, out[b])
+        minpos_links(nbr, open_sides[b], blocked[b], links)
+        minpos_maze(links, cube, explored[b], pos[b], active[b], mixed_keys[b], step, dist, queue, state, out[b])
     return out
 
 
 @njit(cache=True)
 def minpos_scratch(n_cells, k):
-    """Scratch of :func:`minpos_maze`: per-agent distances (all -1), queues and search states."""
-    return np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64), np.zeros((k, 2), np.int64)
+    """Scratch of :func:`minpos_maze`: per-agent distances (all -1), queues (one longer than
+    the cells: :func:`_advance` writes one past its tail) and search states."""
+    return (np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
+            np.zeros((k, 2), np.int64))
 
 
-@njit(cache=True)
-def minpos_maze(nbr, cube, open_b, explored_b, pos_b, active_b, blocked_b, mixed_key, step, dist, queue, state, out_b):
-    """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes)."""
+@step_kernel
+def minpos_maze(links, cube, explored_b, pos_b, active_b, mixed_key, step, dist, queue, state, out_b):
+    """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes);
+    ``links``: the maze's :func:`minpos_links`."""
     k = pos_b.shape[0]
-    n = nbr.shape[0]
+    n = links.shape[0]
     n_slots = k * n
     for i in range(k):
         out_b[i] = -1
         if active_b[i]:
-            out_b[i] = _local_minpos(nbr, open_b, explored_b, blocked_b, pos_b, active_b, i, mixed_key, step, n_slots,
-                                     n)
+            out_b[i] = _local_minpos(links, explored_b, pos_b, active_b, i, mixed_key, step, n_slots, n)
     for j in range(k):  # fresh searches, started only where needed
         state[j, 0], state[j, 1] = 0, 1
         queue[j, 0] = pos_b[j]
         dist[j, pos_b[j]] = 0
     for i in range(k):
         if active_b[i] and out_b[i] < 0:
-            out_b[i] = _searched_minpos(nbr, cube, open_b, explored_b, blocked_b, pos_b, active_b, i, dist, queue,
-                                        state, mixed_key, step, n_slots, n)
+            out_b[i] = _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key,
+                                        step, n_slots)
     for j in range(k):
         for q in range(state[j, 1]):
             dist[j, queue[j, q]] = -1
@@ -317,7 +338,7 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
     return cost, columns, n_columns
 
 
-@njit(cache=True)
+@step_kernel
 def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
     """The frontier cells of ``queue_i[:reached_i]`` not yet ``flag``-ged join the columns (the
     first ``width`` of them fit); returns the new column count."""
@@ -378,16 +399,17 @@ def hungarian_scratch(n_cells, k):
     """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
     column flags (all False), columns, the maze's search memory - ``lower``, ``reach``,
     ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets,
-    and the ``trace`` of :func:`_forced_first_move`."""
+    the ``trace`` of :func:`_forced_first_move`, and room for the cost matrix and the matching (:func:`bamax.lsap.assign_scratch`)."""
     memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
               np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
     hungarian_forget(*memory)
-    return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells), dtype=np.int64),
+    return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
              np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64))
-            + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64),))
+            + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64), np.empty(k * k * k, dtype=np.float64),
+                        np.empty(k, dtype=np.int64), assign_scratch(k, k * k)))
 
 
-@njit(cache=True)
+@step_kernel
 def hungarian_forget(lower, reach, memo, frontier, links):
     """Reset the search memory of :func:`hungarian_maze`: before a new maze and after a failure."""
     lower[:] = 0
@@ -396,9 +418,9 @@ def hungarian_forget(lower, reach, memo, frontier, links):
     memo[FRONTIER] = -1
 
 
-@njit(cache=True)
+@step_kernel
 def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
-                   columns, lower, reach, memo, frontier, links, trace, target_b, first_b):
+                   columns, lower, reach, memo, frontier, links, trace, grid, col4row, lsap, target_b, first_b):
     """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
     columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
     (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`. ``first_b``:
@@ -432,16 +454,15 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
             memo[WORK] += reached[i]
             count = _add_columns(explored_b, queue[i], reached[i], flag, columns, count, columns.shape[0])
     if count > 0:
-        columns[:count].sort()
-        matrix = np.empty((agents, count), dtype=np.float64)  # rows: the active agents in index order
+        _sort_small(columns, count)
+        matrix = grid[: agents * count].reshape(agents, count)  # rows: the active agents in index order
         row = 0
         for i in range(k):
             if active_b[i]:
                 for col in range(count):
                     matrix[row, col] = dist[i, columns[col]] if dist[i, columns[col]] >= 0 else FAR
                 row += 1
-        col4row = np.empty(agents, dtype=np.int64)
-        assign(matrix, col4row)
+        assign_into(matrix, col4row, lsap)
         row = 0
         for i in range(k):
             if active_b[i]:  # an agent left out (fewer columns than agents) takes its cheapest column
@@ -457,7 +478,19 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
             dist[i, queue[i, q]] = -1
 
 
-@njit(cache=True)
+@step_kernel
+def _sort_small(values, count):
+    """Sort ``values[:count]`` in place (insertion sort: the few candidate columns of a step)."""
+    for a in range(1, count):
+        v = values[a]
+        b = a - 1
+        while b >= 0 and values[b] > v:
+            values[b + 1] = values[b]
+            b -= 1
+        values[b + 1] = v
+
+
+@step_kernel
 def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
     """The direction every shortest known path ``source -> target`` starts with, found from the
     search's distances ``dist`` by following the cells one step nearer the source back from
@@ -495,7 +528,7 @@ def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
     return UNDECIDED
 
 
-@njit(cache=True)
+@step_kernel
 def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
     """The memory of a maze met for the first time: ``links[c, d]``, the neighbour one open side
     ``d`` away from ``c`` unless it is blocked (else -1; only explored cells' links are ever
@@ -512,7 +545,7 @@ def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
             _join_frontier(explored_b, c, memo, frontier, links)
 
 
-@njit(cache=True)
+@step_kernel
 def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
     """Bring the frontier up to date: the only cells explored since the last step are where
     agents stand (entering a cell explores it); such a cell leaves the frontier and its
@@ -525,7 +558,7 @@ def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
             _join_frontier(explored_b, x, memo, frontier, links)
 
 
-@njit(cache=True)
+@step_kernel
 def _join_frontier(explored_b, c, memo, frontier, links):
     """The unexplored cells linked to the explored cell ``c`` join the frontier (and its count)."""
     for d in range(6):
@@ -535,7 +568,7 @@ def _join_frontier(explored_b, c, memo, frontier, links):
             memo[FRONTIER] += 1
 
 
-@njit(cache=True)
+@step_kernel
 def _nearest_frontier_cells(links, explored_b, source, dist, queue, wanted, lower, reach, memo, i):
     """``_bfs_distances(..., stop_after=wanted)`` from agent ``i``'s cell ``source``, pruned; returns
     the queue length. ``queue[:length]`` and their ``dist`` hold the plain search's frontier
@@ -564,11 +597,15 @@ def _nearest_frontier_cells(links, explored_b, source, dist, queue, wanted, lowe
     return tail
 
 
-@njit(cache=True)
+@step_kernel
 def _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound):
     """``_bfs_distances`` over ``links`` until ``wanted`` frontier cells, entering no cell reached at
     ``j`` with ``j + lower[cell] > bound`` (``bound < 0``: no pruning). Returns ``(queue length,
-    frontier cells found, distance of the last one found)``."""
+    frontier cells found, distance of the last one found)``.
+
+    A cell's sides are pushed without a branch per side, in direction order (as
+    :func:`_advance`); when they hold the ``wanted``-th frontier cell, the ones pushed after
+    it are taken back, so the queue ends where the plain search stops."""
     dist[source] = 0
     queue[0] = source
     head, tail, found, last = 0, 1, 0, -1
@@ -580,22 +617,35 @@ def _bounded_bfs(links, explored_b, source, dist, queue, wanted, lower, bound):
         if not explored_b[c]:
             continue
         dc = dist[c] + 1
+        first = tail
         for d in range(6):
-            n = links[c, d]
-            if n < 0 or dist[n] >= 0 or dc + lower[n] > bound:
-                continue
-            dist[n] = dc
-            queue[tail] = n
-            tail += 1
-            if not explored_b[n]:
+            m = links[c, d]
+            um = max(m, 0)  # (a wall, -1, reads and rewrites cell 0's distance unchanged)
+            old = dist[um]
+            fresh = (m >= 0) & (old < 0) & (dc + lower[um] <= bound)
+            dist[um] = dc if fresh else old
+            queue[tail] = m
+            tail += fresh
+        met = 0
+        for q in range(first, tail):
+            met += not explored_b[queue[q]]
+        if met == 0:
+            continue
+        last = dc
+        if found + met < wanted:
+            found += met
+            continue
+        for q in range(first, tail):  # the wanted-th frontier cell ends the search
+            if not explored_b[queue[q]]:
                 found += 1
-                last = dc
                 if found == wanted:
-                    return tail, found, last
+                    for r in range(q + 1, tail):
+                        dist[queue[r]] = -1
+                    return q + 1, found, last
     return tail, found, last
 
 
-@njit(cache=True)
+@step_kernel
 def _refresh_lower(explored_b, lower, links, h, queue):
     """Raise ``lower`` to each explored cell's distance to its nearest unexplored cell now: a
     search from every unexplored cell at once over the (symmetric) links; ``h`` is scratch, all
@@ -613,15 +663,18 @@ def _refresh_lower(explored_b, lower, links, h, queue):
                     tail += 1
                     break
     head = 0
-    while head < tail:
+    while head < tail:  # (sides pushed without a branch per side, as in _advance)
         c = queue[head]
         head += 1
+        hc = h[c] + 1
         for d in range(6):
             n = links[c, d]
-            if n >= 0 and explored_b[n] and h[n] < 0:
-                h[n] = h[c] + 1
-                queue[tail] = n
-                tail += 1
+            un = max(n, 0)
+            old = h[un]
+            fresh = (n >= 0) & explored_b[un] & (old < 0)
+            h[un] = hc if fresh else old
+            queue[tail] = n
+            tail += fresh
     for c in range(n_cells):
         if explored_b[c]:
             lower[c] = max(lower[c], h[c] if h[c] >= 0 else n_cells)
