@@ -297,7 +297,7 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
     columns = np.full((b_count, width), -1, dtype=np.int64)
     n_columns = np.zeros(b_count, dtype=np.int64)
     dist = np.full((k, n), -1, dtype=np.int32)
-    queue = np.empty((k, n), dtype=np.int64)
+    queue = np.empty((k, n + 1), dtype=np.int64)  # (+1: _bfs_levels writes one past its tail)
     reached = np.zeros(k, dtype=np.int64)  # queue length of each agent's search
     flag = np.zeros(n, dtype=np.bool_)
     for b in range(b_count):
@@ -352,9 +352,12 @@ def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
     return count
 
 
-@njit(cache=True)
+@step_kernel
 def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, queue, wanted):
-    """BFS from ``source`` until ``wanted`` unreserved frontier cells are met, to the end of that level."""
+    """BFS from ``source`` until ``wanted`` unreserved frontier cells are met, to the end of that level.
+
+    A cell's sides are pushed without a branch per side, in direction order (as
+    :func:`_advance`; ``queue`` has room for one more than the cells)."""
     dist[source] = 0
     queue[0] = source
     head, tail, found, stop_level = 0, 1, 0, -1
@@ -366,17 +369,22 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
         if not explored_b[c]:
             continue
         dc = dist[c] + 1
+        first = tail
         for d in range(6):
             m = nbr[c, d]
-            if m < 0 or not open_b[c, d] or dist[m] >= 0 or blocked_b[m]:
-                continue
-            dist[m] = dc
+            um = max(m, 0)  # (off the grid, -1, reads and rewrites cell 0's distance unchanged)
+            old = dist[um]
+            fresh = (m >= 0) & open_b[c, d] & (old < 0) & (not blocked_b[um])
+            dist[um] = dc if fresh else old
             queue[tail] = m
-            tail += 1
-            if not explored_b[m] and not reserved_b[m]:
-                found += 1
-                if found == wanted:
-                    stop_level = dc
+            tail += fresh
+        if stop_level < 0:
+            met = 0
+            for q in range(first, tail):
+                met += (not explored_b[queue[q]]) & (not reserved_b[queue[q]])
+            if found < wanted <= found + met:
+                stop_level = dc
+            found += met
     return tail
 
 
