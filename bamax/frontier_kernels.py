@@ -407,7 +407,8 @@ def hungarian_scratch(n_cells, k):
     """Scratch of :func:`hungarian_maze`: per-agent distances (all -1) and queues, queue lengths,
     column flags (all False), columns, the maze's search memory - ``lower``, ``reach``,
     ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets,
-    the ``trace`` of :func:`_forced_first_move`, and room for the cost matrix and the matching (:func:`bamax.lsap.assign_scratch`)."""
+    the ``trace`` of :func:`_forced_first_move`, and room for the cost matrix, the matched
+    columns and the matching's own arrays (:func:`bamax.lsap.assign_scratch`)."""
     memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
               np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
     hungarian_forget(*memory)
@@ -430,7 +431,7 @@ def hungarian_forget(lower, reach, memo, frontier, links):
 def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
                    columns, lower, reach, memo, frontier, links, trace, grid, col4row, lsap, target_b, first_b):
     """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
-    columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign`
+    columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.lsap.assign_into`
     (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`. ``first_b``:
     each agent's first move toward its target where every shortest path starts with it
     (:func:`_forced_first_move`), else :data:`UNDECIDED` (-1: no target).

@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import linear_sum_assignment as scipy_assignment
 
 from bamax.frontier_kernels import FAR
-from bamax.lsap import linear_sum_assignment
+from bamax.lsap import assign_into, assign_scratch, linear_sum_assignment
 
 
 def tie_heavy_matrices(count: int, seed: int):
@@ -44,3 +44,15 @@ def test_an_empty_matrix_and_a_tall_matrix_leave_rows_out():
     assert [a.size for a in linear_sum_assignment(np.zeros((0, 3)))] == [0, 0]
     rows, cols = linear_sum_assignment(np.array([[5, 1], [1, 5], [0, 0]]))
     assert rows.tolist() == [1, 2] and cols.tolist() == [0, 1]  # cost 1 + 0: row 0 is left out
+
+
+def test_one_scratch_reused_across_shapes_gives_scipys_pairs():
+    """Compiled episodes match every step in the same arrays (``assign_into``): nothing a
+    larger or differently shaped matrix left there may change a later answer."""
+    scratch = assign_scratch(8, 11)
+    for matrix in tie_heavy_matrices(1500, 11):
+        col4row = np.empty(matrix.shape[0], dtype=np.int64)
+        assign_into(matrix.astype(np.float64), col4row, scratch)
+        want_rows, want_cols = scipy_assignment(matrix)
+        np.testing.assert_array_equal(np.flatnonzero(col4row >= 0), want_rows)
+        np.testing.assert_array_equal(col4row[col4row >= 0], want_cols)
