@@ -151,6 +151,9 @@ def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, s
             f = queue[i, q]
             if explored_b[f]:
                 continue
+            # A cell with this many agents ahead cannot beat the best (cells come in order of
+            # distance: a farther equal rank is worse), so counting stops there.
+            enough = best_rank if radius > best_d else best_rank + 1
             rank = 0
             for j in range(k):
                 if j == i or not active_b[j]:
@@ -162,8 +165,10 @@ def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, s
                 dj = dist[j, f]
                 if dj >= 0 and (dj < radius or (dj == radius and j < i)):
                     rank += 1
-            if rank > best_rank or (rank == best_rank and radius > best_d):
-                continue  # (cells come in order of distance: a farther equal rank is worse)
+                    if rank >= enough:
+                        break
+            if rank >= enough:
+                continue
             draw = tie_draw(mixed_key, step, n_slots, i * n + f)
             if rank < best_rank or draw > best_draw or (draw == best_draw and f < best):
                 best, best_rank, best_d, best_draw = f, rank, radius, draw
