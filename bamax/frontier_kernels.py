@@ -41,17 +41,6 @@ FAR = 1 << 30
 
 
 @step_kernel
-def minpos_links(nbr, open_b, blocked_b, links):
-    """``links[c, d]``: the neighbour one open side ``d`` away from ``c``, -1 where that side is a
-    wall, off the grid or leads into a ``blocked`` cell. MinPos's searches follow only the
-    links of explored cells (their sides are known)."""
-    for c in range(nbr.shape[0]):
-        for d in range(6):
-            m = nbr[c, d]
-            links[c, d] = m if m >= 0 and open_b[c, d] and not blocked_b[m] else -1
-
-
-@step_kernel
 def _adjacent(links, here, cell):
     """True when ``cell`` is one known open move from the (explored) cell ``here``."""
     for d in range(6):
@@ -125,19 +114,23 @@ def _hex(cube, a, b):
 
 
 @step_kernel
-def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key, step, n_slots):
+def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key, step, n_slots,
+                     frontier_count):
     """MinPos target of agent ``i`` by searches that stop as soon as the answer is known.
 
     Frontier cells are scored in order of ``i``'s distance ``r`` (its BFS advanced one
-    level at a time); once a level holds a cell with nobody ahead, no farther cell can
-    score better. Agent ``j`` can be ahead at ``f`` only if ``d_j(f) <= r``; the hex
-    distance is a lower bound of ``d_j``, so ``j``'s BFS is advanced (to radius ``r``)
-    only when that bound does not already rule ``j`` out. Equal to the full scoring.
+    level at a time); once a level holds a cell with nobody ahead, or all
+    ``frontier_count`` frontier cells of the maze are scored, no farther cell can score
+    better. Agent ``j`` can be ahead at ``f`` only if ``d_j(f) <= r``; the hex distance is a
+    lower bound of ``d_j``, so ``j``'s BFS is advanced (to radius ``r``) only when that bound
+    does not already rule ``j`` out, and the agents ahead are counted only until the cell
+    is out. Equal to the full scoring.
     """
     k = pos_b.shape[0]
     n = links.shape[0]
     best, best_rank, best_d, best_draw = -1, k + 1, 1 << 30, np.uint64(0)
     radius, scan = 0, 1  # queue[i][scan:] are the cells not yet scored (the source is not a frontier cell)
+    scored = 0
     while True:
         radius += 1
         # i's search may be ahead already (advanced as another agent's rival): scan by distance
@@ -151,6 +144,7 @@ def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, s
             f = queue[i, q]
             if explored_b[f]:
                 continue
+            scored += 1
             # A cell with this many agents ahead cannot beat the best (cells come in order of
             # distance: a farther equal rank is worse), so counting stops there.
             enough = best_rank if radius > best_d else best_rank + 1
@@ -173,7 +167,7 @@ def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, s
             if rank < best_rank or draw > best_draw or (draw == best_draw and f < best):
                 best, best_rank, best_d, best_draw = f, rank, radius, draw
         scan = level_end
-        if best_rank == 0:
+        if best_rank == 0 or scored == frontier_count:
             break
     return best
 
@@ -190,10 +184,12 @@ def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
     dist, queue, state = minpos_scratch(nbr.shape[0], k)
-    links = np.empty((nbr.shape[0], 6), dtype=np.int32)
+    links, frontier = np.empty((nbr.shape[0], 6), dtype=np.int32), np.empty(nbr.shape[0], dtype=np.bool_)
+    memo = np.zeros(2, dtype=np.int64)
     for b in range(b_count):
-        minpos_links(nbr, open_sides[b], blocked[b], links)
-        minpos_maze(links, cube, explored[b], pos[b], active[b], mixed_keys[b], step, dist, queue, state, out[b])
+        start_frontier(nbr, open_sides[b], explored[b], blocked[b], memo, frontier, links)
+        minpos_maze(links, cube, explored[b], pos[b], active[b], mixed_keys[b], step, memo[FRONTIER], dist, queue,
+                    state, out[b])
     return out
 
 
@@ -206,9 +202,10 @@ def minpos_scratch(n_cells, k):
 
 
 @step_kernel
-def minpos_maze(links, cube, explored_b, pos_b, active_b, mixed_key, step, dist, queue, state, out_b):
+def minpos_maze(links, cube, explored_b, pos_b, active_b, mixed_key, step, frontier_count, dist, queue, state, out_b):
     """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes);
-    ``links``: the maze's :func:`minpos_links`."""
+    ``links`` and ``frontier_count``: the maze's, from :func:`start_frontier` (and
+    :func:`track_frontier` step after step)."""
     k = pos_b.shape[0]
     n = links.shape[0]
     n_slots = k * n
@@ -223,7 +220,7 @@ def minpos_maze(links, cube, explored_b, pos_b, active_b, mixed_key, step, dist,
     for i in range(k):
         if active_b[i] and out_b[i] < 0:
             out_b[i] = _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key,
-                                        step, n_slots)
+                                        step, n_slots, frontier_count)
     for j in range(k):
         for q in range(state[j, 1]):
             dist[j, queue[j, q]] = -1
@@ -395,7 +392,7 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
 
 # -- hungarian's targets, one maze at a time (compiled episodes) ------------------------------
 #: ``memo`` slots of :func:`hungarian_maze`: cells met by the searches since ``lower`` was last
-#: refreshed, and the number of frontier cells (-1: a new maze, see :func:`_start_maze`).
+#: refreshed, and the number of frontier cells (-1: a new maze, see :func:`start_frontier`).
 WORK, FRONTIER = 0, 1
 #: ``lower`` is refreshed once the searches have met this many times the maze's explored cells
 #: (a refresh costs about one search over every explored cell).
@@ -453,9 +450,9 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
         first_b[i] = -1
         agents += active_b[i]
     if memo[FRONTIER] < 0:
-        _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links)
+        start_frontier(nbr, open_b, explored_b, blocked_b, memo, frontier, links)
     else:
-        _track_frontier(explored_b, pos_b, active_b, memo, frontier, links)
+        track_frontier(explored_b, pos_b, active_b, memo, frontier, links)
     if memo[WORK] > REFRESH_AFTER * explored_count:
         _refresh_lower(explored_b, lower, links, dist[0], queue[0])
         memo[WORK] = 0
@@ -543,7 +540,7 @@ def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
 
 
 @step_kernel
-def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
+def start_frontier(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
     """The memory of a maze met for the first time: ``links[c, d]``, the neighbour one open side
     ``d`` away from ``c`` unless it is blocked (else -1; only explored cells' links are ever
     followed), and the frontier: cells not blocked, not explored, linked to an explored one."""
@@ -560,7 +557,7 @@ def _start_maze(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
 
 
 @step_kernel
-def _track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
+def track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
     """Bring the frontier up to date: the only cells explored since the last step are where
     agents stand (entering a cell explores it); such a cell leaves the frontier and its
     unexplored linked neighbours join it."""

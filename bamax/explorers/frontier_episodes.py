@@ -31,7 +31,8 @@ import numpy as np
 from numba import njit
 
 from ..frontier_kernels import (
-    UNDECIDED, hungarian_forget, hungarian_maze, hungarian_scratch, minpos_links, minpos_maze, minpos_scratch,
+    FRONTIER, UNDECIDED, hungarian_forget, hungarian_maze, hungarian_scratch, minpos_maze, minpos_scratch,
+    start_frontier, track_frontier,
 )
 from ..hexgrid import cube_coords
 from ..planner import (
@@ -182,12 +183,13 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
 
 # -- minpos --------------------------------------------------------------------------------
 @step_kernel
-def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, key, t, dist, queue, search,
-                  target_b, g, parent, heap_key, heap_cell, path, out_b):
+def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, memo, frontier, key, t, dist,
+                  queue, search, target_b, g, parent, heap_key, heap_cell, path, out_b):
     """``MinPosExplorer.act`` before give-way and convoy, for maze ``b``: each active agent's
-    MinPos target (``links``: the maze's ``minpos_links``), then the first move of a shortest
-    known path to it (A*)."""
-    minpos_maze(links, cube, explored[b], pos_b, active_b, key, t, dist, queue, search, target_b)
+    MinPos target (``links``, ``memo`` and ``frontier``: the maze's ``start_frontier``, kept up
+    to date here), then the first move of a shortest known path to it (A*)."""
+    track_frontier(explored[b], pos_b, active_b, memo, frontier, links)
+    minpos_maze(links, cube, explored[b], pos_b, active_b, key, t, memo[FRONTIER], dist, queue, search, target_b)
     for i in range(pos_b.shape[0]):
         out_b[i] = -1
         if target_b[i] >= 0:
@@ -261,7 +263,8 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
     depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
     dist, minpos_queue, search = minpos_scratch(n, k)
-    links = np.empty((n if rule == MINPOS else 1, 6), dtype=np.int32)
+    links, frontier = np.empty((n if rule == MINPOS else 1, 6), dtype=np.int32), np.empty(n, dtype=np.bool_)
+    memo = np.zeros(2, dtype=np.int64)
     hungarian_search = hungarian_scratch(n if rule == HUNGARIAN else 1, k)  # (the other rules need none)
     g, a_parent, a_path, heap_key, heap_cell = astar_scratch(n)
     a_path = a_path.reshape(1, n)
@@ -283,13 +286,13 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
                 blocked[pos_b[j]] = True
                 n_failed += 1
         if rule == MINPOS:
-            minpos_links(nbr, open_b, blocked, links)
+            start_frontier(nbr, open_b, explored_b, blocked, memo, frontier, links)
         t = t0
         while t < stop:
             _draws_into(key, t, draws_b)
             if rule == MINPOS:
-                _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, key, t, dist,
-                              minpos_queue, search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
+                _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, memo, frontier, key, t,
+                              dist, minpos_queue, search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
             elif rule == HUNGARIAN:
                 _hungarian_moves(nbr, cube, open_b, explored, explored_count[b], b, pos_b, active_b, blocked,
                                  hungarian_search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
