@@ -114,17 +114,18 @@ def _hex(cube, a, b):
 
 
 @step_kernel
-def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key, step, n_slots,
-                     frontier_count):
+def _searched_minpos(links, cube, explored_b, frontier, frontier_count, pos_b, active_b, i, dist, queue, state,
+                     cells, mixed_key, step, n_slots):
     """MinPos target of agent ``i`` by searches that stop as soon as the answer is known.
 
     Frontier cells are scored in order of ``i``'s distance ``r`` (its BFS advanced one
-    level at a time); once a level holds a cell with nobody ahead, or all
-    ``frontier_count`` frontier cells of the maze are scored, no farther cell can score
-    better. Agent ``j`` can be ahead at ``f`` only if ``d_j(f) <= r``; the hex distance is a
-    lower bound of ``d_j``, so ``j``'s BFS is advanced (to radius ``r``) only when that bound
-    does not already rule ``j`` out, and the agents ahead are counted only until the cell
-    is out. Equal to the full scoring.
+    level at a time). No farther cell can score better once a level holds a cell with
+    nobody ahead, once all ``frontier_count`` frontier cells are scored, or once every
+    frontier cell not yet scored has as many agents ahead as the best cell
+    (:func:`_rest_is_out`). Agent ``j`` can be ahead at ``f`` only if ``d_j(f) <= r``; the hex
+    distance is a lower bound of ``d_j``, so ``j``'s BFS is advanced (to radius ``r``) only
+    when that bound does not already rule ``j`` out, and the agents ahead are counted only
+    until the cell is out. Equal to the full scoring.
     """
     k = pos_b.shape[0]
     n = links.shape[0]
@@ -169,7 +170,40 @@ def _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, s
         scan = level_end
         if best_rank == 0 or scored == frontier_count:
             break
+        if best_rank < k and _rest_is_out(cube, frontier, pos_b, active_b, i, radius, best_rank, dist, cells):
+            break
     return best
+
+
+@step_kernel
+def _rest_is_out(cube, frontier, pos_b, active_b, i, radius, need, dist, cells):
+    """True when every frontier cell not yet scored by agent ``i`` (so farther than ``radius``)
+    has at least ``need`` agents ahead of ``i``: then none of them can beat a best cell of
+    ``need`` agents ahead found within ``radius``. Agent ``j`` is surely ahead at ``f`` when its
+    search has met ``f`` no farther than ``i`` can be: ``d_i(f)`` is at least ``radius + 1``,
+    the hex distance, and exactly ``dist[i, f]`` if ``i``'s search has met ``f``. ``cells`` lists
+    the frontier cells on first need (``cells[-1]``: how many, -1 before)."""
+    k = active_b.shape[0]
+    if cells[-1] < 0:
+        count = 0
+        for c in range(frontier.shape[0]):
+            if frontier[c]:
+                cells[count] = c
+                count += 1
+        cells[-1] = count
+    for q in range(cells[-1]):
+        f = cells[q]
+        if 0 <= dist[i, f] <= radius:
+            continue  # scored
+        least = max(radius + 1, _hex(cube, pos_b[i], f), dist[i, f])
+        ahead = 0
+        for j in range(k):
+            dj = dist[j, f]
+            if j != i and active_b[j] and 0 <= dj and (dj < least or (dj == least and j < i)):
+                ahead += 1
+        if ahead < need:
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -183,29 +217,31 @@ def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_
     """
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
-    dist, queue, state = minpos_scratch(nbr.shape[0], k)
+    dist, queue, state, cells = minpos_scratch(nbr.shape[0], k)
     links, frontier = np.empty((nbr.shape[0], 6), dtype=np.int32), np.empty(nbr.shape[0], dtype=np.bool_)
     memo = np.zeros(2, dtype=np.int64)
     for b in range(b_count):
         start_frontier(nbr, open_sides[b], explored[b], blocked[b], memo, frontier, links)
-        minpos_maze(links, cube, explored[b], pos[b], active[b], mixed_keys[b], step, memo[FRONTIER], dist, queue,
-                    state, out[b])
+        minpos_maze(links, cube, explored[b], frontier, memo[FRONTIER], pos[b], active[b], mixed_keys[b], step, dist,
+                    queue, state, cells, out[b])
     return out
 
 
 @njit(cache=True)
 def minpos_scratch(n_cells, k):
     """Scratch of :func:`minpos_maze`: per-agent distances (all -1), queues (one longer than
-    the cells: :func:`_advance` writes one past its tail) and search states."""
+    the cells: :func:`_advance` writes one past its tail), search states and a list of the
+    frontier cells (:func:`_rest_is_out`)."""
     return (np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
-            np.zeros((k, 2), np.int64))
+            np.zeros((k, 2), np.int64), np.empty(n_cells + 1, dtype=np.int64))
 
 
 @step_kernel
-def minpos_maze(links, cube, explored_b, pos_b, active_b, mixed_key, step, frontier_count, dist, queue, state, out_b):
+def minpos_maze(links, cube, explored_b, frontier, frontier_count, pos_b, active_b, mixed_key, step, dist, queue,
+                state, cells, out_b):
     """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes);
-    ``links`` and ``frontier_count``: the maze's, from :func:`start_frontier` (and
-    :func:`track_frontier` step after step)."""
+    ``links``, the ``frontier`` cells and their count: the maze's, from :func:`start_frontier`
+    (and :func:`track_frontier` step after step)."""
     k = pos_b.shape[0]
     n = links.shape[0]
     n_slots = k * n
@@ -213,14 +249,15 @@ def minpos_maze(links, cube, explored_b, pos_b, active_b, mixed_key, step, front
         out_b[i] = -1
         if active_b[i]:
             out_b[i] = _local_minpos(links, explored_b, pos_b, active_b, i, mixed_key, step, n_slots, n)
+    cells[-1] = -1  # (the frontier cells are listed only if a search needs them)
     for j in range(k):  # fresh searches, started only where needed
         state[j, 0], state[j, 1] = 0, 1
         queue[j, 0] = pos_b[j]
         dist[j, pos_b[j]] = 0
     for i in range(k):
         if active_b[i] and out_b[i] < 0:
-            out_b[i] = _searched_minpos(links, cube, explored_b, pos_b, active_b, i, dist, queue, state, mixed_key,
-                                        step, n_slots, frontier_count)
+            out_b[i] = _searched_minpos(links, cube, explored_b, frontier, frontier_count, pos_b, active_b, i, dist,
+                                        queue, state, cells, mixed_key, step, n_slots)
     for j in range(k):
         for q in range(state[j, 1]):
             dist[j, queue[j, q]] = -1

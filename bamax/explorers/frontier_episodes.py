@@ -184,12 +184,13 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
 # -- minpos --------------------------------------------------------------------------------
 @step_kernel
 def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, memo, frontier, key, t, dist,
-                  queue, search, target_b, g, parent, heap_key, heap_cell, path, out_b):
+                  queue, search, cells, target_b, g, parent, heap_key, heap_cell, path, out_b):
     """``MinPosExplorer.act`` before give-way and convoy, for maze ``b``: each active agent's
     MinPos target (``links``, ``memo`` and ``frontier``: the maze's ``start_frontier``, kept up
     to date here), then the first move of a shortest known path to it (A*)."""
     track_frontier(explored[b], pos_b, active_b, memo, frontier, links)
-    minpos_maze(links, cube, explored[b], pos_b, active_b, key, t, memo[FRONTIER], dist, queue, search, target_b)
+    minpos_maze(links, cube, explored[b], frontier, memo[FRONTIER], pos_b, active_b, key, t, dist, queue, search, cells,
+                target_b)
     for i in range(pos_b.shape[0]):
         out_b[i] = -1
         if target_b[i] >= 0:
@@ -262,7 +263,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     blocked, seen = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
     depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
-    dist, minpos_queue, search = minpos_scratch(n, k)
+    dist, minpos_queue, search, frontier_cells = minpos_scratch(n, k)
     links, frontier = np.empty((n if rule == MINPOS else 1, 6), dtype=np.int32), np.empty(n, dtype=np.bool_)
     memo = np.zeros(2, dtype=np.int64)
     hungarian_search = hungarian_scratch(n if rule == HUNGARIAN else 1, k)  # (the other rules need none)
@@ -292,7 +293,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
             _draws_into(key, t, draws_b)
             if rule == MINPOS:
                 _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, memo, frontier, key, t,
-                              dist, minpos_queue, search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
+                              dist, minpos_queue, search, frontier_cells, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
             elif rule == HUNGARIAN:
                 _hungarian_moves(nbr, cube, open_b, explored, explored_count[b], b, pos_b, active_b, blocked,
                                  hungarian_search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
