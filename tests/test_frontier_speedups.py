@@ -33,8 +33,10 @@ def _full_distances(world: World, blocked: np.ndarray) -> tuple[np.ndarray, np.n
     return planner.known_distances_batch(world, sources, blocked=blocked), frontier
 
 
-def minpos_reference(world: World, keys: np.ndarray, blocked: np.ndarray) -> np.ndarray:
-    """MinPos by its definition: every frontier cell, every agent's full distances."""
+def minpos_reference(world: World, keys: np.ndarray, blocked: np.ndarray, scores=None) -> np.ndarray:
+    """MinPos by its definition: every frontier cell, every agent's full distances. ``scores``
+    (a list), if given, gets ``(agents ahead, distance, farthest frontier distance)`` of each
+    active agent's best cell."""
     dist, frontier = _full_distances(world, blocked)
     k, n = world.num_agents, world.num_cells
     draws = tie_keys(keys, world.t, (k, n))
@@ -53,6 +55,8 @@ def minpos_reference(world: World, keys: np.ndarray, blocked: np.ndarray) -> np.
                 score = (ahead, di, -int(draws[b, i, f]), f)
                 best = score if best is None or score < best else best
             out[b, i] = -1 if best is None else best[3]
+            if scores is not None and best is not None:
+                scores.append((best[0], best[1], dist[b, i][frontier[b]].max()))
     return out
 
 
@@ -92,6 +96,21 @@ def test_minpos_targets_equal_the_brute_force_definition(shape, k, fail_step):
         np.testing.assert_array_equal(got, minpos_reference(world, explorer.keys, blocked))
         checked += 1
     assert checked > 5
+
+
+def test_minpos_targets_equal_the_definition_when_agents_are_ahead_everywhere():
+    """The searches' early stops (every frontier cell scored; every farther one with as many
+    agents ahead as the best) are exercised: late in episodes on larger mazes, agents with
+    someone ahead at every frontier cell, and frontier cells farther than their best."""
+    stops_possible = 0
+    for world, explorer, blocked in _episode("minpos", (16, 16), 4, None, seeds=[5, 6, 7]):
+        if world.explored_count.min() < 0.8 * world.num_cells:
+            continue
+        scores = []
+        got = np.where(world.active, explorer.targets(world, blocked), -1)
+        np.testing.assert_array_equal(got, minpos_reference(world, explorer.keys, blocked, scores))
+        stops_possible += sum(ahead > 0 and farthest > distance for ahead, distance, farthest in scores)
+    assert stops_possible > 20
 
 
 @pytest.mark.parametrize("shape,k,fail_step", CASES)
