@@ -8,10 +8,11 @@ than ``nearest-frontier``. These kernels avoid most of that work, each exactly:
   is also next to has MinPos's best possible score (0 agents ahead, distance 1), so
   its choice is local and needs no search. Any other agent scores the frontier cells
   in order of its distance, its BFS advanced one level at a time, and stops at the
-  first level holding a cell with nobody ahead; another agent's BFS is advanced (only
-  as far as that level) when the hex-distance lower bound cannot rule it out of being
-  ahead. The targets are identical to a full computation at every step
-  (``tests/test_frontier_speedups.py`` checks it against a brute-force reference).
+  first level holding a cell with nobody ahead, or once no frontier cell it has not
+  scored can beat its best; another agent's BFS is advanced (only as far as that level)
+  when the hex-distance lower bound cannot rule it out of being ahead. The targets are
+  identical to a full computation at every step (``tests/test_frontier_speedups.py``
+  checks it against a brute-force reference).
 - :func:`assignment_candidates`: by an exchange argument, some minimum-cost matching
   of ``a`` agents to frontier cells gives every agent one of its own ``a`` nearest
   cells (if agent ``i``'s cell is not among them, one of them is free - the other
@@ -40,6 +41,53 @@ from .world import step_kernel
 FAR = 1 << 30
 
 
+# -- the frontier of one maze, kept step by step (both baselines' compiled episodes) ----------
+#: ``memo`` slots: cells met by :func:`hungarian_maze`'s searches since its ``lower`` bounds were
+#: last refreshed, and the number of frontier cells (-1: a new maze, see :func:`start_frontier`).
+WORK, FRONTIER = 0, 1
+
+
+@step_kernel
+def start_frontier(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
+    """The memory of a maze met for the first time: ``links[c, d]``, the neighbour one open side
+    ``d`` away from ``c`` unless it is blocked (else -1; only explored cells' links are ever
+    followed), and the frontier: cells not blocked, not explored, linked to an explored one."""
+    n_cells = nbr.shape[0]
+    for c in range(n_cells):
+        frontier[c] = False
+        for d in range(6):
+            n = nbr[c, d]
+            links[c, d] = n if n >= 0 and open_b[c, d] and not blocked_b[n] else -1
+    memo[FRONTIER] = 0
+    for c in range(n_cells):
+        if explored_b[c] and not blocked_b[c]:
+            _join_frontier(explored_b, c, memo, frontier, links)
+
+
+@step_kernel
+def track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
+    """Bring the frontier up to date: the only cells explored since the last step are where
+    agents stand (entering a cell explores it); such a cell leaves the frontier and its
+    unexplored linked neighbours join it."""
+    for i in range(pos_b.shape[0]):
+        x = pos_b[i]
+        if active_b[i] and frontier[x]:
+            frontier[x] = False
+            memo[FRONTIER] -= 1
+            _join_frontier(explored_b, x, memo, frontier, links)
+
+
+@step_kernel
+def _join_frontier(explored_b, c, memo, frontier, links):
+    """The unexplored cells linked to the explored cell ``c`` join the frontier (and its count)."""
+    for d in range(6):
+        n = links[c, d]
+        if n >= 0 and not explored_b[n] and not frontier[n]:
+            frontier[n] = True
+            memo[FRONTIER] += 1
+
+
+# -- minpos ------------------------------------------------------------------------------
 @step_kernel
 def _adjacent(links, here, cell):
     """True when ``cell`` is one known open move from the (explored) cell ``here``."""
@@ -428,9 +476,6 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
 
 
 # -- hungarian's targets, one maze at a time (compiled episodes) ------------------------------
-#: ``memo`` slots of :func:`hungarian_maze`: cells met by the searches since ``lower`` was last
-#: refreshed, and the number of frontier cells (-1: a new maze, see :func:`start_frontier`).
-WORK, FRONTIER = 0, 1
 #: ``lower`` is refreshed once the searches have met this many times the maze's explored cells
 #: (a refresh costs about one search over every explored cell).
 REFRESH_AFTER = 16
@@ -574,46 +619,6 @@ def _forced_first_move(links, explored_b, dist, source, target, flag, trace):
         if links[source, d] == trace[side, 0]:
             return d
     return UNDECIDED
-
-
-@step_kernel
-def start_frontier(nbr, open_b, explored_b, blocked_b, memo, frontier, links):
-    """The memory of a maze met for the first time: ``links[c, d]``, the neighbour one open side
-    ``d`` away from ``c`` unless it is blocked (else -1; only explored cells' links are ever
-    followed), and the frontier: cells not blocked, not explored, linked to an explored one."""
-    n_cells = nbr.shape[0]
-    for c in range(n_cells):
-        frontier[c] = False
-        for d in range(6):
-            n = nbr[c, d]
-            links[c, d] = n if n >= 0 and open_b[c, d] and not blocked_b[n] else -1
-    memo[FRONTIER] = 0
-    for c in range(n_cells):
-        if explored_b[c] and not blocked_b[c]:
-            _join_frontier(explored_b, c, memo, frontier, links)
-
-
-@step_kernel
-def track_frontier(explored_b, pos_b, active_b, memo, frontier, links):
-    """Bring the frontier up to date: the only cells explored since the last step are where
-    agents stand (entering a cell explores it); such a cell leaves the frontier and its
-    unexplored linked neighbours join it."""
-    for i in range(pos_b.shape[0]):
-        x = pos_b[i]
-        if active_b[i] and frontier[x]:
-            frontier[x] = False
-            memo[FRONTIER] -= 1
-            _join_frontier(explored_b, x, memo, frontier, links)
-
-
-@step_kernel
-def _join_frontier(explored_b, c, memo, frontier, links):
-    """The unexplored cells linked to the explored cell ``c`` join the frontier (and its count)."""
-    for d in range(6):
-        n = links[c, d]
-        if n >= 0 and not explored_b[n] and not frontier[n]:
-            frontier[n] = True
-            memo[FRONTIER] += 1
 
 
 @step_kernel
