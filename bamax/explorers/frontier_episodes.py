@@ -193,7 +193,12 @@ def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, link
                 target_b)
     for i in range(pos_b.shape[0]):
         out_b[i] = -1
-        if target_b[i] >= 0:
+        if target_b[i] < 0:
+            continue
+        d = _direction(nbr, pos_b[i], target_b[i])
+        if d >= 0 and links[pos_b[i], d] == target_b[i]:
+            out_b[i] = d  # a target one open side away: A*'s path is that side (see classical._next_door)
+        else:
             out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
                                          heap_key, heap_cell, path)
 
