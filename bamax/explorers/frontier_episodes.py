@@ -298,7 +298,8 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
             _draws_into(key, t, draws_b)
             if rule == MINPOS:
                 _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, memo, frontier, key, t,
-                              dist, minpos_queue, search, frontier_cells, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
+                              dist, minpos_queue, search, frontier_cells, target_b, g, a_parent, heap_key, heap_cell,
+                              a_path, out_b)
             elif rule == HUNGARIAN:
                 _hungarian_moves(nbr, cube, open_b, explored, explored_count[b], b, pos_b, active_b, blocked,
                                  hungarian_search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
