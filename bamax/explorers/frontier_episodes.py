@@ -41,7 +41,7 @@ from ..planner import (
 )
 from ..rng import splitmix64
 from ..world import end_step, maze_views, run_compiled, step_kernel, step_maze
-from .classical import _agents_now, _count_jams, _draws_into
+from .classical import _agents_now, _count_jams, _draws_into, _next_door
 
 #: The compiled decision rules: the assisted explorer's policies with one (``compiled_rule``
 #: of a policy; None: Python only), ``minpos``'s and ``hungarian``'s targets.
@@ -195,9 +195,8 @@ def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, link
         out_b[i] = -1
         if target_b[i] < 0:
             continue
-        d = _direction(nbr, pos_b[i], target_b[i])
-        if d >= 0 and links[pos_b[i], d] == target_b[i]:
-            out_b[i] = d  # a target one open side away: A*'s path is that side (see classical._next_door)
+        if _next_door(nbr, open_b, explored, b, pos_b[i], target_b[i], blocked, path, 0):  # A*'s path, no search
+            out_b[i] = _direction(nbr, pos_b[i], target_b[i])
         else:
             out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
                                          heap_key, heap_cell, path)
@@ -269,7 +268,8 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
     queue, first, parent = np.empty(n, np.int64), np.empty(n, np.int64), np.full(n, -2, np.int64)
     depth, lower, goal_b = np.empty(n, np.int64), np.zeros(n, np.int64), np.full((k, 4), -1, np.int64)
     dist, minpos_queue, search, frontier_cells = minpos_scratch(n, k)
-    links, frontier = np.empty((n if rule == MINPOS else 1, 6), dtype=np.int32), np.empty(n, dtype=np.bool_)
+    links = np.empty((n if rule == MINPOS else 1, 6), dtype=np.int32)  # (the other rules need none)
+    frontier = np.empty(n if rule == MINPOS else 1, dtype=np.bool_)
     memo = np.zeros(2, dtype=np.int64)
     hungarian_search = hungarian_scratch(n if rule == HUNGARIAN else 1, k)  # (the other rules need none)
     g, a_parent, a_path, heap_key, heap_cell = astar_scratch(n)
