@@ -7,7 +7,7 @@ The data flows one way: ``hexgrid`` (geometry) -> ``shapes`` / ``maze`` / ``fami
 
 For people who train their own policies: :func:`parallel_env` (PettingZoo),
 :func:`aec_env`, the Gymnasium env ``bamax/Explore-v0`` (registered on import) and
-:mod:`bamax.integrations.sb3` (Stable-Baselines3, the ``[sb3]`` extra).
+:mod:`bamax.envs.sb3` (Stable-Baselines3, the ``[sb3]`` extra).
 """
 
 __version__ = "0.1.0"
@@ -15,9 +15,9 @@ __version__ = "0.1.0"
 
 def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs_type="dict", max_cycles=None,
                  family="paper", shape="rect", mask=None):
-    """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.env` for agents, spaces, rewards) on mazes
+    """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.envs.pettingzoo_env` for agents, spaces, rewards) on mazes
     of ``family`` and ``shape`` (or a custom ``mask``: a cell grid, 1 = the cell exists)."""
-    from .env import BamaxParallelEnv
+    from bamax.envs.pettingzoo_env import BamaxParallelEnv
 
     return BamaxParallelEnv(rows, cols, num_agents=num_agents, max_steps=max_steps, render_mode=render_mode,
                             obs_type=obs_type, max_cycles=max_cycles, family=family, shape=shape, mask=mask)
@@ -25,15 +25,15 @@ def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs
 
 def vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True,
                obs_type="dict"):
-    """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.vector`)."""
-    from .vector import BamaxVectorEnv
+    """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.envs.vector_env`)."""
+    from bamax.envs.vector_env import BamaxVectorEnv
 
     return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy, obs_type)
 
 
 def aec_env(rows, cols, **kwargs):
     """The same env in PettingZoo's AEC (turn-by-turn) form; keyword arguments as :func:`parallel_env`."""
-    from .env import env
+    from bamax.envs.pettingzoo_env import env
 
     return env(rows, cols, **kwargs)
 
@@ -43,7 +43,7 @@ def _register_gymnasium_env() -> None:
     import gymnasium
 
     if "bamax/Explore-v0" not in gymnasium.registry:
-        gymnasium.register(id="bamax/Explore-v0", entry_point="bamax.gym_env:ExploreEnv")
+        gymnasium.register(id="bamax/Explore-v0", entry_point="bamax.envs.gym_env:ExploreEnv")
 
 
 _register_gymnasium_env()

@@ -11,8 +11,8 @@ import argparse
 import sys
 from importlib import import_module
 
-from .errors import BamaxError
-from .grid_flags import maze_kind_from_args, shape_from_args
+from bamax.core.errors import BamaxError
+from bamax.maze.flags import maze_kind_from_args, shape_from_args
 
 EXIT_BAD_INPUT = 2
 
@@ -54,8 +54,8 @@ def add_shape_arguments(parser: argparse.ArgumentParser, required: bool = True) 
 
 def add_maze_kind_arguments(parser: argparse.ArgumentParser, several: bool = False) -> None:
     """``--family``, ``--shape`` and ``--mask FILE`` (SPEC section 9)."""
-    from .families import FAMILIES
-    from .shapes import SHAPES
+    from bamax.maze.families import FAMILIES
+    from bamax.maze.shapes import SHAPES
 
     many = " (comma-separated list: a sweep)" if several else ""
     parser.add_argument("--family", help=f"maze family{many}: {', '.join(FAMILIES)} (default paper)")
@@ -75,14 +75,14 @@ def _add_maze(sub) -> None:
 
 
 def run_maze(args: argparse.Namespace) -> int:
-    from .families import make_generator
+    from bamax.maze.families import make_generator
 
     family, shape, mask = maze_kind_from_args(args)
     rows, cols = mask.shape if mask is not None else shape_from_args(args)
     maze = make_generator(family, rows, cols, shape, mask)(args.seed)
     maze.save(args.out)
     if args.png:
-        from .render import save_maze_png
+        from bamax.viz.render import save_maze_png
 
         save_maze_png(maze, args.png)
     print(f"wrote {args.out} ({rows}x{cols}, {family} {shape}, {maze.cell_count} cells, seed {args.seed})")
@@ -111,7 +111,7 @@ def _add_episode(sub) -> None:
 
 
 def add_picture_arguments(parser: argparse.ArgumentParser) -> None:
-    """What PNG/GIF pictures show besides the maze and agents (:class:`bamax.render.PictureOptions`)."""
+    """What PNG/GIF pictures show besides the maze and agents (:class:`bamax.viz.render.PictureOptions`)."""
     parser.add_argument("--trail", default="0", metavar="N|all",
                         help="draw each agent's last N steps (or its whole path) behind it (default 0: none)")
     parser.add_argument("--true-maze", action="store_true",
@@ -211,18 +211,18 @@ def _add_train_seeds(sub) -> None:
 
 _COMMANDS = {
     "maze": (_add_maze, "bamax.cli:run_maze"),
-    "episode": (_add_episode, "bamax.episode:main"),
+    "episode": (_add_episode, "bamax.experiments.episode:main"),
     "benchmark": (_add_benchmark, "bamax.experiments.benchmark:main"),
     "generalise": (_add_generalise, "bamax.experiments.generalise:main"),
-    "train": (_add_train, "bamax.learner.train:main"),
-    "view": (_add_view, "bamax.view:main"),
+    "train": (_add_train, "bamax.learner.recipes:main"),
+    "view": (_add_view, "bamax.viz.viewer:main"),
     "train-seeds": (_add_train_seeds, "bamax.experiments.train_seeds:main"),
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="bamax", description="Backtrack Assisted Multi-Agent Exploration in hexagonal mazes")
-    from . import __version__
+    from bamax import __version__
 
     parser.add_argument("--version", action="version", version=f"bamax {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

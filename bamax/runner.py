@@ -7,10 +7,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .explorers import Explorer, make_explorer
-from .maze import Maze, generate_maze
-from .rng import method_keys
-from .world import NEVER, World
+from bamax.explorers.base import Explorer
+from bamax.explorers import make_explorer
+from bamax.maze.types import Maze
+from bamax.maze.families import generate_maze
+from bamax.core.rng import method_keys
+from bamax.world.lockstep import NEVER, World
 
 
 def run_world(

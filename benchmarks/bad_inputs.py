@@ -33,7 +33,7 @@ class _Exploit:
 
 
 def _maze(rows=3, cols=3, seed=1) -> dict:
-    from bamax.maze import generate_maze
+    from bamax.maze.families import generate_maze
 
     return generate_maze(rows, cols, seed).to_dict()
 
@@ -46,8 +46,8 @@ def _with_walls(edit) -> dict:
 
 def make_files(folder: Path) -> None:
     """The crafted inputs (and the files a failed run must not damage)."""
-    from bamax.learner.checkpoint import save_policy
-    from bamax.learner.network import BamaxQNetwork
+    from bamax.models.checkpoint import save_policy
+    from bamax.models.paper_network import BamaxQNetwork
 
     f = folder
     (f / "garbage.json").write_text("{not json")
@@ -88,7 +88,7 @@ def make_files(folder: Path) -> None:
 def _mask_files(f: Path) -> None:
     """Custom shapes (SPEC section 9): one good, the bad ones, and a /2 maze file whose
     walls open a side toward a missing cell."""
-    from bamax.maze import generate_maze
+    from bamax.maze.families import generate_maze
 
     (f / "plan.txt").write_text("####\n#..#\n####\n")
     (f / "mask_empty.txt").write_text("...\n...\n")
@@ -104,7 +104,7 @@ def _mask_files(f: Path) -> None:
 def _disconnected() -> dict:
     """A fully open 7x7 grid with a walled-off island of 7 cells (every cell keeps at
     least three open sides, so only the connectivity rule is broken)."""
-    from bamax.hexgrid import neighbour_table
+    from bamax.maze.hexgrid import neighbour_table
 
     rows = cols = 7
     nbr = neighbour_table(rows, cols)
@@ -124,7 +124,7 @@ def _wrong_architecture(source: Path, target: Path) -> None:
     tensors do not fit it (one layer twice as wide)."""
     import torch
 
-    from bamax.learner.checkpoint import read_safetensors, tensors_to_bytes
+    from bamax.models.checkpoint import read_safetensors, tensors_to_bytes
 
     tensors, meta = read_safetensors(source)
     name = sorted(tensors)[0]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from bamax.seeds import evaluation_seeds
+from bamax.core.seeds import evaluation_seeds
 from bamax.runner import run_method
 
 PAPER_STEPS = {  # Table 1 of the paper (">" = did not finish)

@@ -31,14 +31,16 @@ import time
 
 import numpy as np
 
-from bamax.errors import BamaxError
-from bamax.seeds import evaluation_seeds
+from bamax.core.errors import BamaxError
+from bamax.core.seeds import evaluation_seeds
 from bamax.explorers import make_explorer
-from bamax.hexgrid import neighbour_table
-from bamax.maze import Maze, generate_maze, start_cells
-from bamax.rng import method_keys
+from bamax.maze.hexgrid import neighbour_table
+from bamax.maze.types import Maze
+from bamax.maze.families import generate_maze
+from bamax.maze.types import start_cells
+from bamax.core.rng import method_keys
 from bamax.runner import run_world
-from bamax.world import World
+from bamax.world.lockstep import World
 
 METHODS = ["dfs", "bfs", "collab-dfs", "collab-bfs", "nearest-frontier", "minpos", "hungarian", "pocket"]
 

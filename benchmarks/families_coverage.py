@@ -22,8 +22,8 @@ from pathlib import Path
 
 from bamax.cli import main as bamax
 from bamax.experiments.benchmark import RESULTS, read_results
-from bamax.families import FAMILIES
-from bamax.shapes import SHAPES
+from bamax.maze.families import FAMILIES
+from bamax.maze.shapes import SHAPES
 
 GUARANTEED = ("nearest-frontier", "minpos", "hungarian", "bamax")
 

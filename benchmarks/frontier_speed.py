@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from bamax.seeds import evaluation_seeds
+from bamax.core.seeds import evaluation_seeds
 from bamax.runner import run_method
 
 METHODS = "nearest-frontier,minpos,hungarian"

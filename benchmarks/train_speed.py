@@ -1,6 +1,6 @@
 """Training speed of the BAMAX learner on this machine.
 
-Measures, on G10 with 4 agents and the default :class:`~bamax.learner.train.TrainConfig`:
+Measures, on G10 with 4 agents and the default :class:`~bamax.learner.paper.train.TrainConfig`:
 
 * **env transitions/s**: agent steps of training rounds (``num_envs`` mazes in lockstep,
   epsilon-greedy decisions with batched inference, planner steps, replay writes), no
@@ -28,7 +28,7 @@ def main() -> None:
     parser.add_argument("--local-obs", default="paper")
     args = parser.parse_args()
 
-    from bamax.learner.train import TrainConfig, Trainer
+    from bamax.learner.paper.train import TrainConfig, Trainer
 
     config = TrainConfig(threads=args.threads, learning_starts=10**9, local_obs=args.local_obs)
     with tempfile.TemporaryDirectory() as tmp:

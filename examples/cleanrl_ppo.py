@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 import bamax
-from bamax.integrations.evaluate import compare, format_scores, held_out_seeds
+from bamax.envs.evaluate import compare, format_scores, held_out_seeds
 
 
 @dataclass
@@ -198,7 +198,7 @@ def _update(agent, optimizer, buffers, advantages, returns, config) -> None:
 
 
 def torch_policy(agent: Agent):
-    """The trained agent as ``act(observations, masks)`` for :mod:`bamax.integrations.evaluate` (sampling)."""
+    """The trained agent as ``act(observations, masks)`` for :mod:`bamax.envs.evaluate` (sampling)."""
 
     def act(observations: np.ndarray, masks: np.ndarray) -> np.ndarray:
         with torch.no_grad():

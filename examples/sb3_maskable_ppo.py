@@ -48,7 +48,7 @@ class Config:
     ent_coef: float = 0.01
     """entropy bonus (keeps the policy trying other open sides)"""
     cnn: bool = False
-    """put bamax.integrations.sb3's small grid CNN in front of the MLPs (default: flatten the observation)"""
+    """put bamax.envs.sb3's small grid CNN in front of the MLPs (default: flatten the observation)"""
     net_arch: tuple[int, ...] = (256, 256)
     """hidden layers of the policy and value MLPs (on the flattened observation)"""
     seed: int = 0
@@ -68,7 +68,7 @@ def train(config: Config):
     import torch
     from sb3_contrib import MaskablePPO
 
-    from bamax.integrations.sb3 import make_vec_env
+    from bamax.envs.sb3 import make_vec_env
 
     torch.set_num_threads(config.torch_threads)
     venv = make_vec_env(config.size, config.size, num_agents=config.agents, num_envs=config.num_envs,
@@ -85,7 +85,7 @@ def train(config: Config):
 def _policy_kwargs(config: Config) -> dict:
     kwargs = {"net_arch": list(config.net_arch)}
     if config.cnn:
-        from bamax.integrations.sb3 import grid_cnn_extractor
+        from bamax.envs.sb3 import grid_cnn_extractor
 
         kwargs.update(features_extractor_class=grid_cnn_extractor(), normalize_images=False)
     return kwargs
@@ -93,8 +93,8 @@ def _policy_kwargs(config: Config) -> dict:
 
 def evaluate(model, config: Config) -> dict:
     """Mean steps and completion of the model, random moves and bamax's methods on held-out mazes."""
-    from bamax.integrations.evaluate import compare, held_out_seeds
-    from bamax.integrations.sb3 import sb3_policy
+    from bamax.envs.evaluate import compare, held_out_seeds
+    from bamax.envs.sb3 import sb3_policy
 
     act = sb3_policy(model, config.deterministic)
     return compare("maskable_ppo", act, config.size, config.size, config.agents, held_out_seeds(config.eval_mazes),
@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> dict:
     results = {"config": dataclasses.asdict(config), "train_seconds": round(train_seconds, 1),
                "held_out": evaluate(model, config)}
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
-    from bamax.integrations.evaluate import format_scores
+    from bamax.envs.evaluate import format_scores
 
     print(format_scores(results["held_out"]))
     return results

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from bamax.cli import main
-from bamax.errors import BamaxError, CheckpointError, MazeError
+from bamax.core.errors import BamaxError, CheckpointError, MazeError
 
 _SPEC = importlib.util.spec_from_file_location(
     "bad_inputs", Path(__file__).resolve().parent.parent / "benchmarks" / "bad_inputs.py")
@@ -57,7 +57,7 @@ def test_the_exploit_is_real(tmp_path, monkeypatch):
 
 
 def test_checkpoint_loader_rejects_the_crafted_files(scratch):
-    from bamax.learner.checkpoint import load_policy
+    from bamax.models.checkpoint import load_policy
 
     for name in ("exploit.pkl", "exploit.pt", "random.safetensors", "truncated.safetensors", "wrongarch.safetensors"):
         with pytest.raises(CheckpointError):
@@ -68,7 +68,7 @@ def test_checkpoint_loader_rejects_the_crafted_files(scratch):
 # -- the Python API ----------------------------------------------------------------------
 @pytest.mark.parametrize("rows,cols", [(0, 5), (5, -1), (1, 1), (201, 3), (2.5, 3), ("4", 4), (True, 4)])
 def test_generate_maze_rejects_bad_shapes(rows, cols):
-    from bamax.maze import generate_maze
+    from bamax.maze.families import generate_maze
 
     with pytest.raises(MazeError):
         generate_maze(rows, cols, 0)
@@ -76,15 +76,15 @@ def test_generate_maze_rejects_bad_shapes(rows, cols):
 
 @pytest.mark.parametrize("seed", [-1, 1.5, "7", None])
 def test_generate_maze_rejects_bad_seeds(seed):
-    from bamax.maze import generate_maze
+    from bamax.maze.families import generate_maze
 
     with pytest.raises(BamaxError):
         generate_maze(4, 4, seed)
 
 
 def test_world_rejects_bad_arguments():
-    from bamax.maze import generate_maze
-    from bamax.world import World
+    from bamax.maze.families import generate_maze
+    from bamax.world.lockstep import World
 
     maze = generate_maze(3, 3, 1)
     cases = [

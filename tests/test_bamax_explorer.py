@@ -8,11 +8,12 @@ import pytest
 
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import RESERVED_COST, AssistedExplorer, assigned_targets, claimed_choices
-from bamax.explorers.pocket import NOTHING_AHEAD, lookahead_values, pocket_counts, pocket_policy
-from bamax.hexgrid import cube_coords
-from bamax.learner.egocentric import NUM_FEATURES, move_features, patch_offsets, patch_table
+from bamax.features.moves import NOTHING_AHEAD, lookahead_values, pocket_counts
+from bamax.explorers.pocket import pocket_policy
+from bamax.maze.hexgrid import cube_coords
+from bamax.features.moves import NUM_FEATURES, move_features, patch_offsets, patch_table
 from bamax.runner import run_method
-from bamax.world import World
+from bamax.world.lockstep import World
 
 
 def _mid_episode(size=8, seeds=range(6), agents=3, steps=6, method="nearest-frontier"):

@@ -12,8 +12,9 @@ import time
 import pytest
 
 from bamax.cli import main
-from bamax.errors import BamaxError
-from bamax.experiments import benchmark, report
+from bamax.core.errors import BamaxError
+from bamax.experiments import benchmark
+from bamax.experiments import report
 from bamax.explorers import make_explorer
 
 CLASSICAL = ["dfs", "collab-dfs", "nearest-frontier"]

@@ -8,10 +8,11 @@ import copy
 import numpy as np
 import pytest
 
+from bamax.explorers import give_way
 from bamax.explorers import make_explorer
-from bamax.rng import method_keys
+from bamax.core.rng import method_keys
 from bamax.runner import run_method, run_world
-from bamax.world import World
+from bamax.world.lockstep import World
 
 CLASSICAL = ["dfs", "bfs", "collab-dfs", "collab-bfs"]
 FRONTIER = ["nearest-frontier", "minpos", "hungarian"]
@@ -100,7 +101,6 @@ def test_paper_ordering_holds_on_g20():
 
 def test_give_way_breaks_a_head_on_block_in_a_corridor():
     """Two agents facing each other, each wanting the other's cell: one steps aside."""
-    from bamax import planner
 
     world = World.from_seeds(6, 6, [4], 2)
     # Put the agents on two adjacent cells, each with a free third side.
@@ -111,7 +111,7 @@ def test_give_way_breaks_a_head_on_block_in_a_corridor():
     world.pos[0] = [a, b_cell]
     world.occupied[0, [a, b_cell]] = True
     actions = np.array([[d, 3]])
-    out = planner.give_way(world, actions, np.array([7], dtype=np.uint64))
+    out = give_way.give_way(world, actions, np.array([7], dtype=np.uint64))
     assert out[0, 0] == d  # the lower index keeps its move
     assert out[0, 1] != 3 and out[0, 1] >= 0  # the higher index steps aside
     aside = world.nbr[b_cell, out[0, 1]]
@@ -185,7 +185,7 @@ def test_dfs_agents_blocking_each_other_in_corridors_retreat_instead_of_waiting_
     """These episodes used to end at the cap (agents waiting for each other, or side-steps
     resetting the jam count); after DFS_RETREAT_STEPS turns without progress an agent
     backtracks instead of waiting, and the corridor clears."""
-    from bamax.families import make_generator
+    from bamax.maze.families import make_generator
 
     maze = make_generator(family, 20, 20, shape)(seed)
     world = run_method("dfs", 20, 20, [maze.seed], agents, mazes=[maze])

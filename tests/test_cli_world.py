@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from bamax.cli import main
-from bamax.episode import check_episode, load_episode
-from bamax.maze import Maze, generate_maze
+from bamax.world.episode_file import check_episode, load_episode
+from bamax.maze.types import Maze
+from bamax.maze.families import generate_maze
 
 
 def _run(args, cwd):
@@ -182,7 +183,7 @@ def test_seed_defaults_to_zero(tmp_path):
 
 
 def test_failed_agent_episode_ends_cleanly_and_replays(tmp_path):
-    from bamax.episode import check_episode, load_episode
+    from bamax.world.episode_file import check_episode, load_episode
 
     out = tmp_path / "e.json"
     assert main(["episode", "--size", "8", "--seed", "2", "--method", "collab-dfs",

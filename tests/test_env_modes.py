@@ -10,9 +10,9 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 from pettingzoo.test.state_test import state_test
 
 import bamax
-from bamax import env as bamax_env
-from bamax.errors import BamaxError
-from bamax.observations import IMAGE_CHANNELS, STATE_CHANNELS
+from bamax.envs import pettingzoo_env as bamax_env
+from bamax.core.errors import BamaxError
+from bamax.envs.observations import IMAGE_CHANNELS, STATE_CHANNELS
 
 OBS_TYPES = ["dict", "image", "ego", "paper"]
 
@@ -100,7 +100,7 @@ EGO_OFFSETS = {0: (0, 1), 1: (-1, 1), 2: (-1, 0), 3: (0, -1), 4: (1, -1), 5: (1,
 
 
 def test_ego_mode_centres_the_map_on_the_agent():
-    from bamax.hexgrid import neighbour_table
+    from bamax.maze.hexgrid import neighbour_table
 
     env = bamax.parallel_env(5, 7, num_agents=3, obs_type="ego")
     obs, _ = env.reset(seed=6)
@@ -126,7 +126,7 @@ def test_ego_mode_centres_the_map_on_the_agent():
 
 
 def test_paper_mode_is_the_learners_observation():
-    from bamax.learner.observation import compact_state, images, local_observation
+    from bamax.features.observation import compact_state, images, local_observation
 
     env = bamax.parallel_env(6, 6, num_agents=2, obs_type="paper")
     obs, _ = env.reset(seed=5)

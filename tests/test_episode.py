@@ -6,19 +6,13 @@ import json
 import numpy as np
 import pytest
 
-from bamax.episode import (
-    EpisodeCheckError,
-    check_episode,
-    episode_record,
-    load_episode,
-    parse_failures,
-    run_episode,
-    save_episode,
-)
-from bamax.errors import BamaxError
-from bamax.maze import Maze, generate_maze
+from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record, load_episode, save_episode
+from bamax.experiments.episode import parse_failures, run_episode
+from bamax.core.errors import BamaxError
+from bamax.maze.types import Maze
+from bamax.maze.families import generate_maze
 from bamax.runner import run_method
-from bamax.world import World
+from bamax.world.lockstep import World
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +87,7 @@ def test_checker_rejects_a_teleport(complete_record):
 
 
 def test_checker_rejects_a_move_through_a_wall():
-    from bamax.hexgrid import neighbour_table
+    from bamax.maze.hexgrid import neighbour_table
 
     maze = generate_maze(6, 6, 2)
     inner_wall = ~maze.open_sides & (neighbour_table(6, 6) >= 0)

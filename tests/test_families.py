@@ -16,10 +16,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from bamax.errors import MazeError
-from bamax.families import FAMILIES, RoomsGenerator, make_generator
-from bamax.maze import Maze, generate_maze, start_cells
-from bamax.shapes import SHAPES, cell_count, check_mask, load_mask_file, shape_fits, shape_mask
+from bamax.core.errors import MazeError
+from bamax.maze.families import FAMILIES, RoomsGenerator, make_generator
+from bamax.maze.types import Maze
+from bamax.maze.families import generate_maze
+from bamax.maze.types import start_cells
+from bamax.maze.shapes import SHAPES, cell_count, check_mask, load_mask_file, shape_fits, shape_mask
 
 from maze_oracle import cell_graph, in_shape_degree, problems
 

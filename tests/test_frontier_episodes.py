@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from bamax import frontier_kernels, planner
+from bamax.search.astar import path_step
+from bamax.search import frontier
+from bamax.search import hungarian
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
 from bamax.explorers.frontier import HungarianExplorer, MinPosExplorer, NearestFrontierExplorer
 from bamax.explorers.pocket import PocketExplorer
-from bamax.rng import method_keys
+from bamax.core.rng import method_keys
 from bamax.runner import run_method, run_world
-from bamax.world import World
+from bamax.world.lockstep import World
 
 METHODS = ["nearest-frontier", "pocket", "minpos", "hungarian"]
 SEEDS = list(range(1000, 1012))
@@ -93,7 +94,7 @@ def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
     world = World.from_seeds(24, 24, [5, 6, 7, 8], 4, fail_at=fail_at)
     explorer = HungarianExplorer()
     explorer.reset(world, method_keys(0, np.array([5, 6, 7, 8]), explorer.name))
-    scratch = [frontier_kernels.hungarian_scratch(world.num_cells, 4) for _ in range(world.num_mazes)]
+    scratch = [hungarian.hungarian_scratch(world.num_cells, 4) for _ in range(world.num_mazes)]
     failed = world.failed.copy()
     refreshed = endgame = decided = undecided = 0
     while not world.done.all():
@@ -101,23 +102,23 @@ def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
         b_failed, i_failed = np.nonzero(world.failed)
         blocked[b_failed, world.pos[b_failed, i_failed]] = True
         want = np.where(world.active, explorer.targets(world, blocked), -1)
-        astar = planner.path_step(world, want, blocked=blocked)
+        astar = path_step(world, want, blocked=blocked)
         for b in np.flatnonzero(~world.done):
             memory = scratch[b][5:10]
             if (world.failed[b] != failed[b]).any():
-                frontier_kernels.hungarian_forget(*memory)
-            work = memory[2][frontier_kernels.WORK]
+                hungarian.hungarian_forget(*memory)
+            work = memory[2][frontier.WORK]
             got, first = np.empty(4, dtype=np.int64), np.empty(4, dtype=np.int64)
-            frontier_kernels.hungarian_maze(world.nbr, world.open_sides[b], world.explored[b],
+            hungarian.hungarian_maze(world.nbr, world.open_sides[b], world.explored[b],
                                             world.explored_count[b], world.pos[b], world.active[b], blocked[b],
                                             *scratch[b], got, first)
             np.testing.assert_array_equal(got[world.active[b]], want[b][world.active[b]])
             forced = first >= 0
             np.testing.assert_array_equal(first[forced], astar[b][forced])
             decided += forced.sum()
-            undecided += (first == frontier_kernels.UNDECIDED).sum()
-            refreshed += memory[2][frontier_kernels.WORK] < work
-            endgame += 0 < memory[2][frontier_kernels.FRONTIER] < world.active[b].sum()
+            undecided += (first == hungarian.UNDECIDED).sum()
+            refreshed += memory[2][frontier.WORK] < work
+            endgame += 0 < memory[2][frontier.FRONTIER] < world.active[b].sum()
         failed = world.failed.copy()
         info = world.step(explorer.act(world))
         explorer.update(world, info)

@@ -10,11 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
-
-from bamax import planner
+from bamax.search import bfs
 from bamax.explorers import make_explorer
-from bamax.rng import method_keys, tie_keys
-from bamax.world import World
+from bamax.core.rng import method_keys, tie_keys
+from bamax.world.lockstep import World
 
 CASES = [((5, 5), 3, None), ((8, 9), 4, None), ((10, 10), 4, 25), ((7, 12), 6, 15), ((6, 6), 2, None)]
 SEEDS = [41, 42, 43]
@@ -28,9 +27,9 @@ def _blocked(world: World) -> np.ndarray:
 
 
 def _full_distances(world: World, blocked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    frontier = planner.frontier_mask(world) & ~blocked
+    frontier = bfs.frontier_mask(world) & ~blocked
     sources = np.where(world.active, world.pos, -1)
-    return planner.known_distances_batch(world, sources, blocked=blocked), frontier
+    return bfs.known_distances_batch(world, sources, blocked=blocked), frontier
 
 
 def minpos_reference(world: World, keys: np.ndarray, blocked: np.ndarray, scores=None) -> np.ndarray:

@@ -6,8 +6,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import bamax  # noqa: F401 - registers bamax/Explore-v0
-from bamax.errors import BamaxError
-from bamax.gym_env import ExploreEnv
+from bamax.core.errors import BamaxError
+from bamax.envs.gym_env import ExploreEnv
 from bamax.runner import run_method
 
 

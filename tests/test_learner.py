@@ -4,20 +4,19 @@ from __future__ import annotations
 
 import os
 import pickle
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 from torch.nn import functional as F
 
-from bamax.errors import CheckpointError
-from bamax.learner import observation as obs
-from bamax.learner.checkpoint import load_policy, save_policy
-from bamax.learner.network import BamaxQNetwork, area_weights
-from bamax.learner.replay import ReplayBuffer
-from bamax.learner.rewards import team_reward
-from bamax.world import StepInfo, World
+from bamax.core.errors import CheckpointError
+from bamax.features import observation as obs
+from bamax.models.checkpoint import load_policy, save_policy
+from bamax.models.paper_network import BamaxQNetwork, area_weights
+from bamax.learner.paper.replay import ReplayBuffer
+from bamax.learner.paper.rewards import team_reward
+from bamax.world.lockstep import StepInfo, World
 
 torch.set_num_threads(1)
 
@@ -164,7 +163,7 @@ def test_replay_ring_buffer_wraps_and_samples_reproducibly():
 
 # -- Bellman target, rewards ----------------------------------------------------------------
 def test_bellman_target_masks_next_actions_and_stops_at_the_end():
-    from bamax.learner.train import bellman_target
+    from bamax.learner.paper.train import bellman_target
 
     next_q = torch.tensor([[1.0, 5.0, 2.0, 0, 0, 0], [1.0, 5.0, 2.0, 0, 0, 0], [3.0, 0, 0, 0, 0, 0]])
     mask = torch.tensor([[1, 1, 1, 1, 1, 1], [1, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 0]], dtype=torch.bool)
@@ -178,7 +177,7 @@ def test_bellman_target_masks_next_actions_and_stops_at_the_end():
 @pytest.mark.parametrize("name,sign", [("paper", 1), ("pocket", -1)])
 def test_paper_and_pocket_rewards_are_the_formula(name, sign):
     """``pocket`` is the paper's reward with ``r_surrounding`` subtracted instead of added."""
-    from bamax.learner.rewards import get_reward
+    from bamax.learner.paper.rewards import get_reward
 
     world = World.from_seeds(6, 6, [5], 2)
     moved = np.array([[True, False]])
@@ -281,7 +280,7 @@ def test_a_pickle_crafted_to_run_code_is_never_executed(tmp_path):
 
 # -- training ---------------------------------------------------------------------------------
 def tiny_config(**overrides):
-    from bamax.learner.train import TrainConfig
+    from bamax.learner.paper.train import TrainConfig
 
     base = dict(size=4, agents=1, episodes=96, seed=0, num_envs=16, learning_starts=16, batch_size=32,
                 buffer_size=2000, eval_interval=48, eval_mazes=16, checkpoint_interval=48, mask="none",
@@ -295,7 +294,7 @@ def tiny_config(**overrides):
 def greedy_scores(net):
     """Mean steps of ``bamax`` (with the guarantee rules) and mean cells the network alone
     explores before the cap (``bamax-no-backtrack``) on 32 held-out 4x4 mazes, one agent."""
-    from bamax.seeds import validation_seeds
+    from bamax.core.seeds import validation_seeds
     from bamax.explorers.learned import BamaxNoBacktrackExplorer, BamaxPaperExplorer
     from bamax.runner import run_method
 
@@ -310,7 +309,7 @@ def test_short_training_run_improves_over_the_untrained_network(tmp_path):
     dithers between explored cells; a short deterministic training run (96 episodes)
     must finish held-out mazes in clearly fewer steps and, without assistance, explore
     clearly more of the 16 cells (measured: 50.3 -> 28.9 steps, 1.9 -> 7.0 cells)."""
-    from bamax.learner.train import Trainer, train
+    from bamax.learner.paper.train import Trainer, train
 
     config = tiny_config()
     untrained_steps, untrained_cells = greedy_scores(Trainer(config, tmp_path / "u").net)
@@ -328,7 +327,7 @@ def test_short_training_run_improves_over_the_untrained_network(tmp_path):
 
 
 def test_resume_reproduces_the_uninterrupted_run(tmp_path):
-    from bamax.learner.train import train
+    from bamax.learner.paper.train import train
 
     full = train(tiny_config(episodes=64, checkpoint_interval=32, eval_interval=0), tmp_path / "full", progress=False)
     half = train(tiny_config(episodes=64, checkpoint_interval=32, eval_interval=0), tmp_path / "half", progress=False, stop_after=40)

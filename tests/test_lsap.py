@@ -1,4 +1,4 @@
-"""The compiled assignment (bamax.lsap) returns SciPy's pairs, ties included."""
+"""The compiled assignment (bamax.search.lsap) returns SciPy's pairs, ties included."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment as scipy_assignment
 
-from bamax.frontier_kernels import FAR
-from bamax.lsap import assign_into, assign_scratch, linear_sum_assignment
+from bamax.search.frontier import FAR
+from bamax.search.lsap import assign_into, assign_scratch, linear_sum_assignment
 
 
 def tie_heavy_matrices(count: int, seed: int):

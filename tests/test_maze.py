@@ -4,9 +4,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from bamax.errors import MazeError
-from bamax.hexgrid import neighbour_table, opposite
-from bamax.maze import Maze, MazeGenerator, generate_maze, start_cells, validate_walls
+from bamax.core.errors import MazeError
+from bamax.maze.hexgrid import neighbour_table, opposite
+from bamax.maze.types import Maze, validate_walls
+from bamax.maze.generator import MazeGenerator
+from bamax.maze.types import start_cells
+from bamax.maze.families import generate_maze
 
 
 def _open(maze):

@@ -7,21 +7,9 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from bamax.errors import BamaxError
-from bamax.maze import generate_maze
-from bamax.render import (
-    GRID,
-    PLAIN,
-    UNEXPLORED,
-    WALL,
-    MazeCanvas,
-    PictureOptions,
-    canvas_for,
-    explored_over_time,
-    palette,
-    picture_ids,
-    render_frame,
-)
+from bamax.core.errors import BamaxError
+from bamax.maze.families import generate_maze
+from bamax.viz.render import GRID, PLAIN, UNEXPLORED, WALL, MazeCanvas, PictureOptions, canvas_for, explored_over_time, palette, picture_ids, render_frame
 from bamax.runner import run_method
 
 
@@ -78,7 +66,7 @@ def test_legend_panel_counter_and_trails():
 
 
 def test_png_with_defaults_has_legend(tmp_path):
-    from bamax.render import save_episode_png
+    from bamax.viz.render import save_episode_png
 
     maze, cells = _episode()
     save_episode_png(maze, cells, tmp_path / "e.png")

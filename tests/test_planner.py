@@ -5,11 +5,12 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import pytest
-
-from bamax import planner
+from bamax.core.rng import tie_draw
+from bamax.search import astar
+from bamax.search import bfs
 from bamax.explorers.random import RandomExplorer
-from bamax.rng import method_keys
-from bamax.world import World
+from bamax.core.rng import method_keys
+from bamax.world.lockstep import World
 
 SHAPES = [(1, 2), (2, 3), (5, 5), (7, 4), (10, 10), (12, 17)]
 
@@ -58,7 +59,7 @@ def check_nearest_step(world, b, i, step, known, blocked=None):
     src = int(world.pos[b, i])
     best = nearest_unknown_distance(g, src, known)
     if np.isinf(best):
-        assert step == planner.STAY
+        assert step == bfs.STAY
         return
     assert 0 <= step < 6 and world.open_sides[b, src, step]
     first = int(world.nbr[src, step])
@@ -75,11 +76,11 @@ def test_nearest_unexplored_step_matches_networkx(walk):
         b_count, k = world.pos.shape
         which = rng.random((b_count, k)) < 0.8
         keys = np.arange(b_count, dtype=np.uint64) if rng.random() < 0.5 else None
-        steps = planner.nearest_unexplored_step(world, which, keys=keys)
+        steps = bfs.nearest_unexplored_step(world, which, keys=keys)
         for b in range(b_count):
             for i in range(k):
                 if not which[b, i]:
-                    assert steps[b, i] == planner.STAY
+                    assert steps[b, i] == bfs.STAY
                 else:
                     check_nearest_step(world, b, i, steps[b, i], world.explored[b])
 
@@ -92,8 +93,8 @@ def test_private_and_blocked_variants_match_networkx():
         blocked = rng.random((b_count, world.num_cells)) < 0.15
         blocked[np.arange(b_count)[:, None], world.pos] = False
         which = np.ones((b_count, k), bool)
-        private = planner.nearest_unexplored_step(world, which, private=True)
-        avoiding = planner.nearest_unexplored_step(world, which, blocked=blocked)
+        private = bfs.nearest_unexplored_step(world, which, private=True)
+        avoiding = bfs.nearest_unexplored_step(world, which, blocked=blocked)
         for b in range(b_count):
             for i in range(k):
                 check_nearest_step(world, b, i, private[b, i], world.visited[b, i])
@@ -106,14 +107,14 @@ def test_path_step_is_a_shortest_path_first_move():
         world = random_world(rng, walk=bool(rng.integers(2)))
         b_count, k = world.pos.shape
         target = rng.integers(-1, world.num_cells, size=(b_count, k))
-        steps = planner.path_step(world, target)
+        steps = astar.path_step(world, target)
         for b in range(b_count):
             g = known_digraph(world, b, world.explored[b])
             for i in range(k):
                 src, dst = int(world.pos[b, i]), int(target[b, i])
                 reachable = dst >= 0 and nx.has_path(g, src, dst)
                 if dst < 0 or dst == src or not reachable:
-                    assert steps[b, i] == planner.STAY
+                    assert steps[b, i] == bfs.STAY
                     continue
                 first = int(world.nbr[src, steps[b, i]])
                 assert world.open_sides[b, src, steps[b, i]]
@@ -126,14 +127,14 @@ def test_known_distances_match_networkx():
     for _ in range(20):
         world = random_world(rng, walk=bool(rng.integers(2)))
         sources = world.pos
-        batch = planner.known_distances_batch(world, sources)
+        batch = bfs.known_distances_batch(world, sources)
         for b in range(world.num_mazes):
-            single = planner.known_distances(world, b, sources[b])
+            single = bfs.known_distances(world, b, sources[b])
             np.testing.assert_array_equal(single, batch[b])
             g = known_digraph(world, b, world.explored[b])
             for s, src in enumerate(sources[b]):
                 lengths = nx.single_source_shortest_path_length(g, int(src))
-                expected = np.full(world.num_cells, planner.UNREACHABLE)
+                expected = np.full(world.num_cells, bfs.UNREACHABLE)
                 expected[list(lengths)] = list(lengths.values())
                 np.testing.assert_array_equal(single[s], expected)
 
@@ -141,7 +142,7 @@ def test_known_distances_match_networkx():
 def test_frontier_mask_is_unexplored_cells_behind_known_open_sides():
     rng = np.random.default_rng(9)
     world = random_world(rng, walk=True)
-    mask = planner.frontier_mask(world)
+    mask = bfs.frontier_mask(world)
     for b in range(world.num_mazes):
         expected = np.zeros(world.num_cells, bool)
         for c in np.flatnonzero(world.explored[b]):
@@ -156,30 +157,30 @@ def test_nearest_step_ignores_walls_of_unexplored_cells():
     for _ in range(10):
         world = random_world(rng, walk=True)
         which = np.ones(world.pos.shape, bool)
-        before = planner.nearest_unexplored_step(world, which)
+        before = bfs.nearest_unexplored_step(world, which)
         unknown = ~world.explored  # (B, N)
         both_unknown = unknown[:, :, None] & np.where(world.nbr >= 0, unknown[:, world.nbr], False)
         world.open_sides ^= both_unknown & (rng.random(both_unknown.shape) < 0.5)
-        np.testing.assert_array_equal(planner.nearest_unexplored_step(world, which), before)
+        np.testing.assert_array_equal(bfs.nearest_unexplored_step(world, which), before)
 
 
 def test_distances_stopped_at_the_frontier_keep_frontier_distances_exact():
     rng = np.random.default_rng(4)
     for _ in range(10):
         world = random_world(rng, walk=True)
-        frontier = planner.frontier_mask(world)
-        full = planner.known_distances_batch(world, world.pos)
-        early = planner.known_distances_batch(world, world.pos, frontier=frontier)
+        frontier = bfs.frontier_mask(world)
+        full = bfs.known_distances_batch(world, world.pos)
+        early = bfs.known_distances_batch(world, world.pos, frontier=frontier)
         np.testing.assert_array_equal(np.where(frontier[:, None, :], full, 0), np.where(frontier[:, None, :], early, 0))
 
 
 def test_tie_draw_equals_tie_keys():
-    from bamax.rng import splitmix64, tie_keys
+    from bamax.core.rng import splitmix64, tie_keys
 
     keys = np.array([5, 2**63 + 7, 123456789], dtype=np.uint64)
     expected = tie_keys(keys, 37, (4, 10)).reshape(3, -1)
     mixed = splitmix64(keys)
-    got = [[planner.tie_draw(mixed[b], 37, 40, s) for s in range(40)] for b in range(3)]
+    got = [[tie_draw(mixed[b], 37, 40, s) for s in range(40)] for b in range(3)]
     np.testing.assert_array_equal(np.array(got, dtype=np.uint64), expected)
 
 
@@ -199,16 +200,16 @@ def test_pruned_nearest_searches_give_the_plain_answers():
     lower = np.zeros((len(seeds), n), dtype=np.int64)
     pruned = 0
     while not world.done.all():
-        orders = planner.direction_orders(explorer.keys, world.t, world.num_mazes, world.num_agents)
-        blocked = planner._blocked(world, world.failed_cells())
+        orders = bfs.direction_orders(explorer.keys, world.t, world.num_mazes, world.num_agents)
+        blocked = bfs._blocked(world, world.failed_cells())
         for b, i in zip(*np.nonzero(world.active)):
             args = (world.nbr, world.open_sides[b], world.explored[b], world.pos[b, i], orders[b, i], blocked[b],
                     seen, queue, first, depth)
-            plain = planner._nearest_unexplored(*args, lower[b], -1, False)
+            plain = bfs._nearest_unexplored(*args, lower[b], -1, False)
             if plain[1] < 0:
                 continue
             for slack in (0, 1, 3):
-                assert planner._nearest_unexplored(*args, lower[b], plain[2] + slack, True) == plain
+                assert bfs._nearest_unexplored(*args, lower[b], plain[2] + slack, True) == plain
             pruned += 1
         explorer.update(world, world.step(explorer.act(world)))
     assert pruned > 1000 and world.failed.any()
@@ -283,12 +284,12 @@ def test_heap_pops_equal_keys_in_the_order_of_a_textbook_binary_heap():
         plain, size, popped, ties = [], 0, [], 0
         for cell in range(300):
             if size and rng.random() < 0.45:
-                key, got, size = planner._heap_pop(heap_key, heap_cell, size)
+                key, got, size = astar._heap_pop(heap_key, heap_cell, size)
                 popped.append((key, got))
                 ties += popped[-1] != _plain_pop(plain)
             else:
                 key = int(rng.integers(0, 8))  # few keys: many ties
-                size = planner._heap_push(heap_key, heap_cell, size, key, cell)
+                size = astar._heap_push(heap_key, heap_cell, size, key, cell)
                 _plain_push(plain, key, cell)
         assert ties == 0
 
@@ -297,7 +298,7 @@ def test_astar_paths_are_those_of_the_textbook_heap_astar():
     """Same path, tie for tie, on random known maps (with frontier targets and blocked cells);
     and where the BFS legs skip the search (a target next door) they give the same answer."""
     from bamax.explorers.classical import _next_door
-    from bamax.hexgrid import cube_coords
+    from bamax.maze.hexgrid import cube_coords
 
     rng = np.random.default_rng(5)
     checked = next_door = 0
@@ -305,7 +306,7 @@ def test_astar_paths_are_those_of_the_textbook_heap_astar():
         world = random_world(rng, walk=bool(rng.integers(2)))
         n = world.num_cells
         cube = cube_coords(world.rows, world.cols).astype(np.int64)
-        g, parent, _, heap_key, heap_cell = planner.astar_scratch(n)
+        g, parent, _, heap_key, heap_cell = astar.astar_scratch(n)
         path = np.zeros((1, n), dtype=np.int64)
         for b in range(world.num_mazes):
             blocked = rng.random(n) < 0.05
@@ -316,7 +317,7 @@ def test_astar_paths_are_those_of_the_textbook_heap_astar():
                 expected = _plain_astar(world.nbr, cube, world.open_sides[b], world.explored[b], source, target,
                                         blocked)
                 args = (world.nbr, cube, world.open_sides[b], world.explored, b, source, target, blocked)
-                length = planner._astar_path(*args, g, parent, heap_key, heap_cell, path, 0)
+                length = astar._astar_path(*args, g, parent, heap_key, heap_cell, path, 0)
                 assert length == (-1 if expected is None else len(expected))
                 assert path[0, : max(length, 0)].tolist() == (expected or [])
                 checked += expected is not None and len(expected) > 1

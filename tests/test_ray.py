@@ -11,7 +11,8 @@ import sys
 import pytest
 
 from bamax.cli import main
-from bamax.experiments import benchmark, report
+from bamax.experiments import benchmark
+from bamax.experiments import report
 
 if os.environ.get("CI"):
     import ray  # CI installs the [ray] extra: a missing Ray is a failure there, not a skip

@@ -7,9 +7,9 @@ import pytest
 import torch
 
 from bamax.cli import main
-from bamax.learner.checkpoint import load_policy
+from bamax.models.checkpoint import load_policy
 from bamax.learner.rollouts import OverridePolicy, RolloutConfig, centred_targets, play, rollouts, train
-from bamax.seeds import training_seeds
+from bamax.core.seeds import training_seeds
 
 
 def tiny(**overrides) -> RolloutConfig:
@@ -50,7 +50,7 @@ def test_override_policy_forces_exactly_one_move():
         def scores(self, world, deciding):
             return np.zeros(deciding.shape + (6,))
 
-    from bamax.world import World
+    from bamax.world.lockstep import World
 
     world = World.from_seeds(5, 5, [1, 2], 2)
     policy = OverridePolicy(Flat(), np.array([0, 5]), np.array([1, 0]), np.array([3, 2]))

@@ -1,4 +1,4 @@
-"""The SB3 adapter (bamax.integrations.sb3) and the training recipe of docs/train-your-own.md."""
+"""The SB3 adapter (bamax.envs.sb3) and the training recipe of docs/train-your-own.md."""
 
 import json
 import os
@@ -18,9 +18,9 @@ except ImportError:
 from sb3_contrib import MaskablePPO  # noqa: E402
 from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported  # noqa: E402
 
-from bamax.errors import BamaxError  # noqa: E402
-from bamax.integrations.evaluate import held_out_seeds, run_methods, summary  # noqa: E402
-from bamax.integrations.sb3 import MaskedVecEnv, make_vec_env, sb3_policy  # noqa: E402
+from bamax.core.errors import BamaxError
+from bamax.envs.evaluate import held_out_seeds, run_methods, summary
+from bamax.envs.sb3 import MaskedVecEnv, make_vec_env, sb3_policy
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -73,7 +73,7 @@ def test_bad_vec_env_options():
 
 
 def test_the_core_never_imports_the_training_libraries():
-    code = ("import sys, bamax, gymnasium, bamax.integrations.evaluate\n"
+    code = ("import sys, bamax, gymnasium, bamax.envs.evaluate\n"
             "env = bamax.parallel_env(6, 6, 2, obs_type='image'); env.reset(seed=0)\n"
             "g = gymnasium.make('bamax/Explore-v0', size=6); g.reset(seed=0)\n"
             "print([m for m in ('stable_baselines3', 'sb3_contrib', 'supersuit') if m in sys.modules])")
@@ -134,8 +134,8 @@ def test_the_docs_recipe_code_runs_as_written(tmp_path):
 def test_grid_cnn_extractor_takes_any_grid():
     import torch
 
-    from bamax.integrations.sb3 import grid_cnn_extractor
-    from bamax.observations import ego_space, image_space
+    from bamax.envs.sb3 import grid_cnn_extractor
+    from bamax.envs.observations import ego_space, image_space
 
     for space in (image_space(6, 6), image_space(3, 9), ego_space(6, 6)):
         extractor = grid_cnn_extractor()(space, features_dim=32)

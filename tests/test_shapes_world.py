@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from bamax.episode import check_episode, episode_record
+from bamax.world.episode_file import check_episode, episode_record
 from bamax.experiments.lower_bound import lower_bound, lower_bounds
-from bamax.families import FAMILIES, make_generator
+from bamax.maze.families import FAMILIES, make_generator
 from bamax.runner import run_method
-from bamax.shapes import SHAPES
-from bamax.world import World
+from bamax.maze.shapes import SHAPES
+from bamax.world.lockstep import World
 
 #: Backtrack-assisted methods: full coverage on every family, shape and team size
 #: (docs/guarantees.md).
@@ -104,7 +104,7 @@ def test_the_checker_rejects_an_agent_on_a_missing_cell():
 
 
 def test_pictures_draw_missing_cells_as_background():
-    from bamax.render import BACKGROUND, WALL, MazeCanvas
+    from bamax.viz.render import BACKGROUND, WALL, MazeCanvas
 
     ring = make_generator("paper", 15, 15, "ring")(1)
     canvas = MazeCanvas(ring)
@@ -122,7 +122,7 @@ def test_parallel_env_on_a_ring_and_a_png_mask(tmp_path):
     from pettingzoo.test import parallel_api_test
 
     import bamax
-    from bamax.shapes import load_mask_file
+    from bamax.maze.shapes import load_mask_file
 
     env = bamax.parallel_env(9, 9, num_agents=3, family="perfect", shape="ring")
     parallel_api_test(env, num_cycles=200)

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from bamax.cli import main
-from bamax.episode import load_episode
+from bamax.world.episode_file import load_episode
 
 
 def load(path) -> list[dict]:

@@ -52,7 +52,7 @@ def kill_after(proc: subprocess.Popen, ready, delay: float) -> bool:
 
 
 def weights(path: Path) -> dict:
-    from bamax.learner.checkpoint import read_safetensors
+    from bamax.models.checkpoint import read_safetensors
 
     return read_safetensors(path)[0]
 
@@ -69,7 +69,7 @@ def test_sigkilled_training_resumes_to_the_uninterrupted_weights(tmp_path):
     _, err = last.communicate(timeout=120)
     assert last.returncode == 0, err
 
-    from bamax.learner.train import TrainConfig, train
+    from bamax.learner.paper.train import TrainConfig, train
 
     config = TrainConfig(**json.loads((out / "config.json").read_text()))
     full = train(config, tmp_path / "full", progress=False)

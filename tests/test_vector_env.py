@@ -1,4 +1,4 @@
-"""bamax.vector_env (bamax.vector): its episodes are parallel_env's, auto-reset, spaces and bad input."""
+"""bamax.vector_env (bamax.envs.vector_env): its episodes are parallel_env's, auto-reset, spaces and bad input."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import bamax
-from bamax.errors import BamaxError
-from bamax.vector import PER_MAZE_FIELDS
-from bamax.world import World
+from bamax.core.errors import BamaxError
+from bamax.envs.vector_env import PER_MAZE_FIELDS
+from bamax.world.lockstep import World
 
 
 def random_masked_actions(rng, masks):

@@ -15,9 +15,9 @@ import sys
 import numpy as np
 import pytest
 
-from bamax.episode import episode_record, save_episode
+from bamax.world.episode_file import episode_record, save_episode
 from bamax.runner import run_method
-from bamax.view import backtrack_moves, page_data, render_page
+from bamax.viz.viewer import backtrack_moves, page_data, render_page
 
 
 def _chromium() -> str | None:

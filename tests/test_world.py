@@ -1,15 +1,15 @@
 import numpy as np
 import pytest
 
-from bamax.hexgrid import neighbour_table
-from bamax.maze import generate_maze
+from bamax.maze.hexgrid import neighbour_table
+from bamax.maze.families import generate_maze
 from bamax.runner import run_method
-from bamax.world import STAY, World
+from bamax.world.lockstep import STAY, World
 
 
 def open_maze(rows, cols):
     """A maze with every in-grid side open (valid: connected, enough open sides)."""
-    from bamax.maze import Maze
+    from bamax.maze.types import Maze
 
     nbr = neighbour_table(rows, cols)
     walls = ((nbr < 0) << np.arange(6)).sum(1).astype(np.uint8)
@@ -109,7 +109,7 @@ def test_coverage_rows_of_compiled_episodes_read_like_stepped_rows():
     """Compiled episodes hand ``World.coverage`` whole buffers; each maze's counts read by
     ``metrics`` (straight from them) and the per-step rows agree, held after a maze's end."""
     from bamax.explorers import make_explorer
-    from bamax.rng import method_keys
+    from bamax.core.rng import method_keys
     from bamax.runner import run_world
 
     mazes = [generate_maze(7, 7, s) for s in range(4)]
@@ -127,7 +127,7 @@ def test_coverage_rows_of_compiled_episodes_read_like_stepped_rows():
 
 
 def test_start_cells_of_one_maze_must_be_distinct():
-    from bamax.errors import BamaxError
+    from bamax.core.errors import BamaxError
 
     mazes = [generate_maze(5, 5, s) for s in range(2)]
     World(mazes, np.array([[0, 1, 2], [2, 0, 1]]))  # the same cells in two mazes are fine

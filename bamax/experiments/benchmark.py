@@ -56,12 +56,14 @@ from dataclasses import dataclass, field
 from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
 
-from ..errors import BamaxError
-from ..io import atomic_write_text, ensure_dir
-from ..maze import check_agents, check_shape
-from ..shapes import CUSTOM, cell_count
-from . import ray_runner, report
-from ..seeds import evaluation_seeds
+from bamax.core.errors import BamaxError
+from bamax.core.files import atomic_write_text, ensure_dir
+from bamax.maze.types import check_agents
+from bamax.maze.shapes import check_shape
+from bamax.maze.shapes import CUSTOM, cell_count
+from bamax.experiments import ray_runner
+from bamax.experiments import report
+from bamax.core.seeds import evaluation_seeds
 
 RESULTS = "results.jsonl"
 PARTIAL = "results.jsonl.partial"
@@ -106,8 +108,8 @@ class Unit:
 
 def run_unit(unit: Unit) -> list[dict]:
     """Run one unit and return its episode records (runs in a worker process)."""
-    from ..runner import run_method
-    from .lower_bound import lower_bounds
+    from bamax.runner import run_method
+    from bamax.experiments.lower_bound import lower_bounds
 
     start = time.perf_counter()
     world = run_method(unit.method, unit.rows, unit.cols, list(unit.maze_seeds), unit.agents,
@@ -194,7 +196,7 @@ def policy_fingerprint(method: str, args) -> str | None:
     Recorded with each episode so that ``--resume`` and ``--merge`` never mix episodes
     of two different policies under one method name.
     """
-    from ..explorers.learned import checkpoint_for
+    from bamax.explorers.learned import checkpoint_for
 
     path = checkpoint_for(method, getattr(args, "checkpoint", None))
     return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()[:16]
@@ -224,7 +226,7 @@ def check_same_cap(records: list[dict], max_steps: int | None) -> None:
 
 def check_checkpoint_used(methods: list[str], args) -> None:
     """``--checkpoint`` must fit at least one learned method of the run (else it is a mistake)."""
-    from ..explorers.learned import checkpoint_for
+    from bamax.explorers.learned import checkpoint_for
 
     given = getattr(args, "checkpoint", None)
     if given and not any(checkpoint_for(m, given) == Path(given) for m in methods):
@@ -232,7 +234,7 @@ def check_checkpoint_used(methods: list[str], args) -> None:
 
 
 def explorer_options(method: str, args) -> dict:
-    from ..explorers.learned import checkpoint_for
+    from bamax.explorers.learned import checkpoint_for
 
     path = checkpoint_for(method, getattr(args, "checkpoint", None))
     return {} if path is None else {"checkpoint": str(path)}
@@ -247,7 +249,7 @@ OPT_IN_METHODS = ("random", "bamax-no-backtrack", "pocket-assigned", "random-ass
 def choose_methods(args) -> list[str]:
     """The requested methods, each checked to build; default: every available one but
     :data:`OPT_IN_METHODS`."""
-    from ..explorers import _REGISTRY, make_explorer
+    from bamax.explorers import _REGISTRY, make_explorer
 
     if args.methods:
         names = list(dict.fromkeys(n.strip() for n in args.methods.split(",") if n.strip()))
@@ -317,8 +319,8 @@ class MazeKind:
 
 def choose_kinds(args) -> list[MazeKind]:
     """Every (family, shape, grid) the flags ask for, each checked to fit its grid."""
-    from ..families import check_family
-    from ..shapes import check_shape_name, load_mask_file
+    from bamax.maze.families import check_family
+    from bamax.maze.shapes import check_shape_name, load_mask_file
 
     families = _names(getattr(args, "family", None), "paper", check_family)
     if getattr(args, "mask", None) is not None:
@@ -478,7 +480,7 @@ def write_report(records: list[dict], out: Path, plots: bool = True) -> str:
     atomic_write_text(out / "summary.json", report.summary_json(summary))
     atomic_write_text(out / "table.md", table)
     if plots:
-        from .plots import save_coverage_plots
+        from bamax.experiments.plots import save_coverage_plots
 
         save_coverage_plots(records, out)
     return table

@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write_bytes, atomic_write_text, ensure_dir
-from . import report
-from ..explorers.learned import LEARNED
-from .benchmark import run_sweep
+from bamax.core.files import atomic_write_bytes, atomic_write_text, ensure_dir
+from bamax.experiments import report
+from bamax.explorers.learned import LEARNED
+from bamax.experiments.benchmark import run_sweep
 
 FORMAT = "bamax-generalisation/1"
 DEFAULT_AGENTS = (1, 4, 16)
@@ -172,8 +172,8 @@ def save_heatmap(summary: dict, families, agents, methods, path: Path) -> None:
 
 
 def main(args) -> int:
-    from ..families import FAMILIES
-    from ..shapes import SHAPES
+    from bamax.maze.families import FAMILIES
+    from bamax.maze.shapes import SHAPES
 
     sweep = Namespace(
         methods=args.methods, sizes=[args.size], mazes=args.mazes, agents=args.agents, seed=args.seed,

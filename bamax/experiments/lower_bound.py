@@ -34,8 +34,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
-from ..hexgrid import neighbour_table
-from ..maze import Maze
+from bamax.maze.hexgrid import neighbour_table
+from bamax.maze.types import Maze
 
 
 def start_distances(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray,

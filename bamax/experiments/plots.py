@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .report import grid_label, kind_rank, maze_kind, method_rank, record_cells, METHOD_LABELS
+from bamax.experiments.report import grid_label, kind_rank, maze_kind, method_rank, record_cells, METHOD_LABELS
 
 BAND_RESAMPLES = 500
 MAX_POINTS = 1500
@@ -67,7 +67,7 @@ def _kind_title(kind: tuple) -> str:
 def _save_figure(fig, path: Path) -> None:
     from io import BytesIO
 
-    from ..io import atomic_write_bytes
+    from bamax.core.files import atomic_write_bytes
 
     buffer = BytesIO()
     fig.savefig(buffer, format="png")

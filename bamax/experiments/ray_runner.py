@@ -20,7 +20,7 @@ from __future__ import annotations
 import socket
 from typing import Callable, Sequence
 
-from ..errors import BamaxError
+from bamax.core.errors import BamaxError
 
 #: How often Ray reruns a task whose worker died before it finished.
 MAX_RETRIES = 3

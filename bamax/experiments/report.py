@@ -90,8 +90,8 @@ def maze_kind(record: dict) -> tuple[str, str]:
 
 def kind_rank(record: dict) -> tuple:
     """Families and shapes in their documented order (paper and rect first)."""
-    from ..families import FAMILIES
-    from ..shapes import SHAPES
+    from bamax.maze.families import FAMILIES
+    from bamax.maze.shapes import SHAPES
 
     family, shape = maze_kind(record)
     return (FAMILIES.index(family) if family in FAMILIES else len(FAMILIES), family,
@@ -105,7 +105,7 @@ def record_cells(record: dict) -> int:
     family, shape = maze_kind(record)
     if shape == "rect":
         return record["rows"] * record["cols"]
-    from ..shapes import cell_count
+    from bamax.maze.shapes import cell_count
 
     return cell_count(shape, record["rows"], record["cols"])
 

@@ -5,7 +5,7 @@ A **case** is one batch: ``B`` mazes of one grid, family and shape (SPEC section
 :class:`~bamax.world.World`. Each
 episode of a case is checked twice, independently of the code under test:
 
-1. **Replay**: its ``bamax-episode/1`` record passes :func:`bamax.episode.check_episode`
+1. **Replay**: its ``bamax-episode/1`` record passes :func:`bamax.world.episode_file.check_episode`
    (legal moves, no shared cells, coverage and counted metrics).
 2. **Coverage**: every cell a surviving agent can reach in the true maze (a plain BFS
    here, not the world's) is explored, and the episode did not end on the cap.
@@ -28,9 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..families import FAMILIES
-from ..shapes import SHAPES, cell_count, shape_fits
-from ..world import NEVER
+from bamax.maze.families import FAMILIES
+from bamax.maze.shapes import SHAPES, cell_count, shape_fits
+from bamax.world.lockstep import NEVER
 
 GUARANTEED = ["nearest-frontier", "pocket", "minpos", "hungarian", "bamax-paper", "bamax", "pocket-assigned",
               "random-assigned", "bamax-untrained", "assisted-random", "assisted-worst", "assisted-wall"]
@@ -77,17 +77,17 @@ def available(methods) -> list[str]:
 
 def make_stress_explorer(name: str):
     """The explorer behind a stress method name (adversaries are not in the registry)."""
-    from ..explorers import make_explorer
+    from bamax.explorers import make_explorer
 
     if name.startswith("assisted-"):
-        from ..explorers.assisted import adversarial_explorer
+        from bamax.explorers.assisted import adversarial_explorer
 
         return adversarial_explorer(name.removeprefix("assisted-"))
     if name in ("bamax-untrained", "bamax-no-backtrack"):
         import torch
 
-        from ..explorers.learned import BamaxNoBacktrackExplorer, BamaxPaperExplorer
-        from ..learner.network import BamaxQNetwork
+        from bamax.explorers.learned import BamaxNoBacktrackExplorer, BamaxPaperExplorer
+        from bamax.models.paper_network import BamaxQNetwork
 
         torch.manual_seed(12345)  # the untrained network: fixed random weights
         cls = BamaxPaperExplorer if name == "bamax-untrained" else BamaxNoBacktrackExplorer
@@ -131,8 +131,8 @@ def reachable_cells(world, b: int) -> np.ndarray:
 
 def run_case(case: Case) -> dict:
     """Run one case; returns counts and the problems found (empty = all good)."""
-    from ..episode import EpisodeCheckError, check_episode, episode_record
-    from ..runner import run_method
+    from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record
+    from bamax.runner import run_method
 
     import time
 

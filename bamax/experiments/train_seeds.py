@@ -18,8 +18,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..errors import BamaxError
-from . import ray_runner
+from bamax.core.errors import BamaxError
+from bamax.experiments import ray_runner
 
 PASSED_FLAGS = ("recipe", "size", "episodes", "reward", "agents")
 
@@ -54,13 +54,9 @@ def train_one(job: tuple[int, list[str]]) -> tuple[int, int, str]:
 def check_flags(args, seed: int) -> None:
     """Bad training flags fail here, once, before anything runs - checked as ``bamax train``
     checks them (its config, the overrides, then the config's ``check``)."""
-    from ..learner import rollouts, train
+    from bamax.learner.recipes import config_from_args
 
-    size = 10 if args.size is None else args.size
-    if args.recipe == "bamax":
-        rollouts.config_from_args(args, size=size, seed=seed)
-    else:
-        train.config_from_args(args, size=size, seed=seed)
+    config_from_args(args, size=10 if args.size is None else args.size, seed=seed)
 
 
 def main(args) -> int:

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from importlib import import_module
 
-from ..errors import BamaxError
-from .base import Explorer
+from bamax.core.errors import BamaxError
+from bamax.explorers.base import Explorer
 
 _REGISTRY = {
     "dfs": "bamax.explorers.classical:DFSExplorer",

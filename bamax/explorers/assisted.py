@@ -22,9 +22,9 @@ The rules, applied every step to every active agent (not failed, maze not finish
    resets it to 0, which ends the assistance.
 3. **Backtrack assistance.** An agent with no open unexplored neighbour, or an assisted
    one, takes the first move of a shortest path over the shared known graph to the
-   nearest unexplored cell (:func:`bamax.planner.nearest_unexplored_step`); the cells
+   nearest unexplored cell (:func:`bamax.search.bfs.nearest_unexplored_step`); the cells
    of failed agents are walls for this search.
-4. **Give way** (:func:`bamax.planner.give_way` with a :class:`~bamax.planner.JamTracker`):
+4. **Give way** (:func:`bamax.explorers.give_way.give_way` with a :class:`~bamax.explorers.give_way.JamTracker`):
    idle agents on a wanted cell step aside, a cycle of agents wanting each other's
    cells (two face to face in a corridor) is broken by one member stepping aside,
    agents blocked ``JAM_STEPS`` steps running step aside. This removes the everyday
@@ -33,7 +33,7 @@ The rules, applied every step to every active agent (not failed, maze not finish
    since maze ``b`` last explored a new cell. When it reaches ``stall_limit`` the maze
    runs in *convoy mode*: the lowest-index active agent that can reach an unexplored
    cell is the leader, ``P`` a shortest known path from its cell to the nearest
-   unexplored cell avoiding failed agents (:func:`bamax.planner.nearest_unexplored_path`).
+   unexplored cell avoiding failed agents (:func:`bamax.search.bfs.nearest_unexplored_path`).
    Every active agent standing on ``P`` moves one cell forward along ``P``; every other
    agent stays. The path is kept until the maze explores a new cell (convoy mode ends,
    ``stall`` restarts from 0) or an agent fails (the path is planned again).
@@ -89,13 +89,14 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-
-from .. import planner
-from ..frontier_kernels import assisted_candidates, match_targets
-from ..rng import tie_keys
-from ..world import STAY, World
-from .frontier_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, run_frontier_episodes
-from .base import Explorer
+from bamax.explorers import give_way
+from bamax.search import astar
+from bamax.search import bfs
+from bamax.search.candidates import assisted_candidates, match_targets
+from bamax.core.rng import tie_keys
+from bamax.world.lockstep import STAY, World
+from bamax.explorers.frontier_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, run_frontier_episodes
+from bamax.explorers.base import Explorer
 
 #: ``policy(world, deciding) -> (B, k) actions``; ``deciding`` is ``(B, k)`` bool.
 Policy = Callable[[World, np.ndarray], np.ndarray]
@@ -169,7 +170,7 @@ class ConvoyRule:
     @staticmethod
     def _plan(world: World, b: int, blocked) -> np.ndarray:
         for i in np.flatnonzero(world.active[b]):
-            path = planner.nearest_unexplored_path(world, b, int(i), blocked)
+            path = bfs.nearest_unexplored_path(world, b, int(i), blocked)
             if path.size:
                 return path
         return np.zeros(0, dtype=np.int64)
@@ -209,7 +210,7 @@ def claimed_choices(world: World, scores: np.ndarray, deciding: np.ndarray):
 # -- rule 3: backtrack assistance -------------------------------------------------------
 def nearest_assistance(world: World, assisted: np.ndarray, deciding: np.ndarray, keys) -> np.ndarray:
     """The paper's assistance: each assisted agent heads for its own nearest unexplored cell."""
-    return planner.nearest_unexplored_step(world, assisted, keys=keys, blocked=world.failed_cells())
+    return bfs.nearest_unexplored_step(world, assisted, keys=keys, blocked=world.failed_cells())
 
 
 #: Extra cost (steps) of a frontier cell next to a deciding agent, which will likely take it.
@@ -223,7 +224,7 @@ def assigned_targets(world: World, assisted: np.ndarray, deciding: np.ndarray) -
     ``scipy.optimize.linear_sum_assignment`` on known-graph path distances, plus
     :data:`RESERVED_COST` for a cell behind an open side of a *deciding* agent (the
     agent next to it will most likely take it); only the cells that can be in an
-    optimal matching are columns (:func:`bamax.frontier_kernels.assisted_candidates`).
+    optimal matching are columns (:func:`bamax.search.candidates.assisted_candidates`).
     With fewer frontier cells than assisted agents, the unmatched ones head to their
     cheapest cell.
     """
@@ -241,17 +242,17 @@ def assigned_targets(world: World, assisted: np.ndarray, deciding: np.ndarray) -
 
 def _full_costs(world: World, b: int, agents: np.ndarray, blocked: np.ndarray, reserved: np.ndarray):
     """Every frontier cell of maze ``b`` and the assisted agents' costs to it (the slow path)."""
-    from ..frontier_kernels import FAR
+    from bamax.search.frontier import FAR
 
-    cells = np.flatnonzero(planner.frontier_mask(world)[b] & ~blocked)
-    dist = planner.known_distances(world, b, world.pos[b, agents], blocked)[:, cells].astype(np.int64)
+    cells = np.flatnonzero(bfs.frontier_mask(world)[b] & ~blocked)
+    dist = bfs.known_distances(world, b, world.pos[b, agents], blocked)[:, cells].astype(np.int64)
     return cells, np.where(dist < 0, FAR, dist) + RESERVED_COST * reserved[cells]
 
 
 def assigned_assistance(world: World, assisted: np.ndarray, deciding: np.ndarray, keys) -> np.ndarray:
     """Coordinated assistance: assisted agents go to *assigned* frontier cells (:func:`assigned_targets`)."""
     target = assigned_targets(world, assisted, deciding)
-    return planner.path_step(world, target, blocked=world.failed_cells())
+    return astar.path_step(world, target, blocked=world.failed_cells())
 
 
 #: Backtrack assistance kinds: ``nearest`` (the paper's) and ``assigned`` (coordinated).
@@ -300,7 +301,7 @@ class AssistedExplorer(Explorer):
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
         shape = (world.num_mazes, world.num_agents)
-        self.jam = planner.JamTracker(shape)
+        self.jam = give_way.JamTracker(shape)
         self.idle = np.zeros(shape, dtype=np.int64)
         self.idle_turn = np.zeros(shape, dtype=bool)
         self.convoy.reset(world)
@@ -322,7 +323,7 @@ class AssistedExplorer(Explorer):
         # a turn spent on an open side onto an unexplored cell is never idle: the agent
         # enters a new cell, or another agent entered it first this step (team progress)
         self.idle_turn = deciding & ~_onto_unexplored(world, actions)
-        actions = planner.give_way(world, actions, self.keys, self.jam.jammed)
+        actions = give_way.give_way(world, actions, self.keys, self.jam.jammed)
         return self.convoy.apply(world, actions)
 
     def update(self, world: World, info) -> None:

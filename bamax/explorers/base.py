@@ -6,7 +6,7 @@ at once: :meth:`Explorer.act` returns a ``(B, k)`` array of directions ``0..5`` 
 ``known_open``, ``pos``, ``occupied``) but never the true maze beyond the sides of
 explored cells: exploration is of an unknown environment.
 
-Ties are broken from ``keys`` (one uint64 stream per maze, :func:`bamax.rng.method_keys`),
+Ties are broken from ``keys`` (one uint64 stream per maze, :func:`bamax.core.rng.method_keys`),
 so a maze's episode is the same whether it runs alone or inside a batch.
 """
 
@@ -16,7 +16,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ..world import StepInfo, World
+from bamax.world.lockstep import StepInfo, World
 
 
 class Explorer(ABC):

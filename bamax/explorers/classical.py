@@ -4,7 +4,7 @@ Each explorer keeps its per-agent state in arrays with leading ``(B, k)`` axes.
 ``act`` decides for every agent of every maze in one numba kernel call per step;
 ``run_until`` (what :func:`bamax.runner.run_world` uses) plays whole episodes in one
 kernel call - each maze's decisions and the world's move loop
-(:func:`bamax.world.step_maze`) alternate in compiled code, with the very same
+(:func:`bamax.world.lockstep.step_maze`) alternate in compiled code, with the very same
 results as ``act`` + ``World.step`` step by step (a test holds it).
 
 What an agent knows
@@ -31,7 +31,7 @@ Collisions and the give-way rule (this project's, the paper is silent)
     2. *Cycle*: agents whose wanted cells form a cycle (two agents facing each
        other in a corridor, three in a triangle of cells) - the highest-index agent
        of the cycle that can steps aside; the others keep their moves.
-    3. *Jam*: an agent whose moves failed ``planner.JAM_STEPS`` (3) steps running
+    3. *Jam*: an agent whose moves failed ``give_way.JAM_STEPS`` (3) steps running
        and whose wanted cell is held steps aside as well (a cycle walled in by
        other agents cannot step aside itself; the side-steps around it free a cell).
 
@@ -62,13 +62,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..hexgrid import cube_coords
-from ..planner import (
-    JAM_STEPS, JamTracker, _anyone_blocked, _astar_path, _direction, _give_way, astar_scratch, known_rows, tie_draw,
-)
-from ..rng import splitmix64, tie_keys
-from ..world import STAY, StepInfo, World, end_step, maze_views, run_compiled, step_kernel, step_maze
-from .base import Explorer
+from bamax.maze.hexgrid import cube_coords
+from bamax.explorers.give_way import JAM_STEPS, JamTracker, _anyone_blocked, _give_way
+from bamax.search.astar import _astar_path, _direction, astar_scratch
+from bamax.search.bfs import known_rows
+from bamax.core.rng import tie_draw
+from bamax.core.rng import splitmix64, tie_keys
+from bamax.world.lockstep import STAY, StepInfo, World, end_step, maze_views, run_compiled, step_kernel, step_maze
+from bamax.explorers.base import Explorer
 
 # DFS move kinds, remembered between ``act`` and the next ``act``.
 _NONE, _PUSH, _POP, _ASIDE = 0, 1, 2, 3  # _ASIDE: a give-way step, pushed like _PUSH

@@ -2,10 +2,10 @@
 
 All three work on the **shared** known graph (explored cells and their open sides);
 a *frontier cell* is an unexplored cell behind a known open side
-(:func:`bamax.planner.frontier_mask`). Every agent always has a frontier target while
+(:func:`bamax.search.bfs.frontier_mask`). Every agent always has a frontier target while
 any is reachable, so each of them explores the whole (reachable) maze. Moves toward a
-target follow shortest known paths (:mod:`bamax.planner`); cells of failed agents are
-walls. After the moves are chosen, the give-way rule (:func:`bamax.planner.give_way`)
+target follow shortest known paths (:mod:`bamax.search.bfs`); cells of failed agents are
+walls. After the moves are chosen, the give-way rule (:func:`bamax.explorers.give_way.give_way`)
 breaks head-on blocks and moves idle agents out of the way.
 
 Ties are broken by ``tie_keys`` draws (per-maze streams), so every method is
@@ -15,19 +15,22 @@ All three also play whole episodes in compiled code (``run_until``,
 :mod:`bamax.explorers.frontier_episodes`), which :func:`bamax.runner.run_world` uses;
 ``tests/test_frontier_episodes.py`` holds the results equal to step-by-step play (``act``,
 where ``hungarian`` calls SciPy's matching; its compiled episodes use the port
-:mod:`bamax.lsap`, which returns the same pairs).
+:mod:`bamax.search.lsap`, which returns the same pairs).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from .. import frontier_kernels, planner
-from ..hexgrid import cube_coords
-from ..rng import splitmix64
-from ..world import World
-from .assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
-from .base import Explorer
-from .frontier_episodes import HUNGARIAN, MINPOS, run_frontier_episodes
+from bamax.explorers import give_way
+from bamax.search import astar
+from bamax.search.candidates import assignment_candidates, match_targets
+from bamax.search import minpos
+from bamax.maze.hexgrid import cube_coords
+from bamax.core.rng import splitmix64
+from bamax.world.lockstep import World
+from bamax.explorers.assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
+from bamax.explorers.base import Explorer
+from bamax.explorers.frontier_episodes import HUNGARIAN, MINPOS, run_frontier_episodes
 
 
 class NearestFrontierExplorer(AssistedExplorer):
@@ -38,7 +41,7 @@ class NearestFrontierExplorer(AssistedExplorer):
     one with the largest seeded tie draw (standing in for the Q-network). Otherwise it
     takes backtrack assistance: the first move of a shortest path through the shared
     known graph to the nearest unexplored cell
-    (:func:`bamax.planner.nearest_unexplored_step`, ties by a seeded direction order
+    (:func:`bamax.search.bfs.nearest_unexplored_step`, ties by a seeded direction order
     at the agent's cell), which is the frontier-based exploration of Yamauchi (1997).
     The assisted explorer's stuck, give-way and convoy rules make it finish.
     """
@@ -62,7 +65,7 @@ class _AssignmentExplorer(Explorer):
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
-        self.jam = planner.JamTracker((world.num_mazes, world.num_agents))
+        self.jam = give_way.JamTracker((world.num_mazes, world.num_agents))
         self.convoy = ConvoyRule()
         self.convoy.reset(world)
 
@@ -74,8 +77,8 @@ class _AssignmentExplorer(Explorer):
         failed = world.failed_cells()
         blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool) if failed is None else failed
         target = np.where(world.active, self.targets(world, blocked), -1)
-        step = planner.path_step(world, target, blocked=blocked)
-        return self.convoy.apply(world, planner.give_way(world, step, self.keys, self.jam.jammed))
+        step = astar.path_step(world, target, blocked=blocked)
+        return self.convoy.apply(world, give_way.give_way(world, step, self.keys, self.jam.jammed))
 
     def targets(self, world: World, blocked: np.ndarray) -> np.ndarray:
         """``(B, k)`` int64 target cell of each active agent (-1: none)."""
@@ -92,7 +95,7 @@ class MinPosExplorer(_AssignmentExplorer):
     (A*). Agents thus spread over the frontier instead of all chasing the nearest
     cell.
 
-    Speed (:func:`bamax.frontier_kernels.minpos_targets`): an agent next to a
+    Speed (:func:`bamax.search.minpos.minpos_targets`): an agent next to a
     frontier cell that no lower-index agent is next to already has the best score
     (nobody ahead, distance 1), so it is decided without a search; distances are
     computed only in mazes where some agent is not so decided. The targets are the
@@ -108,7 +111,7 @@ class MinPosExplorer(_AssignmentExplorer):
 
     def targets(self, world, blocked):
         cube = cube_coords(world.rows, world.cols).astype(np.int64)
-        return frontier_kernels.minpos_targets(
+        return minpos.minpos_targets(
             world.nbr, cube, world.open_sides, world.explored, world.pos, world.active, blocked,
             splitmix64(self.keys), world.t,
         )
@@ -119,7 +122,7 @@ class HungarianExplorer(_AssignmentExplorer):
 
     Every step, per maze, ``scipy.optimize.linear_sum_assignment`` matches the active
     agents to distinct frontier cells minimising the sum of known-graph path
-    distances. Candidate columns (:func:`bamax.frontier_kernels.assignment_candidates`):
+    distances. Candidate columns (:func:`bamax.search.candidates.assignment_candidates`):
     with ``a`` active agents, the union of each agent's ``a`` nearest frontier cells
     (BFS order), in cell order; a pair whose distance that search did not reach costs
     ``2**30``. Some minimum-cost matching over *all* frontier cells uses only such
@@ -131,8 +134,8 @@ class HungarianExplorer(_AssignmentExplorer):
     Agents move along shortest known paths (A*).
 
     Speed: ``run_until`` plays whole episodes in compiled code
-    (:func:`bamax.frontier_kernels.hungarian_maze`: the same candidates from searches pruned
-    by what the earlier steps learnt, matched by :func:`bamax.lsap.assign`, SciPy's
+    (:func:`bamax.search.hungarian.hungarian_maze`: the same candidates from searches pruned
+    by what the earlier steps learnt, matched by :func:`bamax.search.lsap.assign`, SciPy's
     algorithm ported), with the same moves as ``act``.
     """
 
@@ -144,10 +147,10 @@ class HungarianExplorer(_AssignmentExplorer):
         run_frontier_episodes(world, stop, self.keys, HUNGARIAN, self.jam, self.convoy)
 
     def targets(self, world, blocked):
-        candidates = frontier_kernels.assignment_candidates(
+        candidates = assignment_candidates(
             world.nbr, world.open_sides, world.explored, world.pos, world.active, blocked,
         )
-        return frontier_kernels.match_targets(world.active, *candidates)
+        return match_targets(world.active, *candidates)
 
 
 __all__ = ["NearestFrontierExplorer", "MinPosExplorer", "HungarianExplorer"]

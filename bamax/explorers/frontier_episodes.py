@@ -5,12 +5,12 @@ its policy, which may be anything (a network, an adversary). For the fixed rules
 ``nearest-frontier``'s first-unexplored rule and ``pocket``'s pocket-first rule - and the
 explorer's default configuration (nearest assistance, no claims, default patience and
 stall limit) ``AssistedExplorer.run_until`` plays whole episodes in one kernel call
-instead (:func:`bamax.world.run_compiled`): each maze's step runs the rules of
+instead (:func:`bamax.world.lockstep.run_compiled`): each maze's step runs the rules of
 :mod:`bamax.explorers.assisted` in their order - policy turn or backtrack assistance,
-idle turns, give-way, convoy - then the world's move loop (:func:`bamax.world.step_maze`)
+idle turns, give-way, convoy - then the world's move loop (:func:`bamax.world.lockstep.step_maze`)
 and the explorer's update (jams, idle counts, stall counter). ``minpos`` and ``hungarian``
-share the kernel: their targets (:func:`bamax.frontier_kernels.minpos_maze`,
-:func:`bamax.frontier_kernels.hungarian_maze`) and A* first moves take the place of the
+share the kernel: their targets (:func:`bamax.search.minpos.minpos_maze`,
+:func:`bamax.search.hungarian.hungarian_maze`) and A* first moves take the place of the
 policy turn and the assistance. The results are the very same as
 ``act`` + ``World.step`` step by step (``tests/test_frontier_episodes.py`` holds it,
 failures, caps and convoys included).
@@ -20,7 +20,7 @@ Tie draws are those of the Python path: the explorer's stream
 order and the give-way rule; the pocket rule's own stream at step ``t + 2**40``.
 
 The backtrack assistance's searches are where the time goes; inside an episode they are
-pruned by what earlier searches learnt (``planner._nearest_unexplored``), with the same
+pruned by what earlier searches learnt (``bfs._nearest_unexplored``), with the same
 answers. ``minpos``'s time is in its target searches (``minpos_maze``), compiled or not;
 ``hungarian``'s candidate searches are pruned the same way (``hungarian_maze``).
 """
@@ -30,18 +30,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..frontier_kernels import (
-    FRONTIER, UNDECIDED, hungarian_forget, hungarian_maze, hungarian_scratch, minpos_maze, minpos_scratch,
-    start_frontier, track_frontier,
-)
-from ..hexgrid import cube_coords
-from ..planner import (
-    _anyone_blocked, _astar_first_move, _direction, _give_way, _nearest_path, _nearest_unexplored, astar_scratch,
-    tie_draw,
-)
-from ..rng import splitmix64
-from ..world import end_step, maze_views, run_compiled, step_kernel, step_maze
-from .classical import _agents_now, _count_jams, _draws_into, _next_door
+from bamax.search.frontier import FRONTIER, start_frontier, track_frontier
+from bamax.search.hungarian import UNDECIDED, hungarian_forget, hungarian_maze, hungarian_scratch
+from bamax.search.minpos import minpos_maze, minpos_scratch
+from bamax.maze.hexgrid import cube_coords
+from bamax.explorers.give_way import _anyone_blocked, _give_way
+from bamax.search.astar import _astar_first_move, _direction, astar_scratch
+from bamax.search.bfs import _nearest_path, _nearest_unexplored
+from bamax.core.rng import tie_draw
+from bamax.core.rng import splitmix64
+from bamax.world.lockstep import end_step, maze_views, run_compiled, step_kernel, step_maze
+from bamax.explorers.classical import _agents_now, _count_jams, _draws_into, _next_door
+from bamax.features.moves import NOTHING_AHEAD
 
 #: The compiled decision rules: the assisted explorer's policies with one (``compiled_rule``
 #: of a policy; None: Python only), ``minpos``'s and ``hungarian``'s targets.
@@ -50,8 +50,6 @@ FIRST_UNEXPLORED, POCKET, POCKET_LOOKAHEAD, MINPOS, HUNGARIAN = 0, 1, 2, 3, 4
 NO_PATH = -1
 #: Step offset of a seeded policy's tie draws: a stream apart from the explorer's (``_SeededPolicy.draws``).
 POLICY_STREAM = 1 << 40
-#: The pocket rule's look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
-NOTHING_AHEAD = 6
 
 
 def run_frontier_episodes(world, stop: int, keys, rule: int, jam, convoy, idle=None, patience: int = 0) -> None:
@@ -123,7 +121,7 @@ def _pocket_choice(nbr, explored_b, exists_b, here, sides, key, t, k, i, lookahe
 # -- rules 1-3: policy turn, stuck rule, backtrack assistance ------------------------------
 @step_kernel
 def _ascending_order(draws_b, i, order):
-    """``planner.direction_orders``: directions by increasing draw ``draws_b[i]``, ties in
+    """``bfs.direction_orders``: directions by increasing draw ``draws_b[i]``, ties in
     direction order (a stable insertion sort of six)."""
     for d in range(6):
         order[d] = d
@@ -142,7 +140,7 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
     else the first move toward the nearest unexplored cell; ``idle_turn_b``: a policy turn
     not spent on an open unexplored side (never, for these rules).
 
-    The searches are pruned (``planner._nearest_unexplored``, same answers): ``lower`` keeps
+    The searches are pruned (``bfs._nearest_unexplored``, same answers): ``lower`` keeps
     what earlier searches of the episode learnt, and an agent assisted in the last step
     too knows an upper bound of its distance to the cell that search found, ``goal_b[i]``
     = ``(cell, distance, cell searched from, cell after the first move)``, while that cell
@@ -207,7 +205,7 @@ def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, link
 def _hungarian_moves(nbr, cube, open_b, explored, explored_count, b, pos_b, active_b, blocked, search, target_b, g,
                      parent, heap_key, heap_cell, path, out_b):
     """``HungarianExplorer.act`` before give-way and convoy, for maze ``b``: the matched targets
-    (``search``: :func:`~bamax.frontier_kernels.hungarian_scratch`), then the first move of a
+    (``search``: :func:`~bamax.search.hungarian.hungarian_scratch`), then the first move of a
     shortest known path to each: the one all such paths share, else A*'s."""
     hungarian_maze(nbr, open_b, explored[b], explored_count, pos_b, active_b, blocked, *search, target_b, out_b)
     for i in range(pos_b.shape[0]):
@@ -249,7 +247,7 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
                       patience, stall_limit, streak, idle, stall, last_count, path, path_len, failed_seen,
                       convoy_steps):
     """Whole episodes of a frontier explorer with the convoy rule (kernel of
-    :func:`bamax.world.run_compiled`): each maze from step ``t0`` to its end or ``stop``;
+    :func:`bamax.world.lockstep.run_compiled`): each maze from step ``t0`` to its end or ``stop``;
     returns each one's last step. ``rule``: an assisted explorer's policy (with ``patience``
     and ``idle`` counts), :data:`MINPOS` or :data:`HUNGARIAN` (``idle`` is not read). The
     explorer's state - jam ``streak``, ``idle``, the convoy's ``stall``, ``last_count``,

@@ -1,6 +1,6 @@
 """The learned explorers: ``bamax-paper`` (the paper's system), ``bamax`` (this project's best).
 
-``bamax-paper`` (SPEC section 5): the paper's Q-network (:mod:`bamax.learner.network`,
+``bamax-paper`` (SPEC section 5): the paper's Q-network (:mod:`bamax.models.paper_network`,
 its six sub-states and 18-value local observation, trained by the paper's DQN with its
 reward) picks the move while an agent has an open side onto an unexplored cell;
 otherwise **backtrack assistance** takes over: A* over the shared known graph to the
@@ -8,8 +8,8 @@ nearest unexplored cell. It is :class:`~bamax.explorers.assisted.AssistedExplore
 with the network as its policy, so it shares the stuck, give-way and convoy rules of
 ``nearest-frontier`` and ``pocket`` and their coverage guarantee for any weights.
 
-``bamax``: the move scorer :class:`~bamax.learner.move_net.MoveQNetwork` (egocentric,
-rotation-aligned views of each move, :mod:`bamax.learner.egocentric`; trained by
+``bamax``: the move scorer :class:`~bamax.models.move_scorer.MoveQNetwork` (egocentric,
+rotation-aligned views of each move, :mod:`bamax.features.moves`; trained by
 counterfactual rollouts, :mod:`bamax.learner.rollouts`) picks among the open unexplored
 sides, and the backtrack assistance is **coordinated**: stuck agents are matched to
 distinct frontier cells (:func:`~bamax.explorers.assisted.assigned_assistance`).
@@ -32,7 +32,7 @@ unexplored neighbour), the open sides are used. docs/learner.md gives the measur
 Inference is one batched forward pass per step over every deciding agent of every maze
 (``torch.inference_mode``). For the paper's network the resized images are built per
 maze once (explored, unexplored, walls are shared by a maze's agents) plus cheap
-per-agent position images (:meth:`~bamax.learner.network.ImageReshape.point_images`).
+per-agent position images (:meth:`~bamax.models.paper_network.ImageReshape.point_images`).
 """
 
 from __future__ import annotations
@@ -42,9 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..planner import STAY, nearest_unexplored_step
-from .assisted import PATIENCE, AssistedExplorer
-from .base import Explorer
+from bamax.search.bfs import STAY, nearest_unexplored_step
+from bamax.explorers.assisted import PATIENCE, AssistedExplorer
+from bamax.explorers.base import Explorer
 
 MASKS = ("unexplored", "open", "none")
 MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -55,7 +55,7 @@ PAPER_MODEL = MODELS / "bamax_paper_g10.safetensors"
 
 @lru_cache(maxsize=8)
 def _cached_policy(path: str, mtime: float):
-    from ..learner.checkpoint import load_policy
+    from bamax.models.checkpoint import load_policy
 
     return load_policy(path)
 
@@ -64,9 +64,9 @@ def load_network(checkpoint=None, default: Path = PAPER_MODEL, architecture: str
     """``(network, config)`` of ``checkpoint`` (default: ``default``), cached per file.
 
     The network must be of ``architecture`` (``bamax-q``: the paper's; ``bamax-move-q``:
-    ``bamax``'s), else a :class:`~bamax.errors.CheckpointError` says which method it fits.
+    ``bamax``'s), else a :class:`~bamax.core.errors.CheckpointError` says which method it fits.
     """
-    from ..errors import CheckpointError
+    from bamax.core.errors import CheckpointError
 
     network, config = _read(default if checkpoint is None else checkpoint, shipped=checkpoint is None)
     found = network_architecture(network)
@@ -79,7 +79,7 @@ def load_network(checkpoint=None, default: Path = PAPER_MODEL, architecture: str
 
 def _read(path, shipped: bool = False):
     """``(network, config)`` of the checkpoint file ``path``, cached per file and change time."""
-    from ..errors import CheckpointError
+    from bamax.core.errors import CheckpointError
 
     path = Path(path)
     if not path.exists():
@@ -133,7 +133,7 @@ def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None 
     """
     import torch
 
-    from ..learner.observation import known_walls, local_observation, seen_cells, shared_images
+    from bamax.features.observation import known_walls, local_observation, seen_cells, shared_images
 
     mazes = np.nonzero(which.any(1))[0]
     sub_which = which[mazes]
@@ -180,7 +180,7 @@ class NetworkPolicy:
         self.network, self.mask = network, mask
 
     def reset(self, world, keys) -> None:
-        from ..learner.observation import maze_wall_bytes
+        from bamax.features.observation import maze_wall_bytes
 
         self.wall_bytes = maze_wall_bytes(world)
 
@@ -203,7 +203,7 @@ class MovePolicy:
         """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere)."""
         import torch
 
-        from ..learner.egocentric import move_features
+        from bamax.features.moves import move_features
 
         q = np.zeros(deciding.shape + (6,), dtype=np.float32)
         if deciding.any():
@@ -219,7 +219,7 @@ class MovePolicy:
 
 
 def _policy_setup(checkpoint, network, mask, threads):
-    from ..errors import BamaxError
+    from bamax.core.errors import BamaxError
 
     config: dict = {}
     if network is None:
@@ -238,7 +238,7 @@ class BamaxPaperExplorer(AssistedExplorer):
     """``bamax-paper``: the paper's network explores, A* backtrack assistance gets agents unstuck.
 
     ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_paper_g10.safetensors``),
-    ``network=`` uses an in-memory :class:`~bamax.learner.network.BamaxQNetwork`.
+    ``network=`` uses an in-memory :class:`~bamax.models.paper_network.BamaxQNetwork`.
     """
 
     name = "bamax-paper"
@@ -254,7 +254,7 @@ class BamaxExplorer(AssistedExplorer):
     """``bamax``: the move scorer explores, coordinated backtrack assistance gets agents unstuck.
 
     ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g10.safetensors``),
-    ``network=`` uses an in-memory :class:`~bamax.learner.move_net.MoveQNetwork`.
+    ``network=`` uses an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
     """
 
     name = "bamax"
@@ -279,7 +279,7 @@ class PocketAssignedExplorer(AssistedExplorer):
     name = "pocket-assigned"
 
     def __init__(self, **options):
-        from .pocket import pocket_policy
+        from bamax.explorers.pocket import pocket_policy
 
         super().__init__(pocket_policy(), assistance="assigned", claims=True, **options)
 
@@ -290,7 +290,7 @@ class RandomAssignedExplorer(AssistedExplorer):
     name = "random-assigned"
 
     def __init__(self, **options):
-        from .assisted import first_unexplored_policy
+        from bamax.explorers.assisted import first_unexplored_policy
 
         super().__init__(first_unexplored_policy(), assistance="assigned", claims=True, **options)
 

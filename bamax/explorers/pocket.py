@@ -24,46 +24,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..world import STAY
-from .assisted import AssistedExplorer, _SeededPolicy
-from .frontier_episodes import NOTHING_AHEAD, POCKET, POCKET_LOOKAHEAD
+from bamax.world.lockstep import STAY
+from bamax.explorers.assisted import AssistedExplorer, _SeededPolicy
+from bamax.features.moves import NOTHING_AHEAD
+from bamax.explorers.frontier_episodes import POCKET, POCKET_LOOKAHEAD
+from bamax.features.moves import lookahead_values, pocket_counts
 
 
-def _unexplored(world) -> np.ndarray:
-    """``(B, N)`` cells that exist and are not explored."""
-    from ..learner.egocentric import world_exists
-
-    return world_exists(world) & ~world.explored
 
 
-def _count_around(world, cells: np.ndarray, unexplored: np.ndarray) -> np.ndarray:
-    """Unexplored cells around each of ``cells`` ``(B, ...)`` (off-grid entries count 0)."""
-    around = world.nbr[np.maximum(cells, 0)]
-    rows = np.arange(world.num_mazes).reshape((-1,) + (1,) * (around.ndim - 1))
-    return ((around >= 0) & unexplored[rows, np.maximum(around, 0)]).sum(-1)
 
 
-def pocket_counts(world) -> np.ndarray:
-    """``(B, k, 6)`` int: unexplored cells around the neighbour in each direction of each agent."""
-    cells = world.nbr[world.pos]
-    return np.where(cells >= 0, _count_around(world, cells, _unexplored(world)), 0)
 
 
-def lookahead_values(world) -> np.ndarray:
-    """``(B, k, 6)`` int: the two-step look-ahead of each candidate (lower = more isolated).
-
-    For the neighbour ``c`` in direction ``d``: the fewest unexplored cells around any
-    unexplored neighbour ``x`` of ``c``, not counting ``c`` itself (it will be explored);
-    :data:`NOTHING_AHEAD` when ``c`` has no unexplored neighbour.
-    """
-    unexplored = _unexplored(world)
-    cells = world.nbr[world.pos]  # (B, k, 6)
-    ahead = world.nbr[np.maximum(cells, 0)]  # (B, k, 6, 6)
-    rows = np.arange(world.num_mazes)[:, None, None, None]
-    live = (ahead >= 0) & (cells[..., None] >= 0) & unexplored[rows, np.maximum(ahead, 0)]
-    c_unexplored = (cells >= 0) & unexplored[rows[..., 0], np.maximum(cells, 0)]
-    counts = _count_around(world, ahead, unexplored) - c_unexplored[..., None]  # c is around each x
-    return np.where(live, counts, NOTHING_AHEAD).min(-1)
 
 
 class pocket_policy(_SeededPolicy):

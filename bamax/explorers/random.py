@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..rng import tie_keys
-from .base import Explorer
+from bamax.core.rng import tie_keys
+from bamax.explorers.base import Explorer
 
 
 class RandomExplorer(Explorer):

@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import BamaxError
-from ..io import atomic_write_text, ensure_dir
+from bamax.core.errors import BamaxError
+from bamax.core.files import atomic_write_text, ensure_dir
 
 
 @dataclass
@@ -54,11 +54,11 @@ class RolloutConfig:
     has as many cells per agent as four agents on G14: the pocket rule's value, which four
     agents on G10 barely show, is visible there (docs/learner.md)."""
     family: str = "paper"
-    """Maze families trained on, comma-separated (:mod:`bamax.families`); every round plays
+    """Maze families trained on, comma-separated (:mod:`bamax.maze.families`); every round plays
     ``mazes_per_round`` mazes of each family, shape and team size. Validation stays on
     ``paper`` mazes."""
     shape: str = "rect"
-    """Maze shapes trained on, comma-separated (:mod:`bamax.shapes`)."""
+    """Maze shapes trained on, comma-separated (:mod:`bamax.maze.shapes`)."""
     seed: int = 1
     """Seed of everything: network init, training maze seeds, decision sampling, minibatches."""
     rounds: int = 2
@@ -93,16 +93,17 @@ class RolloutConfig:
     @property
     def maze_kinds(self) -> list[tuple[str, str]]:
         """Every ``(family, shape)`` trained on."""
-        from ..families import check_family
-        from ..shapes import check_shape_name
+        from bamax.maze.families import check_family
+        from bamax.maze.shapes import check_shape_name
 
         families = [check_family(f.strip()) for f in str(self.family).split(",")]
         shapes = [check_shape_name(s.strip()) for s in str(self.shape).split(",")]
         return [(f, s) for f in families for s in shapes]
 
     def check(self) -> None:
-        from ..families import make_generator
-        from ..maze import check_agents, check_shape
+        from bamax.maze.families import make_generator
+        from bamax.maze.types import check_agents
+        from bamax.maze.shapes import check_shape
 
         check_shape(self.size, self.size)
         for family, shape in self.maze_kinds:
@@ -134,8 +135,8 @@ class RecordingPolicy:
         return scores
 
     def record(self, world, deciding, scores) -> None:
-        from ..explorers.assisted import claimed_choices
-        from .egocentric import move_features
+        from bamax.explorers.assisted import claimed_choices
+        from bamax.features.moves import move_features
 
         # the moves an agent really has: open unexplored sides no earlier agent claims this step
         actions, _ = claimed_choices(world, scores, deciding)
@@ -169,14 +170,14 @@ class OverridePolicy:
 
 
 def _explorer(policy):
-    from ..explorers.assisted import AssistedExplorer
+    from bamax.explorers.assisted import AssistedExplorer
 
     return AssistedExplorer(policy, assistance="assigned", claims=True, name="bamax")
 
 
 def _policy(net):
-    from ..explorers.learned import MovePolicy
-    from ..explorers.pocket import pocket_policy
+    from bamax.explorers.learned import MovePolicy
+    from bamax.explorers.pocket import pocket_policy
 
     return pocket_policy() if net is None else MovePolicy(net)
 
@@ -185,9 +186,9 @@ def _policy(net):
 def play(config: RolloutConfig, net, seeds: np.ndarray, agents: int, rng: np.random.Generator,
          family: str = "paper", shape: str = "rect"):
     """Step 1: play ``seeds`` with ``agents`` agents and the current policy; returns (world, keys, records)."""
-    from ..rng import method_keys
-    from ..runner import run_world
-    from ..world import World
+    from bamax.core.rng import method_keys
+    from bamax.runner import run_world
+    from bamax.world.lockstep import World
 
     world = World.from_seeds(config.size, config.size, seeds.tolist(), agents, family, shape)
     keys = method_keys(config.seed, seeds, "bamax")
@@ -199,8 +200,8 @@ def play(config: RolloutConfig, net, seeds: np.ndarray, agents: int, rng: np.ran
 
 def rollouts(config: RolloutConfig, net, world, keys, records) -> np.ndarray:
     """Step 2: ``(n, 6)`` team episode length after each allowed move of each decision (0 elsewhere)."""
-    from ..runner import run_world
-    from ..world import World
+    from bamax.runner import run_world
+    from bamax.world.lockstep import World
 
     b, step, agent, options, _ = records
     d_index, move = np.nonzero(options)
@@ -245,8 +246,8 @@ def centred_targets(lengths: np.ndarray, options: np.ndarray) -> np.ndarray:
 
 def validate(config: RolloutConfig, net) -> float:
     """Mean steps of the greedy policy on the validation mazes, first team size (step 4)."""
-    from ..runner import run_method
-    from ..seeds import validation_seeds
+    from bamax.runner import run_method
+    from bamax.core.seeds import validation_seeds
 
     explorer = _explorer(_policy(net))
     agents = config.team_sizes[0]
@@ -261,9 +262,9 @@ def train(config: RolloutConfig, out: str | Path, progress: bool = True) -> dict
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
-    from ..seeds import training_seeds
-    from .checkpoint import save_policy
-    from .move_net import MoveQNetwork
+    from bamax.core.seeds import training_seeds
+    from bamax.models.checkpoint import save_policy
+    from bamax.models.move_scorer import MoveQNetwork
 
     config.check()
     out = ensure_dir(out)
@@ -328,7 +329,7 @@ def train(config: RolloutConfig, out: str | Path, progress: bool = True) -> dict
 
 def config_from_args(args, size: int, seed: int) -> RolloutConfig:
     """The checked :class:`RolloutConfig` of ``bamax train`` flags (bad input: BamaxError)."""
-    from .train import parse_overrides
+    from bamax.learner.config import parse_overrides
 
     for flag in ("episodes", "reward", "resume"):
         if getattr(args, flag, None):

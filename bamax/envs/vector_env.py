@@ -1,0 +1,227 @@
+"""A batched multi-agent env for RL users: ``num_envs`` mazes stepped in lockstep, arrays in and out.
+
+``bamax.vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step",
+copy=True, obs_type="dict")`` builds it (``copy=False``: ``explored`` is the live map, changed by the next ``step``). One :class:`~bamax.world.World` holds every env's maze (``B = num_envs``), so one
+``step`` call moves all agents of all envs through the world's compiled move loop - the
+same step rule, rewards, termination and seeding as :func:`bamax.parallel_env`, without a
+Python dict per agent. It follows Gymnasium's ``VectorEnv`` conventions (``reset`` /
+``step`` return batched arrays, ``single_*_space`` / ``*_space``, sub-envs reset
+automatically); the agent axis is simply one more array axis.
+
+====================  =========================================================================
+Envs / agents         ``num_envs`` mazes (``E``) with ``num_agents`` (``k``) agents each; agent ``i``
+                      is ``agent_i`` of :func:`bamax.parallel_env`
+Actions               ``(E, k)`` ints, ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE`` (``action_space``:
+                      ``MultiDiscrete``). A value outside ``0..5`` is an invalid action: the agent
+                      stays and it counts as a collision (as in ``parallel_env``)
+Observations          ``obs_type="dict"`` (default): a dict of arrays, one entry per env (the
+                      map is shared by its agents):
+
+                      ``explored``         ``(E, rows, cols)`` int8, 1 = some agent stood there
+                      ``walls``            ``(E, rows, cols)`` uint8 wall bits of explored cells, 0
+                                           elsewhere
+                      ``agent_positions``  ``(E, k, 2)`` int64 ``[row, col]`` of every agent
+                      ``action_mask``      ``(E, k, 6)`` int8, 1 = that side of the agent's cell is
+                                           open
+
+                      ``obs_type="image"``, ``"ego"`` or ``"paper"``: every field of that mode of
+                      :func:`bamax.parallel_env` (:mod:`bamax.envs.observations`) with two leading
+                      axes ``(E, k, ...)`` -- e.g. ``observation (E, k, 10, rows, cols)`` float32
+                      and ``action_mask (E, k, 6)`` for ``"image"``; built per env, so slower
+                      than ``"dict"``
+Rewards               ``(E, k)`` float32: ``+1`` for a move into a new cell, ``-1`` for a collision
+Termination           ``(E,)`` bool: the env's last cell was explored this step
+Truncation            ``(E,)`` bool: ``max_steps`` (default ``4 * rows * cols``) steps without
+                      full coverage
+Auto-reset            ``"next_step"`` (Gymnasium's default): the ``step`` after an env ended
+                      starts its next episode, ignores its actions and returns reward 0,
+                      ``terminated = truncated = False``; ``"same_step"``: the ending step
+                      already returns the next episode's first observation and puts the last
+                      one in ``infos["final_obs"]`` (with ``infos["_final_obs"]``, the ``(E,)``
+                      mask of envs that ended)
+Infos                 ``infos["maze_seed"]``: ``(E,)`` the maze seed of each env's episode
+====================  =========================================================================
+
+Relation to ``parallel_env`` (a test holds it): env ``e`` after ``reset(seed=S)`` plays
+exactly the episodes of ``parallel_env(rows, cols, k)`` after ``reset(seed=S + e)``
+followed by ``reset()`` at each episode end: the same mazes, starts, moves and rewards.
+Per agent, ``parallel_env``'s ``observations[f"agent_{i}"]`` is ``explored[e]``,
+``walls[e]``, ``position = agent_positions[e, i]``, ``agent_positions[e]`` and
+``action_mask[e, i]``. Use ``parallel_env`` for PettingZoo tooling and one maze at a
+time; use this env to train on many mazes at once.
+
+Seeding: ``reset(seed=S)`` seeds env ``e`` with ``S + e`` (a list gives each env its own
+seed); each env draws its next maze seed from its own generator, as ``parallel_env`` does.
+``reset()`` without a seed seeds every env from OS entropy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED
+from bamax.envs import observations as views
+from bamax.core.errors import BamaxError
+from bamax.maze.generator import MazeGenerator
+from bamax.maze.types import start_cells
+from bamax.maze.types import check_agents
+from bamax.maze.shapes import check_shape
+from bamax.world.lockstep import NEVER, STAY, World
+
+_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+
+#: World arrays with one row per maze: what starting a new episode in one slot replaces.
+PER_MAZE_FIELDS = (
+    "open_sides", "starts", "pos", "explored", "occupied", "visited", "explored_count", "failed", "fail_at",
+    "reachable", "reachable_count", "end_reason", "done", "completed", "steps", "collisions",
+    "backtrack_moves", "backtracks", "_in_trip", "exists", "cell_counts",
+)
+
+
+class BamaxVectorEnv(VectorEnv):
+    """``num_envs`` bamax mazes with ``num_agents`` agents each, stepped with one call (module table)."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, rows: int, cols: int, num_agents: int = 4, max_steps: int | None = None,
+                 autoreset_mode: str = "next_step", copy: bool = True, obs_type: str = "dict"):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise BamaxError(f"num_envs must be a positive integer, got {num_envs!r}")
+        check_shape(rows, cols)
+        self.num_envs, self.rows, self.cols = int(num_envs), int(rows), int(cols)
+        self.num_agents = check_agents(num_agents, self.rows * self.cols)
+        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
+                                      or max_steps < 1):
+            raise BamaxError(f"max_steps must be a positive integer, got {max_steps!r}")
+        self.max_steps = 4 * self.rows * self.cols if max_steps is None else int(max_steps)
+        if autoreset_mode not in _MODES:
+            raise BamaxError(f"autoreset_mode must be one of {', '.join(_MODES)}, got {autoreset_mode!r}")
+        self.autoreset_mode = _MODES[autoreset_mode]
+        self.metadata = {"autoreset_mode": self.autoreset_mode}
+        self.copy = copy
+        self._generator = MazeGenerator(self.rows, self.cols)
+        k, r, c = self.num_agents, self.rows, self.cols
+        self.single_action_space = spaces.MultiDiscrete(np.full(k, 6))
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        high = np.broadcast_to(np.array([r - 1, c - 1]), (k, 2)).astype(np.int64)
+        self.obs_type = views.check_obs_type(obs_type)
+        if self.obs_type == "dict":
+            self.single_observation_space = spaces.Dict({
+                "explored": spaces.Box(0, 1, (r, c), np.int8),
+                "walls": spaces.Box(0, 63, (r, c), np.uint8),
+                "agent_positions": spaces.Box(np.zeros((k, 2), np.int64), high, (k, 2), np.int64),
+                "action_mask": spaces.Box(0, 1, (k, 6), np.int8),
+            })
+        else:  # one parallel_env observation per agent, stacked along the agent axis
+            self.single_observation_space = batch_space(views.observation_space(self.obs_type, r, c, k), k)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.world: World | None = None
+        self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+
+    # -- episodes ------------------------------------------------------------------------
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + e for e in range(self.num_envs)]
+        else:
+            seeds = [None if s is None else int(s) for s in seed]
+            if len(seeds) != self.num_envs:
+                raise BamaxError(f"reset needs {self.num_envs} seeds, got {len(seeds)}")
+        maze_seeds = []
+        for e, s in enumerate(seeds):
+            self._rngs[e] = seeding.np_random(s)[0]
+            maze_seeds.append(s if s is not None else self._draw_seed(e))
+        self.maze_seeds = np.array(maze_seeds, dtype=np.int64)
+        mazes = [self._generator(s) for s in maze_seeds]
+        self.world = self._new_world(mazes, maze_seeds)
+        self._walls = np.stack([m.walls.reshape(-1) for m in mazes])
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
+        self._ended = np.zeros(self.num_envs, dtype=bool)
+        return self._observations(), {"maze_seed": self.maze_seeds.copy()}
+
+    def step(self, actions):
+        if self.world is None:
+            raise BamaxError("call reset() before step()")
+        actions = np.asarray(actions)
+        if actions.shape != (self.num_envs, self.num_agents) or not np.issubdtype(actions.dtype, np.integer):
+            raise BamaxError(f"actions must be an integer array of shape {(self.num_envs, self.num_agents)}, "
+                             f"got {actions.dtype} {actions.shape}")
+        restarting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        if restarting is not None and restarting.any():
+            self._restart(np.flatnonzero(restarting))
+        invalid = (actions < 0) | (actions > 5)
+        chosen = np.where(invalid, STAY, actions)
+        if restarting is not None:
+            chosen[restarting] = STAY
+            invalid[restarting] = False
+        info = self.world.step(chosen)
+        self.world.coverage.clear()  # an endless run: nothing reads the per-step history
+        collided = info.collided | invalid
+        rewards = info.new_cell.astype(np.float32) - collided
+        stepped = ~restarting if restarting is not None else np.ones(self.num_envs, dtype=bool)
+        self._elapsed += stepped
+        terminated = stepped & self.world.completed
+        truncated = stepped & ~terminated & (self._elapsed >= self.max_steps)
+        self._ended = terminated | truncated
+        infos = {"maze_seed": self.maze_seeds.copy()}
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and self._ended.any():
+            infos["final_obs"] = self._observations()
+            infos["_final_obs"] = self._ended.copy()
+            self._restart(np.flatnonzero(self._ended))
+            self._ended[:] = False
+            infos["maze_seed"] = self.maze_seeds.copy()
+        return self._observations(), rewards, terminated, truncated, infos
+
+    def _draw_seed(self, e: int) -> int:
+        return int(self._rngs[e].integers(0, MAX_DRAWN_SEED))
+
+    def _new_world(self, mazes, maze_seeds) -> World:
+        starts = np.stack([start_cells(self.rows, self.cols, s, self.num_agents) for s in maze_seeds])
+        # The env truncates by its own per-env step count: the shared world never caps.
+        return World(mazes, starts, max_steps=NEVER)
+
+    def _restart(self, envs: np.ndarray) -> None:
+        """Start each env's next episode on the next maze seed of its generator."""
+        seeds = [self._draw_seed(e) for e in envs]
+        mazes = [self._generator(s) for s in seeds]
+        fresh = self._new_world(mazes, seeds)
+        for name in PER_MAZE_FIELDS:
+            getattr(self.world, name)[envs] = getattr(fresh, name)
+        for e, maze in zip(envs, mazes):
+            self.world.mazes[e] = maze
+        self._walls[envs] = np.stack([m.walls.reshape(-1) for m in mazes])
+        self.maze_seeds[envs] = seeds
+        self._elapsed[envs] = 0
+
+    # -- observations --------------------------------------------------------------------
+    def _observations(self) -> dict:
+        if self.obs_type != "dict":
+            return self._mode_observations()
+        world, shape = self.world, (self.num_envs, self.rows, self.cols)
+        explored = world.explored.view(np.int8).reshape(shape)
+        walls = np.where(world.explored, self._walls, 0).astype(np.uint8).reshape(shape)
+        rows = np.arange(self.num_envs)[:, None]
+        positions = np.stack(np.divmod(world.pos, self.cols), axis=-1)
+        masks = world.open_sides[rows, world.pos].view(np.int8)
+        return {
+            "explored": explored.copy() if self.copy else explored,
+            "walls": walls,
+            "agent_positions": positions,
+            "action_mask": masks,
+        }
+
+    def close(self, **kwargs) -> None:
+        self.world = None
+
+    def _mode_observations(self) -> dict:
+        """``obs_type`` other than ``dict``: parallel_env's observations stacked to ``(E, k, ...)``."""
+        agents = list(range(self.num_agents))
+        per_env = [views.observations(self.obs_type, self.world, self.world.mazes[e], agents, e)
+                   for e in range(self.num_envs)]
+        return {key: np.stack([np.stack([obs[key] for obs in env]) for env in per_env])
+                for key in per_env[0][0]}

@@ -1,0 +1,173 @@
+"""TODO docstring."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from bamax.search.bfs import _bfs_distances
+from bamax.world.lockstep import step_kernel
+from bamax.search.frontier import FAR
+
+
+def match_targets(which: np.ndarray, cost: np.ndarray, columns: np.ndarray, n_columns: np.ndarray,
+                  full_costs=None) -> np.ndarray:
+    """``(B, k)`` target cell of each agent of ``which`` from a candidate kernel's output (-1: none).
+
+    Per maze, ``scipy.optimize.linear_sum_assignment`` matches the agents to distinct
+    columns at minimum total cost; with fewer columns than agents the unmatched ones take
+    their cheapest column. A maze the kernel gave up on (``n_columns == -1``) gets its
+    ``(cells, matrix)`` from ``full_costs(b, agents)``.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    target = np.full(which.shape, -1, dtype=np.int64)
+    for b in np.flatnonzero(n_columns != 0):
+        agents = np.flatnonzero(which[b])
+        if n_columns[b] > 0:
+            cells, matrix = columns[b, : n_columns[b]], cost[b, agents, : n_columns[b]]
+        else:
+            cells, matrix = full_costs(b, agents)
+        rows, cols = linear_sum_assignment(matrix)
+        target[b, agents[rows]] = cells[cols]
+        if rows.size < agents.size:
+            unmatched = np.setdiff1d(np.arange(agents.size), rows)
+            target[b, agents[unmatched]] = cells[matrix[unmatched].argmin(1)]
+    return target
+
+
+@njit(cache=True)
+def assignment_candidates(nbr, open_sides, explored, pos, active, blocked):
+    """Cost matrices of the frontier assignment, restricted to each agent's nearest cells.
+
+    Returns ``cost`` ``(B, k, k*k)`` int64, ``columns`` ``(B, k*k)`` and ``n_columns``
+    ``(B,)``: with ``a`` active agents in maze ``b``, each one's BFS stops after its ``a``
+    nearest frontier cells; the columns are the union of those cells in cell order and
+    ``cost[b, i, c]`` is agent ``i``'s distance to ``columns[b, c]``, ``FAR`` where its
+    search did not reach it (or ``i`` is inactive).
+    """
+    b_count, k = pos.shape
+    nothing = np.zeros((b_count, nbr.shape[0]), dtype=np.bool_)
+    return _candidates(nbr, open_sides, explored, pos, active, blocked, nothing, 0, k * k, False)
+
+
+@njit(cache=True)
+def assisted_candidates(nbr, open_sides, explored, pos, assisted, blocked, reserved, penalty):
+    """Cost matrices of ``bamax``'s coordinated assistance, restricted to the cells that matter.
+
+    Like :func:`assignment_candidates`, for the ``a`` *assisted* agents of each maze, with
+    cost ``distance + penalty`` for a ``reserved`` frontier cell. Each agent's BFS runs
+    until it has met ``a`` unreserved frontier cells and then finishes that distance
+    level ``D``: its ``a`` cheapest cells all cost at most ``D``, and a reserved cell of
+    cost at most ``D`` lies nearer still, so by the exchange argument the matching over
+    these candidates has the minimum total cost over all frontier cells. Columns are the
+    union of the cells met, in cell order; ``FAR`` where an agent's search did not reach.
+    At most ``width`` columns fit; a maze that meets more gets ``n_columns = -1`` (the
+    caller then computes it in full: it needs the rare maze with many cells at one distance).
+    """
+    b_count, k = pos.shape
+    width = min(nbr.shape[0], 8 * k * k + 16)
+    return _candidates(nbr, open_sides, explored, pos, assisted, blocked, reserved, penalty, width, True)
+
+
+@njit(cache=True)
+def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalty, width, levels):
+    """The shared body of the two candidate kernels: per maze, each agent of ``which``
+    searches (``levels``: :func:`_bfs_levels`, else :func:`_bfs_distances` stopping after
+    as many frontier cells as there are agents), the frontier cells met form the columns
+    (in cell order) and ``cost`` is distance plus ``penalty`` for ``reserved`` cells.
+    A maze that meets more than ``width`` cells gets ``n_columns = -1``."""
+    b_count, k = pos.shape
+    n = nbr.shape[0]
+    cost = np.full((b_count, k, width), FAR, dtype=np.int64)
+    columns = np.full((b_count, width), -1, dtype=np.int64)
+    n_columns = np.zeros(b_count, dtype=np.int64)
+    dist = np.full((k, n), -1, dtype=np.int32)
+    queue = np.empty((k, n + 1), dtype=np.int64)  # (+1: _bfs_levels writes one past its tail)
+    reached = np.zeros(k, dtype=np.int64)  # queue length of each agent's search
+    flag = np.zeros(n, dtype=np.bool_)
+    for b in range(b_count):
+        agents = 0
+        for i in range(k):
+            agents += which[b, i]
+        if agents == 0:
+            continue
+        count = 0
+        for i in range(k):
+            reached[i] = 0
+            if not which[b, i]:
+                continue
+            if levels:
+                reached[i] = _bfs_levels(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], reserved[b],
+                                         dist[i], queue[i], agents)
+            else:
+                reached[i] = _bfs_distances(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i],
+                                            queue[i], agents)
+            count = _add_columns(explored[b], queue[i], reached[i], flag, columns[b], count, width)
+        if count > width:  # too many to hold: the caller does this maze in full
+            for i in range(k):
+                for q in range(reached[i]):
+                    flag[queue[i, q]] = False
+            n_columns[b] = -1
+        else:
+            columns[b, :count].sort()
+            n_columns[b] = count
+            for col in range(count):
+                c = columns[b, col]
+                flag[c] = False
+                for i in range(k):
+                    if dist[i, c] >= 0:
+                        cost[b, i, col] = dist[i, c] + penalty * reserved[b, c]
+        for i in range(k):  # reset the touched distances (keeps the reset O(visited))
+            for q in range(reached[i]):
+                dist[i, queue[i, q]] = -1
+    return cost, columns, n_columns
+
+
+@step_kernel
+def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
+    """The frontier cells of ``queue_i[:reached_i]`` not yet ``flag``-ged join the columns (the
+    first ``width`` of them fit); returns the new column count."""
+    for q in range(reached_i):
+        c = queue_i[q]
+        if not explored_b[c] and not flag[c]:
+            flag[c] = True
+            if count < width:
+                columns_b[count] = c
+            count += 1
+    return count
+
+
+@step_kernel
+def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, queue, wanted):
+    """BFS from ``source`` until ``wanted`` unreserved frontier cells are met, to the end of that level.
+
+    A cell's sides are pushed without a branch per side, in direction order (as
+    :func:`_advance`; ``queue`` has room for one more than the cells)."""
+    dist[source] = 0
+    queue[0] = source
+    head, tail, found, stop_level = 0, 1, 0, -1
+    while head < tail:
+        c = queue[head]
+        head += 1
+        if stop_level >= 0 and dist[c] >= stop_level:
+            break
+        if not explored_b[c]:
+            continue
+        dc = dist[c] + 1
+        first = tail
+        for d in range(6):
+            m = nbr[c, d]
+            um = max(m, 0)  # (off the grid, -1, reads and rewrites cell 0's distance unchanged)
+            old = dist[um]
+            fresh = (m >= 0) & open_b[c, d] & (old < 0) & (not blocked_b[um])
+            dist[um] = dc if fresh else old
+            queue[tail] = m
+            tail += fresh
+        if stop_level < 0:
+            met = 0
+            for q in range(first, tail):
+                met += (not explored_b[queue[q]]) & (not reserved_b[queue[q]])
+            if found < wanted <= found + met:
+                stop_level = dc
+            found += met
+    return tail

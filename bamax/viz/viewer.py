@@ -1,0 +1,118 @@
+"""``bamax view``: an episode file as one self-contained HTML page, played step by step.
+
+The page (template ``viewer.html`` beside this module) holds the episode as inline JSON
+and draws it with plain JavaScript on a ``<canvas>``: no network, no CDN, no files
+beside it. It has play/pause, a step slider, agent trails, backtrack trips highlighted
+(moves into cells already explored, the episode metric ``backtracks``) and the
+coverage curve with the current step marked. The walls shown are those the team has
+seen by that step (a checkbox shows the true maze).
+
+What the page needs is computed here, once, from the checked record: per step the
+agents' cells, whether each move was a backtrack move, and which trip it belongs to.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from bamax.world.episode_file import check_episode, load_episode, positions_to_cells
+from bamax.core.errors import BamaxError
+from bamax.core.files import atomic_write_text
+from bamax.maze.types import Maze
+from bamax.viz.render import agent_colour
+
+TEMPLATE = "viewer.html"
+DATA_MARK = "/*EPISODE_DATA*/null"
+
+
+def backtrack_moves(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(T+1, k)`` flags of moves into explored cells and ``(T+1, k)`` trip numbers (0 = none).
+
+    A backtrack trip is a maximal run of one agent's moves into already explored cells
+    (cells stood on earlier, or earlier in the same step by a lower-index agent): the
+    definition of the ``backtracks`` metric.
+    """
+    steps, k = cells.shape
+    explored = np.zeros(cells.max() + 1, dtype=bool)
+    explored[cells[0]] = True
+    flags = np.zeros((steps, k), dtype=bool)
+    trips = np.zeros((steps, k), dtype=np.int64)
+    in_trip = np.zeros(k, dtype=bool)
+    count = 0
+    for t in range(1, steps):
+        for i in range(k):
+            moved = cells[t, i] != cells[t - 1, i]
+            if not moved:
+                continue
+            back = bool(explored[cells[t, i]])
+            explored[cells[t, i]] = True
+            if back and not in_trip[i]:
+                count += 1
+            in_trip[i] = back
+            flags[t, i] = back
+            trips[t, i] = count if back else 0
+    return flags, trips
+
+
+def page_data(record: dict) -> dict:
+    """The JSON the page draws: maze, colours, cells per step, backtrack flags, coverage."""
+    maze = Maze.from_dict(record["maze"])
+    cells = positions_to_cells(record["positions"], maze.cols)
+    flags, trips = backtrack_moves(cells)
+    return {
+        "rows": maze.rows,
+        "cols": maze.cols,
+        "walls": np.asarray(maze.walls, dtype=int).tolist(),
+        "exists": np.asarray(maze.exists, dtype=int).reshape(-1).tolist(),  # the maze's shape
+        "method": record["method"],
+        "seed": maze.seed,
+        "agents": int(record["agents"]),
+        "colours": ["#%02x%02x%02x" % agent_colour(i) for i in range(int(record["agents"]))],
+        "cells": cells.tolist(),
+        "backtrack": flags.astype(int).tolist(),
+        "trip": trips.tolist(),
+        "coverage": [int(c) for c in record["metrics"]["coverage"]],
+        "completed": bool(record["completed"]),
+        "metrics": {key: record["metrics"][key] for key in ("steps", "backtracks", "backtrack_moves", "collisions")},
+    }
+
+
+def render_page(record: dict, fps: int = 8) -> str:
+    """The whole HTML page for a checked episode record."""
+    template = resources.files("bamax.viz").joinpath(TEMPLATE).read_text(encoding="utf-8")
+    data = page_data(record)
+    data["fps"] = int(fps)
+    # Inline JSON inside <script>: "</" must not close the tag early.
+    blob = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    title = f"bamax: {data['method']} on {data['rows']}x{data['cols']}, {data['agents']} agents"
+    return template.replace(DATA_MARK, blob).replace("{{TITLE}}", title)
+
+
+def write_view(episode_path: str | Path, out_path: str | Path, fps: int = 8) -> dict:
+    """Check the episode file, write the page atomically; return the page's data summary."""
+    record = load_episode(episode_path)
+    try:
+        check_episode(record, seeded_starts=False)
+    except BamaxError as exc:
+        raise BamaxError(f"{episode_path}: {exc}") from None
+    atomic_write_text(out_path, render_page(record, fps))
+    return record
+
+
+def main(args: argparse.Namespace) -> int:
+    """``bamax view EPISODE --out FILE``."""
+    if not 1 <= args.fps <= 60:
+        raise BamaxError(f"--fps must be between 1 and 60, got {args.fps}")
+    out = Path(args.out)
+    if out.is_dir():
+        raise BamaxError(f"--out {out} is a folder; give a file name such as view.html")
+    if not out.parent.exists():
+        raise BamaxError(f"--out: folder {out.parent} does not exist")
+    record = write_view(args.episode, out, args.fps)
+    print(f"wrote {out} ({record['method']}, {record['steps']} steps, {record['agents']} agents)")
+    return 0

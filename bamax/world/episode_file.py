@@ -1,0 +1,257 @@
+"""TODO docstring."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+import numpy as np
+from bamax.core.errors import BamaxError
+from bamax.core.files import atomic_write_text
+from bamax.maze.types import Maze, check_agents
+
+
+EPISODE_FORMAT = "bamax-episode/1"
+
+
+METRIC_KEYS = ("steps", "completed", "backtracks", "backtrack_moves", "collisions", "coverage")
+
+
+RECORD_KEYS = ("format", "maze", "method", "agents", "starts", "positions", "steps", "completed", "metrics")
+
+
+#: How many problems a failed check lists before saying "and N more".
+_MAX_LISTED = 12
+
+
+# SPEC section 1's neighbour offsets, restated so that the checker does not lean on
+# bamax.maze.hexgrid: ``_SPEC_OFFSETS[row parity][direction] = (d_row, d_col)``.
+_SPEC_OFFSETS = (
+    ((0, 1), (-1, 0), (-1, -1), (0, -1), (1, -1), (1, 0)),
+    ((0, 1), (-1, 1), (-1, 0), (0, -1), (1, 0), (1, 1)),
+)
+
+
+class EpisodeCheckError(BamaxError):
+    """An episode record breaks SPEC sections 3, 4 or 6; ``problems`` lists every finding."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        shown = "; ".join(self.problems[:_MAX_LISTED])
+        more = len(self.problems) - _MAX_LISTED
+        super().__init__(f"invalid episode: {shown}" + (f"; and {more} more" if more > 0 else ""))
+
+
+# -- the record -------------------------------------------------------------------------
+def episode_record(world, b: int, method: str) -> dict:
+    """SPEC section 6's object for maze ``b`` of a finished world built with ``record=True``."""
+    metrics = world.metrics(b)
+    cols = world.cols
+    return {
+        "format": EPISODE_FORMAT,
+        "maze": world.mazes[b].to_dict(),
+        "method": method,
+        "agents": int(world.num_agents),
+        "starts": [[int(c) // cols, int(c) % cols] for c in world.starts[b]],
+        "positions": world.positions(b),
+        "steps": metrics["steps"],
+        "completed": metrics["completed"],
+        "metrics": metrics,
+    }
+
+
+def episode_to_json(record: dict) -> str:
+    """Compact JSON with one line per step, so long episodes stay readable and diffable."""
+    head = {key: record[key] for key in RECORD_KEYS if key != "positions"}
+    steps = ",\n  ".join(json.dumps(step, separators=(",", ":")) for step in record["positions"])
+    body = json.dumps(head)[:-1]
+    return body + ',\n "positions": [\n  ' + steps + "\n ]\n}\n"
+
+
+def save_episode(record: dict, path: str | Path) -> None:
+    """Write the record atomically (a failed write leaves any old file untouched)."""
+    atomic_write_text(path, episode_to_json(record))
+
+
+def load_episode(path: str | Path) -> dict:
+    """Parse an episode file (not checked: call :func:`check_episode` for that)."""
+    try:
+        return json.loads(Path(path).read_text())
+    except OSError as exc:
+        raise BamaxError(f"cannot read episode file {path}: {exc.strerror or exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise BamaxError(f"episode file {path} is not valid JSON: {exc}") from None
+
+
+# -- the independent checker ------------------------------------------------------------
+def check_episode(record: object, seeded_starts: bool = True) -> None:
+    """Raise :class:`EpisodeCheckError` listing everything wrong with an episode record.
+
+    With ``seeded_starts`` the starts must also be the ones SPEC section 3 draws from
+    the maze seed (0 for a seedless maze), as every bamax command uses.
+    """
+    problems: list[str] = []
+    if not isinstance(record, dict):
+        raise EpisodeCheckError(["an episode must be a JSON object"])
+    missing = [key for key in RECORD_KEYS if key not in record]
+    if missing:
+        raise EpisodeCheckError([f"missing key(s): {', '.join(missing)}"])
+    if record["format"] != EPISODE_FORMAT:
+        problems.append(f"format must be {EPISODE_FORMAT!r}, got {record['format']!r}")
+    if not isinstance(record["method"], str) or not record["method"]:
+        problems.append("method must be a non-empty string")
+    try:
+        maze = Maze.from_dict(record["maze"])
+    except BamaxError as exc:
+        raise EpisodeCheckError(problems + [f"maze: {exc}"]) from None
+    k = record["agents"]
+    try:
+        check_agents(k, maze.cell_count)
+    except BamaxError as exc:
+        raise EpisodeCheckError(problems + [f"agents: {exc}"]) from None
+    positions = _parse_positions(record["positions"], maze, k, problems)
+    starts = _parse_cells(record["starts"], maze, k, "starts", problems)
+    if positions is None or starts is None:
+        raise EpisodeCheckError(problems)
+    if starts != positions[0]:
+        problems.append(f"positions[0] {positions[0]} differ from starts {starts}")
+    if seeded_starts:
+        expected = [divmod(int(c), maze.cols) for c in maze.starts(k)]
+        if starts != expected:
+            problems.append(f"starts {starts} are not the seeded starts {expected} of maze seed {maze.start_seed}")
+    replay = _replay(maze, positions, problems)
+    _compare_metrics(record, replay, problems)
+    if problems:
+        raise EpisodeCheckError(problems)
+
+
+def _parse_cells(value: object, maze: Maze, k: int, what: str, problems: list[str]) -> list | None:
+    """``k`` in-grid ``[row, col]`` pairs as tuples, or ``None`` (with a problem noted)."""
+    if not isinstance(value, list) or len(value) != k:
+        problems.append(f"{what} must list {k} cells")
+        return None
+    cells = []
+    for pair in value:
+        ok = (
+            isinstance(pair, list) and len(pair) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in pair)
+        )
+        if not ok or not (0 <= pair[0] < maze.rows and 0 <= pair[1] < maze.cols):
+            problems.append(f"{what}: {pair!r} is not a cell of the {maze.rows}x{maze.cols} grid")
+            return None
+        if not maze.mask[pair[0], pair[1]]:
+            problems.append(f"{what}: {pair!r} is not a cell of the maze's shape ({maze.shape})")
+            return None
+        cells.append((pair[0], pair[1]))
+    return cells
+
+
+def _parse_positions(value: object, maze: Maze, k: int, problems: list[str]) -> list | None:
+    if not isinstance(value, list) or not value:
+        problems.append("positions must be a non-empty list of steps")
+        return None
+    steps = []
+    for t, step in enumerate(value):
+        cells = _parse_cells(step, maze, k, f"positions[{t}]", problems)
+        if cells is None:
+            return None
+        steps.append(cells)
+    return steps
+
+
+def _open_side_towards(maze: Maze, here: tuple, there: tuple) -> str | None:
+    """``None`` if ``here -> there`` crosses an open side, else why it is not a legal move."""
+    for d, (dr, dc) in enumerate(_SPEC_OFFSETS[here[0] % 2]):
+        if (here[0] + dr, here[1] + dc) == there:
+            return None if not (int(maze.walls[here]) >> d) & 1 else f"through the wall on side {d}"
+    return "to a cell that is not adjacent (teleport)"
+
+
+def _replay(maze: Maze, positions: list, problems: list[str]) -> dict:
+    """Replay SPEC section 3's step rule on the positions; recount the metrics."""
+    n = maze.cell_count  # SPEC section 9: only the shape's cells count
+    k = len(positions[0])
+    if len(set(positions[0])) != k:
+        problems.append(f"start cells are not distinct: {positions[0]}")
+    explored = set(positions[0])
+    coverage = [len(explored)]
+    backtrack_moves = backtracks = 0
+    in_trip = [False] * k
+    complete_at = 0 if len(explored) == n else None
+    for t in range(1, len(positions)):
+        before, after = positions[t - 1], positions[t]
+        occupied = set(before)  # updated agent by agent: index order (SPEC section 3)
+        for i in range(k):
+            if after[i] == before[i]:
+                continue
+            why = _open_side_towards(maze, before[i], after[i])
+            if why is None and after[i] in occupied:
+                why = "into a cell occupied at that moment (agents act in index order)"
+            if why is not None:
+                problems.append(f"step {t}: agent {i} moves {before[i]} -> {after[i]} {why}")
+            occupied.discard(before[i])
+            occupied.add(after[i])
+            was_explored = after[i] in explored
+            explored.add(after[i])
+            backtrack_moves += was_explored
+            backtracks += was_explored and not in_trip[i]
+            in_trip[i] = was_explored
+        if len(set(after)) != k:
+            problems.append(f"step {t}: agents share a cell: {after}")
+        coverage.append(len(explored))
+        if complete_at is None and len(explored) == n:
+            complete_at = t
+    if complete_at is not None and complete_at != len(positions) - 1:
+        problems.append(f"every cell is explored after step {complete_at}, but positions go on to step {len(positions) - 1}")
+    return {
+        "steps": len(positions) - 1,
+        "completed": complete_at is not None,
+        "coverage": coverage,
+        "backtrack_moves": backtrack_moves,
+        "backtracks": backtracks,
+    }
+
+
+def _compare_metrics(record: dict, replay: dict, problems: list[str]) -> None:
+    metrics = record["metrics"]
+    if not isinstance(metrics, dict):
+        problems.append("metrics must be an object")
+        return
+    missing = [key for key in METRIC_KEYS if key not in metrics]
+    if missing:
+        problems.append(f"metrics lack key(s): {', '.join(missing)}")
+    for key in ("steps", "completed"):
+        if not _same(record[key], replay[key]):
+            problems.append(f"{key} is {record[key]!r}, the replay gives {replay[key]!r}")
+    for key, value in replay.items():
+        if key not in metrics or _same(metrics[key], value):
+            continue
+        if key == "coverage":
+            problems.append(f"metrics.coverage differs from the replay: {_first_difference(metrics[key], value)}")
+        else:
+            problems.append(f"metrics.{key} is {metrics[key]!r}, the replay gives {value!r}")
+    collisions = metrics.get("collisions", 0)
+    if isinstance(collisions, bool) or not isinstance(collisions, int) or collisions < 0:
+        problems.append(f"metrics.collisions must be a non-negative integer, got {collisions!r}")
+
+
+def _same(recorded: object, replayed: object) -> bool:
+    """Equal and of the same JSON type (``true`` is not ``1``), element by element."""
+    if isinstance(replayed, list):
+        return isinstance(recorded, list) and len(recorded) == len(replayed) and all(
+            _same(a, b) for a, b in zip(recorded, replayed))
+    return recorded == replayed and isinstance(recorded, bool) == isinstance(replayed, bool)
+
+
+def _first_difference(recorded: object, replayed: list) -> str:
+    if not isinstance(recorded, list):
+        return f"not a list ({type(recorded).__name__})"
+    if len(recorded) != len(replayed):
+        return f"{len(recorded)} entries, not {len(replayed)}"
+    t = next(i for i, (a, b) in enumerate(zip(recorded, replayed)) if not _same(a, b))
+    return f"{recorded[t]!r} cells after step {t}, the replay gives {replayed[t]}"
+
+
+def positions_to_cells(positions: list, cols: int) -> np.ndarray:
+    """Record positions ``[[[r, c], ...k], ...]`` -> ``(T+1, k)`` flat cell indices."""
+    rc = np.asarray(positions, dtype=np.int64).reshape(len(positions), -1, 2)
+    return rc[..., 0] * cols + rc[..., 1]

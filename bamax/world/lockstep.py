@@ -1,0 +1,523 @@
+"""The exploration world: many mazes of one shape stepped in lockstep (SPEC sections 3-4).
+
+Every array has a leading maze axis ``B``; cells are flat indices (``hexgrid``).
+One :meth:`World.step` moves the ``k`` agents of all ``B`` mazes: agents act in index
+order ``0..k-1`` (the paper's loop over agents), in a compiled loop over mazes and agents
+(``move_agents``). Explorers with compiled decisions play whole episodes through
+``run_compiled`` / ``step_maze``, the same move loop, without a Python call per step. A move
+succeeds when the side is open and the target cell is free *at that moment*;
+otherwise the agent stays and one collision is counted.
+
+State kept per maze:
+
+=================  ===============  ==============================================
+name               shape            meaning
+=================  ===============  ==============================================
+``pos``            ``(B, k)``       each agent's cell
+``explored``       ``(B, N)``       shared map: cells any agent has stood on
+``visited``        ``(B, k, N)``    private maps: cells this agent has stood on
+``occupied``       ``(B, N)``       cells holding an agent now
+``exists``         ``(B, N)``       the maze's shape: cells that exist (SPEC section 9)
+``open_sides``     ``(B, N, 6)``    the true maze (never shown to explorers whole)
+``known_open``     ``(B, N, 6)``    open sides revealed so far (sides of explored cells)
+=================  ===============  ==============================================
+
+**Shapes.** ``N`` (``num_cells``) is the bounding grid's ``rows * cols``, the length of every
+per-cell array; ``cell_counts`` ``(B,)`` is each maze's number of existing cells. A
+missing cell is walled all round, so no agent ever enters it; it is never explored and
+coverage, completion and ``unreachable_cells`` count existing cells only.
+
+An action is a direction ``0..5`` or ``STAY`` (-1: no move, not a collision; used by
+finished explorers). Actions of finished mazes and failed agents are ignored.
+
+**Agent failures.** ``fail_at[b, i] = t`` makes agent ``i`` fail at step ``t``: it does
+not act in step ``t`` or after, and stays on its cell as an obstacle. A failed agent can
+cut the maze: the cells the survivors can still reach (``reachable``, through open sides
+of the true maze, never through a failed agent's cell) are recomputed at each failure,
+and the episode ends as soon as every reachable cell is explored. Each maze records why
+it ended (``end_reason``): ``complete`` (every cell explored; ``completed`` is true),
+``unreachable`` (every cell the survivors can reach is explored, the rest is cut off by
+failed agents; ``completed`` is false) or ``cap`` (``max_steps`` reached first).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from numba import njit
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from bamax.core.errors import BamaxError
+from bamax.maze.hexgrid import neighbour_table, to_rowcol
+from bamax.maze.types import Maze, check_agents
+
+STAY = -1
+#: Decorator of the functions compiled episodes call every step: numba does not count
+#: references to their array arguments (that cost more than their work); they allocate nothing.
+step_kernel = njit(cache=True, _nrt=False)
+NEVER = np.iinfo(np.int64).max
+END_REASONS = ("running", "complete", "unreachable", "cap")
+
+
+@dataclass
+class StepInfo:
+    """What happened to each agent in one step; all arrays are ``(B, k)`` bool."""
+
+    moved: np.ndarray
+    collided: np.ndarray
+    new_cell: np.ndarray  # moved into a cell nobody had explored
+
+
+class World:
+    """``B`` mazes of one shape with ``k`` agents each, stepped in lockstep."""
+
+    def __init__(
+        self,
+        mazes: Sequence[Maze],
+        starts: np.ndarray,
+        max_steps: int | None = None,
+        record: bool = False,
+        fail_at: np.ndarray | None = None,
+    ):
+        if not mazes:
+            raise BamaxError("a world needs at least one maze")
+        self.mazes = list(mazes)
+        self.rows, self.cols = mazes[0].rows, mazes[0].cols
+        if any((m.rows, m.cols) != (self.rows, self.cols) for m in mazes):
+            raise BamaxError("all mazes of one world must have the same shape")
+        self.num_cells = n = self.rows * self.cols
+        starts = np.asarray(starts, dtype=np.int64).reshape(len(mazes), -1)
+        self.num_mazes, self.num_agents = b, k = starts.shape
+        self.exists = np.stack([m.exists for m in mazes])
+        self.cell_counts = self.exists.sum(1)
+        check_agents(k, int(self.cell_counts.min()))
+        if (starts < 0).any() or (starts >= n).any():
+            raise BamaxError("start cells must lie inside the grid")
+        if not np.take_along_axis(self.exists, starts, 1).all():
+            raise BamaxError("start cells must be cells of the maze's shape")
+        ordered = np.sort(starts, axis=1)
+        if (ordered[:, 1:] == ordered[:, :-1]).any():
+            raise BamaxError("start cells of one maze must be distinct")
+        self.max_steps = 4 * n if max_steps is None else int(max_steps)
+        if self.max_steps < 1:
+            raise BamaxError(f"max_steps must be positive, got {max_steps}")
+        self.nbr = neighbour_table(self.rows, self.cols)
+        self.open_sides = np.stack([m.open_sides for m in mazes])
+        self.starts = starts.copy()
+        self.pos = starts.copy()
+        self.explored = np.zeros((b, n), dtype=bool)
+        self.occupied = np.zeros((b, n), dtype=bool)
+        self.visited = np.zeros((b, k, n), dtype=bool)
+        rows_b = np.arange(b)[:, None]
+        self.explored[rows_b, starts] = True
+        self.occupied[rows_b, starts] = True
+        self.visited[rows_b, np.arange(k)[None, :], starts] = True
+        self.explored_count = np.full(b, k, dtype=np.int64)  # the k distinct start cells
+        self.failed = np.zeros((b, k), dtype=bool)
+        self.fail_at = np.full((b, k), NEVER, dtype=np.int64)
+        if fail_at is not None:
+            self.fail_at[:] = np.asarray(fail_at, dtype=np.int64).reshape(b, k)
+        self.reachable = self.exists.copy()
+        self.reachable_count = self.cell_counts.astype(np.int64)
+        self.end_reason = np.zeros(b, dtype=np.int8)  # index into END_REASONS
+        self.t = 0
+        self.done = np.zeros(b, dtype=bool)
+        self.completed = np.zeros(b, dtype=bool)
+        self.steps = np.zeros(b, dtype=np.int64)
+        self.collisions = np.zeros((b, k), dtype=np.int64)
+        self.backtrack_moves = np.zeros((b, k), dtype=np.int64)
+        self.backtracks = np.zeros((b, k), dtype=np.int64)
+        self._in_trip = np.zeros((b, k), dtype=bool)
+        self.coverage = CoverageRows(self.explored_count.copy())
+        self.history = [self.pos.copy()] if record else None
+        self._apply_failures()
+        self._finish_if_complete()
+
+    # -- construction helpers ----------------------------------------------------------
+    @classmethod
+    def from_seeds(
+        cls, rows: int, cols: int, seeds: Sequence[int], num_agents: int,
+        family: str = "paper", shape: str = "rect", mask: np.ndarray | None = None, **kwargs
+    ) -> World:
+        """The mazes and starts of ``seeds`` (SPEC: a pure function of family, shape, rows,
+        cols, seed, k; ``mask`` a custom shape)."""
+        from bamax.maze.families import make_generator
+
+        generator = make_generator(family, rows, cols, shape, mask)
+        mazes = [generator(s) for s in seeds]
+        return cls.from_mazes(mazes, num_agents, **kwargs)
+
+    @classmethod
+    def from_mazes(cls, mazes: Sequence[Maze], num_agents: int, **kwargs) -> World:
+        """Worlds on given mazes, starts drawn from each maze's seed (0 if it has none)."""
+        starts = np.stack([m.starts(num_agents) for m in mazes])
+        return cls(mazes, starts, **kwargs)
+
+    # -- views -------------------------------------------------------------------------
+    @property
+    def known_open(self) -> np.ndarray:
+        """``(B, N, 6)``: sides known to be open (a cell's sides are seen when stood on)."""
+        return self.open_sides & self.explored[:, :, None]
+
+    @property
+    def active(self) -> np.ndarray:
+        """``(B, k)``: agents that still act (maze not finished, agent not failed)."""
+        return ~self.done[:, None] & ~self.failed
+
+    def own_open_sides(self) -> np.ndarray:
+        """``(B, k, 6)``: open sides of each agent's cell (explored, so known to it)."""
+        return self.open_sides[np.arange(self.num_mazes)[:, None], self.pos]
+
+    def open_unexplored_sides(self) -> np.ndarray:
+        """``(B, k, 6)``: open sides of each agent's cell that lead to an unexplored cell."""
+        rows = np.arange(self.num_mazes)[:, None, None]
+        behind = self.explored[rows, np.maximum(self.nbr[self.pos], 0)]
+        return self.own_open_sides() & ~behind  # open sides never face outside the grid
+
+    def failed_cells(self) -> np.ndarray | None:
+        """``(B, N)`` cells of failed agents (permanent obstacles); None while nobody failed."""
+        if not self.failed.any():
+            return None
+        cells = np.zeros((self.num_mazes, self.num_cells), dtype=bool)
+        b, i = np.nonzero(self.failed)
+        cells[b, self.pos[b, i]] = True
+        return cells
+
+    # -- the step rule -----------------------------------------------------------------
+    def step(self, actions: np.ndarray) -> StepInfo:
+        """Advance every unfinished maze by one simulation step (SPEC section 3)."""
+        actions = np.asarray(actions).reshape(self.num_mazes, self.num_agents)
+        acting = self.active & (actions >= 0)
+        if ((actions > 5) | (actions < STAY)).any():
+            raise BamaxError("actions must be directions 0..5 or STAY (-1)")
+        self.t += 1
+        if self._apply_failures():
+            acting &= ~self.failed
+        moved = np.zeros((self.num_mazes, self.num_agents), dtype=bool)
+        new_cell = np.zeros_like(moved)
+        _move_agents_batch(
+            self.nbr, self.open_sides, np.where(acting, actions, STAY).astype(np.int64), self.pos, self.occupied,
+            self.explored, self.visited, self._in_trip, self.backtrack_moves, self.backtracks, moved, new_cell,
+        )
+        collided = acting & ~moved
+        self.collisions += collided
+        self.explored_count += new_cell.sum(1)
+        self.coverage.append(self.explored_count.copy())
+        if self.history is not None:
+            self.history.append(self.pos.copy())
+        self._finish_if_complete()
+        return StepInfo(moved, collided, new_cell)
+
+    def _finish_if_complete(self) -> None:
+        running = ~self.done
+        complete = running & (self.explored_count == self.cell_counts)
+        cut_off = running & ~complete & (self._explored_reachable() == self.reachable_count)
+        capped = running & ~complete & ~cut_off & (self.t >= self.max_steps)
+        ended = complete | cut_off | capped
+        self.completed |= complete
+        self.steps[ended] = self.t
+        self.done |= ended
+        for reason, mask in (("complete", complete), ("unreachable", cut_off), ("cap", capped)):
+            self.end_reason[mask] = END_REASONS.index(reason)
+
+    def _explored_reachable(self) -> np.ndarray:
+        if (self.reachable_count == self.cell_counts).all():
+            return self.explored_count
+        return (self.explored & self.reachable).sum(1)
+
+    # -- failures ----------------------------------------------------------------------
+    def _apply_failures(self) -> bool:
+        """Fail the agents scheduled for this step; recompute what survivors can reach."""
+        due = (self.fail_at <= self.t) & ~self.failed & ~self.done[:, None]
+        if not due.any():
+            return False
+        self.fail_agents(due)
+        return True
+
+    def fail_agents(self, mask: np.ndarray) -> None:
+        """Mark agents ``(B, k)`` as failed: from now on they stay put as obstacles."""
+        mask = np.asarray(mask, dtype=bool).reshape(self.num_mazes, self.num_agents)
+        self.failed |= mask
+        for b in np.nonzero(mask.any(1))[0]:
+            self.reachable[b] = self._reachable_cells(b)
+            self.reachable_count[b] = self.reachable[b].sum()
+
+    def _reachable_cells(self, b: int) -> np.ndarray:
+        """Cells a surviving agent of maze ``b`` can still stand on (failed agents block)."""
+        n = self.num_cells
+        blocked = np.zeros(n, dtype=bool)
+        blocked[self.pos[b][self.failed[b]]] = True
+        cells, dirs = np.nonzero(self.open_sides[b])
+        other = self.nbr[cells, dirs]
+        keep = ~blocked[cells] & ~blocked[other]
+        graph = coo_matrix((np.ones(keep.sum()), (cells[keep], other[keep])), shape=(n, n))
+        _, label = connected_components(graph, directed=False)
+        survivors = self.pos[b][~self.failed[b]]
+        reachable = np.isin(label, label[survivors]) & ~blocked
+        # Cells explored before the failure stay explored; they count as reached.
+        return reachable | self.explored[b]
+
+    # -- results -----------------------------------------------------------------------
+    def metrics(self, maze: int) -> dict:
+        """SPEC section 4's metrics of one maze's episode."""
+        steps = int(self.steps[maze]) if self.done[maze] else self.t
+        return {
+            "steps": steps,
+            "completed": bool(self.completed[maze]),
+            "backtracks": int(self.backtracks[maze].sum()),
+            "backtrack_moves": int(self.backtrack_moves[maze].sum()),
+            "collisions": int(self.collisions[maze].sum()),
+            "coverage": self.coverage.of_maze(maze, steps + 1),
+            "end_reason": END_REASONS[self.end_reason[maze]],
+            "unreachable_cells": int(self.cell_counts[maze] - self.reachable_count[maze]),
+        }
+
+    def positions(self, maze: int) -> list:
+        """``positions[t][i] = [row, col]`` of agent ``i`` after step ``t`` (needs ``record``)."""
+        if self.history is None:
+            raise BamaxError("this world was not recording positions (record=True)")
+        steps = self.metrics(maze)["steps"]
+        cells = np.stack([h[maze] for h in self.history[: steps + 1]])
+        return to_rowcol(cells, self.cols).tolist()
+
+
+class CoverageRows:
+    """``World.coverage``: the explored count of every maze after each step, one ``(B,)`` row
+    per step (row 0: at the start), read like a list of rows.
+
+    A compiled episode hands over its maze-major buffer whole (``add_block``); it is turned
+    into per-step rows only when rows are read, and :meth:`of_maze` (what ``metrics`` reads)
+    takes a maze's counts straight from it.
+    """
+
+    def __init__(self, first: np.ndarray):
+        self._rows = [first]
+        self._blocks = []  # (buffer (B, T), ends (B,), count, final (B,)), after the rows
+        self._pending = 0  # rows held in the blocks
+
+    def add_block(self, buffer: np.ndarray, ends: np.ndarray, count: int, final: np.ndarray) -> None:
+        """Rows ``buffer[:, s]`` for ``s = 1..count``, each maze's counts held at ``final[b]``
+        after ``s > ends[b]`` (``run_compiled``'s buffer)."""
+        # Kept whole, not copied: past each maze's end it was never written (the fresh pages of
+        # a large buffer take no memory until written).
+        self._blocks.append((buffer, ends, count, final))
+        self._pending += count
+
+    def _rows_now(self) -> list:
+        for buffer, ends, count, final in self._blocks:
+            self._rows.extend(_step_major(buffer[:, :, None], ends, count, final[:, None])[:, :, 0])
+        self._blocks.clear()
+        self._pending = 0
+        return self._rows
+
+    def of_maze(self, maze: int, count: int) -> list:
+        """Maze ``maze``'s counts in rows ``0..count-1`` (ints)."""
+        values = [int(row[maze]) for row in self._rows[:count]]
+        for buffer, ends, rows, final in self._blocks:
+            if len(values) >= count:
+                break
+            take = min(rows, count - len(values))
+            played = min(take, int(ends[maze]))
+            values += buffer[maze, 1: played + 1].tolist() + [int(final[maze])] * (take - played)
+        return values
+
+    def append(self, row: np.ndarray) -> None:
+        self._rows_now().append(row)
+
+    def clear(self) -> None:
+        self._rows.clear()
+        self._blocks.clear()
+        self._pending = 0
+
+    def __len__(self) -> int:
+        return len(self._rows) + self._pending
+
+    def __getitem__(self, index):
+        return self._rows_now()[index]
+
+    def __iter__(self):
+        return iter(self._rows_now())
+
+
+# -- the move loop, compiled ---------------------------------------------------------------
+@step_kernel
+def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                backtrack_moves_b, backtracks_b, moved_b, new_cell_b):
+    """One maze's agents act in index order (SPEC section 3); ``actions_b`` -1 = does not act.
+
+    A move succeeds when the side is open and the target cell is free at that moment.
+    A backtrack trip is a maximal run of an agent's moves into explored cells.
+    Returns how many new cells were explored. Shared by :meth:`World.step` and the
+    whole-episode kernels of the classical explorers, so both follow one rule.
+    """
+    found = 0
+    for i in range(pos_b.shape[0]):
+        found += _move_agent(i, actions_b[i], nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                             backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
+    return found
+
+
+@step_kernel
+def _move_agent(i, d, nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b,
+                backtracks_b, moved_b, new_cell_b):
+    """Agent ``i``'s move ``d`` (-1: none) in ``move_agents``: 1 if it explored a new cell, else 0."""
+    moved_b[i] = False
+    new_cell_b[i] = False
+    if d < 0:
+        return 0
+    # Unsigned cell indices: they are never negative here, and numba then emits no
+    # negative-index fix-up at each array access.
+    here = np.uint64(pos_b[i])
+    ud = np.uint64(d)
+    if not open_b[here, ud]:
+        return 0
+    there = np.uint64(nbr[here, ud])
+    if occupied_b[there]:
+        return 0
+    was_explored = explored_b[there]
+    occupied_b[here] = False
+    occupied_b[there] = True
+    explored_b[there] = True
+    visited_b[i, there] = True
+    pos_b[i] = np.int64(there)
+    moved_b[i] = True
+    in_trip = in_trip_b[i]
+    in_trip_b[i] = was_explored
+    if was_explored:
+        backtrack_moves_b[i] += 1
+        if not in_trip:
+            backtracks_b[i] += 1
+        return 0
+    new_cell_b[i] = True
+    return 1
+
+
+@njit(cache=True)
+def _move_agents_batch(nbr, open_sides, actions, pos, occupied, explored, visited, in_trip,
+                       backtrack_moves, backtracks, moved, new_cell):
+    for b in range(pos.shape[0]):
+        move_agents(nbr, open_sides[b], actions[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b],
+                    backtrack_moves[b], backtracks[b], moved[b], new_cell[b])
+
+
+# -- whole episodes in compiled code ---------------------------------------------------------
+# Explorers whose decisions are numba kernels (the classical baselines) run many steps per
+# kernel call: each maze's episode advances on its own (mazes never interact), through
+# ``step_maze`` - the same move loop as ``World.step`` - and ``run_compiled`` writes the
+# results back into the World exactly as step-by-step play would have left them.
+def _kernel_state(world: World, explored_reachable: np.ndarray) -> tuple:
+    """The World arrays a compiled episode reads and updates in place (see ``step_maze``)."""
+    return (
+        world.nbr, world.open_sides, world.pos, world.occupied, world.explored, world.visited,
+        world._in_trip, world.backtrack_moves, world.backtracks, world.collisions, world.explored_count,
+        world.reachable, explored_reachable, world.reachable_count, world.done, world.completed,
+        world.steps, world.end_reason, world.failed,
+    )
+
+
+def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
+    """Advance every running maze to step ``stop`` (or its end) with one ``kernel`` call.
+
+    ``kernel(state, t0, stop, goal, max_steps, coverage, history, record, *explorer_state)``,
+    ``goal`` ``(B,)`` each maze's number of existing cells,
+    plays each maze from step ``t0 = world.t`` with ``step_maze`` and returns each maze's
+    last step. No failure may fall due before ``stop`` (the caller stops short of it:
+    failures need :meth:`World.fail_agents`). Coverage and position history of mazes that
+    end early are held at their last value, as :meth:`World.step` leaves them.
+    """
+    t0, b, k = world.t, world.num_mazes, world.num_agents
+    # ``goal`` (world.cell_counts below: each maze's existing cells) is the explored count
+    # at which _finish_if_complete calls a maze complete: the two must change together.
+    # Maze-major buffers: a maze's episode writes one contiguous row, not one cache line per step.
+    coverage = np.empty((b, stop - t0 + 1), dtype=np.int64)
+    history = np.empty((b, stop - t0 + 1, k) if world.history is not None else (b, 1, k), dtype=np.int64)
+    explored_reachable = (world.explored & world.reachable).sum(1)
+    state = _kernel_state(world, explored_reachable)
+    goal = np.ascontiguousarray(world.cell_counts, dtype=np.int64)
+    last = kernel(state, t0, stop, goal, world.max_steps, coverage, history,
+                  world.history is not None, *explorer_state)
+    end = int(last.max())
+    world.coverage.add_block(coverage, last - t0, end - t0, world.explored_count.copy())
+    if world.history is not None:
+        world.history.extend(_step_major(history, last - t0, end - t0, world.pos))
+    world.t = end
+
+
+@njit(cache=True)
+def _step_major(rows, ends, count, final):
+    """``out[s - 1] = rows[:, s]`` for ``s = 1..count``, each maze's values after its end
+    (``s > ends[b]``) held at ``final[b]``: a compiled episode's maze-major buffer
+    (coverage ``(B, T, 1)`` or positions ``(B, T, k)``) as the World's per-step rows."""
+    b_count = rows.shape[0]
+    width = final.shape[1]
+    out = np.empty((count, b_count, width), dtype=rows.dtype)
+    for b in range(b_count):
+        for s in range(1, count + 1):
+            for j in range(width):
+                out[s - 1, b, j] = rows[b, s, j] if s <= ends[b] else final[b, j]
+    return out
+
+
+@njit(cache=True)
+def maze_views(state, b):
+    """Maze ``b``'s rows of what ``step_maze`` updates, taken once per episode: hot kernels
+    pass arrays one by one (a tuple of arrays handed to a function is reference-counted,
+    element by element, at every call)."""
+    (nbr, open_sides, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, collisions,
+     explored_count, reachable, explored_reachable, reachable_count, done, completed, steps, end_reason,
+     failed) = state
+    return (open_sides[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b], backtrack_moves[b],
+            backtracks[b], collisions[b], reachable[b])
+
+
+@step_kernel
+def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b, backtracks_b,
+              collisions_b, reachable_b, actions_b, active_b, moved_b, new_cell_b, collided_b):
+    """One step of one maze, as :meth:`World.step`: returns ``(new cells, new reachable cells)``.
+
+    ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
+    and ``collided_b``.
+    """
+    found, found_reachable = 0, 0
+    for i in range(actions_b.shape[0]):  # one pass: agent i's move sees the moves of agents 0..i-1
+        d = actions_b[i] if active_b[i] else -1
+        actions_b[i] = d
+        fresh = _move_agent(i, d, nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
+                            backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
+        found += fresh
+        collided_b[i] = d >= 0 and not moved_b[i]
+        collisions_b[i] += collided_b[i]
+        if fresh and reachable_b[pos_b[i]]:
+            found_reachable += 1
+    return found, found_reachable
+
+
+@step_kernel
+def end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable, reachable_count,
+             done, completed, steps, end_reason, coverage, history, record, pos_b):
+    """After ``step_maze``: count, record coverage (and positions) at row ``t - t0``, and
+    apply the end rule of ``World._finish_if_complete`` to maze ``b``. True if it ended.
+    ``coverage`` is ``(B, T)``, ``history`` ``(B, T, k)``: one row per maze."""
+    explored_count[b] += found
+    explored_reachable[b] += found_reachable
+    coverage[b, t - t0] = explored_count[b]
+    if record:
+        for i in range(pos_b.shape[0]):
+            history[b, t - t0, i] = pos_b[i]
+    reason = 0
+    if explored_count[b] == goal[b]:
+        reason = 1
+    elif explored_reachable[b] == reachable_count[b]:
+        reason = 2
+    elif t >= max_steps:
+        reason = 3
+    if reason == 0:
+        return False
+    done[b] = True
+    completed[b] = reason == 1
+    steps[b] = t
+    end_reason[b] = reason
+    return True
