@@ -13,18 +13,39 @@ For people who train their own policies: :func:`parallel_env` (PettingZoo),
 __version__ = "0.1.0"
 
 
-def parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None, obs_type="dict", max_cycles=None,
-                 family="paper", shape="rect", mask=None):
+def parallel_env(
+    rows,
+    cols,
+    num_agents=4,
+    max_steps=None,
+    render_mode=None,
+    obs_type="dict",
+    max_cycles=None,
+    family="paper",
+    shape="rect",
+    mask=None,
+):
     """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.envs.pettingzoo_env` for agents, spaces, rewards) on mazes
     of ``family`` and ``shape`` (or a custom ``mask``: a cell grid, 1 = the cell exists)."""
     from bamax.envs.pettingzoo_env import BamaxParallelEnv
 
-    return BamaxParallelEnv(rows, cols, num_agents=num_agents, max_steps=max_steps, render_mode=render_mode,
-                            obs_type=obs_type, max_cycles=max_cycles, family=family, shape=shape, mask=mask)
+    return BamaxParallelEnv(
+        rows,
+        cols,
+        num_agents=num_agents,
+        max_steps=max_steps,
+        render_mode=render_mode,
+        obs_type=obs_type,
+        max_cycles=max_cycles,
+        family=family,
+        shape=shape,
+        mask=mask,
+    )
 
 
-def vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True,
-               obs_type="dict"):
+def vector_env(
+    num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True, obs_type="dict"
+):
     """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.envs.vector_env`)."""
     from bamax.envs.vector_env import BamaxVectorEnv
 

@@ -60,8 +60,11 @@ def add_maze_kind_arguments(parser: argparse.ArgumentParser, several: bool = Fal
     many = " (comma-separated list: a sweep)" if several else ""
     parser.add_argument("--family", help=f"maze family{many}: {', '.join(FAMILIES)} (default paper)")
     parser.add_argument("--shape", help=f"maze shape{many}: {', '.join(SHAPES)} (default rect)")
-    parser.add_argument("--mask", metavar="FILE",
-                        help="custom shape: a text file of '#'/'.' rows or a black-and-white PNG (white = cell)")
+    parser.add_argument(
+        "--mask",
+        metavar="FILE",
+        help="custom shape: a text file of '#'/'.' rows or a black-and-white PNG (white = cell)",
+    )
 
 
 # -- maze -------------------------------------------------------------------------------
@@ -102,8 +105,13 @@ def _add_episode(sub) -> None:
     p.add_argument("--run-seed", type=nonnegative_int, default=0, help="tie-break seed (default 0)")
     p.add_argument("--max-steps", type=positive_int, help="step cap (default 4 * cells)")
     p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
-    p.add_argument("--fail", action="append", default=[], metavar="AGENT@STEP",
-                   help="agent AGENT fails at step STEP and stays as an obstacle (repeatable)")
+    p.add_argument(
+        "--fail",
+        action="append",
+        default=[],
+        metavar="AGENT@STEP",
+        help="agent AGENT fails at step STEP and stays as an obstacle (repeatable)",
+    )
     p.add_argument("--out", help="episode JSON file (bamax-episode/1)")
     p.add_argument("--gif", help="animation of the episode (GIF)")
     p.add_argument("--png", help="picture of the final state (PNG)")
@@ -112,12 +120,20 @@ def _add_episode(sub) -> None:
 
 def add_picture_arguments(parser: argparse.ArgumentParser) -> None:
     """What PNG/GIF pictures show besides the maze and agents (:class:`bamax.viz.render.PictureOptions`)."""
-    parser.add_argument("--trail", default="0", metavar="N|all",
-                        help="draw each agent's last N steps (or its whole path) behind it (default 0: none)")
-    parser.add_argument("--true-maze", action="store_true",
-                        help="draw every wall (default: only walls the team has seen by that step)")
-    parser.add_argument("--no-legend", action="store_true",
-                        help="leave out the panel with the step and coverage counter and the agent legend")
+    parser.add_argument(
+        "--trail",
+        default="0",
+        metavar="N|all",
+        help="draw each agent's last N steps (or its whole path) behind it (default 0: none)",
+    )
+    parser.add_argument(
+        "--true-maze", action="store_true", help="draw every wall (default: only walls the team has seen by that step)"
+    )
+    parser.add_argument(
+        "--no-legend",
+        action="store_true",
+        help="leave out the panel with the step and coverage counter and the agent legend",
+    )
 
 
 # -- view -------------------------------------------------------------------------------
@@ -131,35 +147,56 @@ def _add_view(sub) -> None:
 # -- benchmark --------------------------------------------------------------------------
 def add_sweep_arguments(parser: argparse.ArgumentParser, out: str) -> None:
     """What every sweep of episodes takes: seeds, output folder, workers, checkpoint, resume."""
-    parser.add_argument("--seed", type=nonnegative_int,
-                        help="derive maze seeds from S (default: the documented evaluation set)")
+    parser.add_argument(
+        "--seed", type=nonnegative_int, help="derive maze seeds from S (default: the documented evaluation set)"
+    )
     parser.add_argument("--out", default=out, help=f"output folder (default {out}/)")
     parser.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
     parser.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
     parser.add_argument("--resume", action="store_true", help="skip episodes already in the folder's results.jsonl")
-    parser.add_argument("--max-steps", type=positive_int, metavar="N",
-                        help="cap every episode at N steps (default 4 * rows * cols, SPEC section 3)")
+    parser.add_argument(
+        "--max-steps",
+        type=positive_int,
+        metavar="N",
+        help="cap every episode at N steps (default 4 * rows * cols, SPEC section 3)",
+    )
 
 
 def _add_benchmark(sub) -> None:
     p = sub.add_parser("benchmark", help="run methods x sizes x mazes; write results, table and plots")
     p.add_argument("--methods", help="comma-separated method names (default: all available)")
-    p.add_argument("--sizes", type=positive_int, nargs="+",
-                   help="square grid sizes (default 10 20 40 60)")
+    p.add_argument("--sizes", type=positive_int, nargs="+", help="square grid sizes (default 10 20 40 60)")
     p.add_argument("--mazes", type=positive_int, default=100, help="mazes per size (default 100)")
-    p.add_argument("--agents", type=positive_int, nargs="+", default=[4],
-                   help="agents per maze; several values sweep the team size (default 4)")
+    p.add_argument(
+        "--agents",
+        type=positive_int,
+        nargs="+",
+        default=[4],
+        help="agents per maze; several values sweep the team size (default 4)",
+    )
     add_maze_kind_arguments(p, several=True)
     add_sweep_arguments(p, "results")
     p.add_argument("--no-plots", action="store_true", help="skip the coverage plots")
     p.add_argument("--shard", metavar="I/N", help="run only the mazes whose index is I mod N (0 <= I < N)")
-    p.add_argument("--report-only", action="store_true",
-                   help="rebuild summary, table and plots from --out's results.jsonl; run nothing")
-    p.add_argument("--merge", nargs="+", metavar="PATH",
-                   help="merge these results.jsonl files (or folders) into --out, then report")
-    p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
-                   help="run the work as Ray tasks: on a local Ray instance, or on the cluster at ADDRESS "
-                        "(auto, ray://HEAD:10001); needs pip install 'bamax[ray]'")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="rebuild summary, table and plots from --out's results.jsonl; run nothing",
+    )
+    p.add_argument(
+        "--merge",
+        nargs="+",
+        metavar="PATH",
+        help="merge these results.jsonl files (or folders) into --out, then report",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run the work as Ray tasks: on a local Ray instance, or on the cluster at ADDRESS "
+        "(auto, ray://HEAD:10001); needs pip install 'bamax[ray]'",
+    )
 
 
 # -- generalise -------------------------------------------------------------------------
@@ -168,8 +205,7 @@ def _add_generalise(sub) -> None:
     p.add_argument("--methods", help="comma-separated method names (default: every default benchmark method)")
     p.add_argument("--family", help="comma-separated families (default: all)")
     p.add_argument("--shape", help="comma-separated shapes (default: all built-in)")
-    p.add_argument("--agents", type=positive_int, nargs="+", default=[1, 4, 16],
-                   help="team sizes (default 1 4 16)")
+    p.add_argument("--agents", type=positive_int, nargs="+", default=[1, 4, 16], help="team sizes (default 1 4 16)")
     p.add_argument("--size", type=positive_int, default=20, help="square grid G_D (default 20)")
     p.add_argument("--mazes", type=positive_int, default=20, help="mazes per cell (default 20)")
     add_sweep_arguments(p, "generalisation")
@@ -178,19 +214,30 @@ def _add_generalise(sub) -> None:
 # -- train ------------------------------------------------------------------------------
 def _add_train(sub) -> None:
     p = sub.add_parser("train", help="train a learned policy: bamax (rollouts) or bamax-paper (the paper's DQN)")
-    p.add_argument("--recipe", choices=("bamax", "paper"), default="bamax",
-                   help="bamax: the move scorer, counterfactual rollouts (default); paper: the paper's DQN")
+    p.add_argument(
+        "--recipe",
+        choices=("bamax", "paper"),
+        default="bamax",
+        help="bamax: the move scorer, counterfactual rollouts (default); paper: the paper's DQN",
+    )
     p.add_argument("--size", type=positive_int, default=10, help="training grid G_D (default 10)")
     p.add_argument("--episodes", type=positive_int, help="training episodes (paper recipe)")
     p.add_argument("--seed", type=nonnegative_int, default=1, help="training seed (default 1)")
     p.add_argument("--out", required=True, help="run folder (checkpoints, config, TensorBoard logs)")
-    p.add_argument("--resume", action="store_true", help="continue from the run folder's last checkpoint (paper recipe)")
+    p.add_argument(
+        "--resume", action="store_true", help="continue from the run folder's last checkpoint (paper recipe)"
+    )
     p.add_argument("--reward", help="reward function of the paper recipe: paper (default), pocket or team")
     p.add_argument("--agents", type=positive_int, help="agents per maze")
     p.add_argument("--family", help="maze families to train on, comma-separated (bamax recipe; default paper)")
     p.add_argument("--shape", help="maze shapes to train on, comma-separated (bamax recipe; default rect)")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override any training hyperparameter (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override any training hyperparameter (repeatable)",
+    )
 
 
 def _add_train_seeds(sub) -> None:
@@ -202,11 +249,21 @@ def _add_train_seeds(sub) -> None:
     p.add_argument("--episodes", type=positive_int, help="training episodes")
     p.add_argument("--reward", help="reward function (see bamax train --help)")
     p.add_argument("--agents", type=positive_int, help="agents per maze")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override any training hyperparameter (repeatable)")
-    p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
-                   help="run each seed as a Ray task: on a local Ray instance, or on the cluster at ADDRESS; "
-                        "needs pip install 'bamax[ray]' and an OUT every node can write")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override any training hyperparameter (repeatable)",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        metavar="ADDRESS",
+        help="run each seed as a Ray task: on a local Ray instance, or on the cluster at ADDRESS; "
+        "needs pip install 'bamax[ray]' and an OUT every node can write",
+    )
 
 
 _COMMANDS = {

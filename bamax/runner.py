@@ -2,17 +2,26 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from functools import lru_cache
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from bamax.explorers.base import Explorer
-from bamax.explorers import make_explorer
-from bamax.maze.types import Maze
-from bamax.maze.families import generate_maze
 from bamax.core.rng import method_keys
+from bamax.explorers import make_explorer
+from bamax.explorers.base import Explorer
+from bamax.maze.families import generate_maze
+from bamax.maze.types import Maze
 from bamax.world.lockstep import NEVER, World
+
+if TYPE_CHECKING:
+    from typing import Protocol
+
+    class _CompiledEpisodes(Protocol):
+        """An explorer with ``compiled_episodes``: it has ``run_until``."""
+
+        def run_until(self, world: World, stop: int) -> None: ...
 
 
 def run_world(
@@ -33,7 +42,7 @@ def run_world(
     while not world.done.all():
         stop = _next_failure(world) - 1
         if compiled and stop > world.t:
-            explorer.run_until(world, min(stop, world.max_steps))
+            cast("_CompiledEpisodes", explorer).run_until(world, min(stop, world.max_steps))
             continue
         info = world.step(explorer.act(world))
         explorer.update(world, info)

@@ -67,8 +67,9 @@ def make_files(folder: Path) -> None:
     asym["walls"][1][2] &= ~8
     (f / "asym.json").write_text(json.dumps(asym))
     (f / "disconnected.json").write_text(json.dumps(_disconnected()))
-    (f / "big.json").write_text(json.dumps({"format": "bamax-maze/1", "rows": 500, "cols": 2,
-                                            "walls": [[63, 63]] * 500}))
+    (f / "big.json").write_text(
+        json.dumps({"format": "bamax-maze/1", "rows": 500, "cols": 2, "walls": [[63, 63]] * 500})
+    )
     data = os.urandom(4096)
     (f / "random.safetensors").write_bytes(data)
     save_policy(f / "good.safetensors", BamaxQNetwork())
@@ -166,7 +167,10 @@ CASES: list[tuple[str, list[str]]] = [
     ("mask: one cell", ["maze", "--mask", "mask_one.txt", "--out", "keep.json"]),
     ("mask: not # or .", ["maze", "--mask", "mask_char.txt", "--out", "keep.json"]),
     ("mask: PNG of random bytes", ["maze", "--mask", "mask_fake.png", "--out", "keep.json"]),
-    ("more agents than the shape's cells", ["episode", "--size", "3", "--shape", "ring", "--method", "nearest-frontier", "--agents", "7"]),
+    (
+        "more agents than the shape's cells",
+        ["episode", "--size", "3", "--shape", "ring", "--method", "nearest-frontier", "--agents", "7"],
+    ),
     ("--maze with --family", ["episode", "--maze", "keep.json", "--family", "perfect", "--method", "nearest-frontier"]),
     ("unknown method", ["episode", "--size", "5", "--method", "teleport"]),
     ("0 agents", ["episode", "--size", "5", "--method", "nearest-frontier", "--agents", "0"]),
@@ -194,46 +198,148 @@ CASES: list[tuple[str, list[str]]] = [
     ("maze file: asymmetric walls", ["episode", "--maze", "asym.json", "--method", "nearest-frontier"]),
     ("maze file: disconnected", ["episode", "--maze", "disconnected.json", "--method", "nearest-frontier"]),
     ("maze file: 500 rows (> 200)", ["episode", "--maze", "big.json", "--method", "nearest-frontier"]),
-    ("maze file /2: walls contradict the mask", ["episode", "--maze", "contradict.json", "--method", "nearest-frontier"]),
-    ("episode --out in a missing folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--out", "nowhere/e.json"]),
+    (
+        "maze file /2: walls contradict the mask",
+        ["episode", "--maze", "contradict.json", "--method", "nearest-frontier"],
+    ),
+    (
+        "episode --out in a missing folder",
+        ["episode", "--size", "5", "--method", "nearest-frontier", "--out", "nowhere/e.json"],
+    ),
     ("episode --out is a folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--out", "adir"]),
-    ("episode --gif in a missing folder", ["episode", "--size", "5", "--method", "nearest-frontier", "--gif", "nowhere/e.gif"]),
-    ("checkpoint missing", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "absent.safetensors", "--out", "keep.json"]),
-    ("checkpoint is a folder", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "adir", "--out", "keep.json"]),
-    ("checkpoint: random bytes", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "random.safetensors", "--out", "keep.json"]),
-    ("checkpoint: truncated", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "truncated.safetensors", "--out", "keep.json"]),
-    ("checkpoint: wrong architecture", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "wrongarch.safetensors", "--out", "keep.json"]),
-    ("checkpoint: code-running pickle", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "exploit.pkl", "--out", "keep.json"]),
-    ("checkpoint: code-running torch.save file", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "exploit.pt", "--out", "keep.json"]),
+    (
+        "episode --gif in a missing folder",
+        ["episode", "--size", "5", "--method", "nearest-frontier", "--gif", "nowhere/e.gif"],
+    ),
+    (
+        "checkpoint missing",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "absent.safetensors", "--out", "keep.json"],
+    ),
+    (
+        "checkpoint is a folder",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "adir", "--out", "keep.json"],
+    ),
+    (
+        "checkpoint: random bytes",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "random.safetensors", "--out", "keep.json"],
+    ),
+    (
+        "checkpoint: truncated",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "truncated.safetensors", "--out", "keep.json"],
+    ),
+    (
+        "checkpoint: wrong architecture",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "wrongarch.safetensors", "--out", "keep.json"],
+    ),
+    (
+        "checkpoint: code-running pickle",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "exploit.pkl", "--out", "keep.json"],
+    ),
+    (
+        "checkpoint: code-running torch.save file",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "exploit.pt", "--out", "keep.json"],
+    ),
     ("benchmark: unknown method", ["benchmark", "--methods", "dfs,teleport", "--out", "results"]),
     ("benchmark: empty --methods", ["benchmark", "--methods", ",", "--out", "results"]),
     ("benchmark: size 0", ["benchmark", "--sizes", "0", "--out", "results"]),
     ("benchmark: size 201", ["benchmark", "--methods", "dfs", "--sizes", "201", "--out", "results"]),
     ("benchmark: 0 mazes", ["benchmark", "--mazes", "0", "--out", "results"]),
     ("benchmark: 0 agents", ["benchmark", "--agents", "0", "--out", "results"]),
-    ("benchmark: more agents than cells", ["benchmark", "--methods", "dfs", "--sizes", "3", "--agents", "10", "--mazes", "2", "--out", "results"]),
+    (
+        "benchmark: more agents than cells",
+        ["benchmark", "--methods", "dfs", "--sizes", "3", "--agents", "10", "--mazes", "2", "--out", "results"],
+    ),
     ("benchmark: 0 workers", ["benchmark", "--workers", "0", "--out", "results"]),
     ("benchmark: --max-steps 0", ["benchmark", "--methods", "dfs", "--max-steps", "0", "--out", "results"]),
-    ("generalise: non-integer --max-steps", ["generalise", "--methods", "dfs", "--max-steps", "many", "--out", "results"]),
-    ("benchmark: unknown family in a list", ["benchmark", "--methods", "dfs", "--family", "paper,spiral", "--out", "results"]),
-    ("benchmark: --mask with --sizes", ["benchmark", "--methods", "dfs", "--mask", "plan.txt", "--sizes", "5", "--out", "results"]),
-    ("benchmark: team larger than a ring", ["benchmark", "--methods", "dfs", "--shape", "ring", "--sizes", "3", "--agents", "2", "7", "--out", "results"]),
+    (
+        "generalise: non-integer --max-steps",
+        ["generalise", "--methods", "dfs", "--max-steps", "many", "--out", "results"],
+    ),
+    (
+        "benchmark: unknown family in a list",
+        ["benchmark", "--methods", "dfs", "--family", "paper,spiral", "--out", "results"],
+    ),
+    (
+        "benchmark: --mask with --sizes",
+        ["benchmark", "--methods", "dfs", "--mask", "plan.txt", "--sizes", "5", "--out", "results"],
+    ),
+    (
+        "benchmark: team larger than a ring",
+        ["benchmark", "--methods", "dfs", "--shape", "ring", "--sizes", "3", "--agents", "2", "7", "--out", "results"],
+    ),
     ("benchmark: bad --shard", ["benchmark", "--methods", "dfs", "--shard", "3/2", "--out", "results"]),
     ("benchmark: --out is a file", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--out", "afile"]),
-    ("benchmark: --out cannot be created", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--out", "/proc/bamax-results"]),
-    ("benchmark: checkpoint is a code-running pickle", ["benchmark", "--methods", "bamax", "--sizes", "4", "--mazes", "2", "--checkpoint", "exploit.pkl", "--out", "results"]),
-    ("benchmark: checkpoint random bytes", ["benchmark", "--methods", "bamax", "--sizes", "4", "--mazes", "2", "--checkpoint", "random.safetensors", "--out", "results"]),
+    (
+        "benchmark: --out cannot be created",
+        ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--out", "/proc/bamax-results"],
+    ),
+    (
+        "benchmark: checkpoint is a code-running pickle",
+        [
+            "benchmark",
+            "--methods",
+            "bamax",
+            "--sizes",
+            "4",
+            "--mazes",
+            "2",
+            "--checkpoint",
+            "exploit.pkl",
+            "--out",
+            "results",
+        ],
+    ),
+    (
+        "benchmark: checkpoint random bytes",
+        [
+            "benchmark",
+            "--methods",
+            "bamax",
+            "--sizes",
+            "4",
+            "--mazes",
+            "2",
+            "--checkpoint",
+            "random.safetensors",
+            "--out",
+            "results",
+        ],
+    ),
     ("train: size 0", ["train", "--recipe", "paper", "--size", "0", "--episodes", "2", "--out", "run"]),
     ("train: size 201", ["train", "--recipe", "paper", "--size", "201", "--episodes", "2", "--out", "run"]),
     ("train: 0 episodes", ["train", "--recipe", "paper", "--size", "4", "--episodes", "0", "--out", "run"]),
-    ("train: non-integer episodes", ["train", "--recipe", "paper", "--size", "4", "--episodes", "many", "--out", "run"]),
-    ("train: 0 agents", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--agents", "0", "--out", "run"]),
-    ("train: more agents than cells", ["train", "--recipe", "paper", "--size", "2", "--episodes", "2", "--agents", "9", "--out", "run"]),
-    ("train: unknown reward", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--reward", "gold", "--out", "run"]),
-    ("train: unknown --set field", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--set", "warp=9", "--out", "run"]),
-    ("train: --set bad value", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--set", "lr=fast", "--out", "run"]),
-    ("train: --set without =", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--set", "lr", "--out", "run"]),
-    ("train: --resume with nothing to resume", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--resume", "--out", "adir"]),
+    (
+        "train: non-integer episodes",
+        ["train", "--recipe", "paper", "--size", "4", "--episodes", "many", "--out", "run"],
+    ),
+    (
+        "train: 0 agents",
+        ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--agents", "0", "--out", "run"],
+    ),
+    (
+        "train: more agents than cells",
+        ["train", "--recipe", "paper", "--size", "2", "--episodes", "2", "--agents", "9", "--out", "run"],
+    ),
+    (
+        "train: unknown reward",
+        ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--reward", "gold", "--out", "run"],
+    ),
+    (
+        "train: unknown --set field",
+        ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--set", "warp=9", "--out", "run"],
+    ),
+    (
+        "train: --set bad value",
+        ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--set", "lr=fast", "--out", "run"],
+    ),
+    (
+        "train: --set without =",
+        ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--set", "lr", "--out", "run"],
+    ),
+    (
+        "train: --resume with nothing to resume",
+        ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--resume", "--out", "adir"],
+    ),
     ("train: --out is a file", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2", "--out", "afile"]),
     ("train: --out missing", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2"]),
     ("train: unknown recipe", ["train", "--recipe", "magic", "--out", "run"]),
@@ -245,9 +351,30 @@ CASES: list[tuple[str, list[str]]] = [
     ("train bamax: unknown shape", ["train", "--shape", "donut", "--out", "run"]),
     ("train paper: a family", ["train", "--recipe", "paper", "--family", "perfect", "--out", "run"]),
     ("train bamax: --out is a file", ["train", "--set", "rounds=1", "--set", "mazes_per_round=2", "--out", "afile"]),
-    ("episode: bamax-paper checkpoint for bamax", ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "good.safetensors"]),
-    ("episode: --checkpoint for a rule", ["episode", "--size", "5", "--method", "pocket", "--checkpoint", "good.safetensors"]),
-    ("benchmark: checkpoint fits no method run", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--checkpoint", "good.safetensors", "--out", "results"]),
+    (
+        "episode: bamax-paper checkpoint for bamax",
+        ["episode", "--size", "5", "--method", "bamax", "--checkpoint", "good.safetensors"],
+    ),
+    (
+        "episode: --checkpoint for a rule",
+        ["episode", "--size", "5", "--method", "pocket", "--checkpoint", "good.safetensors"],
+    ),
+    (
+        "benchmark: checkpoint fits no method run",
+        [
+            "benchmark",
+            "--methods",
+            "dfs",
+            "--sizes",
+            "4",
+            "--mazes",
+            "2",
+            "--checkpoint",
+            "good.safetensors",
+            "--out",
+            "results",
+        ],
+    ),
     ("episode --trail negative", ["episode", "--size", "5", "--method", "dfs", "--png", "keep.png", "--trail", "-2"]),
     ("episode --trail not a number", ["episode", "--size", "5", "--method", "dfs", "--gif", "e.gif", "--trail", "few"]),
     ("view: episode file missing", ["view", "absent.json", "--out", "v.html"]),
@@ -257,16 +384,39 @@ CASES: list[tuple[str, list[str]]] = [
     ("view: --out in a missing folder", ["view", "keep.json", "--out", "nowhere/v.html"]),
     ("view: --out missing", ["view", "keep.json"]),
     ("view: --fps 0", ["view", "keep.json", "--out", "v.html", "--fps", "0"]),
-    ("benchmark: --ray where no cluster listens", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "1",
-                                                   "--ray", "127.0.0.1:9", "--out", "ray-out"]),
-    ("benchmark: --ray address without a port", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "1",
-                                                 "--ray", "headnode", "--out", "ray-out"]),
+    (
+        "benchmark: --ray where no cluster listens",
+        ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "1", "--ray", "127.0.0.1:9", "--out", "ray-out"],
+    ),
+    (
+        "benchmark: --ray address without a port",
+        ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "1", "--ray", "headnode", "--out", "ray-out"],
+    ),
     ("train-seeds: no seeds", ["train-seeds", "--recipe", "paper", "--size", "4", "--episodes", "2", "--out", "seeds"]),
     ("train-seeds: negative seed", ["train-seeds", "--seeds", "-1", "--size", "4", "--out", "seeds"]),
-    ("train-seeds: unknown --set field", ["train-seeds", "--recipe", "paper", "--seeds", "1", "2", "--size", "4", "--episodes", "2",
-                                          "--set", "warp=9", "--out", "seeds"]),
-    ("train-seeds: more agents than cells", ["train-seeds", "--seeds", "1", "--size", "2", "--agents", "9",
-                                             "--out", "seeds"]),
+    (
+        "train-seeds: unknown --set field",
+        [
+            "train-seeds",
+            "--recipe",
+            "paper",
+            "--seeds",
+            "1",
+            "2",
+            "--size",
+            "4",
+            "--episodes",
+            "2",
+            "--set",
+            "warp=9",
+            "--out",
+            "seeds",
+        ],
+    ),
+    (
+        "train-seeds: more agents than cells",
+        ["train-seeds", "--seeds", "1", "--size", "2", "--agents", "9", "--out", "seeds"],
+    ),
 ]
 
 
@@ -299,8 +449,9 @@ def verdict(code: int, stderr: str, before: dict, after: dict, folder: Path) -> 
 
 def run_case(argv: list[str], folder: Path) -> tuple[int, str]:
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.run([sys.executable, "-m", "bamax.cli", *argv], cwd=folder, capture_output=True,
-                          text=True, env=env, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "bamax.cli", *argv], cwd=folder, capture_output=True, text=True, env=env, timeout=300
+    )
     return proc.returncode, proc.stderr
 
 

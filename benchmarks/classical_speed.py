@@ -35,8 +35,10 @@ def main() -> None:
     seeds = evaluation_seeds(args.mazes)
     run_method("collab-dfs", 10, 10, seeds[:2], args.agents)  # compile the kernels first
     run_method("bfs", 10, 10, seeds[:2], args.agents)
-    print(f"{'method':<11} {'size':>4} {'wall s':>7} {'moves/s':>10} {'us/step/maze':>12} "
-          f"{'ns/cell-step':>12} {'complete':>8} {'steps':>8} {'paper':>6} {'backtracks':>10}")
+    print(
+        f"{'method':<11} {'size':>4} {'wall s':>7} {'moves/s':>10} {'us/step/maze':>12} "
+        f"{'ns/cell-step':>12} {'complete':>8} {'steps':>8} {'paper':>6} {'backtracks':>10}"
+    )
     total = 0.0
     for method in args.methods.split(","):
         for size in args.sizes:
@@ -49,9 +51,12 @@ def main() -> None:
             per_step = wall / world.t * 1e6 / world.num_mazes
             per_cell = wall / maze_steps / world.num_cells * 1e9
             paper = PAPER_STEPS.get(method, ["-"] * 4)[SIZES.index(size)] if size in SIZES else "-"
-            print(f"{method:<11} {size:>4} {wall:>7.2f} {moves / wall:>10.0f} {per_step:>12.1f} "
-                  f"{per_cell:>12.2f} {world.completed.mean():>8.2f} {world.steps.mean():>8.1f} {paper:>6} "
-                  f"{world.backtracks.sum(1).mean():>10.1f}", flush=True)
+            print(
+                f"{method:<11} {size:>4} {wall:>7.2f} {moves / wall:>10.0f} {per_step:>12.1f} "
+                f"{per_cell:>12.2f} {world.completed.mean():>8.2f} {world.steps.mean():>8.1f} {paper:>6} "
+                f"{world.backtracks.sum(1).mean():>10.1f}",
+                flush=True,
+            )
     print(f"total wall time {total:.1f} s")
 
 

@@ -32,13 +32,12 @@ import time
 import numpy as np
 
 from bamax.core.errors import BamaxError
+from bamax.core.rng import method_keys
 from bamax.core.seeds import evaluation_seeds
 from bamax.explorers import make_explorer
-from bamax.maze.hexgrid import neighbour_table
-from bamax.maze.types import Maze
 from bamax.maze.families import generate_maze
-from bamax.maze.types import start_cells
-from bamax.core.rng import method_keys
+from bamax.maze.hexgrid import neighbour_table
+from bamax.maze.types import Maze, start_cells
 from bamax.runner import run_world
 from bamax.world.lockstep import World
 
@@ -118,14 +117,19 @@ def main() -> None:
     parser.add_argument("--mazes", type=int, default=100)
     parser.add_argument("--agents", type=int, default=4)
     parser.add_argument("--methods", default=",".join(METHODS))
-    parser.add_argument("--repeats", type=int, default=2,
-                        help="best of this many timings per method (the reference's too)")
+    parser.add_argument(
+        "--repeats", type=int, default=2, help="best of this many timings per method (the reference's too)"
+    )
     args = parser.parse_args()
     methods = available(args.methods.split(","))
     seeds = evaluation_seeds(args.mazes)
     for method in methods:  # warm-up: compile or load every kernel before timing
-        time_method(method, [generate_maze(6, 6, s) for s in seeds[:2]],
-                    [start_cells(6, 6, s, args.agents) for s in seeds[:2]], seeds[:2])
+        time_method(
+            method,
+            [generate_maze(6, 6, s) for s in seeds[:2]],
+            [start_cells(6, 6, s, args.agents) for s in seeds[:2]],
+            seeds[:2],
+        )
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     print(f"{'size':>4} {'method':<17} {'wall s':>8} {'agent-moves':>12} {'agent-moves/s':>14} {'x reference':>12}")
     for size in args.sizes:
@@ -133,13 +137,19 @@ def main() -> None:
         starts = [start_cells(size, size, s, args.agents) for s in seeds]
         wall, steps = min(time_reference(mazes, starts) for _ in range(args.repeats))
         reference_rate = steps * args.agents / wall
-        print(f"G{size:<3} {'python reference':<17} {wall:8.3f} {steps * args.agents:12,d} {reference_rate:14,.0f} "
-              f"{1.0:11.1f}x", flush=True)
+        print(
+            f"G{size:<3} {'python reference':<17} {wall:8.3f} {steps * args.agents:12,d} {reference_rate:14,.0f} "
+            f"{1.0:11.1f}x",
+            flush=True,
+        )
         for method in methods:
             wall, steps = min(time_method(method, mazes, starts, seeds) for _ in range(args.repeats))
             rate = steps * args.agents / wall
-            print(f"G{size:<3} {method:<17} {wall:8.3f} {steps * args.agents:12,d} {rate:14,.0f} "
-                  f"{rate / reference_rate:11.1f}x", flush=True)
+            print(
+                f"G{size:<3} {method:<17} {wall:8.3f} {steps * args.agents:12,d} {rate:14,.0f} "
+                f"{rate / reference_rate:11.1f}x",
+                flush=True,
+            )
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

@@ -29,9 +29,25 @@ GUARANTEED = ("nearest-frontier", "minpos", "hungarian", "bamax")
 
 
 def sweep(out: Path, args, family: str, agents: list[int]) -> list[dict]:
-    argv = ["benchmark", "--sizes", str(args.size), "--mazes", str(args.mazes), "--agents", *map(str, agents),
-            "--family", family, "--shape", ",".join(SHAPES), "--workers", str(args.workers),
-            "--out", str(out), "--no-plots", "--resume"]
+    argv = [
+        "benchmark",
+        "--sizes",
+        str(args.size),
+        "--mazes",
+        str(args.mazes),
+        "--agents",
+        *map(str, agents),
+        "--family",
+        family,
+        "--shape",
+        ",".join(SHAPES),
+        "--workers",
+        str(args.workers),
+        "--out",
+        str(out),
+        "--no-plots",
+        "--resume",
+    ]
     with contextlib.redirect_stdout(io.StringIO()):  # the benchmark's tables: in DIR/table.md
         code = bamax(argv)
     if code != 0:
@@ -59,8 +75,10 @@ def main(argv=None) -> int:
         done = [c for flags in by_cell.values() for c in flags]
         worst = min(by_cell, key=lambda cell: sum(by_cell[cell]) / len(by_cell[cell]))
         rate = sum(by_cell[worst]) / len(by_cell[worst])
-        print(f"| {method} | {len(done)} | {100 * sum(done) / len(done):.2f}% | {', '.join(map(str, worst))}: "
-              f"{100 * rate:.0f}% |")
+        print(
+            f"| {method} | {len(done)} | {100 * sum(done) / len(done):.2f}% | {', '.join(map(str, worst))}: "
+            f"{100 * rate:.0f}% |"
+        )
         missed |= method in GUARANTEED and not all(done)
     print(f"\n{len(records)} episodes, {time.perf_counter() - start:.0f} s wall ({args.workers} workers)")
     return 1 if missed else 0

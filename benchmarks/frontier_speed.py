@@ -36,8 +36,11 @@ def main() -> None:
             start = time.perf_counter()
             world = run_method(method, size, size, seeds, args.agents)
             wall = time.perf_counter() - start
-            print(f"{method:<17} {size:>4} {wall:>8.2f} {world.completed.mean():>8.2f} "
-                  f"{world.steps.mean():>8.1f} {world.backtracks.sum(1).mean():>10.1f}", flush=True)
+            print(
+                f"{method:<17} {size:>4} {wall:>8.2f} {world.completed.mean():>8.2f} "
+                f"{world.steps.mean():>8.1f} {world.backtracks.sum(1).mean():>10.1f}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -53,16 +53,24 @@ def main(argv=None) -> int:
 
 
 def report(summary: dict, wall: float, args, skipped) -> str:
-    lines = ["| method | guarantee | episodes | complete | unreachable (cut off) | capped | failed agents | failures | CPU s |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| method | guarantee | episodes | complete | unreachable (cut off) | capped | failed agents | failures "
+        "| CPU s |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for name, row in summary["methods"].items():
         kind = "full coverage" if name in stress.GUARANTEED else "none (best effort)"
-        lines.append(f"| {name} | {kind} | {row['episodes']} | {row['complete']} | {row['unreachable']} | "
-                     f"{row['capped']} | {row['failed_agents']} | {row['failures']} | {row['seconds']:.0f} |")
+        lines.append(
+            f"| {name} | {kind} | {row['episodes']} | {row['complete']} | {row['unreachable']} | "
+            f"{row['capped']} | {row['failed_agents']} | {row['failures']} | {row['seconds']:.0f} |"
+        )
     total = summary["episodes"]
     lines.append("")
-    lines.append(f"{total} episodes, {len(summary['problems'])} failures, {wall:.1f} s wall "
-                 f"({args.workers} workers, seed {args.seed})" + (f"; skipped (not available): {', '.join(skipped)}" if skipped else ""))
+    lines.append(
+        f"{total} episodes, {len(summary['problems'])} failures, {wall:.1f} s wall "
+        f"({args.workers} workers, seed {args.seed})"
+        + (f"; skipped (not available): {', '.join(skipped)}" if skipped else "")
+    )
     for problem in summary["problems"][:20]:
         lines.append(f"FAIL {problem}")
     return "\n".join(lines)

@@ -36,8 +36,20 @@ def main() -> None:
     parser.add_argument("--plots", action="store_true", help="include the coverage plots in the timing")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as out:
-        command = ["bamax", "benchmark", "--methods", args.methods, "--sizes", *args.sizes,
-                   "--mazes", args.mazes, "--agents", args.agents, "--out", out]
+        command = [
+            "bamax",
+            "benchmark",
+            "--methods",
+            args.methods,
+            "--sizes",
+            *args.sizes,
+            "--mazes",
+            args.mazes,
+            "--agents",
+            args.agents,
+            "--out",
+            out,
+        ]
         if args.workers:
             command += ["--workers", args.workers]
         if not args.plots:
@@ -51,8 +63,10 @@ def main() -> None:
         cpu = _children_cpu() - cpu_before
         records = [json.loads(line) for line in (Path(out) / "results.jsonl").read_text().splitlines()]
     report(records, wall)
-    print(f"CPU time            {cpu:.2f} s (user + system, all its processes; wall time if alone on "
-          f"{os.cpu_count()} idle cores is about CPU / cores)")
+    print(
+        f"CPU time            {cpu:.2f} s (user + system, all its processes; wall time if alone on "
+        f"{os.cpu_count()} idle cores is about CPU / cores)"
+    )
     print(f"load average        {load:.2f} before, {os.getloadavg()[0]:.2f} after")
 
 
@@ -76,8 +90,10 @@ def report(records: list[dict], wall: float) -> None:
         entry[2] += r["steps"] * r["rows"] * r["cols"]
     print("grid   worker-s   steps     us/step   ns/cell-step")
     for (rows, cols), (seconds, steps, cell_steps) in sorted(by_size.items()):
-        print(f"{rows}x{cols:<4} {seconds:8.2f}   {steps:<8d}  {1e6 * seconds / steps:7.1f}   "
-              f"{1e9 * seconds / cell_steps:8.1f}")
+        print(
+            f"{rows}x{cols:<4} {seconds:8.2f}   {steps:<8d}  {1e6 * seconds / steps:7.1f}   "
+            f"{1e9 * seconds / cell_steps:8.1f}"
+        )
 
 
 if __name__ == "__main__":

@@ -33,8 +33,17 @@ def main() -> None:
     runs = []
     for seed in args.seeds:
         out = Path(args.out) / f"seed{seed}"
-        command = [sys.executable, str(RECIPE), "--seed", str(seed), "--total-timesteps",
-                   str(args.total_timesteps), "--out", str(out), *extra]
+        command = [
+            sys.executable,
+            str(RECIPE),
+            "--seed",
+            str(seed),
+            "--total-timesteps",
+            str(args.total_timesteps),
+            "--out",
+            str(out),
+            *extra,
+        ]
         print("$", " ".join(command), flush=True)
         subprocess.run(command, check=True)
         runs.append(json.loads((out / "results.json").read_text()))
@@ -44,8 +53,10 @@ def main() -> None:
         steps = [run["held_out"][name]["mean_steps"] for run in runs]
         done = [run["held_out"][name]["completed"] for run in runs]
         each = ", ".join(f"{s:.1f}" for s in steps)
-        print(f"  {name:18s} {sum(steps) / len(steps):6.1f}  (per seed: {each}; completed "
-              f"{100 * sum(done) / len(done):.1f} %)")
+        print(
+            f"  {name:18s} {sum(steps) / len(steps):6.1f}  (per seed: {each}; completed "
+            f"{100 * sum(done) / len(done):.1f} %)"
+        )
     seconds = [run["train_seconds"] for run in runs]
     print(f"training time per run: {', '.join(f'{s:.0f} s' for s in seconds)}")
 

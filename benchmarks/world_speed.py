@@ -107,18 +107,24 @@ def main() -> None:
 
     lockstep = min(time_lockstep(mazes, starts, actions) for _ in range(args.repeats))
     single = min(time_one_at_a_time(mazes, starts, actions) for _ in range(max(1, args.repeats - 1)))
-    print(f"{args.mazes} G{args.size} mazes x {args.agents} agents x {args.steps} random steps "
-          f"({agent_steps:,} agent-steps; best of {args.repeats} lockstep, {max(1, args.repeats - 1)} loop)")
+    print(
+        f"{args.mazes} G{args.size} mazes x {args.agents} agents x {args.steps} random steps "
+        f"({agent_steps:,} agent-steps; best of {args.repeats} lockstep, {max(1, args.repeats - 1)} loop)"
+    )
     print(f"lockstep world (B={args.mazes}):      {agent_steps / lockstep:12,.0f} agent-steps/s  ({lockstep:.2f} s)")
     print(f"one maze at a time (B=1 loop): {agent_steps / single:12,.0f} agent-steps/s  ({single:.2f} s)")
     print(f"lockstep speed-up:             {single / lockstep:12.1f} x")
 
     wall, generating, ended = time_vector_env(args.vector_envs, args.vector_size, args.agents, args.vector_steps)
     vector_steps = args.vector_steps * args.vector_envs * args.agents
-    print(f"vector_env: {args.vector_envs} G{args.vector_size} envs x {args.agents} agents x {args.vector_steps} "
-          f"random masked steps ({ended} episodes ended and auto-reset)")
-    print(f"vector_env:                    {vector_steps / wall:12,.0f} agent-steps/s  ({wall:.2f} s, of which "
-          f"{generating:.2f} s generating mazes for auto-resets)")
+    print(
+        f"vector_env: {args.vector_envs} G{args.vector_size} envs x {args.agents} agents x {args.vector_steps} "
+        f"random masked steps ({ended} episodes ended and auto-reset)"
+    )
+    print(
+        f"vector_env:                    {vector_steps / wall:12,.0f} agent-steps/s  ({wall:.2f} s, of which "
+        f"{generating:.2f} s generating mazes for auto-resets)"
+    )
     print(f"vector_env without maze generation: {vector_steps / (wall - generating):12,.0f} agent-steps/s")
     print(f"load average: {os.getloadavg()[0]:.2f}")
 

@@ -78,7 +78,13 @@ class Agent(nn.Module):
         super().__init__()
 
         def mlp(out: int, gain: float) -> nn.Sequential:
-            layers = [nn.Linear(obs_size, hidden), nn.Tanh(), nn.Linear(hidden, hidden), nn.Tanh(), nn.Linear(hidden, out)]
+            layers = [
+                nn.Linear(obs_size, hidden),
+                nn.Tanh(),
+                nn.Linear(hidden, hidden),
+                nn.Tanh(),
+                nn.Linear(hidden, out),
+            ]
             for layer in layers:
                 if isinstance(layer, nn.Linear):
                     nn.init.orthogonal_(layer.weight, np.sqrt(2))
@@ -102,8 +108,10 @@ class Batch:
     """``num_envs`` parallel envs as one batch of ``num_envs * agents`` rows (auto-reset)."""
 
     def __init__(self, config: Config):
-        self.envs = [bamax.parallel_env(config.size, config.size, config.agents, obs_type=config.obs_type)
-                     for _ in range(config.num_envs)]
+        self.envs = [
+            bamax.parallel_env(config.size, config.size, config.agents, obs_type=config.obs_type)
+            for _ in range(config.num_envs)
+        ]
         self.obs = [env.reset(seed=config.seed * 1000 + i)[0] for i, env in enumerate(self.envs)]
         self.episode_steps: list[int] = []
 
@@ -114,7 +122,7 @@ class Batch:
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rewards, dones = [], []
         for e, env in enumerate(self.envs):
-            chosen = dict(zip(env.possible_agents, actions[e * len(env.possible_agents):].tolist()))
+            chosen = dict(zip(env.possible_agents, actions[e * len(env.possible_agents) :].tolist()))
             obs, reward, term, trunc, _ = env.step(chosen)
             done = not env.agents
             rewards += [reward[a] for a in env.possible_agents]
@@ -136,10 +144,18 @@ def train(config: Config) -> Agent:
     optimizer = torch.optim.Adam(agent.parameters(), lr=config.learning_rate, eps=1e-5)
     steps_per_update = config.num_steps * rows
     updates = max(1, config.total_timesteps // steps_per_update)
-    buffers = {name: torch.zeros((config.num_steps, rows) + shape, dtype=dtype) for name, shape, dtype in [
-        ("obs", obs.shape[1:], torch.float32), ("mask", (6,), torch.bool), ("action", (), torch.long),
-        ("logprob", (), torch.float32), ("reward", (), torch.float32), ("done", (), torch.float32),
-        ("value", (), torch.float32)]}
+    buffers = {
+        name: torch.zeros((config.num_steps, rows) + shape, dtype=dtype)
+        for name, shape, dtype in [
+            ("obs", obs.shape[1:], torch.float32),
+            ("mask", (6,), torch.bool),
+            ("action", (), torch.long),
+            ("logprob", (), torch.float32),
+            ("reward", (), torch.float32),
+            ("done", (), torch.float32),
+            ("value", (), torch.float32),
+        ]
+    }
     next_obs, next_mask, next_done = torch.from_numpy(obs), torch.from_numpy(mask), torch.zeros(rows)
     for update in range(updates):
         optimizer.param_groups[0]["lr"] = config.learning_rate * (1 - update / updates)
@@ -156,8 +172,10 @@ def train(config: Config) -> Agent:
         _update(agent, optimizer, buffers, advantages, returns, config)
         if batch.episode_steps and (update % 10 == 0 or update == updates - 1):
             recent = batch.episode_steps[-50:]
-            print(f"update {update + 1}/{updates}: mean episode steps (last {len(recent)}) {np.mean(recent):.1f}",
-                  flush=True)
+            print(
+                f"update {update + 1}/{updates}: mean episode steps (last {len(recent)}) {np.mean(recent):.1f}",
+                flush=True,
+            )
     return agent
 
 
@@ -210,8 +228,16 @@ def torch_policy(agent: Agent):
 
 def evaluate(agent: Agent, config: Config) -> dict:
     """Mean steps and completion of the agent, random moves and bamax's methods on held-out mazes."""
-    return compare("cleanrl_ppo", torch_policy(agent), config.size, config.size, config.agents,
-                   held_out_seeds(config.eval_mazes), obs_type=config.obs_type, random_seed=config.seed)
+    return compare(
+        "cleanrl_ppo",
+        torch_policy(agent),
+        config.size,
+        config.size,
+        config.agents,
+        held_out_seeds(config.eval_mazes),
+        obs_type=config.obs_type,
+        random_seed=config.seed,
+    )
 
 
 def parse_args(argv: list[str] | None = None) -> Config:
@@ -231,8 +257,11 @@ def main(argv: list[str] | None = None) -> dict:
     agent = train(config)
     train_seconds = time.perf_counter() - start
     torch.save(agent.state_dict(), out / "model.pt")
-    results = {"config": dataclasses.asdict(config), "train_seconds": round(train_seconds, 1),
-               "held_out": evaluate(agent, config)}
+    results = {
+        "config": dataclasses.asdict(config),
+        "train_seconds": round(train_seconds, 1),
+        "held_out": evaluate(agent, config),
+    }
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     print(format_scores(results["held_out"]))
     return results

@@ -71,12 +71,27 @@ def train(config: Config):
     from bamax.envs.sb3 import make_vec_env
 
     torch.set_num_threads(config.torch_threads)
-    venv = make_vec_env(config.size, config.size, num_agents=config.agents, num_envs=config.num_envs,
-                        seed=config.seed, obs_type=config.obs_type)
+    venv = make_vec_env(
+        config.size,
+        config.size,
+        num_agents=config.agents,
+        num_envs=config.num_envs,
+        seed=config.seed,
+        obs_type=config.obs_type,
+    )
     model = MaskablePPO(
-        "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
-        learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
-        ent_coef=config.ent_coef, policy_kwargs=_policy_kwargs(config), seed=config.seed, verbose=0,
+        "MlpPolicy",
+        venv,
+        n_steps=config.n_steps,
+        batch_size=config.batch_size,
+        n_epochs=config.n_epochs,
+        learning_rate=config.learning_rate,
+        gamma=config.gamma,
+        gae_lambda=config.gae_lambda,
+        ent_coef=config.ent_coef,
+        policy_kwargs=_policy_kwargs(config),
+        seed=config.seed,
+        verbose=0,
     )
     model.learn(total_timesteps=config.total_timesteps, progress_bar=_has_progress_bar())
     return model
@@ -97,8 +112,16 @@ def evaluate(model, config: Config) -> dict:
     from bamax.envs.sb3 import sb3_policy
 
     act = sb3_policy(model, config.deterministic)
-    return compare("maskable_ppo", act, config.size, config.size, config.agents, held_out_seeds(config.eval_mazes),
-                   obs_type=config.obs_type, random_seed=config.seed)
+    return compare(
+        "maskable_ppo",
+        act,
+        config.size,
+        config.size,
+        config.agents,
+        held_out_seeds(config.eval_mazes),
+        obs_type=config.obs_type,
+        random_seed=config.seed,
+    )
 
 
 def _has_progress_bar() -> bool:
@@ -135,8 +158,11 @@ def main(argv: list[str] | None = None) -> dict:
     model = train(config)
     train_seconds = time.perf_counter() - start
     model.save(out / "model.zip")
-    results = {"config": dataclasses.asdict(config), "train_seconds": round(train_seconds, 1),
-               "held_out": evaluate(model, config)}
+    results = {
+        "config": dataclasses.asdict(config),
+        "train_seconds": round(train_seconds, 1),
+        "held_out": evaluate(model, config),
+    }
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     from bamax.envs.evaluate import format_scores
 

@@ -2,9 +2,10 @@
 
 Every import of a ``bamax`` module counts, at module level or inside a function (a lazy
 import is still a dependency), and so does a ``"bamax.module:name"`` string that names an
-object to load later (the explorer registry, the CLI's command table, the Gymnasium entry point). ``tests/test_layers.py`` asserts that the graph has no cycle
-and that no module imports from a layer above its own; ``docs/architecture.md`` shows the
-pictures this script draws:
+object to load later (the explorer registry, the CLI's command table, the Gymnasium entry
+point). ``tests/test_layers.py`` asserts that the graph has no cycle and that no module
+imports from a layer above its own; ``docs/architecture.md`` shows the pictures this script
+draws:
 
     python scripts/import_graph.py [--out docs]   # writes layers.png and modules.png
 """
@@ -152,9 +153,11 @@ def draw_layers(graph: dict[str, set[str]], path: Path) -> None:
     ax.set_xticks(range(n), names, rotation=45, ha="right")
     ax.set_yticks(range(n), [f"{name} ({modules[name]}): {job}" for name, _, job in LAYERS][::-1])
     ax.set_xlabel("imported layer (lowest first)")
-    ax.set_title("imports between bamax's layers (modules per layer in brackets);\n"
-                 "a row imports from the columns it has counts in - always a lower layer, left of the grey diagonal",
-                 fontsize=10)
+    ax.set_title(
+        "imports between bamax's layers (modules per layer in brackets);\n"
+        "a row imports from the columns it has counts in - always a lower layer, left of the grey diagonal",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
@@ -178,12 +181,23 @@ def draw_modules(graph: dict[str, set[str]], path: Path) -> None:
     for a, targets in graph.items():
         for b in targets:
             (x0, y0), (x1, y1) = pos[a], pos[b]
-            ax.annotate("", xy=(x1, y1), xytext=(x0, y0),
-                        arrowprops=dict(arrowstyle="-|>", color="0.7", lw=0.5, shrinkA=6, shrinkB=6, alpha=0.7))
+            ax.annotate(
+                "",
+                xy=(x1, y1),
+                xytext=(x0, y0),
+                arrowprops=dict(arrowstyle="-|>", color="0.7", lw=0.5, shrinkA=6, shrinkB=6, alpha=0.7),
+            )
     for module, (x, y) in pos.items():
         label = module.removeprefix("bamax.") or "bamax"
-        ax.text(x, y, label, ha="center", va="center", fontsize=7,
-                bbox=dict(boxstyle="round,pad=0.25", fc="#e9f0f7", ec="0.5", lw=0.5))
+        ax.text(
+            x,
+            y,
+            label,
+            ha="center",
+            va="center",
+            fontsize=7,
+            bbox=dict(boxstyle="round,pad=0.25", fc="#e9f0f7", ec="0.5", lw=0.5),
+        )
     for i, (name, _, _) in enumerate(LAYERS):
         ax.text(-0.02, i, name, ha="right", va="center", fontsize=10, weight="bold")
     ax.set_xlim(-0.12, 1.02)
@@ -206,7 +220,8 @@ def main() -> None:
     draw_layers(graph, out / "layers.png")
     draw_modules(graph, out / "modules.png")
     edges = sum(len(t) for t in graph.values())
-    print(f"{len(graph)} modules, {edges} imports, {len(problems)} problems; wrote {out / 'layers.png'}, {out / 'modules.png'}")
+    pictures = f"{out / 'layers.png'}, {out / 'modules.png'}"
+    print(f"{len(graph)} modules, {edges} imports, {len(problems)} problems; wrote {pictures}")
     for line in problems:
         print(line)
 

@@ -73,5 +73,8 @@ def problems(data: dict) -> list[str]:
 
 def in_shape_degree(data: dict, r: int, c: int) -> int:
     mask = data.get("mask") or [[1] * data["cols"] for _ in range(data["rows"])]
-    return sum(1 for _, (nr, nc) in neighbours(data["rows"], data["cols"], r, c)
-               if 0 <= nr < data["rows"] and 0 <= nc < data["cols"] and mask[nr][nc])
+    return sum(
+        1
+        for _, (nr, nc) in neighbours(data["rows"], data["cols"], r, c)
+        if 0 <= nr < data["rows"] and 0 <= nc < data["cols"] and mask[nr][nc]
+    )

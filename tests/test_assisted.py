@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from bamax.explorers.assisted import POLICIES, AssistedExplorer, ConvoyRule, adversarial_explorer
-from bamax.maze.types import Maze
 from bamax.maze.families import generate_maze
-from bamax.search.bfs import nearest_unexplored_path
+from bamax.maze.types import Maze
 from bamax.runner import run_method
+from bamax.search.bfs import nearest_unexplored_path
 from bamax.world.lockstep import NEVER, World
 
 SEEDS = list(range(300, 312))

@@ -20,9 +20,11 @@ from bamax.cli import main
 from bamax.core.errors import BamaxError, CheckpointError, MazeError
 
 _SPEC = importlib.util.spec_from_file_location(
-    "bad_inputs", Path(__file__).resolve().parent.parent / "benchmarks" / "bad_inputs.py")
+    "bad_inputs", Path(__file__).resolve().parent.parent / "benchmarks" / "bad_inputs.py"
+)
 bad_inputs = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(bad_inputs)
+
 
 @pytest.fixture(scope="module")
 def scratch(tmp_path_factory):
@@ -43,8 +45,7 @@ def test_cli_rejects_bad_input_with_one_error_line(what, argv, scratch, capsys, 
 
 def test_a_code_running_checkpoint_never_runs_in_a_real_process(scratch):
     for name in ("exploit.pkl", "exploit.pt"):
-        code, err = bad_inputs.run_case(
-            ["episode", "--size", "4", "--method", "bamax", "--checkpoint", name], scratch)
+        code, err = bad_inputs.run_case(["episode", "--size", "4", "--method", "bamax", "--checkpoint", name], scratch)
         assert code == 2 and err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
         assert not (scratch / bad_inputs.MARKER).exists()
 
@@ -105,11 +106,19 @@ def test_world_rejects_bad_arguments():
         world.step(np.array([[6]]))
 
 
-@pytest.mark.parametrize("kwargs", [
-    dict(rows=0, cols=4), dict(rows=4, cols=4, num_agents=0), dict(rows=2, cols=2, num_agents=5),
-    dict(rows=4, cols=4, max_steps=0), dict(rows=4, cols=4, render_mode="ansi"), dict(rows=300, cols=2),
-    dict(rows=4, cols=4, obs_type="pixels"), dict(rows=4, cols=4, max_cycles=-1),
-])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(rows=0, cols=4),
+        dict(rows=4, cols=4, num_agents=0),
+        dict(rows=2, cols=2, num_agents=5),
+        dict(rows=4, cols=4, max_steps=0),
+        dict(rows=4, cols=4, render_mode="ansi"),
+        dict(rows=300, cols=2),
+        dict(rows=4, cols=4, obs_type="pixels"),
+        dict(rows=4, cols=4, max_cycles=-1),
+    ],
+)
 def test_parallel_env_rejects_bad_arguments(kwargs):
     import bamax
 
@@ -133,6 +142,10 @@ def test_a_failed_maze_write_keeps_the_old_file(tmp_path):
 
 def test_console_script_prints_no_traceback(tmp_path):
     env = dict(os.environ)
-    proc = subprocess.run([sys.executable, "-m", "bamax.cli", "episode", "--maze", str(tmp_path / "none.json"),
-                           "--method", "dfs"], capture_output=True, text=True, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-m", "bamax.cli", "episode", "--maze", str(tmp_path / "none.json"), "--method", "dfs"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert proc.returncode == 2 and proc.stderr.startswith("error: ") and "Traceback" not in proc.stderr

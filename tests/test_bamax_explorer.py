@@ -8,10 +8,17 @@ import pytest
 
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import RESERVED_COST, AssistedExplorer, assigned_targets, claimed_choices
-from bamax.features.moves import NOTHING_AHEAD, lookahead_values, pocket_counts
 from bamax.explorers.pocket import pocket_policy
+from bamax.features.moves import (
+    NOTHING_AHEAD,
+    NUM_FEATURES,
+    lookahead_values,
+    move_features,
+    patch_offsets,
+    patch_table,
+    pocket_counts,
+)
 from bamax.maze.hexgrid import cube_coords
-from bamax.features.moves import NUM_FEATURES, move_features, patch_offsets, patch_table
 from bamax.runner import run_method
 from bamax.world.lockstep import World
 
@@ -31,7 +38,7 @@ def test_pocket_counts_and_lookahead_match_a_direct_count():
     counts, ahead = pocket_counts(world), lookahead_values(world)
     nbr = world.nbr
     for b in range(world.num_mazes):
-        unexplored = lambda c: c >= 0 and not world.explored[b, c]  # noqa: E731
+        unexplored = lambda c: c >= 0 and not world.explored[b, c]  # noqa: E731, B023 (used in this iteration)
         for i in range(world.num_agents):
             for d in range(6):
                 c = nbr[world.pos[b, i], d]
@@ -75,11 +82,14 @@ def test_assigned_targets_are_a_minimum_cost_matching():
         for b in range(world.num_mazes):
             graph = _known_graph(world, b)
             frontier = [c for c in graph if not world.explored[b, c]]
-            reserved = {int(world.nbr[world.pos[b, 0], d]) for d in np.flatnonzero(world.open_unexplored_sides()[b, 0])} \
-                if deciding[b, 0] else set()
+            reserved = (
+                {int(world.nbr[world.pos[b, 0], d]) for d in np.flatnonzero(world.open_unexplored_sides()[b, 0])}
+                if deciding[b, 0]
+                else set()
+            )
             agents = [i for i in range(world.num_agents) if assisted[b, i]]
             dist = {i: nx.single_source_shortest_path_length(graph, int(world.pos[b, i])) for i in agents}
-            cost = lambda i, f: dist[i].get(f, 1 << 30) + RESERVED_COST * (f in reserved)  # noqa: E731
+            cost = lambda i, f: dist[i].get(f, 1 << 30) + RESERVED_COST * (f in reserved)  # noqa: E731, B023
             best = min(sum(cost(i, f) for i, f in zip(agents, combo)) for combo in permutations(frontier, len(agents)))
             got = [int(target[b, i]) for i in agents]
             assert len(set(got)) == len(got)

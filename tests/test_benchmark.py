@@ -13,8 +13,7 @@ import pytest
 
 from bamax.cli import main
 from bamax.core.errors import BamaxError
-from bamax.experiments import benchmark
-from bamax.experiments import report
+from bamax.experiments import benchmark, report
 from bamax.explorers import make_explorer
 
 CLASSICAL = ["dfs", "collab-dfs", "nearest-frontier"]
@@ -32,8 +31,22 @@ def methods() -> str:
 
 
 def bench(out, *extra, mazes=3, sizes=("6", "8"), workers="1"):
-    argv = ["benchmark", "--methods", methods(), "--sizes", *sizes, "--mazes", str(mazes),
-            "--agents", "3", "--out", str(out), "--workers", workers, *extra]
+    argv = [
+        "benchmark",
+        "--methods",
+        methods(),
+        "--sizes",
+        *sizes,
+        "--mazes",
+        str(mazes),
+        "--agents",
+        "3",
+        "--out",
+        str(out),
+        "--workers",
+        workers,
+        *extra,
+    ]
     return main(argv)
 
 
@@ -150,10 +163,25 @@ def test_a_failed_run_loses_nothing_already_written(reference, tmp_path, monkeyp
 
 
 def test_sigkilled_run_resumes_to_the_uninterrupted_result(tmp_path):
-    argv = ["benchmark", "--methods", methods(), "--sizes", *map(str, range(5, 13)), "--mazes", "2",
-            "--agents", "2", "--workers", "1", "--no-plots"]
-    process = subprocess.Popen([sys.executable, "-m", "bamax.cli", *argv, "--out", str(tmp_path / "killed")],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    argv = [
+        "benchmark",
+        "--methods",
+        methods(),
+        "--sizes",
+        *map(str, range(5, 13)),
+        "--mazes",
+        "2",
+        "--agents",
+        "2",
+        "--workers",
+        "1",
+        "--no-plots",
+    ]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "bamax.cli", *argv, "--out", str(tmp_path / "killed")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     partial = tmp_path / "killed" / benchmark.PARTIAL
     deadline = time.monotonic() + 60
     while process.poll() is None and time.monotonic() < deadline:
@@ -175,8 +203,20 @@ def test_shards_merge_into_the_full_run(reference, tmp_path):
         assert bench(tmp_path / f"s{i}", "--no-plots", "--shard", f"{i}/2") == 0
     sizes = [len(load(tmp_path / f"s{i}" / "results.jsonl")) for i in range(2)]
     assert sizes[0] > sizes[1] > 0  # mazes 0, 2 and maze 1
-    assert main(["benchmark", "--merge", str(tmp_path / "s0"), str(tmp_path / "s1" / "results.jsonl"),
-                 "--out", str(tmp_path / "all"), "--no-plots"]) == 0
+    assert (
+        main(
+            [
+                "benchmark",
+                "--merge",
+                str(tmp_path / "s0"),
+                str(tmp_path / "s1" / "results.jsonl"),
+                "--out",
+                str(tmp_path / "all"),
+                "--no-plots",
+            ]
+        )
+        == 0
+    )
     assert untimed(tmp_path / "all" / "results.jsonl") == untimed(reference / "results.jsonl")
     assert (tmp_path / "all" / "table.md").read_text() == (reference / "table.md").read_text()
 
@@ -187,8 +227,17 @@ def test_merge_refuses_conflicting_records(reference, tmp_path):
     (tmp_path / "other.jsonl").write_text("".join(report.record_line(r) for r in records))
     with pytest.raises(BamaxError, match="conflicting"):
         benchmark.merge_records(load(reference / "results.jsonl"), records)
-    code = main(["benchmark", "--merge", str(reference), str(tmp_path / "other.jsonl"),
-                 "--out", str(tmp_path / "m"), "--no-plots"])
+    code = main(
+        [
+            "benchmark",
+            "--merge",
+            str(reference),
+            str(tmp_path / "other.jsonl"),
+            "--out",
+            str(tmp_path / "m"),
+            "--no-plots",
+        ]
+    )
     assert code == 2
 
 
@@ -245,8 +294,20 @@ def test_resume_refuses_episodes_of_another_checkpoint(tmp_path, capsys):
     from bamax.explorers.learned import SHIPPED_MODEL
 
     out = tmp_path / "r"
-    base = ["benchmark", "--methods", "bamax", "--sizes", "4", "--mazes", "2", "--workers", "1", "--no-plots",
-            "--out", str(out)]
+    base = [
+        "benchmark",
+        "--methods",
+        "bamax",
+        "--sizes",
+        "4",
+        "--mazes",
+        "2",
+        "--workers",
+        "1",
+        "--no-plots",
+        "--out",
+        str(out),
+    ]
     assert main(base) == 0
     records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     assert all(len(r["policy"]) == 16 for r in records)
@@ -266,8 +327,22 @@ def test_max_steps_caps_every_episode_and_resume_keeps_to_one_cap(tmp_path, caps
     from bamax.cli import main
 
     out = tmp_path / "r"
-    base = ["benchmark", "--methods", "bfs", "--sizes", "12", "--mazes", "3", "--family", "perfect",
-            "--workers", "1", "--no-plots", "--out", str(out)]
+    base = [
+        "benchmark",
+        "--methods",
+        "bfs",
+        "--sizes",
+        "12",
+        "--mazes",
+        "3",
+        "--family",
+        "perfect",
+        "--workers",
+        "1",
+        "--no-plots",
+        "--out",
+        str(out),
+    ]
     assert main(base + ["--max-steps", "20"]) == 0
     records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     assert {r["max_steps"] for r in records} == {20} and all(r["steps"] <= 20 for r in records)

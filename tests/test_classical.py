@@ -8,9 +8,8 @@ import copy
 import numpy as np
 import pytest
 
-from bamax.explorers import give_way
-from bamax.explorers import make_explorer
 from bamax.core.rng import method_keys
+from bamax.explorers import give_way, make_explorer
 from bamax.runner import run_method, run_world
 from bamax.world.lockstep import World
 
@@ -126,7 +125,9 @@ def _perturb_unknown(world: World, unknown: np.ndarray, rng) -> None:
     world.open_sides ^= flip
 
 
-@pytest.mark.parametrize("method,k", [(m, 4) for m in ["collab-dfs", "collab-bfs"] + FRONTIER] + [("dfs", 1), ("bfs", 1)])
+@pytest.mark.parametrize(
+    "method,k", [(m, 4) for m in ["collab-dfs", "collab-bfs"] + FRONTIER] + [("dfs", 1), ("bfs", 1)]
+)
 def test_decisions_do_not_depend_on_walls_of_unknown_cells(method, k):
     """Explorers read only the known state: changing walls between unknown cells changes nothing.
 
@@ -156,11 +157,14 @@ def test_decisions_do_not_depend_on_walls_of_unknown_cells(method, k):
 
 
 @pytest.mark.parametrize("method", CLASSICAL)
-@pytest.mark.parametrize("options", [
-    {"record": True},
-    {"max_steps": 23},
-    {"fail_at": np.array([[0, 10**9, 10**9, 5], [3, 3, 40, 10**9], [10**9] * 4, [7, 1, 2, 60]] * 3)},
-])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"record": True},
+        {"max_steps": 23},
+        {"fail_at": np.array([[0, 10**9, 10**9, 5], [3, 3, 40, 10**9], [10**9] * 4, [7, 1, 2, 60]] * 3)},
+    ],
+)
 def test_compiled_episodes_equal_step_by_step_play(method, options):
     """``run_until`` (whole episodes per kernel call) leaves the world exactly as ``act`` /
     ``World.step`` one step at a time: metrics, trajectories, failures and caps."""
@@ -176,11 +180,14 @@ def test_compiled_episodes_equal_step_by_step_play(method, options):
         assert compiled.failed.any()  # failures happened mid-episode, between compiled stretches
 
 
-@pytest.mark.parametrize("family, shape, seed, agents", [
-    ("rooms", "blob", 10_000_000, 4),  # queued in a dead-end corridor, the one at the end wants out
-    ("perfect", "rect", 10_000_012, 4),  # four in a tree corridor, each waiting for the next one's cell
-    ("perfect", "rect", 10_000_010, 4),  # side-stepping and popping back in a cycle, every move succeeding
-])
+@pytest.mark.parametrize(
+    "family, shape, seed, agents",
+    [
+        ("rooms", "blob", 10_000_000, 4),  # queued in a dead-end corridor, the one at the end wants out
+        ("perfect", "rect", 10_000_012, 4),  # four in a tree corridor, each waiting for the next one's cell
+        ("perfect", "rect", 10_000_010, 4),  # side-stepping and popping back in a cycle, every move succeeding
+    ],
+)
 def test_dfs_agents_blocking_each_other_in_corridors_retreat_instead_of_waiting_forever(family, shape, seed, agents):
     """These episodes used to end at the cap (agents waiting for each other, or side-steps
     resetting the jam count); after DFS_RETREAT_STEPS turns without progress an agent

@@ -10,15 +10,16 @@ import numpy as np
 import pytest
 
 from bamax.cli import main
-from bamax.world.episode_file import check_episode, load_episode
-from bamax.maze.types import Maze
 from bamax.maze.families import generate_maze
+from bamax.maze.types import Maze
+from bamax.world.episode_file import check_episode, load_episode
 
 
 def _run(args, cwd):
     """The real console entry point in a subprocess (what a user types)."""
-    return subprocess.run([sys.executable, "-m", "bamax.cli", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "bamax.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=120
+    )
 
 
 def _fails_cleanly(capsys, args):
@@ -41,8 +42,9 @@ def test_acceptance_commands_in_a_subprocess(tmp_path):
     assert (data["family"], data["shape"], data["mask"]) == ("paper", "rect", [[1] * 10] * 10)
     assert Maze.from_dict(data) == generate_maze(10, 10, 3)
 
-    episode = _run(["episode", "--size", "20", "--seed", "7", "--method", "random", "--out", "e.json",
-                    "--gif", "e.gif"], tmp_path)
+    episode = _run(
+        ["episode", "--size", "20", "--seed", "7", "--method", "random", "--out", "e.json", "--gif", "e.gif"], tmp_path
+    )
     assert episode.returncode == 0, episode.stderr
     assert len(episode.stdout.strip().splitlines()) == 1 and "random" in episode.stdout
     record = load_episode(tmp_path / "e.json")
@@ -66,8 +68,28 @@ def test_episode_from_a_maze_file_and_png(tmp_path, capsys):
     maze = generate_maze(7, 8, 5)
     maze.save(tmp_path / "m.json")
     out, png = tmp_path / "e.json", tmp_path / "e.png"
-    assert main(["episode", "--maze", str(tmp_path / "m.json"), "--method", "random", "--agents", "2",
-                 "--run-seed", "4", "--max-steps", "30", "--out", str(out), "--png", str(png)]) == 0
+    assert (
+        main(
+            [
+                "episode",
+                "--maze",
+                str(tmp_path / "m.json"),
+                "--method",
+                "random",
+                "--agents",
+                "2",
+                "--run-seed",
+                "4",
+                "--max-steps",
+                "30",
+                "--out",
+                str(out),
+                "--png",
+                str(png),
+            ]
+        )
+        == 0
+    )
     assert "wrote" in capsys.readouterr().out
     record = load_episode(out)
     check_episode(record)
@@ -77,8 +99,7 @@ def test_episode_from_a_maze_file_and_png(tmp_path, capsys):
     data = maze.to_dict()
     del data["seed"]
     (tmp_path / "noseed.json").write_text(json.dumps(data))
-    assert main(["episode", "--maze", str(tmp_path / "noseed.json"), "--method", "random",
-                 "--out", str(out)]) == 0
+    assert main(["episode", "--maze", str(tmp_path / "noseed.json"), "--method", "random", "--out", str(out)]) == 0
     check_episode(load_episode(out))
 
 
@@ -87,8 +108,13 @@ def _bad_maze_files(folder):
     asym = json.loads(json.dumps(walls))
     asym["walls"][1][1] ^= 1  # open/close side E of (1,1) only: its neighbour disagrees
     missing = {k: v for k, v in walls.items() if k != "walls"}
-    files = {"asym.json": json.dumps(asym), "missing.json": json.dumps(missing), "broken.json": '{"format": "bam',
-             "binary.json": "\x00\x01", "list.json": "[1, 2]"}
+    files = {
+        "asym.json": json.dumps(asym),
+        "missing.json": json.dumps(missing),
+        "broken.json": '{"format": "bam',
+        "binary.json": "\x00\x01",
+        "list.json": "[1, 2]",
+    }
     for name, text in files.items():
         (folder / name).write_text(text)
     return {name: str(folder / name) for name in files}
@@ -132,17 +158,21 @@ def test_bad_maze_files_are_rejected(tmp_path, capsys, name):
     assert words.get(name, "") in line
 
 
-@pytest.mark.parametrize("args", [
-    ["maze", "--size", "0", "--out", "m.json"],
-    ["maze", "--size", "-3", "--out", "m.json"],
-    ["maze", "--size", "4"],
-    ["maze", "--size", "4", "--seed", "abc", "--out", "m.json"],
-    ["episode", "--size", "5"],
-    ["episode", "--size", "5", "--maze", "m.json", "--method", "random"],
-    ["episode", "--maze", "m.json", "--seed", "2", "--method", "random"],
-    ["nonsense"],
-    [],
-], ids=" ".join)
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["maze", "--size", "0", "--out", "m.json"],
+        ["maze", "--size", "-3", "--out", "m.json"],
+        ["maze", "--size", "4"],
+        ["maze", "--size", "4", "--seed", "abc", "--out", "m.json"],
+        ["episode", "--size", "5"],
+        ["episode", "--size", "5", "--maze", "m.json", "--method", "random"],
+        ["episode", "--maze", "m.json", "--seed", "2", "--method", "random"],
+        ["nonsense"],
+        [],
+    ],
+    ids=" ".join,
+)
 def test_other_bad_command_lines(tmp_path, capsys, args):
     generate_maze(3, 3, 0).save(tmp_path / "m.json")
     cwd = os.getcwd()
@@ -186,8 +216,26 @@ def test_failed_agent_episode_ends_cleanly_and_replays(tmp_path):
     from bamax.world.episode_file import check_episode, load_episode
 
     out = tmp_path / "e.json"
-    assert main(["episode", "--size", "8", "--seed", "2", "--method", "collab-dfs",
-                 "--fail", "0@4", "--fail", "2@1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "episode",
+                "--size",
+                "8",
+                "--seed",
+                "2",
+                "--method",
+                "collab-dfs",
+                "--fail",
+                "0@4",
+                "--fail",
+                "2@1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     record = load_episode(out)
     check_episode(record)
     assert record["metrics"]["failures"] == [[0, 4], [2, 1]]

@@ -75,8 +75,9 @@ def test_same_seed_same_actions_same_episode_for_many_steps():
     assert len(first) > 200  # two episodes (each truncated at 150 steps at the latest)
     _assert_same(first, second)
     other = _trajectory(6, 5)
-    assert not np.array_equal(other[0][0]["agent_0"]["walls"], first[0][0]["agent_0"]["walls"]) or \
-        not np.array_equal(other[0][0]["agent_0"]["position"], first[0][0]["agent_0"]["position"])
+    assert not np.array_equal(other[0][0]["agent_0"]["walls"], first[0][0]["agent_0"]["walls"]) or not np.array_equal(
+        other[0][0]["agent_0"]["position"], first[0][0]["agent_0"]["position"]
+    )
 
 
 def test_reset_seed_is_the_maze_and_starts_of_that_seed():
@@ -172,7 +173,12 @@ def test_render_rgb_array():
 
 
 def test_bad_construction_is_a_clear_error():
-    for kwargs in ({"rows": 0, "cols": 5}, {"rows": 1, "cols": 1}, {"rows": 3, "cols": 3, "num_agents": 10},
-                   {"rows": 3, "cols": 3, "num_agents": 0}, {"rows": 3, "cols": 3, "max_steps": 0}):
+    for kwargs in (
+        {"rows": 0, "cols": 5},
+        {"rows": 1, "cols": 1},
+        {"rows": 3, "cols": 3, "num_agents": 10},
+        {"rows": 3, "cols": 3, "num_agents": 0},
+        {"rows": 3, "cols": 3, "max_steps": 0},
+    ):
         with pytest.raises(BamaxError):
             bamax.parallel_env(**kwargs)

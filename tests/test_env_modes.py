@@ -10,8 +10,8 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 from pettingzoo.test.state_test import state_test
 
 import bamax
-from bamax.envs import pettingzoo_env as bamax_env
 from bamax.core.errors import BamaxError
+from bamax.envs import pettingzoo_env as bamax_env
 from bamax.envs.observations import IMAGE_CHANNELS, STATE_CHANNELS
 
 OBS_TYPES = ["dict", "image", "ego", "paper"]
@@ -158,14 +158,17 @@ def test_action_masks_hook():
         assert mask.dtype == bool and mask.astype(np.int8).tolist() == obs[agent]["action_mask"].tolist()
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    ({"obs_type": "rgb"}, "obs_type"),
-    ({"obs_type": None}, "obs_type"),
-    ({"render_mode": "ansi"}, "render_mode"),
-    ({"max_cycles": 0}, "max_cycles"),
-    ({"max_cycles": 2.5}, "max_cycles"),
-    ({"max_cycles": 5, "max_steps": 6}, "another name"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"obs_type": "rgb"}, "obs_type"),
+        ({"obs_type": None}, "obs_type"),
+        ({"render_mode": "ansi"}, "render_mode"),
+        ({"max_cycles": 0}, "max_cycles"),
+        ({"max_cycles": 2.5}, "max_cycles"),
+        ({"max_cycles": 5, "max_steps": 6}, "another name"),
+    ],
+)
 def test_bad_new_options_are_clear_errors(kwargs, match):
     with pytest.raises(BamaxError, match=match):
         bamax.parallel_env(6, 6, **kwargs)

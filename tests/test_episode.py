@@ -6,12 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record, load_episode, save_episode
-from bamax.experiments.episode import parse_failures, run_episode
 from bamax.core.errors import BamaxError
-from bamax.maze.types import Maze
+from bamax.experiments.episode import parse_failures, run_episode
 from bamax.maze.families import generate_maze
+from bamax.maze.types import Maze
 from bamax.runner import run_method
+from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record, load_episode, save_episode
 from bamax.world.lockstep import World
 
 
@@ -83,6 +83,7 @@ def test_checker_rejects_a_teleport(complete_record):
         far = [(here[0] + rows // 2) % rows, here[1]]
         for step in r["positions"][t:]:
             step[i] = far
+
     assert "teleport" in _problems(_tamper(complete_record, teleport))
 
 
@@ -101,6 +102,7 @@ def test_checker_rejects_shared_cells(complete_record):
     def share(r):
         for step in r["positions"][3:]:
             step[1] = step[0]
+
     assert "share a cell" in _problems(_tamper(complete_record, share))
 
 
@@ -136,12 +138,22 @@ def _handmade(maze, cell_steps):
     positions = [[[c // cols, c % cols] for c in step] for step in cell_steps]
     steps = len(positions) - 1
     return {
-        "format": "bamax-episode/1", "maze": maze.to_dict(), "method": "handmade",
-        "agents": len(cell_steps[0]), "starts": positions[0], "positions": positions,
-        "steps": steps, "completed": False,
-        "metrics": {"steps": steps, "completed": False, "backtracks": 0, "backtrack_moves": 0,
-                    "collisions": 0, "coverage": [len(set(sum(cell_steps[: t + 1], [])))
-                                                  for t in range(steps + 1)]},
+        "format": "bamax-episode/1",
+        "maze": maze.to_dict(),
+        "method": "handmade",
+        "agents": len(cell_steps[0]),
+        "starts": positions[0],
+        "positions": positions,
+        "steps": steps,
+        "completed": False,
+        "metrics": {
+            "steps": steps,
+            "completed": False,
+            "backtracks": 0,
+            "backtrack_moves": 0,
+            "collisions": 0,
+            "coverage": [len(set(sum(cell_steps[: t + 1], []))) for t in range(steps + 1)],
+        },
     }
 
 
@@ -184,8 +196,26 @@ def test_episode_command_replays_the_benchmark_episode(tmp_path):
     seeds = [10_000_000, 10_000_001, 10_000_002]
     batch = run_method("random", 9, 11, seeds, 3, record=True)
     out = tmp_path / "e.json"
-    assert main(["episode", "--rows", "9", "--cols", "11", "--seed", str(seeds[1]),
-                 "--agents", "3", "--method", "random", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "episode",
+                "--rows",
+                "9",
+                "--cols",
+                "11",
+                "--seed",
+                str(seeds[1]),
+                "--agents",
+                "3",
+                "--method",
+                "random",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert load_episode(out) == json.loads(json.dumps(episode_record(batch, 1, "random")))
 
 

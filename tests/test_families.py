@@ -14,16 +14,14 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from maze_oracle import cell_graph, in_shape_degree, problems
 
 from bamax.core.errors import MazeError
-from bamax.maze.families import FAMILIES, RoomsGenerator, make_generator
-from bamax.maze.types import Maze
-from bamax.maze.families import generate_maze
-from bamax.maze.types import start_cells
+from bamax.maze.families import FAMILIES, RoomsGenerator, generate_maze, make_generator
 from bamax.maze.shapes import SHAPES, cell_count, check_mask, load_mask_file, shape_fits, shape_mask
-
-from maze_oracle import cell_graph, in_shape_degree, problems
+from bamax.maze.types import Maze, start_cells
 
 
 def open_count(data: dict, r: int, c: int) -> int:
@@ -47,10 +45,13 @@ def check_family_rules(maze: Maze) -> None:
         walled = edges - graph.number_of_edges()
         assert walled == math.floor(0.15 * (edges - (len(cells) - 1)))
     elif maze.family == "rooms":
-        room = RoomsGenerator(maze.rows, maze.cols, maze.shape, None if maze.shape != "custom" else maze.mask
-                              ).layout(maze.seed)
-        unit = {cell: ("room", room[cell[0] * maze.cols + cell[1]]) if room[cell[0] * maze.cols + cell[1]] >= 0
-                else cell for cell in cells}
+        room = RoomsGenerator(maze.rows, maze.cols, maze.shape, None if maze.shape != "custom" else maze.mask).layout(
+            maze.seed
+        )
+        unit = {
+            cell: ("room", room[cell[0] * maze.cols + cell[1]]) if room[cell[0] * maze.cols + cell[1]] >= 0 else cell
+            for cell in cells
+        }
         between = set()
         for a, b in graph.edges:
             if unit[a] == unit[b]:
@@ -69,8 +70,7 @@ FITTING = [(f, s) for f in FAMILIES for s in SHAPES]
 
 
 @settings(max_examples=1000, deadline=None, derandomize=True)
-@given(kind=st.sampled_from(FITTING), rows=st.integers(1, 16), cols=st.integers(1, 16),
-       seed=st.integers(0, 2**32))
+@given(kind=st.sampled_from(FITTING), rows=st.integers(1, 16), cols=st.integers(1, 16), seed=st.integers(0, 2**32))
 def test_every_family_on_every_shape_keeps_its_rules(kind, rows, cols, seed):
     family, shape = kind
     if rows * cols < 2 or not shape_fits(shape, rows, cols):
@@ -89,9 +89,13 @@ def test_families_differ_in_the_way_they_promise(family):
     mazes = [generate_maze(20, 20, s, family, "rect") for s in range(5)]
     dead_ends = np.mean([(m.open_sides.sum(1) == 1).mean() for m in mazes])
     walls = np.mean([(~m.open_sides).sum() for m in mazes])
-    expect = {"paper": dead_ends == 0, "perfect": dead_ends > 0.2, "braid": dead_ends == 0,
-              "rooms": (np.array([(m.open_sides.sum(1) == 6).sum() for m in mazes]) > 0).all(),
-              "open": walls < np.mean([(~generate_maze(20, 20, s).open_sides).sum() for s in range(5)])}
+    expect = {
+        "paper": dead_ends == 0,
+        "perfect": dead_ends > 0.2,
+        "braid": dead_ends == 0,
+        "rooms": (np.array([(m.open_sides.sum(1) == 6).sum() for m in mazes]) > 0).all(),
+        "open": walls < np.mean([(~generate_maze(20, 20, s).open_sides).sum() for s in range(5)]),
+    }
     assert expect[family]
 
 
@@ -161,8 +165,9 @@ def test_text_and_png_masks_make_mazes(tmp_path):
     image[2, 3:6] = 20  # a wall block in the middle of the floor plan
     iio.imwrite(tmp_path / "plan.png", image)
     for name in ("plan.txt", "plan.png"):
-        out = _bamax(["maze", "--mask", name, "--family", "rooms", "--seed", "2", "--out", "m.json",
-                      "--png", "m.png"], tmp_path)
+        out = _bamax(
+            ["maze", "--mask", name, "--family", "rooms", "--seed", "2", "--out", "m.json", "--png", "m.png"], tmp_path
+        )
         assert out.returncode == 0, out.stderr
         data = json.loads((tmp_path / "m.json").read_text())
         assert problems(data) == [] and data["shape"] == "custom"
@@ -170,9 +175,17 @@ def test_text_and_png_masks_make_mazes(tmp_path):
     assert load_mask_file(tmp_path / "plan.png").sum() == 4 * 7 - 3
 
 
-@pytest.mark.parametrize("text, why", [("...\n...\n", "empty"), ("#.#\n", "disconnected"),
-                                        ("..\n.#\n", "one cell"), ("", "empty"), ("#x\n", "not a cell"),
-                                        ("##\n#\n", "same length")])
+@pytest.mark.parametrize(
+    "text, why",
+    [
+        ("...\n...\n", "empty"),
+        ("#.#\n", "disconnected"),
+        ("..\n.#\n", "one cell"),
+        ("", "empty"),
+        ("#x\n", "not a cell"),
+        ("##\n#\n", "same length"),
+    ],
+)
 def test_bad_masks_exit_2_with_one_error_line(tmp_path, text, why):
     (tmp_path / "bad.txt").write_text(text)
     out = _bamax(["maze", "--mask", "bad.txt", "--out", "m.json"], tmp_path)
@@ -192,8 +205,24 @@ def test_mask_validation_in_python():
 def test_the_acceptance_command_writes_valid_files(tmp_path, family, shape):
     from bamax.cli import main
 
-    assert main(["maze", "--family", family, "--shape", shape, "--size", "30", "--seed", "5",
-                 "--out", str(tmp_path / "m.json")]) == 0
+    assert (
+        main(
+            [
+                "maze",
+                "--family",
+                family,
+                "--shape",
+                shape,
+                "--size",
+                "30",
+                "--seed",
+                "5",
+                "--out",
+                str(tmp_path / "m.json"),
+            ]
+        )
+        == 0
+    )
     data = json.loads((tmp_path / "m.json").read_text())
     assert data["format"] == "bamax-maze/2" and (data["family"], data["shape"]) == (family, shape)
     assert problems(data) == []

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from bamax.search.astar import path_step
-from bamax.search import frontier
-from bamax.search import hungarian
+
+from bamax.core.rng import method_keys
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
 from bamax.explorers.frontier import HungarianExplorer, MinPosExplorer, NearestFrontierExplorer
 from bamax.explorers.pocket import PocketExplorer
-from bamax.core.rng import method_keys
 from bamax.runner import run_method, run_world
+from bamax.search import frontier, hungarian
+from bamax.search.astar import path_step
 from bamax.world.lockstep import World
 
 METHODS = ["nearest-frontier", "pocket", "minpos", "hungarian"]
@@ -51,13 +51,16 @@ def assert_same_play(make, rows, cols, k, **options):
 
 
 @pytest.mark.parametrize("method", METHODS)
-@pytest.mark.parametrize("options", [
-    {},
-    {"max_steps": 23},
-    {"fail_at": FAILURES},
-    {"family": "rooms", "shape": "ring"},
-    {"family": "braid", "shape": "blob", "fail_at": FAILURES},
-])
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"max_steps": 23},
+        {"fail_at": FAILURES},
+        {"family": "rooms", "shape": "ring"},
+        {"family": "braid", "shape": "blob", "fail_at": FAILURES},
+    ],
+)
 def test_compiled_episodes_equal_step_by_step_play(method, options):
     """Metrics, trajectories, caps, failures mid-episode (between compiled stretches), a shape, a family."""
     _, world = assert_same_play(lambda: make_explorer(method), 9, 8, 4, **options)
@@ -109,9 +112,18 @@ def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
                 hungarian.hungarian_forget(*memory)
             work = memory[2][frontier.WORK]
             got, first = np.empty(4, dtype=np.int64), np.empty(4, dtype=np.int64)
-            hungarian.hungarian_maze(world.nbr, world.open_sides[b], world.explored[b],
-                                            world.explored_count[b], world.pos[b], world.active[b], blocked[b],
-                                            *scratch[b], got, first)
+            hungarian.hungarian_maze(
+                world.nbr,
+                world.open_sides[b],
+                world.explored[b],
+                world.explored_count[b],
+                world.pos[b],
+                world.active[b],
+                blocked[b],
+                *scratch[b],
+                got,
+                first,
+            )
             np.testing.assert_array_equal(got[world.active[b]], want[b][world.active[b]])
             forced = first >= 0
             np.testing.assert_array_equal(first[forced], astar[b][forced])
@@ -127,15 +139,18 @@ def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
         assert world.failed.any()
 
 
-@pytest.mark.parametrize("make", [
-    lambda: NearestFrontierExplorer(patience=3),
-    lambda: NearestFrontierExplorer(stall_limit=5),
-    lambda: NearestFrontierExplorer(assistance="assigned"),
-    lambda: NearestFrontierExplorer(claims=True),
-    lambda: adversarial_explorer("random"),
-    lambda: AssistedExplorer(lambda world, deciding: np.zeros(deciding.shape, dtype=np.int64)),
-    lambda: make_explorer("pocket-assigned"),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: NearestFrontierExplorer(patience=3),
+        lambda: NearestFrontierExplorer(stall_limit=5),
+        lambda: NearestFrontierExplorer(assistance="assigned"),
+        lambda: NearestFrontierExplorer(claims=True),
+        lambda: adversarial_explorer("random"),
+        lambda: AssistedExplorer(lambda world, deciding: np.zeros(deciding.shape, dtype=np.int64)),
+        lambda: make_explorer("pocket-assigned"),
+    ],
+)
 def test_other_configurations_keep_the_python_path(make):
     explorer = make()
     assert not explorer.compiled_episodes

@@ -10,9 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
-from bamax.search import bfs
-from bamax.explorers import make_explorer
+
 from bamax.core.rng import method_keys, tie_keys
+from bamax.explorers import make_explorer
+from bamax.search import bfs
 from bamax.world.lockstep import World
 
 CASES = [((5, 5), 3, None), ((8, 9), 4, None), ((10, 10), 4, 25), ((7, 12), 6, 15), ((6, 6), 2, None)]
@@ -48,7 +49,8 @@ def minpos_reference(world: World, keys: np.ndarray, blocked: np.ndarray, scores
                 if di < 0:
                     continue
                 ahead = sum(
-                    1 for j in range(k)
+                    1
+                    for j in range(k)
                     if j != i and dist[b, j, f] >= 0 and (dist[b, j, f] < di or (dist[b, j, f] == di and j < i))
                 )
                 score = (ahead, di, -int(draws[b, i, f]), f)

@@ -11,9 +11,16 @@ from bamax.envs.gym_env import ExploreEnv
 from bamax.runner import run_method
 
 
-@pytest.mark.parametrize("teammates,obs_type", [("nearest-frontier", "image"), ("bamax", "image"),
-                                                ("collab-dfs", "dict"), ("random", "paper"),
-                                                ("nearest-frontier", "ego")])
+@pytest.mark.parametrize(
+    "teammates,obs_type",
+    [
+        ("nearest-frontier", "image"),
+        ("bamax", "image"),
+        ("collab-dfs", "dict"),
+        ("random", "paper"),
+        ("nearest-frontier", "ego"),
+    ],
+)
 def test_check_env(teammates, obs_type):
     env = gymnasium.make("bamax/Explore-v0", size=6, teammates=teammates, obs_type=obs_type)
     check_env(env.unwrapped)
@@ -75,17 +82,20 @@ def test_a_learner_copying_its_teammates_method_reproduces_it():
     assert env.metrics()["steps"] == world.metrics(0)["steps"]
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    ({"size": 6, "teammates": "nobody"}, "teammates"),
-    ({"size": 6, "obs_type": "pixels"}, "obs_type"),
-    ({"size": 6, "rows": 5}, "either size"),
-    ({}, "size=D"),
-    ({"size": 0}, "rows"),
-    ({"size": 6, "num_agents": 0}, "agent"),
-    ({"size": 6, "max_steps": -1}, "max_steps"),
-    ({"size": 6, "render_mode": "ansi"}, "render_mode"),
-    ({"size": 6, "team_reward": "yes"}, "team_reward"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"size": 6, "teammates": "nobody"}, "teammates"),
+        ({"size": 6, "obs_type": "pixels"}, "obs_type"),
+        ({"size": 6, "rows": 5}, "either size"),
+        ({}, "size=D"),
+        ({"size": 0}, "rows"),
+        ({"size": 6, "num_agents": 0}, "agent"),
+        ({"size": 6, "max_steps": -1}, "max_steps"),
+        ({"size": 6, "render_mode": "ansi"}, "render_mode"),
+        ({"size": 6, "team_reward": "yes"}, "team_reward"),
+    ],
+)
 def test_bad_options_are_clear_errors(kwargs, match):
     with pytest.raises(BamaxError, match=match):
         ExploreEnv(**kwargs)

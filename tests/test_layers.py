@@ -43,8 +43,11 @@ def test_lazy_relative_and_by_name_imports_count(graph):
     "module, source, expected",
     [
         ("bamax.core.errors", "from bamax.cli import main\n", ("bamax.core.errors", "bamax.cli")),
-        ("bamax.explorers.pocket", "def f():\n    from bamax.learner import rollouts\n",
-         ("bamax.explorers.pocket", "bamax.learner.rollouts")),
+        (
+            "bamax.explorers.pocket",
+            "def f():\n    from bamax.learner import rollouts\n",
+            ("bamax.explorers.pocket", "bamax.learner.rollouts"),
+        ),
         ("bamax.envs.sb3", "from bamax import parallel_env\n", ("bamax.envs.sb3", "bamax")),
     ],
 )

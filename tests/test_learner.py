@@ -12,10 +12,10 @@ from torch.nn import functional as F
 
 from bamax.core.errors import CheckpointError
 from bamax.features import observation as obs
-from bamax.models.checkpoint import load_policy, save_policy
-from bamax.models.paper_network import BamaxQNetwork, area_weights
 from bamax.learner.paper.replay import ReplayBuffer
 from bamax.learner.paper.rewards import team_reward
+from bamax.models.checkpoint import load_policy, save_policy
+from bamax.models.paper_network import BamaxQNetwork, area_weights
 from bamax.world.lockstep import StepInfo, World
 
 torch.set_num_threads(1)
@@ -146,8 +146,14 @@ def test_replay_ring_buffer_wraps_and_samples_reproducibly():
     buf = ReplayBuffer(5, 9, 2)
     for start in (0, 3):
         n = 3
-        buf.add(fake_rows(n, offset=start), np.arange(start, start + n), np.arange(start, start + n, dtype=float),
-                np.ones(n), fake_rows(n, offset=start), np.zeros(n, bool))
+        buf.add(
+            fake_rows(n, offset=start),
+            np.arange(start, start + n),
+            np.arange(start, start + n, dtype=float),
+            np.ones(n),
+            fake_rows(n, offset=start),
+            np.zeros(n, bool),
+        )
     assert len(buf) == 5 and buf.cursor == 1
     assert sorted(buf.arrays["action"].tolist()) == [1, 2, 3, 4, 5]  # the oldest (0) was overwritten
     a = buf.sample(np.random.default_rng(7), 64)
@@ -167,8 +173,9 @@ def test_bellman_target_masks_next_actions_and_stops_at_the_end():
 
     next_q = torch.tensor([[1.0, 5.0, 2.0, 0, 0, 0], [1.0, 5.0, 2.0, 0, 0, 0], [3.0, 0, 0, 0, 0, 0]])
     mask = torch.tensor([[1, 1, 1, 1, 1, 1], [1, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 0]], dtype=torch.bool)
-    target = bellman_target(torch.tensor([1.0, 1.0, 1.0]), torch.tensor([0.5, 0.25, 0.5]),
-                            torch.tensor([False, False, False]), next_q, mask)
+    target = bellman_target(
+        torch.tensor([1.0, 1.0, 1.0]), torch.tensor([0.5, 0.25, 0.5]), torch.tensor([False, False, False]), next_q, mask
+    )
     torch.testing.assert_close(target, torch.tensor([1 + 0.5 * 5, 1 + 0.25 * 2, 1.0]))
     done = bellman_target(torch.tensor([2.0]), torch.tensor([0.9]), torch.tensor([True]), next_q[:1], mask[:1])
     torch.testing.assert_close(done, torch.tensor([2.0]))
@@ -243,8 +250,9 @@ def test_corrupt_truncated_random_and_wrong_checkpoints_are_clear_errors(tmp_pat
     bigger = save_policy(tmp_path / "s32.safetensors", BamaxQNetwork(image_size=32))
     tensors = {k: v for k, v in BamaxQNetwork(32).state_dict().items()}
     wrong = tmp_path / "wrong.safetensors"
-    wrong.write_bytes(save(tensors, metadata={"format": "bamax-policy/1",
-                                              "architecture": '{"name": "bamax-q", "image_size": 16}'}))
+    wrong.write_bytes(
+        save(tensors, metadata={"format": "bamax-policy/1", "architecture": '{"name": "bamax-q", "image_size": 16}'})
+    )
     with pytest.raises(CheckpointError, match="wrong architecture"):
         load_policy(wrong)
     other = tmp_path / "other.safetensors"
@@ -282,11 +290,30 @@ def test_a_pickle_crafted_to_run_code_is_never_executed(tmp_path):
 def tiny_config(**overrides):
     from bamax.learner.paper.train import TrainConfig
 
-    base = dict(size=4, agents=1, episodes=96, seed=0, num_envs=16, learning_starts=16, batch_size=32,
-                buffer_size=2000, eval_interval=48, eval_mazes=16, checkpoint_interval=48, mask="none",
-                reward="team", eps_start=1.0, eps_end=0.05, exploration_fraction=0.5,
-                target_update_interval=50, learning_rate=1e-3, updates_per_step=2,
-                gamma=0.98, local_obs="paper", reward_scale=0.0)
+    base = dict(
+        size=4,
+        agents=1,
+        episodes=96,
+        seed=0,
+        num_envs=16,
+        learning_starts=16,
+        batch_size=32,
+        buffer_size=2000,
+        eval_interval=48,
+        eval_mazes=16,
+        checkpoint_interval=48,
+        mask="none",
+        reward="team",
+        eps_start=1.0,
+        eps_end=0.05,
+        exploration_fraction=0.5,
+        target_update_interval=50,
+        learning_rate=1e-3,
+        updates_per_step=2,
+        gamma=0.98,
+        local_obs="paper",
+        reward_scale=0.0,
+    )
     base.update(overrides)
     return TrainConfig(**base)
 
@@ -330,9 +357,18 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     from bamax.learner.paper.train import train
 
     full = train(tiny_config(episodes=64, checkpoint_interval=32, eval_interval=0), tmp_path / "full", progress=False)
-    half = train(tiny_config(episodes=64, checkpoint_interval=32, eval_interval=0), tmp_path / "half", progress=False, stop_after=40)
-    resumed = train(tiny_config(episodes=64, checkpoint_interval=32, eval_interval=0), tmp_path / "half", resume=True,
-                    progress=False)
+    half = train(
+        tiny_config(episodes=64, checkpoint_interval=32, eval_interval=0),
+        tmp_path / "half",
+        progress=False,
+        stop_after=40,
+    )
+    resumed = train(
+        tiny_config(episodes=64, checkpoint_interval=32, eval_interval=0),
+        tmp_path / "half",
+        resume=True,
+        progress=False,
+    )
     assert half.counters.episodes == 48  # killed after episode 48; the last checkpoint is at 32
     assert resumed.counters.episodes == 64
     for a, b in zip(full.net.state_dict().values(), resumed.net.state_dict().values()):

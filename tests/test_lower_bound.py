@@ -11,14 +11,23 @@ import pytest
 from bamax.core.errors import BamaxError
 from bamax.experiments.lower_bound import lower_bound, lower_bounds
 from bamax.explorers import make_explorer
-from bamax.maze.hexgrid import neighbour_table
 from bamax.maze.families import generate_maze
+from bamax.maze.hexgrid import neighbour_table
 from bamax.maze.types import start_cells
 from bamax.runner import run_method
 from bamax.world.lockstep import World
 
-CANDIDATE_METHODS = ["random", "dfs", "bfs", "collab-dfs", "collab-bfs", "nearest-frontier", "minpos",
-                     "hungarian", "bamax"]
+CANDIDATE_METHODS = [
+    "random",
+    "dfs",
+    "bfs",
+    "collab-dfs",
+    "collab-bfs",
+    "nearest-frontier",
+    "minpos",
+    "hungarian",
+    "bamax",
+]
 
 
 def installed(names):

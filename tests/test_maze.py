@@ -2,14 +2,14 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bamax.core.errors import MazeError
-from bamax.maze.hexgrid import neighbour_table, opposite
-from bamax.maze.types import Maze, validate_walls
-from bamax.maze.generator import MazeGenerator
-from bamax.maze.types import start_cells
 from bamax.maze.families import generate_maze
+from bamax.maze.generator import MazeGenerator
+from bamax.maze.hexgrid import neighbour_table, opposite
+from bamax.maze.types import Maze, start_cells, validate_walls
 
 
 def _open(maze):

@@ -9,8 +9,20 @@ import pytest
 
 from bamax.core.errors import BamaxError
 from bamax.maze.families import generate_maze
-from bamax.viz.render import GRID, PLAIN, UNEXPLORED, WALL, MazeCanvas, PictureOptions, canvas_for, explored_over_time, palette, picture_ids, render_frame
 from bamax.runner import run_method
+from bamax.viz.render import (
+    GRID,
+    PLAIN,
+    UNEXPLORED,
+    WALL,
+    MazeCanvas,
+    PictureOptions,
+    canvas_for,
+    explored_over_time,
+    palette,
+    picture_ids,
+    render_frame,
+)
 
 
 def _episode(size=7, agents=3, seed=2, method="collab-dfs"):
@@ -31,8 +43,9 @@ def test_only_seen_walls_are_drawn():
     assert set(np.unique(seen[hidden])) <= {GRID, UNEXPLORED, 0}
     # With everything explored, every wall is seen.
     full = np.ones(36, bool)
-    assert np.array_equal(canvas.colour_ids(full, np.array([0]), true_maze=False),
-                          canvas.colour_ids(full, np.array([0])))
+    assert np.array_equal(
+        canvas.colour_ids(full, np.array([0]), true_maze=False), canvas.colour_ids(full, np.array([0]))
+    )
     # Walls far from the explored cells are hidden: nothing of cell 35 (bottom right) shows.
     centre = np.round(canvas.centres()[35]).astype(int)
     x, y = centre
@@ -84,20 +97,73 @@ def test_bad_picture_options(trail):
 
 def test_episode_picture_flags(tmp_path):
     gif, png = tmp_path / "e.gif", tmp_path / "e.png"
-    run = subprocess.run([sys.executable, "-m", "bamax.cli", "episode", "--size", "6", "--method", "dfs",
-                          "--agents", "2", "--gif", str(gif), "--png", str(png), "--trail", "all", "--true-maze"],
-                         capture_output=True, text=True)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bamax.cli",
+            "episode",
+            "--size",
+            "6",
+            "--method",
+            "dfs",
+            "--agents",
+            "2",
+            "--gif",
+            str(gif),
+            "--png",
+            str(png),
+            "--trail",
+            "all",
+            "--true-maze",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     frames = iio.imread(gif, index=None)
     assert frames.shape[1] > canvas_for(generate_maze(6, 6, 0)).height  # the legend panel
-    plain = subprocess.run([sys.executable, "-m", "bamax.cli", "episode", "--size", "6", "--method", "dfs",
-                            "--agents", "2", "--png", str(png), "--no-legend", "--true-maze"],
-                           capture_output=True, text=True)
+    plain = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bamax.cli",
+            "episode",
+            "--size",
+            "6",
+            "--method",
+            "dfs",
+            "--agents",
+            "2",
+            "--png",
+            str(png),
+            "--no-legend",
+            "--true-maze",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert plain.returncode == 0 and iio.imread(png).shape[0] == canvas_for(generate_maze(6, 6, 0)).height
     for bad in ("-1", "x", "1.5"):
         out = tmp_path / f"bad{bad}.png"
-        run = subprocess.run([sys.executable, "-m", "bamax.cli", "episode", "--size", "6", "--method", "dfs",
-                              "--png", str(out), "--trail", bad], capture_output=True, text=True)
+        run = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "bamax.cli",
+                "episode",
+                "--size",
+                "6",
+                "--method",
+                "dfs",
+                "--png",
+                str(out),
+                "--trail",
+                bad,
+            ],
+            capture_output=True,
+            text=True,
+        )
         assert run.returncode == 2 and run.stderr.startswith("error: ") and run.stderr.count("\n") == 1
         assert not out.exists()
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import pytest
-from bamax.core.rng import tie_draw
-from bamax.search import astar
-from bamax.search import bfs
+
+from bamax.core.rng import method_keys, tie_draw
 from bamax.explorers.random import RandomExplorer
-from bamax.core.rng import method_keys
+from bamax.search import astar, bfs
 from bamax.world.lockstep import World
 
 SHAPES = [(1, 2), (2, 3), (5, 5), (7, 4), (10, 10), (12, 17)]
@@ -203,8 +202,18 @@ def test_pruned_nearest_searches_give_the_plain_answers():
         orders = bfs.direction_orders(explorer.keys, world.t, world.num_mazes, world.num_agents)
         blocked = bfs._blocked(world, world.failed_cells())
         for b, i in zip(*np.nonzero(world.active)):
-            args = (world.nbr, world.open_sides[b], world.explored[b], world.pos[b, i], orders[b, i], blocked[b],
-                    seen, queue, first, depth)
+            args = (
+                world.nbr,
+                world.open_sides[b],
+                world.explored[b],
+                world.pos[b, i],
+                orders[b, i],
+                blocked[b],
+                seen,
+                queue,
+                first,
+                depth,
+            )
             plain = bfs._nearest_unexplored(*args, lower[b], -1, False)
             if plain[1] < 0:
                 continue
@@ -314,8 +323,9 @@ def test_astar_paths_are_those_of_the_textbook_heap_astar():
                 source, target = (int(c) for c in rng.integers(0, n, size=2))
                 if blocked[source]:
                     continue
-                expected = _plain_astar(world.nbr, cube, world.open_sides[b], world.explored[b], source, target,
-                                        blocked)
+                expected = _plain_astar(
+                    world.nbr, cube, world.open_sides[b], world.explored[b], source, target, blocked
+                )
                 args = (world.nbr, cube, world.open_sides[b], world.explored, b, source, target, blocked)
                 length = astar._astar_path(*args, g, parent, heap_key, heap_cell, path, 0)
                 assert length == (-1 if expected is None else len(expected))

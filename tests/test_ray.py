@@ -11,16 +11,14 @@ import sys
 import pytest
 
 from bamax.cli import main
-from bamax.experiments import benchmark
-from bamax.experiments import report
+from bamax.experiments import benchmark, report
 
 if os.environ.get("CI"):
     import ray  # CI installs the [ray] extra: a missing Ray is a failure there, not a skip
 else:
     ray = pytest.importorskip("ray")
 
-SWEEP = ["benchmark", "--methods", "dfs,collab-bfs", "--sizes", "6", "8", "--mazes", "4", "--agents", "3",
-         "--no-plots"]
+SWEEP = ["benchmark", "--methods", "dfs,collab-bfs", "--sizes", "6", "8", "--mazes", "4", "--agents", "3", "--no-plots"]
 
 
 @pytest.fixture(scope="module")
@@ -68,16 +66,33 @@ def test_resume_on_ray_completes_a_partial_run(local_ray, tmp_path):
 
 
 def test_without_the_flag_ray_is_not_imported(tmp_path):
-    code = ("import sys; from bamax.cli import main; "
-            f"main({[*SWEEP, '--out', str(tmp_path / 'plain'), '--workers', '1']!r}); "
-            "print('ray' in sys.modules)")
+    code = (
+        "import sys; from bamax.cli import main; "
+        f"main({[*SWEEP, '--out', str(tmp_path / 'plain'), '--workers', '1']!r}); "
+        "print('ray' in sys.modules)"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "False"
 
 
 def test_train_seeds_on_ray_trains_every_seed_and_reports_bad_flags(local_ray, tmp_path, capsys):
     out = tmp_path / "seeds"
-    argv = ["train-seeds", "--recipe", "paper", "--seeds", "3", "4", "--size", "5", "--agents", "2", "--episodes", "2", "--out", str(out)]
+    argv = [
+        "train-seeds",
+        "--recipe",
+        "paper",
+        "--seeds",
+        "3",
+        "4",
+        "--size",
+        "5",
+        "--agents",
+        "2",
+        "--episodes",
+        "2",
+        "--out",
+        str(out),
+    ]
     assert main([*argv, "--ray"]) == 0
     for seed in (3, 4):
         config = json.loads((out / f"seed-{seed}" / "config.json").read_text())

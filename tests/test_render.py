@@ -4,9 +4,24 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from bamax.maze.hexgrid import neighbour_table
 from bamax.maze.families import generate_maze
-from bamax.viz.render import PLAIN, AGENT_COLOURS, EXPLORED, UNEXPLORED, WALL, MazeCanvas, episode_frames, explored_over_time, frame_steps, palette, render_frame, save_episode_gif, save_episode_png, save_maze_png
+from bamax.maze.hexgrid import neighbour_table
+from bamax.viz.render import (
+    AGENT_COLOURS,
+    EXPLORED,
+    PLAIN,
+    UNEXPLORED,
+    WALL,
+    MazeCanvas,
+    episode_frames,
+    explored_over_time,
+    frame_steps,
+    palette,
+    render_frame,
+    save_episode_gif,
+    save_episode_png,
+    save_maze_png,
+)
 
 SQRT3 = np.sqrt(3)
 

@@ -7,14 +7,23 @@ import pytest
 import torch
 
 from bamax.cli import main
-from bamax.models.checkpoint import load_policy
-from bamax.learner.rollouts import OverridePolicy, RolloutConfig, centred_targets, play, rollouts, train
 from bamax.core.seeds import training_seeds
+from bamax.learner.rollouts import OverridePolicy, RolloutConfig, centred_targets, play, rollouts, train
+from bamax.models.checkpoint import load_policy
 
 
 def tiny(**overrides) -> RolloutConfig:
-    base = dict(size=6, agents="3,2", seed=2, rounds=2, mazes_per_round=6, record_prob=0.5, epochs=2,
-                batch_size=32, eval_mazes=4)
+    base = dict(
+        size=6,
+        agents="3,2",
+        seed=2,
+        rounds=2,
+        mazes_per_round=6,
+        record_prob=0.5,
+        epochs=2,
+        batch_size=32,
+        eval_mazes=4,
+    )
     base.update(overrides)
     return RolloutConfig(**base)
 
@@ -73,13 +82,16 @@ def test_training_is_deterministic_and_writes_a_loadable_policy(tmp_path):
     assert run_method("bamax", 8, 8, range(3), 4, checkpoint=tmp_path / "a" / "best.safetensors").completed.all()
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--episodes", "10"], "--episodes belongs to the paper recipe"),
-    (["--set", "record_prob=2"], "record_prob must be in (0, 1]"),
-    (["--set", "agents=4,x"], "team sizes"),
-    (["--set", "agents=200"], "agent count"),
-    (["--set", "nonsense=1"], "--set expects FIELD=VALUE"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--episodes", "10"], "--episodes belongs to the paper recipe"),
+        (["--set", "record_prob=2"], "record_prob must be in (0, 1]"),
+        (["--set", "agents=4,x"], "team sizes"),
+        (["--set", "agents=200"], "agent count"),
+        (["--set", "nonsense=1"], "--set expects FIELD=VALUE"),
+    ],
+)
 def test_bad_training_options_exit_2_with_one_error_line(tmp_path, capsys, argv, message):
     out = tmp_path / "run"
     assert main(["train", "--out", str(out), *argv]) == 2

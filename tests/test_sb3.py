@@ -66,17 +66,23 @@ def test_bad_vec_env_options():
 
     import bamax
 
-    plain = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(bamax.parallel_env(6, 6, 2, obs_type="paper")),
-                                  1, num_cpus=0, base_class="stable_baselines3")
+    plain = ss.concat_vec_envs_v1(
+        ss.pettingzoo_env_to_vec_env_v1(bamax.parallel_env(6, 6, 2, obs_type="paper")),
+        1,
+        num_cpus=0,
+        base_class="stable_baselines3",
+    )
     with pytest.raises(BamaxError, match="obs_type='image'"):
         MaskedVecEnv(plain)
 
 
 def test_the_core_never_imports_the_training_libraries():
-    code = ("import sys, bamax, gymnasium, bamax.envs.evaluate\n"
-            "env = bamax.parallel_env(6, 6, 2, obs_type='image'); env.reset(seed=0)\n"
-            "g = gymnasium.make('bamax/Explore-v0', size=6); g.reset(seed=0)\n"
-            "print([m for m in ('stable_baselines3', 'sb3_contrib', 'supersuit') if m in sys.modules])")
+    code = (
+        "import sys, bamax, gymnasium, bamax.envs.evaluate\n"
+        "env = bamax.parallel_env(6, 6, 2, obs_type='image'); env.reset(seed=0)\n"
+        "g = gymnasium.make('bamax/Explore-v0', size=6); g.reset(seed=0)\n"
+        "print([m for m in ('stable_baselines3', 'sb3_contrib', 'supersuit') if m in sys.modules])"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
@@ -85,9 +91,22 @@ def test_recipe_runs_a_few_thousand_steps(tmp_path):
     """examples/sb3_maskable_ppo.py as docs/train-your-own.md runs it, only shorter."""
     out = tmp_path / "run"
     result = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "sb3_maskable_ppo.py"), "--total-timesteps", "3000",
-         "--num-envs", "4", "--eval-mazes", "4", "--out", str(out)],
-        capture_output=True, text=True, timeout=600)
+        [
+            sys.executable,
+            str(ROOT / "examples" / "sb3_maskable_ppo.py"),
+            "--total-timesteps",
+            "3000",
+            "--num-envs",
+            "4",
+            "--eval-mazes",
+            "4",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert (out / "model.zip").stat().st_size > 0
     results = json.loads((out / "results.json").read_text())
@@ -121,11 +140,12 @@ def test_maskableppo_trains_on_the_gymnasium_env_without_an_adapter():
 def test_the_docs_recipe_code_runs_as_written(tmp_path):
     """docs/train-your-own.md section 3's code block, only with fewer steps and mazes."""
     text = (ROOT / "docs" / "train-your-own.md").read_text()
-    section = text[text.index("## 3."):]
-    code = section[section.index("```python") + len("```python"):section.index("```", section.index("```python") + 3)]
+    section = text[text.index("## 3.") :]
+    code = section[section.index("```python") + len("```python") : section.index("```", section.index("```python") + 3)]
     assert "total_timesteps=200_000" in code and "held_out_seeds(100)" in code
-    code = code.replace("total_timesteps=200_000", "total_timesteps=1_000").replace("held_out_seeds(100)",
-                                                                                     "held_out_seeds(2)")
+    code = code.replace("total_timesteps=200_000", "total_timesteps=1_000").replace(
+        "held_out_seeds(100)", "held_out_seeds(2)"
+    )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     assert run.stdout.count("mean_steps") == 4  # the policy, random, nearest-frontier, bamax
@@ -134,14 +154,21 @@ def test_the_docs_recipe_code_runs_as_written(tmp_path):
 def test_grid_cnn_extractor_takes_any_grid():
     import torch
 
-    from bamax.envs.sb3 import grid_cnn_extractor
     from bamax.envs.observations import ego_space, image_space
+    from bamax.envs.sb3 import grid_cnn_extractor
 
     for space in (image_space(6, 6), image_space(3, 9), ego_space(6, 6)):
         extractor = grid_cnn_extractor()(space, features_dim=32)
         features = extractor(torch.zeros((5,) + space.shape))
         assert features.shape == (5, 32)
     venv = make_vec_env(6, 6, num_agents=2, num_envs=1, seed=0)
-    model = MaskablePPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0,
-                        policy_kwargs={"features_extractor_class": grid_cnn_extractor(), "normalize_images": False})
+    model = MaskablePPO(
+        "MlpPolicy",
+        venv,
+        n_steps=16,
+        batch_size=16,
+        n_epochs=1,
+        seed=0,
+        policy_kwargs={"features_extractor_class": grid_cnn_extractor(), "normalize_images": False},
+    )
     model.learn(32)

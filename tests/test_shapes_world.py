@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from bamax.world.episode_file import check_episode, episode_record
 from bamax.experiments.lower_bound import lower_bound, lower_bounds
 from bamax.maze.families import FAMILIES, make_generator
-from bamax.runner import run_method
 from bamax.maze.shapes import SHAPES
+from bamax.runner import run_method
+from bamax.world.episode_file import check_episode, episode_record
 from bamax.world.lockstep import World
 
 #: Backtrack-assisted methods: full coverage on every family, shape and team size
@@ -24,8 +24,9 @@ BEST_EFFORT = ["dfs", "bfs"]
 
 
 def every_kind(rows=20, cols=20, seed=10_000_000):
-    return [make_generator(f, rows, cols, s)(seed + i) for i, (f, s) in
-            enumerate((f, s) for f in FAMILIES for s in SHAPES)]
+    return [
+        make_generator(f, rows, cols, s)(seed + i) for i, (f, s) in enumerate((f, s) for f in FAMILIES for s in SHAPES)
+    ]
 
 
 def _check(world, method, expect_complete=True):
@@ -86,8 +87,28 @@ def test_episode_replays_shaped_mazes_from_the_command_line(tmp_path):
     from bamax.cli import main
 
     out = tmp_path / "e.json"
-    assert main(["episode", "--size", "14", "--seed", "4", "--family", "braid", "--shape", "ring",
-                 "--method", "nearest-frontier", "--out", str(out), "--png", str(tmp_path / "e.png")]) == 0
+    assert (
+        main(
+            [
+                "episode",
+                "--size",
+                "14",
+                "--seed",
+                "4",
+                "--family",
+                "braid",
+                "--shape",
+                "ring",
+                "--method",
+                "nearest-frontier",
+                "--out",
+                str(out),
+                "--png",
+                str(tmp_path / "e.png"),
+            ]
+        )
+        == 0
+    )
     record = json.loads(out.read_text())
     assert (record["maze"]["family"], record["maze"]["shape"]) == ("braid", "ring")
     check_episode(record)

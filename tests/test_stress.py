@@ -14,9 +14,22 @@ from bamax.experiments import stress
 from bamax.maze.families import FAMILIES
 from bamax.maze.shapes import SHAPES, cell_count, shape_fits
 
-METHODS = stress.available(["nearest-frontier", "minpos", "hungarian", "bamax", "bamax-untrained",
-                            "assisted-random", "assisted-worst", "assisted-wall",
-                            "dfs", "bfs", "collab-dfs", "collab-bfs"])
+METHODS = stress.available(
+    [
+        "nearest-frontier",
+        "minpos",
+        "hungarian",
+        "bamax",
+        "bamax-untrained",
+        "assisted-random",
+        "assisted-worst",
+        "assisted-wall",
+        "dfs",
+        "bfs",
+        "collab-dfs",
+        "collab-bfs",
+    ]
+)
 
 
 @st.composite
@@ -28,8 +41,7 @@ def cases(draw):
     k = draw(st.integers(1, min(8, cell_count(shape, rows, cols))))
     method = draw(st.sampled_from(METHODS))
     seeds = tuple(draw(st.lists(st.integers(0, 2**31 - 1), min_size=1, max_size=4)))
-    return stress.Case(rows, cols, k, method, seeds, draw(st.booleans()), draw(st.integers(0, 10**6)),
-                       family, shape)
+    return stress.Case(rows, cols, k, method, seeds, draw(st.booleans()), draw(st.integers(0, 10**6)), family, shape)
 
 
 @settings(max_examples=120, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

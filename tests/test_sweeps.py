@@ -17,9 +17,27 @@ def load(path) -> list[dict]:
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep")
-    argv = ["benchmark", "--methods", "nearest-frontier,collab-dfs", "--sizes", "7", "--mazes", "3",
-            "--agents", "1", "2", "4", "--family", "paper,perfect", "--shape", "rect,ring",
-            "--out", str(out), "--workers", "1"]
+    argv = [
+        "benchmark",
+        "--methods",
+        "nearest-frontier,collab-dfs",
+        "--sizes",
+        "7",
+        "--mazes",
+        "3",
+        "--agents",
+        "1",
+        "2",
+        "4",
+        "--family",
+        "paper,perfect",
+        "--shape",
+        "rect,ring",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+    ]
     assert main(argv) == 0
     return out
 
@@ -41,17 +59,38 @@ def test_table_and_plots_are_grouped_by_team_size(sweep):
     assert (sweep / "coverage_perfect_ring_g7_k2.png").exists()
     summary = json.loads((sweep / "summary.json").read_text())
     assert {(g["family"], g["shape"]) for g in summary["groups"]} == {
-        (f, s) for f in ("paper", "perfect") for s in ("rect", "ring")}
+        (f, s) for f in ("paper", "perfect") for s in ("rect", "ring")
+    }
 
 
 def test_bamax_episode_replays_any_record(sweep, tmp_path):
     records = [r for r in load(sweep / "results.jsonl") if r["family"] == "perfect" and r["shape"] == "ring"]
     record = records[-1]
     out = tmp_path / "e.json"
-    assert main(["episode", "--rows", str(record["rows"]), "--cols", str(record["cols"]),
-                 "--seed", str(record["maze_seed"]), "--agents", str(record["agents"]),
-                 "--method", record["method"], "--family", record["family"], "--shape", record["shape"],
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "episode",
+                "--rows",
+                str(record["rows"]),
+                "--cols",
+                str(record["cols"]),
+                "--seed",
+                str(record["maze_seed"]),
+                "--agents",
+                str(record["agents"]),
+                "--method",
+                record["method"],
+                "--family",
+                record["family"],
+                "--shape",
+                record["shape"],
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     metrics = load_episode(out)["metrics"]
     for key in ("steps", "completed", "backtracks", "collisions", "coverage"):
         assert metrics[key] == record[key]
@@ -60,19 +99,61 @@ def test_bamax_episode_replays_any_record(sweep, tmp_path):
 def test_a_custom_mask_benchmark_records_and_replays(tmp_path):
     (tmp_path / "plan.txt").write_text("######\n#....#\n######\n")
     out = tmp_path / "b"
-    assert main(["benchmark", "--methods", "nearest-frontier", "--mask", str(tmp_path / "plan.txt"),
-                 "--mazes", "2", "--agents", "2", "--out", str(out), "--workers", "1", "--no-plots"]) == 0
+    assert (
+        main(
+            [
+                "benchmark",
+                "--methods",
+                "nearest-frontier",
+                "--mask",
+                str(tmp_path / "plan.txt"),
+                "--mazes",
+                "2",
+                "--agents",
+                "2",
+                "--out",
+                str(out),
+                "--workers",
+                "1",
+                "--no-plots",
+            ]
+        )
+        == 0
+    )
     record = load(out / "results.jsonl")[0]
     assert (record["shape"], record["cells"], record["mask_file"]) == ("custom", 14, str(tmp_path / "plan.txt"))
     episode = tmp_path / "e.json"
-    assert main(["episode", "--mask", record["mask_file"], "--seed", str(record["maze_seed"]), "--agents", "2",
-                 "--method", "nearest-frontier", "--out", str(episode)]) == 0
+    assert (
+        main(
+            [
+                "episode",
+                "--mask",
+                record["mask_file"],
+                "--seed",
+                str(record["maze_seed"]),
+                "--agents",
+                "2",
+                "--method",
+                "nearest-frontier",
+                "--out",
+                str(episode),
+            ]
+        )
+        == 0
+    )
     assert load_episode(episode)["metrics"]["coverage"] == record["coverage"]
     assert main(["benchmark", "--mask", str(tmp_path / "plan.txt"), "--sizes", "6", "--out", str(out)]) == 2
 
 
-@pytest.mark.parametrize("argv", [["--family", "spiral"], ["--shape", "donut"], ["--shape", "ring", "--sizes", "2"],
-                                  ["--agents", "1", "99", "--shape", "ring", "--sizes", "7"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--family", "spiral"],
+        ["--shape", "donut"],
+        ["--shape", "ring", "--sizes", "2"],
+        ["--agents", "1", "99", "--shape", "ring", "--sizes", "7"],
+    ],
+)
 def test_bad_sweeps_exit_2(tmp_path, argv, capsys):
     assert main(["benchmark", "--methods", "nearest-frontier", "--mazes", "1", "--out", str(tmp_path)] + argv) == 2
     err = capsys.readouterr().err
@@ -81,9 +162,31 @@ def test_bad_sweeps_exit_2(tmp_path, argv, capsys):
 
 def test_generalise_writes_its_report(tmp_path, capsys):
     out = tmp_path / "g"
-    assert main(["generalise", "--methods", "nearest-frontier,collab-dfs,bamax", "--family", "paper,perfect",
-                 "--shape", "rect,hexagon", "--agents", "1", "3", "--size", "6", "--mazes", "3",
-                 "--out", str(out), "--workers", "1"]) == 0
+    assert (
+        main(
+            [
+                "generalise",
+                "--methods",
+                "nearest-frontier,collab-dfs,bamax",
+                "--family",
+                "paper,perfect",
+                "--shape",
+                "rect,hexagon",
+                "--agents",
+                "1",
+                "3",
+                "--size",
+                "6",
+                "--mazes",
+                "3",
+                "--out",
+                str(out),
+                "--workers",
+                "1",
+            ]
+        )
+        == 0
+    )
     summary = json.loads((out / "generalisation.json").read_text())
     assert len(summary["cells"]) == 2 * 2 * 2 and summary["episodes"] == 3 * 2 * 2 * 2 * 3
     for cell in summary["cells"]:
@@ -94,8 +197,9 @@ def test_generalise_writes_its_report(tmp_path, capsys):
         assert all(p["pairs"] == 3 for p in cell["paired"])
     ranks = {m: sorted(r["rank"] for r in rows) for m, rows in summary["ranks"].items()}
     assert set(ranks) == {"nearest-frontier", "collab-dfs", "bamax"}
-    per_cell = sorted(r["rank"] for rows in summary["ranks"].values() for r in rows
-                      if (r["family"], r["agents"]) == ("perfect", 3))
+    per_cell = sorted(
+        r["rank"] for rows in summary["ranks"].values() for r in rows if (r["family"], r["agents"]) == ("perfect", 3)
+    )
     assert per_cell == [1, 2, 3]
     text = (out / "generalisation.md").read_text()
     assert "## perfect · hexagon · 3 agents" in text and "Δ best baseline" in text

@@ -27,10 +27,32 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-FLAGS = ["--recipe", "paper", "--size", "4", "--episodes", "24", "--seed", "3", "--agents", "2",
-         "--set", "num_envs=4", "--set", "checkpoint_interval=4", "--set", "eval_interval=0",
-         "--set", "eval_mazes=2", "--set", "batch_size=16", "--set", "learning_starts=4",
-         "--set", "buffer_size=1000"]
+FLAGS = [
+    "--recipe",
+    "paper",
+    "--size",
+    "4",
+    "--episodes",
+    "24",
+    "--seed",
+    "3",
+    "--agents",
+    "2",
+    "--set",
+    "num_envs=4",
+    "--set",
+    "checkpoint_interval=4",
+    "--set",
+    "eval_interval=0",
+    "--set",
+    "eval_mazes=2",
+    "--set",
+    "batch_size=16",
+    "--set",
+    "learning_starts=4",
+    "--set",
+    "buffer_size=1000",
+]
 
 
 def start(out: Path, resume: bool) -> subprocess.Popen:

@@ -19,8 +19,10 @@ def random_masked_actions(rng, masks):
 
 def parallel_obs(vec_obs, e, i):
     return {
-        "explored": vec_obs["explored"][e], "walls": vec_obs["walls"][e],
-        "position": vec_obs["agent_positions"][e, i], "agent_positions": vec_obs["agent_positions"][e],
+        "explored": vec_obs["explored"][e],
+        "walls": vec_obs["walls"][e],
+        "position": vec_obs["agent_positions"][e, i],
+        "agent_positions": vec_obs["agent_positions"][e],
         "action_mask": vec_obs["action_mask"][e, i],
     }
 
@@ -84,8 +86,11 @@ def test_spaces_and_observations_agree():
 def test_reset_fields_cover_every_per_maze_world_array():
     """A new World field with one row per maze must be replaced when a sub-env restarts."""
     world = World.from_seeds(5, 5, [1, 2, 3], 2)
-    per_maze = {name for name, value in vars(world).items()
-                if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == 3}
+    per_maze = {
+        name
+        for name, value in vars(world).items()
+        if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == 3
+    }
     assert per_maze == set(PER_MAZE_FIELDS)
 
 
@@ -123,8 +128,9 @@ def test_observation_modes_stack_parallel_env_observations(obs_type):
                     np.testing.assert_array_equal(obs[key][e, i], value, err_msg=key)
         actions = random_masked_actions(rng, obs["action_mask"])
         obs, *_ = venv.step(actions)
-        pobs = [p.step({a: int(actions[e, i]) for i, a in enumerate(p.possible_agents)})[0]
-                for e, p in enumerate(penvs)]
+        pobs = [
+            p.step({a: int(actions[e, i]) for i, a in enumerate(p.possible_agents)})[0] for e, p in enumerate(penvs)
+        ]
 
 
 def test_unknown_obs_type_is_a_clear_error():

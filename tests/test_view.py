@@ -15,9 +15,9 @@ import sys
 import numpy as np
 import pytest
 
-from bamax.world.episode_file import episode_record, save_episode
 from bamax.runner import run_method
 from bamax.viz.viewer import backtrack_moves, page_data, render_page
+from bamax.world.episode_file import episode_record, save_episode
 
 
 def _chromium() -> str | None:
@@ -76,8 +76,11 @@ def test_page_is_self_contained(tmp_path):
 def test_view_cli_and_playback_in_headless_chromium(tmp_path, browser):
     episode, record = _episode_file(tmp_path)
     out = tmp_path / "view.html"
-    run = subprocess.run([sys.executable, "-m", "bamax.cli", "view", str(episode), "--out", str(out), "--fps", "32"],
-                         capture_output=True, text=True)
+    run = subprocess.run(
+        [sys.executable, "-m", "bamax.cli", "view", str(episode), "--out", str(out), "--fps", "32"],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     steps, cells = record["steps"], record["maze"]["rows"] * record["maze"]["cols"]
 
@@ -89,12 +92,12 @@ def test_view_cli_and_playback_in_headless_chromium(tmp_path, browser):
     page.goto(out.as_uri())
     assert page.inner_text("#step-label") == f"step 0 / {steps}"
     page.click("#play")
-    page.wait_for_function("document.getElementById('step-label').textContent !== 'step 0 / %d'" % steps,
-                           timeout=5000)
+    page.wait_for_function(f"document.getElementById('step-label').textContent !== 'step 0 / {steps}'", timeout=5000)
     assert page.inner_text("#play") == "Pause"
     # Played to the end, the counter shows the last step and full coverage.
-    page.wait_for_function(f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'",
-                           timeout=30000)
+    page.wait_for_function(
+        f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'", timeout=30000
+    )
     assert page.inner_text("#coverage-label") == f"explored {cells} / {cells} (100%)"
     assert page.inner_text("#trips-label") == f"backtrack trips {record['metrics']['backtracks']}"
     # The slider moves the picture back.
@@ -118,10 +121,12 @@ def test_view_cli_and_playback_in_headless_chromium(tmp_path, browser):
 def test_view_bad_input(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"format": "bamax-episode/1"}))
-    for args in ([str(bad), "--out", str(tmp_path / "v.html")],
-                 [str(tmp_path / "missing.json"), "--out", str(tmp_path / "v.html")],
-                 [str(bad), "--out", str(tmp_path)],
-                 [str(bad)]):
+    for args in (
+        [str(bad), "--out", str(tmp_path / "v.html")],
+        [str(tmp_path / "missing.json"), "--out", str(tmp_path / "v.html")],
+        [str(bad), "--out", str(tmp_path)],
+        [str(bad)],
+    ):
         run = subprocess.run([sys.executable, "-m", "bamax.cli", "view", *args], capture_output=True, text=True)
         assert run.returncode == 2 and run.stderr.count("\n") == 1 and run.stderr.startswith("error: "), run.stderr
     assert not (tmp_path / "v.html").exists()
@@ -129,8 +134,22 @@ def test_view_bad_input(tmp_path):
 
 def test_view_of_a_shaped_maze_counts_only_the_cells_that_exist(tmp_path, browser):
     episode, view = tmp_path / "ring.json", tmp_path / "ring.html"
-    for argv in (["episode", "--size", "9", "--shape", "ring", "--seed", "2", "--method", "nearest-frontier",
-                  "--out", str(episode)], ["view", str(episode), "--out", str(view), "--fps", "60"]):
+    for argv in (
+        [
+            "episode",
+            "--size",
+            "9",
+            "--shape",
+            "ring",
+            "--seed",
+            "2",
+            "--method",
+            "nearest-frontier",
+            "--out",
+            str(episode),
+        ],
+        ["view", str(episode), "--out", str(view), "--fps", "60"],
+    ):
         run = subprocess.run([sys.executable, "-m", "bamax.cli", *argv], capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
     record = json.loads(episode.read_text())
@@ -140,7 +159,8 @@ def test_view_of_a_shaped_maze_counts_only_the_cells_that_exist(tmp_path, browse
     page.goto(view.as_uri())
     page.click("#play")
     steps = record["steps"]
-    page.wait_for_function(f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'",
-                           timeout=30000)
+    page.wait_for_function(
+        f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'", timeout=30000
+    )
     assert page.inner_text("#coverage-label") == f"explored {cells} / {cells} (100%)"
     page.close()

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from bamax.maze.hexgrid import neighbour_table
 from bamax.maze.families import generate_maze
+from bamax.maze.hexgrid import neighbour_table
 from bamax.runner import run_method
 from bamax.world.lockstep import STAY, World
 
@@ -108,8 +108,8 @@ def test_bad_world_input():
 def test_coverage_rows_of_compiled_episodes_read_like_stepped_rows():
     """Compiled episodes hand ``World.coverage`` whole buffers; each maze's counts read by
     ``metrics`` (straight from them) and the per-step rows agree, held after a maze's end."""
-    from bamax.explorers import make_explorer
     from bamax.core.rng import method_keys
+    from bamax.explorers import make_explorer
     from bamax.runner import run_world
 
     mazes = [generate_maze(7, 7, s) for s in range(4)]
@@ -122,7 +122,7 @@ def test_coverage_rows_of_compiled_episodes_read_like_stepped_rows():
     assert rows.shape == (world.t + 1, 4)
     for b in range(4):
         assert per_maze[b] == rows[: world.steps[b] + 1, b].tolist()
-        assert (rows[world.steps[b]:, b] == world.explored_count[b]).all()
+        assert (rows[world.steps[b] :, b] == world.explored_count[b]).all()
     assert (np.diff(rows, axis=0) >= 0).all()
 
 

@@ -8,15 +8,15 @@ Every agent of the team is driven by it (parameter sharing).
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from bamax.core.errors import BamaxError
 from bamax.core.seeds import evaluation_seeds
+from bamax.envs.observations import action_masks, observations
 from bamax.maze.families import generate_maze
 from bamax.maze.types import start_cells
-from bamax.envs.observations import action_masks, observations
 from bamax.runner import run_method
 from bamax.world.lockstep import World
 
@@ -28,8 +28,15 @@ def held_out_seeds(n: int) -> list[int]:
     return evaluation_seeds(n)
 
 
-def run_policy(act: Policy, rows: int, cols: int, num_agents: int, seeds: Sequence[int],
-               max_steps: int | None = None, obs_type: str = "image") -> list[dict]:
+def run_policy(
+    act: Policy,
+    rows: int,
+    cols: int,
+    num_agents: int,
+    seeds: Sequence[int],
+    max_steps: int | None = None,
+    obs_type: str = "image",
+) -> list[dict]:
     """The metrics of ``act`` driving every agent on the mazes (and starts) of ``seeds``."""
     if obs_type not in ("image", "ego"):
         raise BamaxError(f"run_policy shows policies the 'image' or 'ego' observation, got {obs_type!r}")
@@ -45,8 +52,9 @@ def run_policy(act: Policy, rows: int, cols: int, num_agents: int, seeds: Sequen
     return results
 
 
-def run_methods(methods: Sequence[str], rows: int, cols: int, num_agents: int, seeds: Sequence[int],
-                max_steps: int | None = None) -> dict[str, list[dict]]:
+def run_methods(
+    methods: Sequence[str], rows: int, cols: int, num_agents: int, seeds: Sequence[int], max_steps: int | None = None
+) -> dict[str, list[dict]]:
     """Each bamax method's metrics on the same mazes (one lockstep batch per method)."""
     out = {}
     for method in methods:
@@ -76,8 +84,16 @@ def summary(metrics: list[dict]) -> dict:
 BASELINES = ("nearest-frontier", "bamax")
 
 
-def compare(name: str, act: Policy, rows: int, cols: int, num_agents: int, seeds: Sequence[int],
-            obs_type: str = "image", random_seed: int = 0) -> dict[str, dict]:
+def compare(
+    name: str,
+    act: Policy,
+    rows: int,
+    cols: int,
+    num_agents: int,
+    seeds: Sequence[int],
+    obs_type: str = "image",
+    random_seed: int = 0,
+) -> dict[str, dict]:
     """:func:`summary` of ``act`` (as ``name``), random moves and :data:`BASELINES` on ``seeds``."""
     results = {
         name: summary(run_policy(act, rows, cols, num_agents, seeds, obs_type=obs_type)),
@@ -90,5 +106,7 @@ def compare(name: str, act: Policy, rows: int, cols: int, num_agents: int, seeds
 
 def format_scores(results: dict[str, dict]) -> str:
     """One line per policy: mean steps and completion rate."""
-    return "\n".join(f"{name:18s} mean steps {score['mean_steps']:6.1f}  completed {100 * score['completed']:5.1f} %"
-                     for name, score in results.items())
+    return "\n".join(
+        f"{name:18s} mean steps {score['mean_steps']:6.1f}  completed {100 * score['completed']:5.1f} %"
+        for name, score in results.items()
+    )

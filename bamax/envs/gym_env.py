@@ -30,20 +30,24 @@ Truncation            ``max_steps`` (default ``4 * rows * cols``) steps without 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from bamax.core.errors import BamaxError
+from bamax.core.rng import method_keys
 from bamax.envs import observations as views
 from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED, as_direction, step_cap
-from bamax.core.errors import BamaxError
-from bamax.maze.types import check_agents
-from bamax.maze.shapes import check_shape
 from bamax.maze.families import generate_maze
-from bamax.maze.types import start_cells
+from bamax.maze.shapes import check_shape
+from bamax.maze.types import Maze, check_agents, start_cells
 from bamax.viz.render import RENDER_MODES, Display
-from bamax.core.rng import method_keys
 from bamax.world.lockstep import World
+
+if TYPE_CHECKING:
+    from bamax.explorers.base import Explorer
 
 ENV_ID = "bamax/Explore-v0"
 LEARNER = 0
@@ -56,9 +60,18 @@ class ExploreEnv(gymnasium.Env):
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 8}
 
-    def __init__(self, size: int | None = None, rows: int | None = None, cols: int | None = None,
-                 num_agents: int = 2, teammates: str = "nearest-frontier", obs_type: str = "image",
-                 max_steps: int | None = None, render_mode: str | None = None, team_reward: bool = False):
+    def __init__(
+        self,
+        size: int | None = None,
+        rows: int | None = None,
+        cols: int | None = None,
+        num_agents: int = 2,
+        teammates: str = "nearest-frontier",
+        obs_type: str = "image",
+        max_steps: int | None = None,
+        render_mode: str | None = None,
+        team_reward: bool = False,
+    ):
         self.rows, self.cols = _grid(size, rows, cols)
         self.num_agents = check_agents(num_agents, self.rows * self.cols)
         self.max_steps = step_cap(max_steps, None)
@@ -69,12 +82,12 @@ class ExploreEnv(gymnasium.Env):
             raise BamaxError(f"team_reward must be True or False, got {team_reward!r}")
         self.team_reward = bool(team_reward)
         self.teammates = _teammate_method(teammates)
-        self._explorer = None
+        self._explorer: Explorer | None = None
         self.action_space = spaces.Discrete(6)
         space = views.observation_space(self.obs_type, self.rows, self.cols, self.num_agents)
         self.observation_space = space["observation"] if self.obs_type in BOX_OBS_TYPES else space
         self.world: World | None = None
-        self.maze = None
+        self.maze: Maze | None = None
         self.maze_seed: int | None = None
         #: What ``render()`` pictures show (:class:`bamax.viz.render.PictureOptions`; None: the defaults).
         self.picture_options = None
@@ -121,6 +134,7 @@ class ExploreEnv(gymnasium.Env):
         """``(1, k)`` actions: the teammates' method for agents ``1..k-1``."""
         if self._explorer is None:
             return np.full((1, self.num_agents), -1, dtype=np.int64)
+        assert self.world is not None  # reset() made the world with the explorer
         return np.array(self._explorer.act(self.world), dtype=np.int64).reshape(1, self.num_agents)
 
     def _observation(self):

@@ -65,7 +65,7 @@ def check_obs_type(obs_type: object) -> str:
 
 
 # -- spaces ------------------------------------------------------------------------------
-def observation_space(obs_type: str, rows: int, cols: int, num_agents: int) -> spaces.Space:
+def observation_space(obs_type: str, rows: int, cols: int, num_agents: int) -> spaces.Dict:
     """The (per-agent) observation space of ``obs_type``; build it once and keep it."""
     mask = spaces.Box(0, 1, (6,), np.int8)
     if obs_type == "image":
@@ -75,22 +75,30 @@ def observation_space(obs_type: str, rows: int, cols: int, num_agents: int) -> s
     if obs_type == "paper":
         from bamax.features.observation import LOCAL_OBS_SIZE, NUM_IMAGE_CHANNELS
 
-        return spaces.Dict({
-            "images": spaces.Box(0.0, 1.0, (NUM_IMAGE_CHANNELS, rows, cols), np.float32),
-            "local": spaces.Box(0.0, 1.0, (LOCAL_OBS_SIZE,), np.float32),
-            "action_mask": mask,
-        })
+        return spaces.Dict(
+            {
+                "images": spaces.Box(0.0, 1.0, (NUM_IMAGE_CHANNELS, rows, cols), np.float32),
+                "local": spaces.Box(0.0, 1.0, (LOCAL_OBS_SIZE,), np.float32),
+                "action_mask": mask,
+            }
+        )
     cell_high = np.array([rows - 1, cols - 1], dtype=np.int64)
-    return spaces.Dict({
-        "explored": spaces.Box(0, 1, (rows, cols), np.int8),
-        "walls": spaces.Box(0, 63, (rows, cols), np.uint8),
-        "wall_sides": spaces.Box(0, 1, (rows, cols, 6), np.int8),
-        "position": spaces.Box(np.zeros(2, np.int64), cell_high, (2,), np.int64),
-        "agent_positions": spaces.Box(np.zeros((num_agents, 2), np.int64),
-                                      np.broadcast_to(cell_high, (num_agents, 2)).copy(), (num_agents, 2), np.int64),
-        "action_mask": mask,
-        "cells": spaces.Box(0, 1, (rows, cols), np.int8),
-    })
+    return spaces.Dict(
+        {
+            "explored": spaces.Box(0, 1, (rows, cols), np.int8),
+            "walls": spaces.Box(0, 63, (rows, cols), np.uint8),
+            "wall_sides": spaces.Box(0, 1, (rows, cols, 6), np.int8),
+            "position": spaces.Box(np.zeros(2, np.int64), cell_high, (2,), np.int64),
+            "agent_positions": spaces.Box(
+                np.zeros((num_agents, 2), np.int64),
+                np.broadcast_to(cell_high, (num_agents, 2)).copy(),
+                (num_agents, 2),
+                np.int64,
+            ),
+            "action_mask": mask,
+            "cells": spaces.Box(0, 1, (rows, cols), np.int8),
+        }
+    )
 
 
 def image_space(rows: int, cols: int) -> spaces.Box:
@@ -196,19 +204,23 @@ def _dict_observations(world, maze, agents: list[int], maze_index: int) -> list:
     rowcol = np.stack(np.divmod(world.pos[maze_index], cols), axis=1).astype(np.int64)
     masks = action_masks(world, maze_index).astype(np.int8)
     cells = cells_exist(maze).reshape(rows, cols).astype(np.int8)
-    return [{
-        "explored": explored.copy(),
-        "walls": walls.copy(),
-        "wall_sides": sides.copy(),
-        "position": rowcol[i].copy(),
-        "agent_positions": rowcol.copy(),
-        "action_mask": masks[i],
-        "cells": cells.copy(),
-    } for i in agents]
+    return [
+        {
+            "explored": explored.copy(),
+            "walls": walls.copy(),
+            "wall_sides": sides.copy(),
+            "position": rowcol[i].copy(),
+            "agent_positions": rowcol.copy(),
+            "action_mask": masks[i],
+            "cells": cells.copy(),
+        }
+        for i in agents
+    ]
 
 
 def _paper_observations(world, agents: list[int], maze_index: int) -> list:
-    from bamax.features.observation import compact_state, images as paper_images, local_observation
+    from bamax.features.observation import compact_state, local_observation
+    from bamax.features.observation import images as paper_images
 
     k = world.num_agents
     state = compact_state(world)

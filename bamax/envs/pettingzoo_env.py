@@ -1,7 +1,8 @@
 """A PettingZoo ``ParallelEnv`` over one bamax hexagonal maze.
 
 ``bamax.parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None,
-obs_type="dict", max_cycles=None, family="paper", shape="rect", mask=None)`` builds it (:func:`env` gives the AEC form). It wraps
+obs_type="dict", max_cycles=None, family="paper", shape="rect", mask=None)`` builds it
+(:func:`env` gives the AEC form). It wraps
 a single :class:`~bamax.world.World`, so its step rule, coverage and metrics are
 exactly those of ``bamax benchmark``.
 
@@ -66,16 +67,18 @@ deterministically from the last ``reset(seed=S)``.
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from bamax.envs import observations as views
 from bamax.core.errors import BamaxError
 from bamax.core.seeds import TRAINING_END
-from bamax.maze.types import check_agents
+from bamax.envs import observations as views
 from bamax.maze.shapes import check_shape
+from bamax.maze.types import Maze, check_agents
 from bamax.viz.render import RENDER_MODES, Display
 from bamax.world.lockstep import STAY, World
 
@@ -86,12 +89,26 @@ MAX_DRAWN_SEED = TRAINING_END
 class BamaxParallelEnv(ParallelEnv):
     """``k`` agents exploring one ``rows x cols`` hexagonal maze (see the module table)."""
 
-    metadata = {"name": "bamax_v0", "render_modes": list(RENDER_MODES), "render_fps": 8,
-                "is_parallelizable": True}
+    metadata: dict[str, Any] = {
+        "name": "bamax_v0",
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 8,
+        "is_parallelizable": True,
+    }
 
-    def __init__(self, rows: int, cols: int, num_agents: int = 4, max_steps: int | None = None,
-                 render_mode: str | None = None, obs_type: str = "dict", max_cycles: int | None = None,
-                 family: str = "paper", shape: str = "rect", mask=None):
+    def __init__(
+        self,
+        rows: int,
+        cols: int,
+        num_agents: int = 4,
+        max_steps: int | None = None,
+        render_mode: str | None = None,
+        obs_type: str = "dict",
+        max_cycles: int | None = None,
+        family: str = "paper",
+        shape: str = "rect",
+        mask=None,
+    ):
         from bamax.maze.families import make_generator
 
         check_shape(rows, cols)
@@ -111,7 +128,7 @@ class BamaxParallelEnv(ParallelEnv):
         self.state_space = views.state_space(self.rows, self.cols, self._k)
         self._np_random, self._np_random_seed = seeding.np_random(None)
         self.world: World | None = None
-        self.maze = None
+        self.maze: Maze | None = None
         self.maze_seed: int | None = None
         #: What ``render()`` pictures show (:class:`bamax.viz.render.PictureOptions`; None: the defaults).
         self.picture_options = None
@@ -210,6 +227,7 @@ class BamaxParallelEnv(ParallelEnv):
     def metrics(self) -> dict:
         """The current episode's metrics so far: steps, completed, backtracks, collisions, coverage."""
         self._require_reset()
+        assert self.world is not None  # _require_reset raised otherwise
         return self.world.metrics(0)
 
     def _require_reset(self) -> None:
@@ -223,7 +241,10 @@ class BamaxParallelEnv(ParallelEnv):
             raise BamaxError("call reset() before render()")
         from bamax.viz.render import PictureOptions, render_state
 
-        return render_state(self.maze, self.world.history, self.world.t, self.picture_options or PictureOptions())
+        # reset() builds the world with record=True: it has a history
+        return render_state(
+            self.maze, cast(list, self.world.history), self.world.t, self.picture_options or PictureOptions()
+        )
 
     def render(self):
         if self.render_mode is None:

@@ -15,6 +15,7 @@ The single-agent Gymnasium env (``bamax/Explore-v0``) needs no adapter: it has
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -25,6 +26,11 @@ except ImportError as exc:  # pragma: no cover - only without the extra
 
 from bamax.core.errors import BamaxError
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from gymnasium import spaces
+
 MASK_METHOD = "action_masks"  # the name sb3-contrib's MaskablePPO looks up
 
 
@@ -34,19 +40,21 @@ class MaskedVecEnv(VecEnvWrapper):
     def __init__(self, venv: VecEnv):
         space = venv.observation_space
         if not hasattr(space, "spaces") or set(space.spaces) != {"observation", "action_mask"}:
-            raise BamaxError("MaskedVecEnv needs observations {'observation', 'action_mask'} "
-                             "(bamax.parallel_env(..., obs_type='image' or 'ego'))")
+            raise BamaxError(
+                "MaskedVecEnv needs observations {'observation', 'action_mask'} "
+                "(bamax.parallel_env(..., obs_type='image' or 'ego'))"
+            )
         with warnings.catch_warnings():  # SuperSuit's wrapper reports no render_mode: none is right
             warnings.filterwarnings("ignore", message="The `render_mode` attribute")
-            super().__init__(venv, observation_space=space["observation"])
-        self._masks = np.ones((self.num_envs, venv.action_space.n), dtype=bool)
+            super().__init__(venv, observation_space=cast("spaces.Dict", space)["observation"])
+        self._masks = np.ones((self.num_envs, cast("spaces.Discrete", venv.action_space).n), dtype=bool)
 
     def _split(self, obs: dict) -> np.ndarray:
         self._masks = np.asarray(obs["action_mask"], dtype=bool)
         return np.asarray(obs["observation"])
 
     def reset(self) -> np.ndarray:
-        return self._split(self.venv.reset())
+        return self._split(cast(dict, self.venv.reset()))  # the dicts of the check in __init__
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()
@@ -60,7 +68,7 @@ class MaskedVecEnv(VecEnvWrapper):
         """Seed copy ``i``'s maze generator with ``seed + i`` (SuperSuit's vec env has no ``seed``)."""
         if seed is None:
             return [None] * self.num_envs
-        concat = getattr(self.venv, "venv", self.venv)  # SuperSuit's ConcatVecEnv under its SB3 wrapper
+        concat: Any = getattr(self.venv, "venv", self.venv)  # SuperSuit's ConcatVecEnv under its SB3 wrapper
         concat.reset(seed=int(seed))
         return [int(seed) + i for i in range(self.num_envs)]
 
@@ -70,7 +78,8 @@ class MaskedVecEnv(VecEnvWrapper):
 
     def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list:
         if method_name == MASK_METHOD:
-            return list(self._masks[self._get_indices(indices)])
+            # a range or a list of ints (the stub says Iterable[int])
+            return list(self._masks[cast("Sequence[int]", self._get_indices(indices))])
         return self.venv.env_method(method_name, *args, indices=indices, **kwargs)
 
     def has_attr(self, attr_name: str) -> bool:
@@ -92,9 +101,14 @@ def grid_cnn_extractor():
             super().__init__(observation_space, features_dim)
             c, h, w = observation_space.shape
             self.convs = nn.Sequential(
-                nn.Conv2d(c, channels, 3, padding=1), nn.ReLU(),
-                nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(),
-                nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU(), nn.Flatten())
+                nn.Conv2d(c, channels, 3, padding=1),
+                nn.ReLU(),
+                nn.Conv2d(channels, channels, 3, padding=1),
+                nn.ReLU(),
+                nn.Conv2d(channels, channels, 3, padding=1),
+                nn.ReLU(),
+                nn.Flatten(),
+            )
             self.head = nn.Sequential(nn.Linear(channels * h * w, features_dim), nn.ReLU())
 
         def forward(self, observations: torch.Tensor) -> torch.Tensor:
@@ -103,8 +117,15 @@ def grid_cnn_extractor():
     return GridCNN
 
 
-def make_vec_env(rows: int, cols: int, num_agents: int = 2, num_envs: int = 8, seed: int = 0,
-                 max_steps: int | None = None, obs_type: str = "image") -> MaskedVecEnv:
+def make_vec_env(
+    rows: int,
+    cols: int,
+    num_agents: int = 2,
+    num_envs: int = 8,
+    seed: int = 0,
+    max_steps: int | None = None,
+    obs_type: str = "image",
+) -> MaskedVecEnv:
     """``num_envs`` copies of ``bamax.parallel_env(obs_type=...)``, every agent one slot.
 
     ``obs_type``: ``"image"`` (the map) or ``"ego"`` (the map centred on the agent).

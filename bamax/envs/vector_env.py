@@ -1,7 +1,8 @@
 """A batched multi-agent env for RL users: ``num_envs`` mazes stepped in lockstep, arrays in and out.
 
 ``bamax.vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step",
-copy=True, obs_type="dict")`` builds it (``copy=False``: ``explored`` is the live map, changed by the next ``step``). One :class:`~bamax.world.World` holds every env's maze (``B = num_envs``), so one
+copy=True, obs_type="dict")`` builds it (``copy=False``: ``explored`` is the live map, changed
+by the next ``step``). One :class:`~bamax.world.World` holds every env's maze (``B = num_envs``), so one
 ``step`` call moves all agents of all envs through the world's compiled move loop - the
 same step rule, rewards, termination and seeding as :func:`bamax.parallel_env`, without a
 Python dict per agent. It follows Gymnasium's ``VectorEnv`` conventions (``reset`` /
@@ -63,22 +64,39 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED
-from bamax.envs import observations as views
 from bamax.core.errors import BamaxError
+from bamax.envs import observations as views
+from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED
 from bamax.maze.generator import MazeGenerator
-from bamax.maze.types import start_cells
-from bamax.maze.types import check_agents
 from bamax.maze.shapes import check_shape
+from bamax.maze.types import check_agents, start_cells
 from bamax.world.lockstep import NEVER, STAY, World
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
 
 #: World arrays with one row per maze: what starting a new episode in one slot replaces.
 PER_MAZE_FIELDS = (
-    "open_sides", "starts", "pos", "explored", "occupied", "visited", "explored_count", "failed", "fail_at",
-    "reachable", "reachable_count", "end_reason", "done", "completed", "steps", "collisions",
-    "backtrack_moves", "backtracks", "_in_trip", "exists", "cell_counts",
+    "open_sides",
+    "starts",
+    "pos",
+    "explored",
+    "occupied",
+    "visited",
+    "explored_count",
+    "failed",
+    "fail_at",
+    "reachable",
+    "reachable_count",
+    "end_reason",
+    "done",
+    "completed",
+    "steps",
+    "collisions",
+    "backtrack_moves",
+    "backtracks",
+    "_in_trip",
+    "exists",
+    "cell_counts",
 )
 
 
@@ -87,15 +105,25 @@ class BamaxVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, rows: int, cols: int, num_agents: int = 4, max_steps: int | None = None,
-                 autoreset_mode: str = "next_step", copy: bool = True, obs_type: str = "dict"):
+    def __init__(
+        self,
+        num_envs: int,
+        rows: int,
+        cols: int,
+        num_agents: int = 4,
+        max_steps: int | None = None,
+        autoreset_mode: str = "next_step",
+        copy: bool = True,
+        obs_type: str = "dict",
+    ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise BamaxError(f"num_envs must be a positive integer, got {num_envs!r}")
         check_shape(rows, cols)
         self.num_envs, self.rows, self.cols = int(num_envs), int(rows), int(cols)
         self.num_agents = check_agents(num_agents, self.rows * self.cols)
-        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
-                                      or max_steps < 1):
+        if max_steps is not None and (
+            isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1
+        ):
             raise BamaxError(f"max_steps must be a positive integer, got {max_steps!r}")
         self.max_steps = 4 * self.rows * self.cols if max_steps is None else int(max_steps)
         if autoreset_mode not in _MODES:
@@ -110,12 +138,14 @@ class BamaxVectorEnv(VectorEnv):
         high = np.broadcast_to(np.array([r - 1, c - 1]), (k, 2)).astype(np.int64)
         self.obs_type = views.check_obs_type(obs_type)
         if self.obs_type == "dict":
-            self.single_observation_space = spaces.Dict({
-                "explored": spaces.Box(0, 1, (r, c), np.int8),
-                "walls": spaces.Box(0, 63, (r, c), np.uint8),
-                "agent_positions": spaces.Box(np.zeros((k, 2), np.int64), high, (k, 2), np.int64),
-                "action_mask": spaces.Box(0, 1, (k, 6), np.int8),
-            })
+            self.single_observation_space = spaces.Dict(
+                {
+                    "explored": spaces.Box(0, 1, (r, c), np.int8),
+                    "walls": spaces.Box(0, 63, (r, c), np.uint8),
+                    "agent_positions": spaces.Box(np.zeros((k, 2), np.int64), high, (k, 2), np.int64),
+                    "action_mask": spaces.Box(0, 1, (k, 6), np.int8),
+                }
+            )
         else:  # one parallel_env observation per agent, stacked along the agent axis
             self.single_observation_space = batch_space(views.observation_space(self.obs_type, r, c, k), k)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -124,6 +154,7 @@ class BamaxVectorEnv(VectorEnv):
 
     # -- episodes ------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        seeds: list[int | None]
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -149,8 +180,10 @@ class BamaxVectorEnv(VectorEnv):
             raise BamaxError("call reset() before step()")
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs, self.num_agents) or not np.issubdtype(actions.dtype, np.integer):
-            raise BamaxError(f"actions must be an integer array of shape {(self.num_envs, self.num_agents)}, "
-                             f"got {actions.dtype} {actions.shape}")
+            raise BamaxError(
+                f"actions must be an integer array of shape {(self.num_envs, self.num_agents)}, "
+                f"got {actions.dtype} {actions.shape}"
+            )
         restarting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         if restarting is not None and restarting.any():
             self._restart(np.flatnonzero(restarting))
@@ -190,6 +223,7 @@ class BamaxVectorEnv(VectorEnv):
         seeds = [self._draw_seed(e) for e in envs]
         mazes = [self._generator(s) for s in seeds]
         fresh = self._new_world(mazes, seeds)
+        assert self.world is not None  # only step() restarts, once a world exists
         for name in PER_MAZE_FIELDS:
             getattr(self.world, name)[envs] = getattr(fresh, name)
         for e, maze in zip(envs, mazes):
@@ -203,6 +237,7 @@ class BamaxVectorEnv(VectorEnv):
         if self.obs_type != "dict":
             return self._mode_observations()
         world, shape = self.world, (self.num_envs, self.rows, self.cols)
+        assert world is not None  # called by reset() and step(), once a world exists
         explored = world.explored.view(np.int8).reshape(shape)
         walls = np.where(world.explored, self._walls, 0).astype(np.uint8).reshape(shape)
         rows = np.arange(self.num_envs)[:, None]
@@ -221,7 +256,8 @@ class BamaxVectorEnv(VectorEnv):
     def _mode_observations(self) -> dict:
         """``obs_type`` other than ``dict``: parallel_env's observations stacked to ``(E, k, ...)``."""
         agents = list(range(self.num_agents))
-        per_env = [views.observations(self.obs_type, self.world, self.world.mazes[e], agents, e)
-                   for e in range(self.num_envs)]
-        return {key: np.stack([np.stack([obs[key] for obs in env]) for env in per_env])
-                for key in per_env[0][0]}
+        assert self.world is not None  # called by reset() and step(), once a world exists
+        per_env = [
+            views.observations(self.obs_type, self.world, self.world.mazes[e], agents, e) for e in range(self.num_envs)
+        ]
+        return {key: np.stack([np.stack([obs[key] for obs in env]) for env in per_env]) for key in per_env[0][0]}

@@ -55,15 +55,17 @@ import time
 from dataclasses import dataclass, field
 from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text, ensure_dir
-from bamax.maze.types import check_agents
-from bamax.maze.shapes import check_shape
-from bamax.maze.shapes import CUSTOM, cell_count
-from bamax.experiments import ray_runner
-from bamax.experiments import report
 from bamax.core.seeds import evaluation_seeds
+from bamax.experiments import ray_runner, report
+from bamax.maze.shapes import CUSTOM, cell_count, check_shape
+from bamax.maze.types import check_agents
+
+if TYPE_CHECKING:
+    import numpy as np
 
 RESULTS = "results.jsonl"
 PARTIAL = "results.jsonl.partial"
@@ -76,7 +78,7 @@ class MaskSource:
     """A custom shape: the file it came from (recorded) and its mask (used)."""
 
     path: str
-    mask: object = field(hash=False, compare=False)
+    mask: np.ndarray = field(hash=False, compare=False)
 
     @property
     def cells(self) -> int:
@@ -108,22 +110,39 @@ class Unit:
 
 def run_unit(unit: Unit) -> list[dict]:
     """Run one unit and return its episode records (runs in a worker process)."""
-    from bamax.runner import run_method
     from bamax.experiments.lower_bound import lower_bounds
+    from bamax.runner import run_method
 
     start = time.perf_counter()
-    world = run_method(unit.method, unit.rows, unit.cols, list(unit.maze_seeds), unit.agents,
-                       run_seed=unit.run_seed, family=unit.family, shape=unit.shape, max_steps=unit.max_steps,
-                       mask=None if unit.mask is None else unit.mask.mask, **unit.options)
+    world = run_method(
+        unit.method,
+        unit.rows,
+        unit.cols,
+        list(unit.maze_seeds),
+        unit.agents,
+        run_seed=unit.run_seed,
+        family=unit.family,
+        shape=unit.shape,
+        max_steps=unit.max_steps,
+        mask=None if unit.mask is None else unit.mask.mask,
+        **unit.options,
+    )
     wall = (time.perf_counter() - start) / len(unit.maze_seeds)
     bounds = lower_bounds(world)
     records = []
     for b, seed in enumerate(unit.maze_seeds):
         metrics = world.metrics(b)
         coverage = metrics.pop("coverage")
-        record = {"method": unit.method, "rows": unit.rows, "cols": unit.cols, "maze_seed": int(seed),
-                  "agents": unit.agents, "run_seed": unit.run_seed, "family": unit.family,
-                  "shape": unit.shape}
+        record = {
+            "method": unit.method,
+            "rows": unit.rows,
+            "cols": unit.cols,
+            "maze_seed": int(seed),
+            "agents": unit.agents,
+            "run_seed": unit.run_seed,
+            "family": unit.family,
+            "shape": unit.shape,
+        }
         if unit.mask is not None:
             record.update(mask_file=unit.mask.path, cells=unit.mask.cells)
         record["max_steps"] = world.max_steps
@@ -170,7 +189,7 @@ def _parse_record(line: str) -> dict | None:
 
 def merge_records(*sources: list[dict]) -> list[dict]:
     """Union of record lists, canonical order; one episode recorded twice must agree."""
-    merged = {}
+    merged: dict[tuple, dict] = {}
     for records in sources:
         for record in records:
             key = report.episode_key(record)
@@ -347,8 +366,9 @@ def choose_agents(agents, kinds: list[MazeKind]) -> list[int]:
     return agents
 
 
-def plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None,
-               max_steps=None) -> list[Unit]:
+def plan_units(
+    methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None, max_steps=None
+) -> list[Unit]:
     """Units for every (method, maze kind, team size) episode not in ``done``, longest first."""
     units = []
     for method in methods:
@@ -361,9 +381,22 @@ def plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, opt
                 chunks = max(math.ceil(len(todo) / MAX_CHUNK), min(workers, len(todo)) if workers > 1 else 1)
                 size = math.ceil(len(todo) / chunks)
                 for i in range(0, len(todo), size):
-                    units.append(Unit(method, kind.rows, kind.cols, agents, run_seed, tuple(todo[i:i + size]),
-                                      options[method], (policies or {}).get(method), kind.family, kind.shape,
-                                      kind.mask, max_steps))
+                    units.append(
+                        Unit(
+                            method,
+                            kind.rows,
+                            kind.cols,
+                            agents,
+                            run_seed,
+                            tuple(todo[i : i + size]),
+                            options[method],
+                            (policies or {}).get(method),
+                            kind.family,
+                            kind.shape,
+                            kind.mask,
+                            max_steps,
+                        )
+                    )
     return sorted(units, key=lambda u: -u.cost)
 
 
@@ -442,8 +475,11 @@ def run_sweep(args) -> list[dict]:
     from tqdm import tqdm
 
     pool = None if ray else start_pool(min(workers, len(units)))
-    with open(partial_path, "a") as partial, tqdm(total=episodes, unit="episode", file=sys.stderr,
-                                                  desc="benchmark") as bar:
+    with (
+        open(partial_path, "a") as partial,
+        tqdm(total=episodes, unit="episode", file=sys.stderr, desc="benchmark") as bar,
+    ):
+
         def on_done(records: list[dict]) -> None:
             partial.write("".join(report.record_line(r) for r in records))
             partial.flush()
@@ -486,7 +522,7 @@ def write_report(records: list[dict], out: Path, plots: bool = True) -> str:
     return table
 
 
-def _results_file(path: str) -> Path:
+def _results_file(path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():
         path = path / RESULTS

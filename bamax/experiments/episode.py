@@ -1,18 +1,9 @@
-"""One episode: its ``bamax-episode/1`` record (SPEC section 6), an independent checker,
-and the ``bamax episode`` command.
+"""``bamax episode``: one method on one maze, its episode file and pictures.
 
-:func:`episode_record` turns one maze of a recording :class:`~bamax.world.World` into
-the SPEC's JSON object. :func:`check_episode` validates such an object **without the
-world**: it rebuilds the maze from the record (:meth:`Maze.from_dict`, which checks
-every rule of SPEC section 2), restates the neighbour table of SPEC section 1, replays
-the positions under the step rule of SPEC section 3 and recounts the metrics that
-positions determine. It shares no step logic with :mod:`bamax.world`, so a bug there
-shows up as a disagreement here.
-
-What the replay can and cannot see: a collision and a deliberate stay both leave an
-agent where it was, so ``collisions`` is only checked to be a non-negative integer;
-everything else in the record (coverage curve, ``steps``, ``completed``,
-``backtrack_moves``, ``backtracks``) is recomputed and compared.
+The maze comes from the grid flags (or ``--maze FILE``), the episode from
+:func:`bamax.runner.run_method` (``--fail AGENT@STEP`` schedules agent failures), the file
+from :mod:`bamax.world.episode_file` (checked by its replay before it is written) and the
+pictures from :mod:`bamax.viz.render`.
 """
 
 from __future__ import annotations
@@ -28,36 +19,6 @@ from bamax.core.errors import BamaxError
 from bamax.maze.types import Maze, check_agents
 from bamax.world.episode_file import episode_record, positions_to_cells, save_episode
 
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-# -- the command ------------------------------------------------------------------------
 _FAIL_PATTERN = re.compile(r"^(\d+)@(\d+)$")
 
 
@@ -83,8 +44,10 @@ def _maze_from_args(args: argparse.Namespace) -> Maze:
     if args.maze is not None:
         flags = (args.size, args.rows, args.cols, args.seed, args.family, args.shape, args.mask)
         if any(flag is not None for flag in flags):
-            raise BamaxError("give either --maze FILE or a grid (--size / --rows --cols / --mask, "
-                             "[--seed] [--family] [--shape]), not both")
+            raise BamaxError(
+                "give either --maze FILE or a grid (--size / --rows --cols / --mask, "
+                "[--seed] [--family] [--shape]), not both"
+            )
         return Maze.load(args.maze)
     family, shape, mask = maze_kind_from_args(args)
     rows, cols = mask.shape if mask is not None else shape_from_args(args)
@@ -107,9 +70,15 @@ def _check_writable(path: str | None) -> None:
         raise BamaxError(f"cannot write {path}: folder {folder} is not writable")
 
 
-def run_episode(maze: Maze, method: str, num_agents: int, run_seed: int = 0,
-                max_steps: int | None = None, failures: dict[int, list[int]] | None = None,
-                **explorer_options):
+def run_episode(
+    maze: Maze,
+    method: str,
+    num_agents: int,
+    run_seed: int = 0,
+    max_steps: int | None = None,
+    failures: dict[int, list[int]] | None = None,
+    **explorer_options,
+):
     """Run ``method`` on one maze exactly as the benchmark does; the recording world.
 
     Starts and tie-break keys come from the maze's seed (0 for a seedless maze file),
@@ -120,9 +89,17 @@ def run_episode(maze: Maze, method: str, num_agents: int, run_seed: int = 0,
 
     check_agents(num_agents, maze.cell_count)
     return run_method(
-        method, maze.rows, maze.cols, [maze.start_seed], num_agents,
-        run_seed=run_seed, record=True, max_steps=max_steps, mazes=[maze],
-        fail_at=failure_schedule(failures or {}, num_agents), **explorer_options,
+        method,
+        maze.rows,
+        maze.cols,
+        [maze.start_seed],
+        num_agents,
+        run_seed=run_seed,
+        record=True,
+        max_steps=max_steps,
+        mazes=[maze],
+        fail_at=failure_schedule(failures or {}, num_agents),
+        **explorer_options,
     )
 
 
@@ -188,5 +165,3 @@ def _write_outputs(record: dict, maze: Maze, args: argparse.Namespace) -> list[s
             save_episode_png(maze, cells, args.png, options=options)
             written.append(args.png)
     return written
-
-

@@ -34,8 +34,8 @@ import numpy as np
 
 from bamax.core.files import atomic_write_bytes, atomic_write_text, ensure_dir
 from bamax.experiments import report
-from bamax.explorers.learned import LEARNED
 from bamax.experiments.benchmark import run_sweep
+from bamax.explorers.learned import LEARNED
 
 FORMAT = "bamax-generalisation/1"
 DEFAULT_AGENTS = (1, 4, 16)
@@ -48,7 +48,7 @@ def is_baseline(method: str) -> bool:
 
 
 def _cells(records) -> dict:
-    cells = defaultdict(lambda: defaultdict(list))
+    cells: defaultdict[tuple, defaultdict[str, list[dict]]] = defaultdict(lambda: defaultdict(list))
     for r in report.sort_records(records):
         cells[report.maze_kind(r) + (r["agents"],)][r["method"]].append(r)
     return cells
@@ -59,11 +59,16 @@ def cell_summary(key: tuple, by_method: dict) -> dict:
     family, shape, agents = key
     methods = sorted(by_method, key=report.method_rank)
     means = {m: float(np.mean([r["steps"] for r in by_method[m]])) for m in methods}
-    rows = [{"method": m, "episodes": len(by_method[m]),
-             "completion_rate": report._round(np.mean([r["completed"] for r in by_method[m]])),
-             "steps": report._round(means[m]),
-             "ratio_to_lower_bound": report._round(np.mean([report.ratio_to_bound(r) for r in by_method[m]]))}
-            for m in methods]
+    rows = [
+        {
+            "method": m,
+            "episodes": len(by_method[m]),
+            "completion_rate": report._round(np.mean([r["completed"] for r in by_method[m]])),
+            "steps": report._round(means[m]),
+            "ratio_to_lower_bound": report._round(np.mean([report.ratio_to_bound(r) for r in by_method[m]])),
+        }
+        for m in methods
+    ]
     baselines = [m for m in methods if is_baseline(m)]
     best = min(baselines, key=lambda m: (means[m], report.method_rank(m))) if baselines else None
     paired = []
@@ -74,16 +79,22 @@ def cell_summary(key: tuple, by_method: dict) -> dict:
             p = report.paired_comparison(m, best, by_method[m], by_method[best])
             if p is not None:
                 paired.append(p)
-    return {"family": family, "shape": shape, "agents": agents, "best_baseline": best,
-            "methods": rows, "paired": paired}
+    return {
+        "family": family,
+        "shape": shape,
+        "agents": agents,
+        "best_baseline": best,
+        "methods": rows,
+        "paired": paired,
+    }
 
 
 def rank_table(records) -> dict:
     """``{method: {(family, agents): rank}}`` by mean steps / lower bound over all shapes."""
-    ratios = defaultdict(lambda: defaultdict(list))
+    ratios: defaultdict[tuple, defaultdict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     for r in records:
         ratios[(report.maze_kind(r)[0], r["agents"])][r["method"]].append(report.ratio_to_bound(r))
-    ranks = defaultdict(dict)
+    ranks: defaultdict[str, dict[tuple, int]] = defaultdict(dict)
     for cell, by_method in ratios.items():
         order = sorted(by_method, key=lambda m: (np.mean(by_method[m]), report.method_rank(m)))
         for rank, method in enumerate(order, start=1):
@@ -98,8 +109,10 @@ def summarise(records) -> dict:
         "format": FORMAT,
         "episodes": len(records),
         "cells": [cell_summary(key, by_method) for key, by_method in cells.items()],
-        "ranks": {m: [{"family": f, "agents": k, "rank": rank} for (f, k), rank in sorted(cell.items())]
-                  for m, cell in ranks.items()},
+        "ranks": {
+            m: [{"family": f, "agents": k, "rank": rank} for (f, k), rank in sorted(cell.items())]
+            for m, cell in ranks.items()
+        },
     }
 
 
@@ -110,16 +123,27 @@ def _diff(p: dict) -> str:
 
 
 def to_markdown(summary: dict, families, agents, methods) -> str:
-    lines = ["# Generalisation study", "", f"{summary['episodes']} episodes. Steps: mean simulation steps; "
-             "ratio: mean steps / layered lower bound; Δ best: paired mean of steps(method) − steps(best "
-             "baseline of the cell) over the same mazes [95% bootstrap CI] (faster/slower); "
-             "`*` marks the cell's best baseline, `!` a method that missed the cap in some episode.", ""]
-    lines += ["## Method rank per family × team size", "",
-              "Rank by mean steps / lower bound over every shape's episodes (1 = best).", ""]
+    lines = [
+        "# Generalisation study",
+        "",
+        f"{summary['episodes']} episodes. Steps: mean simulation steps; "
+        "ratio: mean steps / layered lower bound; Δ best: paired mean of steps(method) − steps(best "
+        "baseline of the cell) over the same mazes [95% bootstrap CI] (faster/slower); "
+        "`*` marks the cell's best baseline, `!` a method that missed the cap in some episode.",
+        "",
+    ]
+    lines += [
+        "## Method rank per family × team size",
+        "",
+        "Rank by mean steps / lower bound over every shape's episodes (1 = best).",
+        "",
+    ]
     rank_of = {m: {(r["family"], r["agents"]): r["rank"] for r in rows} for m, rows in summary["ranks"].items()}
     header = ["Method"] + [f"{f} k={k}" for f in families for k in agents]
-    body = [[report._label(m)] + [str(rank_of.get(m, {}).get((f, k), "—")) for f in families for k in agents]
-            for m in methods]
+    body = [
+        [report._label(m)] + [str(rank_of.get(m, {}).get((f, k), "—")) for f in families for k in agents]
+        for m in methods
+    ]
     lines += report._table(header, body) + [""]
     for cell in summary["cells"]:
         lines += [f"## {cell['family']} · {cell['shape']} · {cell['agents']} agents", ""]
@@ -129,8 +153,14 @@ def to_markdown(summary: dict, families, agents, methods) -> str:
             name = report._label(row["method"]) + (" *" if row["method"] == cell["best_baseline"] else "")
             name += " !" if row["completion_rate"] < 1 else ""
             p = paired.get(row["method"])
-            body.append([name, report._fmt(row["steps"]), report._fmt(row["ratio_to_lower_bound"]),
-                         "—" if p is None else _diff(p)])
+            body.append(
+                [
+                    name,
+                    report._fmt(row["steps"]),
+                    report._fmt(row["ratio_to_lower_bound"]),
+                    "—" if p is None else _diff(p),
+                ]
+            )
         lines += report._table(["Method", "Steps", "Ratio", "Δ best baseline"], body) + [""]
     return "\n".join(lines).rstrip() + "\n"
 
@@ -160,7 +190,7 @@ def save_heatmap(summary: dict, families, agents, methods, path: Path) -> None:
         ax.set_xticks(range(len(agents)), [str(k) for k in agents], fontsize=7)
         ax.set_yticks(range(len(families)), families, fontsize=7)
         ax.set_xlabel("agents", fontsize=7)
-    for ax in axes[len(methods):]:
+    for ax in axes[len(methods) :]:
         ax.set_visible(False)
     fig.subplots_adjust(hspace=0.55, wspace=0.45)
     fig.suptitle("Method rank (1 = best, by mean steps / lower bound) per family × team size", fontsize=9)
@@ -176,9 +206,19 @@ def main(args) -> int:
     from bamax.maze.shapes import SHAPES
 
     sweep = Namespace(
-        methods=args.methods, sizes=[args.size], mazes=args.mazes, agents=args.agents, seed=args.seed,
-        out=args.out, workers=args.workers, checkpoint=args.checkpoint, resume=args.resume, shard=None,
-        family=args.family or ",".join(FAMILIES), shape=args.shape or ",".join(SHAPES), mask=None,
+        methods=args.methods,
+        sizes=[args.size],
+        mazes=args.mazes,
+        agents=args.agents,
+        seed=args.seed,
+        out=args.out,
+        workers=args.workers,
+        checkpoint=args.checkpoint,
+        resume=args.resume,
+        shard=None,
+        family=args.family or ",".join(FAMILIES),
+        shape=args.shape or ",".join(SHAPES),
+        mask=None,
         max_steps=args.max_steps,
     )
     records = run_sweep(sweep)

@@ -38,8 +38,9 @@ from bamax.maze.hexgrid import neighbour_table
 from bamax.maze.types import Maze
 
 
-def start_distances(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray,
-                    exists: np.ndarray | None = None) -> np.ndarray:
+def start_distances(
+    open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray, exists: np.ndarray | None = None
+) -> np.ndarray:
     """``(B, N)`` maze distance of every cell to its nearest start (-1 for a missing cell).
 
     ``open_sides`` is ``(B, N, 6)`` bool (the true maze), ``nbr`` the ``(N, 6)``
@@ -79,8 +80,9 @@ def layered_bound(distances: np.ndarray, num_agents: int) -> int:
     return int((r + -(-beyond[:far] // num_agents)).max())
 
 
-def lower_bounds_of(open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray,
-                    exists: np.ndarray | None = None) -> np.ndarray:
+def lower_bounds_of(
+    open_sides: np.ndarray, nbr: np.ndarray, starts: np.ndarray, exists: np.ndarray | None = None
+) -> np.ndarray:
     """``(B,)`` layered bounds of mazes ``open_sides`` ``(B, N, 6)`` with starts ``(B, k)``
     on the shapes ``exists`` ``(B, N)`` (SPEC section 9: missing cells do not count)."""
     starts = np.asarray(starts).reshape(open_sides.shape[0], -1)

@@ -4,8 +4,8 @@ Drawn from ``results.jsonl`` records alone. Each episode's coverage curve is hel
 its final value after the episode ends (a finished maze stays explored), so curves of
 different lengths average step by step. The band is a 95% percentile bootstrap over
 mazes (seeded; resampled as one weight matrix times the curves), evaluated at no more
-than 1500 evenly spaced steps so that G60's long capped curves stay cheap. Uses matplotlib's Agg canvas directly: no display, no
-global backend switch.
+than 1500 evenly spaced steps so that G60's long capped curves stay cheap. Uses matplotlib's
+Agg canvas directly: no display, no global backend switch.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bamax.experiments.report import grid_label, kind_rank, maze_kind, method_rank, record_cells, METHOD_LABELS
+from bamax.experiments.report import METHOD_LABELS, grid_label, kind_rank, maze_kind, method_rank, record_cells
 
 BAND_RESAMPLES = 500
 MAX_POINTS = 1500
@@ -48,13 +48,12 @@ def coverage_band(curves: np.ndarray, label: str) -> tuple[np.ndarray, np.ndarra
     weights = np.stack([np.bincount(rng.integers(0, n, n), minlength=n) for _ in range(BAND_RESAMPLES)]) / n
     low, high = np.empty_like(mean), np.empty_like(mean)
     for start in range(0, curves.shape[1], _CHUNK):
-        means = weights @ curves[:, start:start + _CHUNK]
-        low[start:start + _CHUNK], high[start:start + _CHUNK] = np.percentile(means, [2.5, 97.5], axis=0)
+        means = weights @ curves[:, start : start + _CHUNK]
+        low[start : start + _CHUNK], high[start : start + _CHUNK] = np.percentile(means, [2.5, 97.5], axis=0)
     return mean, low, high
 
 
-def plot_name(rows: int, cols: int, agents: int, several_agent_counts: bool,
-              kind: tuple = ("paper", "rect")) -> str:
+def plot_name(rows: int, cols: int, agents: int, several_agent_counts: bool, kind: tuple = ("paper", "rect")) -> str:
     suffix = f"_k{agents}" if several_agent_counts else ""
     prefix = "" if kind == ("paper", "rect") else f"{kind[0]}_{kind[1]}_"
     return f"coverage_{prefix}{grid_label(rows, cols).lower()}{suffix}.png"
@@ -81,13 +80,16 @@ def save_coverage_plots(records: list[dict], out_dir: str | Path) -> list[Path]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    groups = defaultdict(lambda: defaultdict(list))
+    groups: defaultdict[tuple[str, str, int, int, int], defaultdict[str, list[dict]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
     for r in records:
         groups[maze_kind(r) + (r["rows"], r["cols"], r["agents"])][r["method"]].append(r)
     several = len({key[-1] for key in groups}) > 1
     written = []
     for (family, shape, rows, cols, agents), by_method in sorted(
-            groups.items(), key=lambda item: (kind_rank({"family": item[0][0], "shape": item[0][1]}), item[0][2:])):
+        groups.items(), key=lambda item: (kind_rank({"family": item[0][0], "shape": item[0][1]}), item[0][2:])
+    ):
         kind = (family, shape)
         length = 1 + max(r["steps"] for recs in by_method.values() for r in recs)
         fig = Figure(figsize=(7, 4.5), dpi=120)
@@ -103,8 +105,10 @@ def save_coverage_plots(records: list[dict], out_dir: str | Path) -> list[Path]:
         ax.set_ylabel("explored fraction")
         ax.set_ylim(0, 1.02)
         ax.set_xlim(0, length - 1)
-        ax.set_title(f"Average coverage, {grid_label(rows, cols)}{_kind_title(kind)}, {agents} agents "
-                     "(95% bootstrap band)", fontsize=10)
+        ax.set_title(
+            f"Average coverage, {grid_label(rows, cols)}{_kind_title(kind)}, {agents} agents (95% bootstrap band)",
+            fontsize=10,
+        )
         ax.grid(alpha=0.3)
         ax.legend(loc="lower right", fontsize=8)
         fig.tight_layout()
@@ -122,7 +126,9 @@ def save_team_size_plots(records: list[dict], out_dir: str | Path) -> list[Path]
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    groups = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
+    groups: defaultdict[tuple[str, str, int, int], defaultdict[str, defaultdict[int, list[dict]]]] = defaultdict(
+        lambda: defaultdict(lambda: defaultdict(list))
+    )
     for r in records:
         groups[maze_kind(r) + (r["rows"], r["cols"])][r["method"]][r["agents"]].append(r)
     written = []

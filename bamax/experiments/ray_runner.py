@@ -18,7 +18,7 @@ a remote cluster through Ray Client. Every node needs the same bamax installed
 from __future__ import annotations
 
 import socket
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from bamax.core.errors import BamaxError
 
@@ -35,7 +35,8 @@ def connect(address: str | None):
     if not ray.is_initialized():
         _check_reachable(address)
         try:
-            ray.init(address=address or None, logging_level="ERROR", log_to_driver=False)
+            # ray.init takes a level name too (its own default is "info"); its annotation says int
+            ray.init(address=address or None, logging_level="ERROR", log_to_driver=False)  # type: ignore[arg-type]
         except (ConnectionError, ValueError, RuntimeError) as exc:
             raise BamaxError(f"cannot connect to Ray at {address or 'a local instance'}: {exc}") from None
     return ray

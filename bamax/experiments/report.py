@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import zlib
 from collections import defaultdict
+from typing import cast
 
 import numpy as np
 from scipy.stats import bootstrap
@@ -35,7 +36,13 @@ KEY_FIELDS = ("method", "rows", "cols", "maze_seed", "agents", "run_seed", "fami
 KEY_DEFAULTS = {"family": "paper", "shape": "rect"}
 #: Fields that differ between two runs of the same command (excluded from determinism).
 TIMING_FIELDS = ("wall_s",)
-REQUIRED_FIELDS = tuple(f for f in KEY_FIELDS if f not in KEY_DEFAULTS) + ("steps", "completed", "backtracks", "coverage", "lower_bound")
+REQUIRED_FIELDS = tuple(f for f in KEY_FIELDS if f not in KEY_DEFAULTS) + (
+    "steps",
+    "completed",
+    "backtracks",
+    "coverage",
+    "lower_bound",
+)
 REFERENCES = ("collab-dfs", "nearest-frontier")
 #: The method compared, paired, with every other method of the run (its own table).
 FOCUS = "bamax"
@@ -94,8 +101,12 @@ def kind_rank(record: dict) -> tuple:
     from bamax.maze.shapes import SHAPES
 
     family, shape = maze_kind(record)
-    return (FAMILIES.index(family) if family in FAMILIES else len(FAMILIES), family,
-            SHAPES.index(shape) if shape in SHAPES else len(SHAPES), shape)
+    return (
+        FAMILIES.index(family) if family in FAMILIES else len(FAMILIES),
+        family,
+        SHAPES.index(shape) if shape in SHAPES else len(SHAPES),
+        shape,
+    )
 
 
 def record_cells(record: dict) -> int:
@@ -123,8 +134,15 @@ def sort_records(records) -> list[dict]:
     """The canonical order of ``results.jsonl``: family, shape, grid, agents, method, maze, run seed."""
     return sorted(
         records,
-        key=lambda r: (kind_rank(r), r["rows"] * r["cols"], r["rows"], r["agents"], method_rank(r["method"]),
-                       r["maze_seed"], r["run_seed"]),
+        key=lambda r: (
+            kind_rank(r),
+            r["rows"] * r["cols"],
+            r["rows"],
+            r["agents"],
+            method_rank(r["method"]),
+            r["maze_seed"],
+            r["run_seed"],
+        ),
     )
 
 
@@ -137,7 +155,7 @@ def _seed(label: str) -> int:
     return zlib.crc32(label.encode())
 
 
-def _round(x: float) -> float:
+def _round(x: float | np.floating) -> float:
     return round(float(x), DIGITS)
 
 
@@ -151,16 +169,25 @@ def mean_ci(values, label: str) -> dict:
         low = high = mean
     else:
         low, high = _bootstrap(x, label)
-    return {"mean": _round(mean), "ci_low": None if low is None else _round(low),
-            "ci_high": None if high is None else _round(high)}
+    return {
+        "mean": _round(mean),
+        "ci_low": None if low is None else _round(low),
+        "ci_high": None if high is None else _round(high),
+    }
 
 
 def _bootstrap(x: np.ndarray, label: str) -> tuple[float, float]:
     for method in ("BCa", "percentile"):  # BCa can be undefined on near-constant samples
         with np.errstate(all="ignore"):
-            ci = bootstrap((x,), np.mean, confidence_level=CONFIDENCE, n_resamples=RESAMPLES,
-                           method=method, vectorized=True, rng=np.random.default_rng(_seed(label))
-                           ).confidence_interval
+            ci = bootstrap(
+                (x,),
+                np.mean,
+                confidence_level=CONFIDENCE,
+                n_resamples=RESAMPLES,
+                method=method,
+                vectorized=True,
+                rng=np.random.default_rng(_seed(label)),
+            ).confidence_interval
         if np.isfinite(ci.low) and np.isfinite(ci.high):
             return float(ci.low), float(ci.high)
     return float(x.mean()), float(x.mean())
@@ -217,8 +244,11 @@ def summarize_group(method: str, rows: int, cols: int, agents: int, recs: list[d
 def paired_comparison(method: str, reference: str, mine: list[dict], theirs: list[dict]) -> dict | None:
     """Mean of ``steps(method) - steps(reference)`` over the mazes both ran, with a bootstrap CI."""
     ref_steps = {(r["maze_seed"], r["run_seed"]): r["steps"] for r in theirs}
-    pairs = [(r["steps"], ref_steps[(r["maze_seed"], r["run_seed"])])
-             for r in mine if (r["maze_seed"], r["run_seed"]) in ref_steps]
+    pairs = [
+        (r["steps"], ref_steps[(r["maze_seed"], r["run_seed"])])
+        for r in mine
+        if (r["maze_seed"], r["run_seed"]) in ref_steps
+    ]
     if not pairs:
         return None
     a, b = np.array(pairs, dtype=np.float64).T
@@ -309,9 +339,13 @@ def _agent_section(agents: int, groups: list[dict], paired: list[dict], kind: tu
     what = "" if kind == ("paper", "rect") else f", {kind[0]} mazes, {kind[1]} shape"
     out = [f"## {agents} agents{what} ({'/'.join(map(str, n_mazes))} mazes per method and grid)", ""]
 
-    out += ["### Table 1: Simulation Steps and Backtrack Count", "",
-            "Mean [95% bootstrap CI]; `>` marks a mean that includes capped (incomplete) episodes. "
-            "*paper* rows: the paper's Table 1, for reference (its mazes, not ours).", ""]
+    out += [
+        "### Table 1: Simulation Steps and Backtrack Count",
+        "",
+        "Mean [95% bootstrap CI]; `>` marks a mean that includes capped (incomplete) episodes. "
+        "*paper* rows: the paper's Table 1, for reference (its mazes, not ours).",
+        "",
+    ]
     header = ["Method"] + [f"Steps {s}" for s in labels] + [f"Backtracks {s}" for s in labels]
     rows = []
     for m in methods:
@@ -323,15 +357,22 @@ def _agent_section(agents: int, groups: list[dict], paired: list[dict], kind: tu
         rows.append(cells)
         paper = [by.get((m,) + s, {}).get("paper", {}) for s in shapes]
         if any(p.get("steps") for p in paper):
-            rows.append([f"*{_label(m)} (paper)*"] + [p.get("steps") or "—" for p in paper]
-                        + [p.get("backtracks") or "—" for p in paper])
+            rows.append(
+                [f"*{_label(m)} (paper)*"]
+                + [p.get("steps") or "—" for p in paper]
+                + [p.get("backtracks") or "—" for p in paper]
+            )
     bounds = {s: next(g["lower_bound"] for g in groups if (g["rows"], g["cols"]) == s) for s in shapes}
     rows.append(["Lower bound (mean)"] + [_fmt(bounds[s]) for s in shapes] + ["—"] * len(shapes))
     out += _table(header, rows) + [""]
 
-    out += ["### Completion rate and ratio to the lower bound", "",
-            "Ratio: mean over episodes of steps / layered lower bound "
-            "(`bamax.experiments.lower_bound`), with its 95% bootstrap CI.", ""]
+    out += [
+        "### Completion rate and ratio to the lower bound",
+        "",
+        "Ratio: mean over episodes of steps / layered lower bound "
+        "(`bamax.experiments.lower_bound`), with its 95% bootstrap CI.",
+        "",
+    ]
     header = ["Method"] + [f"Completed {s}" for s in labels] + [f"Steps/LB {s}" for s in labels]
     rows = []
     for m in methods:
@@ -349,9 +390,13 @@ def _agent_section(agents: int, groups: list[dict], paired: list[dict], kind: tu
         mine = {(p["method"], p["rows"], p["cols"]): p for p in paired if p["reference"] == reference}
         if not mine:
             continue
-        out += [f"### Paired comparison with {_label(reference)}", "",
-                f"Mean of steps(method) − steps({reference}) over the same mazes [95% bootstrap CI]; "
-                "negative = faster; in parentheses how often faster / slower.", ""]
+        out += [
+            f"### Paired comparison with {_label(reference)}",
+            "",
+            f"Mean of steps(method) − steps({reference}) over the same mazes [95% bootstrap CI]; "
+            "negative = faster; in parentheses how often faster / slower.",
+            "",
+        ]
         rows = []
         for m in methods:
             if m == reference or not any((m,) + s in mine for s in shapes):
@@ -375,9 +420,13 @@ def _focus_table(paired: list[dict], methods: list[str], shapes: list, labels: l
     mine = {(p["reference"], p["rows"], p["cols"]): p for p in paired if p["method"] == FOCUS}
     if not mine:
         return []
-    out = [f"### {_label(FOCUS)} against every method", "",
-           f"Mean of steps({FOCUS}) − steps(method) over the same mazes [95% bootstrap CI]; "
-           f"negative = {FOCUS} faster; in parentheses how often {FOCUS} is faster / slower.", ""]
+    out = [
+        f"### {_label(FOCUS)} against every method",
+        "",
+        f"Mean of steps({FOCUS}) − steps(method) over the same mazes [95% bootstrap CI]; "
+        f"negative = {FOCUS} faster; in parentheses how often {FOCUS} is faster / slower.",
+        "",
+    ]
     rows = []
     for m in methods:
         if not any((m,) + s in mine for s in shapes):
@@ -386,7 +435,7 @@ def _focus_table(paired: list[dict], methods: list[str], shapes: list, labels: l
         for s in shapes:
             p = mine.get((m,) + s)
             stat = None if p is None else {"mean": p["mean_difference"], "ci_low": p["ci_low"], "ci_high": p["ci_high"]}
-            cells.append("—" if p is None else f"{_cell(stat)} ({p['faster']}/{p['slower']})")
+            cells.append("—" if p is None else f"{_cell(cast(dict, stat))} ({p['faster']}/{p['slower']})")
         rows.append(cells)
     return out + _table(["Method"] + labels, rows) + [""]
 

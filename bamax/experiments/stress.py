@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -32,11 +33,22 @@ from bamax.maze.families import FAMILIES
 from bamax.maze.shapes import SHAPES, cell_count, shape_fits
 from bamax.world.lockstep import NEVER
 
-GUARANTEED = ["nearest-frontier", "pocket", "minpos", "hungarian", "bamax-paper", "bamax", "pocket-assigned",
-              "random-assigned", "bamax-untrained", "assisted-random", "assisted-worst", "assisted-wall"]
+GUARANTEED = [
+    "nearest-frontier",
+    "pocket",
+    "minpos",
+    "hungarian",
+    "bamax-paper",
+    "bamax",
+    "pocket-assigned",
+    "random-assigned",
+    "bamax-untrained",
+    "assisted-random",
+    "assisted-worst",
+    "assisted-wall",
+]
 BEST_EFFORT = ["dfs", "bfs", "collab-dfs", "collab-bfs", "bamax-no-backtrack"]
-ADVERSARIES = {"assisted-random", "assisted-worst", "assisted-wall", "bamax-untrained",
-               "bamax-no-backtrack"}
+ADVERSARIES = {"assisted-random", "assisted-worst", "assisted-wall", "bamax-untrained", "bamax-no-backtrack"}
 
 
 @dataclass(frozen=True)
@@ -131,19 +143,36 @@ def reachable_cells(world, b: int) -> np.ndarray:
 
 def run_case(case: Case) -> dict:
     """Run one case; returns counts and the problems found (empty = all good)."""
-    from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record
-    from bamax.runner import run_method
-
     import time
+
+    from bamax.runner import run_method
+    from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record
 
     start = time.perf_counter()
     explorer = make_stress_explorer(case.method)
-    world = run_method(explorer, case.rows, case.cols, list(case.seeds), case.agents,
-                       record=True, max_steps=case.cap, fail_at=failure_schedule(case),
-                       family=case.family, shape=case.shape)
+    world = run_method(
+        explorer,
+        case.rows,
+        case.cols,
+        list(case.seeds),
+        case.agents,
+        record=True,
+        max_steps=case.cap,
+        fail_at=failure_schedule(case),
+        family=case.family,
+        shape=case.shape,
+    )
     guaranteed = case.method in GUARANTEED
-    result = {"method": case.method, "episodes": 0, "complete": 0, "unreachable": 0, "capped": 0,
-              "failed_agents": int(world.failed.sum()), "problems": [], "seconds": 0.0}
+    result: dict[str, Any] = {
+        "method": case.method,
+        "episodes": 0,
+        "complete": 0,
+        "unreachable": 0,
+        "capped": 0,
+        "failed_agents": int(world.failed.sum()),
+        "problems": [],
+        "seconds": 0.0,
+    }
     for b, seed in enumerate(case.seeds):
         where = f"{case.method} {case.family} {case.shape} {case.rows}x{case.cols} k={case.agents} seed={seed}"
         metrics = world.metrics(b)
@@ -158,7 +187,8 @@ def run_case(case: Case) -> dict:
         missing = int((reachable_cells(world, b) & ~world.explored[b]).sum())
         if missing or metrics["end_reason"] == "cap":
             result["problems"].append(
-                f"{where}: {metrics['end_reason']} after {metrics['steps']} steps, {missing} reachable cells unexplored")
+                f"{where}: {metrics['end_reason']} after {metrics['steps']} steps, {missing} reachable cells unexplored"
+            )
     result["seconds"] = time.perf_counter() - start
     return result
 
@@ -210,11 +240,20 @@ def summarise(results: list[dict]) -> dict:
     """Per-method totals and the list of all problems."""
     table: dict[str, dict] = {}
     for r in results:
-        row = table.setdefault(r["method"], {"episodes": 0, "complete": 0, "unreachable": 0,
-                                             "capped": 0, "failed_agents": 0, "failures": 0, "seconds": 0.0})
+        row = table.setdefault(
+            r["method"],
+            {
+                "episodes": 0,
+                "complete": 0,
+                "unreachable": 0,
+                "capped": 0,
+                "failed_agents": 0,
+                "failures": 0,
+                "seconds": 0.0,
+            },
+        )
         for key in ("episodes", "complete", "unreachable", "capped", "failed_agents", "seconds"):
             row[key] += r[key]
         row["failures"] += len(r["problems"])
     problems = [p for r in results for p in r["problems"]]
-    return {"methods": table, "problems": problems,
-            "episodes": sum(r["episodes"] for r in results)}
+    return {"methods": table, "problems": problems, "episodes": sum(r["episodes"] for r in results)}

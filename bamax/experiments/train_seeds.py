@@ -8,8 +8,8 @@ cluster - then ``OUT`` must be a folder every node can write (a shared filesyste
 With the paper recipe a run folder that already holds a ``config.json`` is continued with
 ``--resume``, so rerunning the command, or Ray rerunning a task whose worker died, picks
 each seed up from its last checkpoint; a ``bamax``-recipe run (a few minutes, not
-resumable) that has its ``summary.json`` is done and skipped, one without it starts again. A progress bar counts finished seeds; at the end one line per
-seed repeats the last line ``bamax train`` printed.
+resumable) that has its ``summary.json`` is done and skipped, one without it starts again.
+A progress bar counts finished seeds; at the end one line per seed repeats the last line ``bamax train`` printed.
 """
 
 from __future__ import annotations
@@ -69,6 +69,7 @@ def main(args) -> int:
 
     results = {}
     with tqdm(total=len(jobs), unit="seed", file=sys.stderr, desc="train-seeds") as bar:
+
         def on_done(result):
             results[result[0]] = result
             bar.update(1)

@@ -86,17 +86,18 @@ runs step by step.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
+from typing import Any, cast
 
 import numpy as np
-from bamax.explorers import give_way
-from bamax.search import astar
-from bamax.search import bfs
-from bamax.search.candidates import assisted_candidates, match_targets
+
 from bamax.core.rng import tie_keys
-from bamax.world.lockstep import STAY, World
-from bamax.explorers.frontier_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, run_frontier_episodes
+from bamax.explorers import give_way
 from bamax.explorers.base import Explorer
+from bamax.explorers.frontier_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, run_frontier_episodes
+from bamax.search import astar, bfs
+from bamax.search.candidates import assisted_candidates, match_targets
+from bamax.world.lockstep import STAY, World
 
 #: ``policy(world, deciding) -> (B, k) actions``; ``deciding`` is ``(B, k)`` bool.
 Policy = Callable[[World, np.ndarray], np.ndarray]
@@ -233,11 +234,12 @@ def assigned_targets(world: World, assisted: np.ndarray, deciding: np.ndarray) -
     reserved = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
     b, i, d = np.nonzero(world.open_unexplored_sides() & deciding[..., None])
     reserved[b, world.nbr[world.pos[b, i], d]] = True
-    candidates = assisted_candidates(
+    candidates: tuple[np.ndarray, np.ndarray, np.ndarray] = assisted_candidates(
         world.nbr, world.open_sides, world.explored, world.pos, assisted, blocked, reserved, RESERVED_COST
     )
-    return match_targets(assisted, *candidates,
-                         full_costs=lambda b, agents: _full_costs(world, b, agents, blocked[b], reserved[b]))
+    return match_targets(
+        assisted, *candidates, full_costs=lambda b, agents: _full_costs(world, b, agents, blocked[b], reserved[b])
+    )
 
 
 def _full_costs(world: World, b: int, agents: np.ndarray, blocked: np.ndarray, reserved: np.ndarray):
@@ -281,9 +283,15 @@ class AssistedExplorer(Explorer):
 
     name = "assisted"
 
-    def __init__(self, policy: Policy | None = None, patience: int = PATIENCE,
-                 stall_limit: int | None = None, name: str | None = None,
-                 assistance: str = "nearest", claims: bool = False):
+    def __init__(
+        self,
+        policy: Policy | None = None,
+        patience: int = PATIENCE,
+        stall_limit: int | None = None,
+        name: str | None = None,
+        assistance: str = "nearest",
+        claims: bool = False,
+    ):
         if patience < 1:
             raise ValueError(f"patience must be at least 1, got {patience}")
         if assistance not in ASSISTANCE:
@@ -313,7 +321,8 @@ class AssistedExplorer(Explorer):
         deciding = active & world.open_unexplored_sides().any(-1) & (self.idle < self.patience)
         actions = np.full(deciding.shape, STAY, dtype=np.int64)
         if deciding.any() and self.claims:
-            actions, deciding = claimed_choices(world, self.policy.scores(world, deciding), deciding)
+            # claims need a policy with scores (checked in __init__)
+            actions, deciding = claimed_choices(world, cast(Any, self.policy).scores(world, deciding), deciding)
         elif deciding.any():
             chosen = np.asarray(self.policy(world, deciding), dtype=np.int64).reshape(deciding.shape)
             actions = np.where(deciding, chosen, actions)
@@ -332,15 +341,19 @@ class AssistedExplorer(Explorer):
         self.convoy.update(world)
 
     @property
-    def compiled_episodes(self) -> bool:
+    def compiled_episodes(self) -> bool:  # type: ignore[override]  # read-only: computed from the configuration
         """Whether :meth:`run_until` can play this configuration: a policy with a compiled
         rule (``compiled_rule``), nearest assistance, no claims, the default patience and
         stall limit (:mod:`bamax.explorers.frontier_episodes`)."""
         return self._compiled_rule() is not None
 
     def _compiled_rule(self) -> int | None:
-        default = (self.assistance is nearest_assistance and not self.claims and self.patience == PATIENCE
-                   and self.convoy.stall_limit is None)
+        default = (
+            self.assistance is nearest_assistance
+            and not self.claims
+            and self.patience == PATIENCE
+            and self.convoy.stall_limit is None
+        )
         return getattr(self.policy, "compiled_rule", None) if default else None
 
     def run_until(self, world: World, stop: int) -> None:
@@ -423,7 +436,7 @@ class wall_policy(_SeededPolicy):
         return _pick(self.draws(world), ~sides, _pick(self.draws(world), explored))
 
 
-POLICIES = {
+POLICIES: dict[str, Callable[[], Policy]] = {
     "random": random_policy,
     "worst": worst_policy,
     "wall": wall_policy,
@@ -437,6 +450,10 @@ def adversarial_explorer(kind: str, **options) -> AssistedExplorer:
 
 
 __all__ = [
-    "AssistedExplorer", "ConvoyRule", "PATIENCE", "POLICIES", "adversarial_explorer",
+    "AssistedExplorer",
+    "ConvoyRule",
+    "PATIENCE",
+    "POLICIES",
+    "adversarial_explorer",
     "default_stall_limit",
 ]

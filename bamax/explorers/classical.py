@@ -62,14 +62,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bamax.maze.hexgrid import cube_coords
+from bamax.core.rng import splitmix64, tie_draw, tie_keys
+from bamax.explorers.base import Explorer
 from bamax.explorers.give_way import JAM_STEPS, JamTracker, _anyone_blocked, _give_way
+from bamax.maze.hexgrid import cube_coords
 from bamax.search.astar import _astar_path, _direction, astar_scratch
 from bamax.search.bfs import known_rows
-from bamax.core.rng import tie_draw
-from bamax.core.rng import splitmix64, tie_keys
 from bamax.world.lockstep import STAY, StepInfo, World, end_step, maze_views, run_compiled, step_kernel, step_maze
-from bamax.explorers.base import Explorer
 
 # DFS move kinds, remembered between ``act`` and the next ``act``.
 _NONE, _PUSH, _POP, _ASIDE = 0, 1, 2, 3  # _ASIDE: a give-way step, pushed like _PUSH
@@ -127,9 +126,31 @@ DFS_RETREAT_STEPS = 4 * JAM_STEPS
 # Inlined by numba into its callers: as a step kernel, LLVM keeps this big function out of
 # line, and each call passes its 22 arguments as some 150 words (every array as a struct).
 # Inlined, a whole collab-dfs run takes a sixth less time.
-@njit(cache=True, _nrt=False, inline="always")
-def _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b, kind_b,
-                finished_b, draws_b, out_b, allowed, free, key, t, lazy, low_b, stale_b):
+@njit(cache=True, _nrt=False, inline="always")  # type: ignore[call-overload]  # _nrt: valid at runtime, not in the stubs
+def _dfs_choose(
+    b,
+    nbr,
+    open_b,
+    known,
+    private,
+    pos_b,
+    occupied_b,
+    active_b,
+    failed_b,
+    stack_b,
+    depth_b,
+    kind_b,
+    finished_b,
+    draws_b,
+    out_b,
+    allowed,
+    free,
+    key,
+    t,
+    lazy,
+    low_b,
+    stale_b,
+):
     """One DFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY),
     before the give-way rule (``_dfs_give_way``, when ``_anyone_blocked``). With ``lazy``,
     an agent's tie draws are computed (from ``key``, step ``t``) only when it has a choice."""
@@ -200,8 +221,24 @@ def _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yiel
 
 
 @njit(cache=True)
-def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, stack, depth, kind, finished, draws, jammed,
-             low, stale):
+def _dfs_act(
+    nbr,
+    open_sides,
+    known,
+    private,
+    pos,
+    occupied,
+    active,
+    failed,
+    stack,
+    depth,
+    kind,
+    finished,
+    draws,
+    jammed,
+    low,
+    stale,
+):
     """One DFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
@@ -209,21 +246,90 @@ def _dfs_act(nbr, open_sides, known, private, pos, occupied, active, failed, sta
     free = np.zeros(6, dtype=np.bool_)
     yielded = np.zeros(k, dtype=np.bool_)
     for b in range(b_count):
-        _dfs_choose(b, nbr, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], stack[b],
-                    depth[b], kind[b], finished[b], draws[b], out[b], allowed, free, np.uint64(0), 0, False, low[b],
-                    stale[b])
+        _dfs_choose(
+            b,
+            nbr,
+            open_sides[b],
+            known,
+            private,
+            pos[b],
+            occupied[b],
+            active[b],
+            failed[b],
+            stack[b],
+            depth[b],
+            kind[b],
+            finished[b],
+            draws[b],
+            out[b],
+            allowed,
+            free,
+            np.uint64(0),
+            0,
+            False,
+            low[b],
+            stale[b],
+        )
         if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
-            _dfs_give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b],
-                          kind[b], finished[b])
+            _dfs_give_way(
+                nbr,
+                open_sides[b],
+                occupied[b],
+                pos[b],
+                active[b],
+                out[b],
+                draws[b],
+                yielded,
+                jammed[b],
+                kind[b],
+                finished[b],
+            )
     return out
 
 
 @njit(cache=True)
-def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
-                  mixed_keys, known, private, stack, depth, kind, finished, streak, low, stale):
+def _dfs_episodes(
+    state,
+    t0,
+    stop,
+    goal,
+    max_steps,
+    coverage,
+    history,
+    record,
+    mixed_keys,
+    known,
+    private,
+    stack,
+    depth,
+    kind,
+    finished,
+    streak,
+    low,
+    stale,
+):
     """Whole DFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
-    (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
-     done, completed, steps, end_reason, failed) = state
+    (
+        nbr,
+        open_sides,
+        pos,
+        occupied,
+        _,
+        _,
+        _,
+        _,
+        _,
+        _,
+        explored_count,
+        _,
+        explored_reachable,
+        reachable_count,
+        done,
+        completed,
+        steps,
+        end_reason,
+        failed,
+    ) = state
     b_count, k = pos.shape
     draws_b = np.empty((k, 6), dtype=np.uint64)
     active_b, jammed_b, yielded = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
@@ -236,26 +342,83 @@ def _dfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record,
         if done[b]:
             continue
         open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
-            maze_views(state, b))
+            maze_views(state, b)
+        )
         failed_b, streak_b = failed[b], streak[b]
         stack_b, depth_b, kind_b, finished_b, key = stack[b], depth[b], kind[b], finished[b], mixed_keys[b]
         low_b, stale_b = low[b], stale[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
-            _dfs_choose(b, nbr, open_b, known, private, pos_b, occupied_b, active_b, failed_b, stack_b, depth_b,
-                        kind_b, finished_b, draws_b, out_b, allowed, free, key, t, True, low_b, stale_b)
+            _dfs_choose(
+                b,
+                nbr,
+                open_b,
+                known,
+                private,
+                pos_b,
+                occupied_b,
+                active_b,
+                failed_b,
+                stack_b,
+                depth_b,
+                kind_b,
+                finished_b,
+                draws_b,
+                out_b,
+                allowed,
+                free,
+                key,
+                t,
+                True,
+                low_b,
+                stale_b,
+            )
             if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _draws_into(key, t, draws_b)
-                _dfs_give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b,
-                              finished_b)
+                _dfs_give_way(
+                    nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b, kind_b, finished_b
+                )
             t += 1
             found, found_reachable = step_maze(
-                nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
-                reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
+                nbr,
+                open_b,
+                pos_b,
+                occupied_b,
+                explored_b,
+                visited_b,
+                in_trip_b,
+                bt_moves_b,
+                bts_b,
+                collisions_b,
+                reachable_b,
+                out_b,
+                active_b,
+                moved_b,
+                new_cell_b,
+                collided_b,
+            )
             _count_jams(collided_b, streak_b, jammed_b)
-            if end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
-                        reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b):
+            if end_step(
+                b,
+                t,
+                t0,
+                goal,
+                max_steps,
+                found,
+                found_reachable,
+                explored_count,
+                explored_reachable,
+                reachable_count,
+                done,
+                completed,
+                steps,
+                end_reason,
+                coverage,
+                history,
+                record,
+                pos_b,
+            ):
                 break
         last[b] = t
     return last
@@ -288,16 +451,41 @@ class _DFSBase(Explorer):
         known = known_rows(world, self.private)
         draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
         return _dfs_act(
-            world.nbr, world.open_sides, known, self.private, world.pos, world.occupied,
-            world.active, world.failed, self.stack, self.depth, self.kind, self.finished, draws,
-            self.jam.jammed, self.low, self.stale,
+            world.nbr,
+            world.open_sides,
+            known,
+            self.private,
+            world.pos,
+            world.occupied,
+            world.active,
+            world.failed,
+            self.stack,
+            self.depth,
+            self.kind,
+            self.finished,
+            draws,
+            self.jam.jammed,
+            self.low,
+            self.stale,
         )
 
     def run_until(self, world: World, stop: int) -> None:
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
-        run_compiled(world, stop, _dfs_episodes, splitmix64(self.keys), known_rows(world, self.private),
-                     self.private, self.stack, self.depth, self.kind, self.finished, self.jam.streak, self.low,
-                     self.stale)
+        run_compiled(
+            world,
+            stop,
+            _dfs_episodes,
+            splitmix64(self.keys),
+            known_rows(world, self.private),
+            self.private,
+            self.stack,
+            self.depth,
+            self.kind,
+            self.finished,
+            self.jam.streak,
+            self.low,
+            self.stale,
+        )
 
 
 class DFSExplorer(_DFSBase):
@@ -337,10 +525,40 @@ class CollabDFSExplorer(_DFSBase):
 #: far and the turns since that last fell (:data:`BFS_DEFER_STEPS`).
 LEG_LEN, LEG_IDX, LEG_TARGET, LEG_FROM, LEG_BEST, LEG_STALE = range(6)
 LEG_FIELDS = 6
+
+
 @step_kernel
-def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b, expanded_b,
-              queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent, heap_key, heap_cell,
-              blocked, order, key, t, lazy):
+def _bfs_choose(
+    b,
+    nbr,
+    cube,
+    open_b,
+    known,
+    private,
+    pos_b,
+    occupied_b,
+    active_b,
+    failed_b,
+    fresh_b,
+    expanded_b,
+    queue_b,
+    head_b,
+    tail_b,
+    enqueued_b,
+    path_b,
+    leg_b,
+    draws_b,
+    out_b,
+    g,
+    parent,
+    heap_key,
+    heap_cell,
+    blocked,
+    order,
+    key,
+    t,
+    lazy,
+):
     """One BFS decision for every agent of maze ``b``, written to ``out_b`` (-1 = STAY), before
     the give-way rule; the arrays from ``g`` to ``order`` are scratch (``_bfs_scratch``).
     ``leg_b[i]``: agent ``i``'s travel leg (columns ``LEG_*``). With ``lazy``, an agent's tie
@@ -398,8 +616,20 @@ def _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_
             length = _next_door(nbr, open_b, known, row, here, target, blocked, path_b, i)
             if length == 0:
                 length = _astar_path(
-                    nbr, cube, open_b, known, row, here, target, blocked,
-                    g, parent, heap_key, heap_cell, path_b, i,
+                    nbr,
+                    cube,
+                    open_b,
+                    known,
+                    row,
+                    here,
+                    target,
+                    blocked,
+                    g,
+                    parent,
+                    heap_key,
+                    heap_cell,
+                    path_b,
+                    i,
                 )
             if length <= 0:  # cannot be reached (cut off by a failed agent): drop it
                 head_b[i] += 1
@@ -455,34 +685,126 @@ def _defer_head(queue_b, i, head, tail):
 def _bfs_scratch(n_cells, k):
     """Scratch of ``_bfs_choose``, allocated once per kernel call."""
     g, parent, _, heap_key, heap_cell = astar_scratch(n_cells)
-    return (g, parent, heap_key, heap_cell, np.zeros(n_cells, dtype=np.bool_),
-            np.empty(6, dtype=np.int64), np.zeros(k, dtype=np.bool_))
+    return (
+        g,
+        parent,
+        heap_key,
+        heap_cell,
+        np.zeros(n_cells, dtype=np.bool_),
+        np.empty(6, dtype=np.int64),
+        np.zeros(k, dtype=np.bool_),
+    )
 
 
 @njit(cache=True)
 def _bfs_act(
-    nbr, cube, open_sides, known, private, pos, occupied, active, failed, fresh, expanded,
-    queue, head, tail, enqueued, path, leg, draws, jammed,
+    nbr,
+    cube,
+    open_sides,
+    known,
+    private,
+    pos,
+    occupied,
+    active,
+    failed,
+    fresh,
+    expanded,
+    queue,
+    head,
+    tail,
+    enqueued,
+    path,
+    leg,
+    draws,
+    jammed,
 ):
     """One BFS decision for every agent; returns ``(B, k)`` directions (-1 = STAY)."""
     b_count, k = pos.shape
     out = np.full((b_count, k), -1, dtype=np.int64)
     g, parent, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     for b in range(b_count):
-        _bfs_choose(b, nbr, cube, open_sides[b], known, private, pos[b], occupied[b], active[b], failed[b], fresh[b],
-                    expanded[b], queue[b], head[b], tail[b], enqueued[b], path[b], leg[b], draws[b], out[b], g, parent,
-                    heap_key, heap_cell, blocked, order, np.uint64(0), 0, False)
+        _bfs_choose(
+            b,
+            nbr,
+            cube,
+            open_sides[b],
+            known,
+            private,
+            pos[b],
+            occupied[b],
+            active[b],
+            failed[b],
+            fresh[b],
+            expanded[b],
+            queue[b],
+            head[b],
+            tail[b],
+            enqueued[b],
+            path[b],
+            leg[b],
+            draws[b],
+            out[b],
+            g,
+            parent,
+            heap_key,
+            heap_cell,
+            blocked,
+            order,
+            np.uint64(0),
+            0,
+            False,
+        )
         if _anyone_blocked(nbr, occupied[b], pos[b], active[b], out[b]):
             _give_way(nbr, open_sides[b], occupied[b], pos[b], active[b], out[b], draws[b], yielded, jammed[b])
     return out
 
 
 @njit(cache=True)
-def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, known, private, cube,
-                  fresh, expanded, queue, head, tail, enqueued, path, leg, streak):
+def _bfs_episodes(
+    state,
+    t0,
+    stop,
+    goal,
+    max_steps,
+    coverage,
+    history,
+    record,
+    mixed_keys,
+    known,
+    private,
+    cube,
+    fresh,
+    expanded,
+    queue,
+    head,
+    tail,
+    enqueued,
+    path,
+    leg,
+    streak,
+):
     """Whole BFS episodes: each maze from step ``t0`` to its end or ``stop``; returns each one's last step."""
-    (nbr, open_sides, pos, occupied, _, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
-     done, completed, steps, end_reason, failed) = state
+    (
+        nbr,
+        open_sides,
+        pos,
+        occupied,
+        _,
+        _,
+        _,
+        _,
+        _,
+        _,
+        explored_count,
+        _,
+        explored_reachable,
+        reachable_count,
+        done,
+        completed,
+        steps,
+        end_reason,
+        failed,
+    ) = state
     b_count, k = pos.shape
     g, parent, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
     draws_b = np.empty((k, 6), dtype=np.uint64)
@@ -494,28 +816,90 @@ def _bfs_episodes(state, t0, stop, goal, max_steps, coverage, history, record, m
         if done[b]:
             continue
         open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
-            maze_views(state, b))
+            maze_views(state, b)
+        )
         failed_b, streak_b, fresh_b, expanded_b, queue_b = failed[b], streak[b], fresh[b], expanded[b], queue[b]
         head_b, tail_b, enqueued_b, path_b, leg_b = head[b], tail[b], enqueued[b], path[b], leg[b]
         key = mixed_keys[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         t = t0
         while t < stop:
-            _bfs_choose(b, nbr, cube, open_b, known, private, pos_b, occupied_b, active_b, failed_b, fresh_b,
-                        expanded_b, queue_b, head_b, tail_b, enqueued_b, path_b, leg_b, draws_b, out_b, g, parent,
-                        heap_key, heap_cell, blocked, order, key, t, True)
+            _bfs_choose(
+                b,
+                nbr,
+                cube,
+                open_b,
+                known,
+                private,
+                pos_b,
+                occupied_b,
+                active_b,
+                failed_b,
+                fresh_b,
+                expanded_b,
+                queue_b,
+                head_b,
+                tail_b,
+                enqueued_b,
+                path_b,
+                leg_b,
+                draws_b,
+                out_b,
+                g,
+                parent,
+                heap_key,
+                heap_cell,
+                blocked,
+                order,
+                key,
+                t,
+                True,
+            )
             if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _draws_into(key, t, draws_b)
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             t += 1
             found, found_reachable = step_maze(
-                nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
-                reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
+                nbr,
+                open_b,
+                pos_b,
+                occupied_b,
+                explored_b,
+                visited_b,
+                in_trip_b,
+                bt_moves_b,
+                bts_b,
+                collisions_b,
+                reachable_b,
+                out_b,
+                active_b,
+                moved_b,
+                new_cell_b,
+                collided_b,
+            )
             for i in range(k):  # the explorer's update: collaborative discovery, jams
                 fresh_b[i] |= new_cell_b[i]
             _count_jams(collided_b, streak_b, jammed_b)
-            if end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
-                        reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b):
+            if end_step(
+                b,
+                t,
+                t0,
+                goal,
+                max_steps,
+                found,
+                found_reachable,
+                explored_count,
+                explored_reachable,
+                reachable_count,
+                done,
+                completed,
+                steps,
+                end_reason,
+                coverage,
+                history,
+                record,
+                pos_b,
+            ):
                 break
         last[b] = t
     return last
@@ -566,17 +950,46 @@ class _BFSBase(Explorer):
         known = known_rows(world, self.private)
         draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
         return _bfs_act(
-            world.nbr, self.cube, world.open_sides, known, self.private, world.pos, world.occupied,
-            world.active, world.failed, self.fresh, self.expanded, self.queue, self.head, self.tail,
-            self.enqueued, self.path, self.leg, draws, self.jam.jammed,
+            world.nbr,
+            self.cube,
+            world.open_sides,
+            known,
+            self.private,
+            world.pos,
+            world.occupied,
+            world.active,
+            world.failed,
+            self.fresh,
+            self.expanded,
+            self.queue,
+            self.head,
+            self.tail,
+            self.enqueued,
+            self.path,
+            self.leg,
+            draws,
+            self.jam.jammed,
         )
 
     def run_until(self, world: World, stop: int) -> None:
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
         run_compiled(
-            world, stop, _bfs_episodes, splitmix64(self.keys), known_rows(world, self.private), self.private,
-            self.cube, self.fresh, self.expanded, self.queue, self.head, self.tail, self.enqueued, self.path,
-            self.leg, self.jam.streak,
+            world,
+            stop,
+            _bfs_episodes,
+            splitmix64(self.keys),
+            known_rows(world, self.private),
+            self.private,
+            self.cube,
+            self.fresh,
+            self.expanded,
+            self.queue,
+            self.head,
+            self.tail,
+            self.enqueued,
+            self.path,
+            self.leg,
+            self.jam.streak,
         )
 
     def update(self, world: World, info: StepInfo) -> None:

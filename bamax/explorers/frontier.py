@@ -21,16 +21,16 @@ where ``hungarian`` calls SciPy's matching; its compiled episodes use the port
 from __future__ import annotations
 
 import numpy as np
-from bamax.explorers import give_way
-from bamax.search import astar
-from bamax.search.candidates import assignment_candidates, match_targets
-from bamax.search import minpos
-from bamax.maze.hexgrid import cube_coords
+
 from bamax.core.rng import splitmix64
-from bamax.world.lockstep import World
+from bamax.explorers import give_way
 from bamax.explorers.assisted import AssistedExplorer, ConvoyRule, first_unexplored_policy
 from bamax.explorers.base import Explorer
 from bamax.explorers.frontier_episodes import HUNGARIAN, MINPOS, run_frontier_episodes
+from bamax.maze.hexgrid import cube_coords
+from bamax.search import astar, minpos
+from bamax.search.candidates import assignment_candidates, match_targets
+from bamax.world.lockstep import World
 
 
 class NearestFrontierExplorer(AssistedExplorer):
@@ -112,8 +112,15 @@ class MinPosExplorer(_AssignmentExplorer):
     def targets(self, world, blocked):
         cube = cube_coords(world.rows, world.cols).astype(np.int64)
         return minpos.minpos_targets(
-            world.nbr, cube, world.open_sides, world.explored, world.pos, world.active, blocked,
-            splitmix64(self.keys), world.t,
+            world.nbr,
+            cube,
+            world.open_sides,
+            world.explored,
+            world.pos,
+            world.active,
+            blocked,
+            splitmix64(self.keys),
+            world.t,
         )
 
 
@@ -148,7 +155,12 @@ class HungarianExplorer(_AssignmentExplorer):
 
     def targets(self, world, blocked):
         candidates = assignment_candidates(
-            world.nbr, world.open_sides, world.explored, world.pos, world.active, blocked,
+            world.nbr,
+            world.open_sides,
+            world.explored,
+            world.pos,
+            world.active,
+            blocked,
         )
         return match_targets(world.active, *candidates)
 

@@ -30,18 +30,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from bamax.core.rng import splitmix64, tie_draw
+from bamax.explorers.classical import _agents_now, _count_jams, _draws_into, _next_door
+from bamax.explorers.give_way import _anyone_blocked, _give_way
+from bamax.features.moves import NOTHING_AHEAD
+from bamax.maze.hexgrid import cube_coords
+from bamax.search.astar import _astar_first_move, _direction, astar_scratch
+from bamax.search.bfs import _nearest_path, _nearest_unexplored
 from bamax.search.frontier import FRONTIER, start_frontier, track_frontier
 from bamax.search.hungarian import UNDECIDED, hungarian_forget, hungarian_maze, hungarian_scratch
 from bamax.search.minpos import minpos_maze, minpos_scratch
-from bamax.maze.hexgrid import cube_coords
-from bamax.explorers.give_way import _anyone_blocked, _give_way
-from bamax.search.astar import _astar_first_move, _direction, astar_scratch
-from bamax.search.bfs import _nearest_path, _nearest_unexplored
-from bamax.core.rng import tie_draw
-from bamax.core.rng import splitmix64
 from bamax.world.lockstep import end_step, maze_views, run_compiled, step_kernel, step_maze
-from bamax.explorers.classical import _agents_now, _count_jams, _draws_into, _next_door
-from bamax.features.moves import NOTHING_AHEAD
 
 #: The compiled decision rules: the assisted explorer's policies with one (``compiled_rule``
 #: of a policy; None: Python only), ``minpos``'s and ``hungarian``'s targets.
@@ -57,9 +56,25 @@ def run_frontier_episodes(world, stop: int, keys, rule: int, jam, convoy, idle=N
     step ``stop`` with ``rule``, the explorer's ``JamTracker``, ``ConvoyRule`` and ``idle`` counts."""
     cube = cube_coords(world.rows, world.cols).astype(np.int64)
     idle = np.zeros(world.pos.shape, dtype=np.int64) if idle is None else idle
-    run_compiled(world, stop, frontier_episodes, splitmix64(keys), rule, world.exists, cube, patience, convoy.limit,
-                 jam.streak, idle, convoy.stall, convoy.last_count, convoy.path, convoy.path_len, convoy.failed_seen,
-                 convoy.maze_convoy_steps)
+    run_compiled(
+        world,
+        stop,
+        frontier_episodes,
+        splitmix64(keys),
+        rule,
+        world.exists,
+        cube,
+        patience,
+        convoy.limit,
+        jam.streak,
+        idle,
+        convoy.stall,
+        convoy.last_count,
+        convoy.path,
+        convoy.path_len,
+        convoy.failed_seen,
+        convoy.maze_convoy_steps,
+    )
 
 
 # -- the policy turn ---------------------------------------------------------------------
@@ -133,8 +148,31 @@ def _ascending_order(draws_b, i, order):
 
 
 @step_kernel
-def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t, draws_b,
-                     sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b, idle_turn_b):
+def _assisted_choose(
+    nbr,
+    open_b,
+    explored_b,
+    exists_b,
+    pos_b,
+    active_b,
+    idle_b,
+    patience,
+    rule,
+    key,
+    t,
+    draws_b,
+    sides,
+    order,
+    blocked,
+    seen,
+    queue,
+    first,
+    depth,
+    lower,
+    goal_b,
+    out_b,
+    idle_turn_b,
+):
     """``AssistedExplorer.act`` before give-way and convoy, for maze ``b``'s agents: the policy
     turn for a deciding agent (an open unexplored side, fewer than ``patience`` idle turns),
     else the first move toward the nearest unexplored cell; ``idle_turn_b``: a policy turn
@@ -174,21 +212,60 @@ def _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b,
                 bound = goal_b[i, 1] - 1 if moved_on else (goal_b[i, 1] if stayed else goal_b[i, 1] + 1)
             _ascending_order(draws_b, i, order)
             d, goal_b[i, 0], goal_b[i, 1] = _nearest_unexplored(
-                nbr, open_b, explored_b, here, order, blocked, seen, queue, first, depth, lower, bound, True)
+                nbr, open_b, explored_b, here, order, blocked, seen, queue, first, depth, lower, bound, True
+            )
             goal_b[i, 2], goal_b[i, 3] = here, nbr[here, d] if d >= 0 else -1
             out_b[i] = d
 
 
 # -- minpos --------------------------------------------------------------------------------
 @step_kernel
-def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, memo, frontier, key, t, dist,
-                  queue, search, cells, target_b, g, parent, heap_key, heap_cell, path, out_b):
+def _minpos_moves(
+    nbr,
+    cube,
+    open_b,
+    explored,
+    b,
+    pos_b,
+    active_b,
+    blocked,
+    links,
+    memo,
+    frontier,
+    key,
+    t,
+    dist,
+    queue,
+    search,
+    cells,
+    target_b,
+    g,
+    parent,
+    heap_key,
+    heap_cell,
+    path,
+    out_b,
+):
     """``MinPosExplorer.act`` before give-way and convoy, for maze ``b``: each active agent's
     MinPos target (``links``, ``memo`` and ``frontier``: the maze's ``start_frontier``, kept up
     to date here), then the first move of a shortest known path to it (A*)."""
     track_frontier(explored[b], pos_b, active_b, memo, frontier, links)
-    minpos_maze(links, cube, explored[b], frontier, memo[FRONTIER], pos_b, active_b, key, t, dist, queue, search, cells,
-                target_b)
+    minpos_maze(
+        links,
+        cube,
+        explored[b],
+        frontier,
+        memo[FRONTIER],
+        pos_b,
+        active_b,
+        key,
+        t,
+        dist,
+        queue,
+        search,
+        cells,
+        target_b,
+    )
     for i in range(pos_b.shape[0]):
         out_b[i] = -1
         if target_b[i] < 0:
@@ -196,28 +273,48 @@ def _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, link
         if _next_door(nbr, open_b, explored, b, pos_b[i], target_b[i], blocked, path, 0):  # A*'s path, no search
             out_b[i] = _direction(nbr, pos_b[i], target_b[i])
         else:
-            out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
-                                         heap_key, heap_cell, path)
+            out_b[i] = _astar_first_move(
+                nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent, heap_key, heap_cell, path
+            )
 
 
 # -- hungarian -----------------------------------------------------------------------------
 @step_kernel
-def _hungarian_moves(nbr, cube, open_b, explored, explored_count, b, pos_b, active_b, blocked, search, target_b, g,
-                     parent, heap_key, heap_cell, path, out_b):
+def _hungarian_moves(
+    nbr,
+    cube,
+    open_b,
+    explored,
+    explored_count,
+    b,
+    pos_b,
+    active_b,
+    blocked,
+    search,
+    target_b,
+    g,
+    parent,
+    heap_key,
+    heap_cell,
+    path,
+    out_b,
+):
     """``HungarianExplorer.act`` before give-way and convoy, for maze ``b``: the matched targets
     (``search``: :func:`~bamax.search.hungarian.hungarian_scratch`), then the first move of a
     shortest known path to each: the one all such paths share, else A*'s."""
     hungarian_maze(nbr, open_b, explored[b], explored_count, pos_b, active_b, blocked, *search, target_b, out_b)
     for i in range(pos_b.shape[0]):
         if out_b[i] == UNDECIDED:
-            out_b[i] = _astar_first_move(nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent,
-                                         heap_key, heap_cell, path)
+            out_b[i] = _astar_first_move(
+                nbr, cube, open_b, explored, b, pos_b[i], target_b[i], blocked, g, parent, heap_key, heap_cell, path
+            )
 
 
 # -- rule 5: the convoy ------------------------------------------------------------------
 @njit(cache=True)
-def _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len, failed_seen,
-                  parent, queue, out_b):
+def _convoy_moves(
+    nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len, failed_seen, parent, queue, out_b
+):
     """``ConvoyRule._convoy_moves`` for the stalled maze ``b``: (re-)plan the path when there is
     none or an agent failed since, then every active agent on it moves one cell forward,
     everyone else stays."""
@@ -243,17 +340,57 @@ def _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b
 
 # -- whole episodes ----------------------------------------------------------------------
 @njit(cache=True)
-def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, rule, exists, cube,
-                      patience, stall_limit, streak, idle, stall, last_count, path, path_len, failed_seen,
-                      convoy_steps):
+def frontier_episodes(
+    state,
+    t0,
+    stop,
+    goal,
+    max_steps,
+    coverage,
+    history,
+    record,
+    mixed_keys,
+    rule,
+    exists,
+    cube,
+    patience,
+    stall_limit,
+    streak,
+    idle,
+    stall,
+    last_count,
+    path,
+    path_len,
+    failed_seen,
+    convoy_steps,
+):
     """Whole episodes of a frontier explorer with the convoy rule (kernel of
     :func:`bamax.world.lockstep.run_compiled`): each maze from step ``t0`` to its end or ``stop``;
     returns each one's last step. ``rule``: an assisted explorer's policy (with ``patience``
     and ``idle`` counts), :data:`MINPOS` or :data:`HUNGARIAN` (``idle`` is not read). The
     explorer's state - jam ``streak``, ``idle``, the convoy's ``stall``, ``last_count``,
     ``path``, ``path_len``, ``failed_seen`` and per-maze ``convoy_steps`` - is updated in place."""
-    (nbr, open_sides, pos, occupied, explored, _, _, _, _, _, explored_count, _, explored_reachable, reachable_count,
-     done, completed, steps, end_reason, failed) = state
+    (
+        nbr,
+        open_sides,
+        pos,
+        occupied,
+        explored,
+        _,
+        _,
+        _,
+        _,
+        _,
+        explored_count,
+        _,
+        explored_reachable,
+        reachable_count,
+        done,
+        completed,
+        steps,
+        end_reason,
+        failed,
+    ) = state
     b_count, k = pos.shape
     n = nbr.shape[0]
     draws_b = np.empty((k, 6), dtype=np.uint64)
@@ -277,7 +414,8 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
         if done[b]:
             continue
         open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
-            maze_views(state, b))
+            maze_views(state, b)
+        )
         failed_b, streak_b, idle_b, exists_b, key = failed[b], streak[b], idle[b], exists[b], mixed_keys[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
@@ -295,31 +433,140 @@ def frontier_episodes(state, t0, stop, goal, max_steps, coverage, history, recor
         while t < stop:
             _draws_into(key, t, draws_b)
             if rule == MINPOS:
-                _minpos_moves(nbr, cube, open_b, explored, b, pos_b, active_b, blocked, links, memo, frontier, key, t,
-                              dist, minpos_queue, search, frontier_cells, target_b, g, a_parent, heap_key, heap_cell,
-                              a_path, out_b)
+                _minpos_moves(
+                    nbr,
+                    cube,
+                    open_b,
+                    explored,
+                    b,
+                    pos_b,
+                    active_b,
+                    blocked,
+                    links,
+                    memo,
+                    frontier,
+                    key,
+                    t,
+                    dist,
+                    minpos_queue,
+                    search,
+                    frontier_cells,
+                    target_b,
+                    g,
+                    a_parent,
+                    heap_key,
+                    heap_cell,
+                    a_path,
+                    out_b,
+                )
             elif rule == HUNGARIAN:
-                _hungarian_moves(nbr, cube, open_b, explored, explored_count[b], b, pos_b, active_b, blocked,
-                                 hungarian_search, target_b, g, a_parent, heap_key, heap_cell, a_path, out_b)
+                _hungarian_moves(
+                    nbr,
+                    cube,
+                    open_b,
+                    explored,
+                    explored_count[b],
+                    b,
+                    pos_b,
+                    active_b,
+                    blocked,
+                    hungarian_search,
+                    target_b,
+                    g,
+                    a_parent,
+                    heap_key,
+                    heap_cell,
+                    a_path,
+                    out_b,
+                )
             else:
-                _assisted_choose(nbr, open_b, explored_b, exists_b, pos_b, active_b, idle_b, patience, rule, key, t,
-                                 draws_b, sides, order, blocked, seen, queue, first, depth, lower, goal_b, out_b,
-                                 idle_turn_b)
+                _assisted_choose(
+                    nbr,
+                    open_b,
+                    explored_b,
+                    exists_b,
+                    pos_b,
+                    active_b,
+                    idle_b,
+                    patience,
+                    rule,
+                    key,
+                    t,
+                    draws_b,
+                    sides,
+                    order,
+                    blocked,
+                    seen,
+                    queue,
+                    first,
+                    depth,
+                    lower,
+                    goal_b,
+                    out_b,
+                    idle_turn_b,
+                )
             if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
                 _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
             if stall[b] >= stall_limit:
-                _convoy_moves(nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len,
-                              failed_seen, parent, queue, out_b)
+                _convoy_moves(
+                    nbr,
+                    open_b,
+                    explored_b,
+                    pos_b,
+                    active_b,
+                    blocked,
+                    n_failed,
+                    b,
+                    path,
+                    path_len,
+                    failed_seen,
+                    parent,
+                    queue,
+                    out_b,
+                )
                 convoy_steps[b] += 1
             t += 1
             found, found_reachable = step_maze(
-                nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
-                reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b)
+                nbr,
+                open_b,
+                pos_b,
+                occupied_b,
+                explored_b,
+                visited_b,
+                in_trip_b,
+                bt_moves_b,
+                bts_b,
+                collisions_b,
+                reachable_b,
+                out_b,
+                active_b,
+                moved_b,
+                new_cell_b,
+                collided_b,
+            )
             _count_jams(collided_b, streak_b, jammed_b)
             for i in range(k):
                 idle_b[i] = 0 if new_cell_b[i] else idle_b[i] + idle_turn_b[i]
-            ended = end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable,
-                             reachable_count, done, completed, steps, end_reason, coverage, history, record, pos_b)
+            ended = end_step(
+                b,
+                t,
+                t0,
+                goal,
+                max_steps,
+                found,
+                found_reachable,
+                explored_count,
+                explored_reachable,
+                reachable_count,
+                done,
+                completed,
+                steps,
+                end_reason,
+                coverage,
+                history,
+                record,
+                pos_b,
+            )
             if explored_count[b] > last_count[b]:  # ConvoyRule.update
                 stall[b] = 0
                 path_len[b] = NO_PATH

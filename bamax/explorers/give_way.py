@@ -1,9 +1,24 @@
-"""TODO docstring."""
+"""The give-way rule: agents never block each other forever (shared by every explorer).
+
+Collisions are part of the world (SPEC section 3): a move into a held cell fails. Without a
+rule against it two agents facing each other in a corridor, or a finished agent parked on a
+cell another wants, would block for good. :func:`give_way` applies, every step and in
+compiled episodes alike (:func:`_give_way`):
+
+1. an agent that stays on a cell another agent wants to enter steps aside;
+2. agents whose wanted cells form a cycle: the highest-index member that can steps aside;
+3. an agent jammed for ``JAM_STEPS`` steps (:class:`JamTracker`) whose wanted cell is held
+   steps aside as well.
+
+Stepping aside is a seeded tie draw among free open sides, so it is deterministic.
+docs/guarantees.md shows why, with it, every guaranteed method explores every reachable cell.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
 from bamax.core.rng import tie_keys
 from bamax.world.lockstep import step_kernel
 
@@ -136,7 +151,8 @@ def give_way(world, actions: np.ndarray, keys: np.ndarray, jammed: np.ndarray | 
        aside. Stepping aside = moving through an open side of one's own cell into a
        cell that is neither occupied nor wanted by another agent this step (failing
        that, any free cell), chosen by the largest ``tie_keys(keys, world.t, (k, 6))``
-       draw; nobody moves if every neighbour is walled or held. Failed agents never move. 3. A ``jammed`` ``(B, k)`` agent
+       draw; nobody moves if every neighbour is walled or held. Failed agents never move.
+       3. A ``jammed`` ``(B, k)`` agent
        (its moves failed ``JAM_STEPS`` steps running, see :class:`JamTracker`) whose
        wanted cell is held steps aside as well: a cycle walled in by other agents
        cannot step aside itself, but the seeded side-steps around it free a cell.

@@ -42,9 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bamax.search.bfs import STAY, nearest_unexplored_step
 from bamax.explorers.assisted import PATIENCE, AssistedExplorer
 from bamax.explorers.base import Explorer
+from bamax.search.bfs import STAY, nearest_unexplored_step
 
 MASKS = ("unexplored", "open", "none")
 MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -243,8 +243,15 @@ class BamaxPaperExplorer(AssistedExplorer):
 
     name = "bamax-paper"
 
-    def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1,
-                 patience: int = PATIENCE, stall_limit: int | None = None):
+    def __init__(
+        self,
+        checkpoint=None,
+        network=None,
+        mask: str | None = None,
+        threads: int | None = 1,
+        patience: int = PATIENCE,
+        stall_limit: int | None = None,
+    ):
         policy, self.config = _policy_setup(checkpoint, network, mask, threads)
         super().__init__(policy, patience=patience, stall_limit=stall_limit)
         self.network, self.mask = policy.network, policy.mask
@@ -259,8 +266,14 @@ class BamaxExplorer(AssistedExplorer):
 
     name = "bamax"
 
-    def __init__(self, checkpoint=None, network=None, threads: int | None = 1,
-                 patience: int = PATIENCE, stall_limit: int | None = None):
+    def __init__(
+        self,
+        checkpoint=None,
+        network=None,
+        threads: int | None = 1,
+        patience: int = PATIENCE,
+        stall_limit: int | None = None,
+    ):
         self.config: dict = {}
         if network is None:
             network, self.config = load_network(checkpoint, SHIPPED_MODEL, "bamax-move-q")
@@ -268,8 +281,9 @@ class BamaxExplorer(AssistedExplorer):
             import torch
 
             torch.set_num_threads(threads)
-        super().__init__(MovePolicy(network), patience=patience, stall_limit=stall_limit,
-                         assistance="assigned", claims=True)
+        super().__init__(
+            MovePolicy(network), patience=patience, stall_limit=stall_limit, assistance="assigned", claims=True
+        )
         self.network = network
 
 

@@ -24,19 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from bamax.world.lockstep import STAY
 from bamax.explorers.assisted import AssistedExplorer, _SeededPolicy
-from bamax.features.moves import NOTHING_AHEAD
 from bamax.explorers.frontier_episodes import POCKET, POCKET_LOOKAHEAD
-from bamax.features.moves import lookahead_values, pocket_counts
-
-
-
-
-
-
-
-
+from bamax.features.moves import NOTHING_AHEAD, lookahead_values, pocket_counts
+from bamax.world.lockstep import STAY
 
 
 class pocket_policy(_SeededPolicy):
@@ -46,7 +37,7 @@ class pocket_policy(_SeededPolicy):
         self.lookahead = lookahead
 
     @property
-    def compiled_rule(self) -> int:
+    def compiled_rule(self) -> int:  # type: ignore[override]  # read-only: follows lookahead
         return POCKET_LOOKAHEAD if self.lookahead else POCKET
 
     def rank(self, world) -> np.ndarray:

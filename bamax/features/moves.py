@@ -26,6 +26,11 @@ Only the known state is read: which cells are explored, where the agents are, wh
 cells exist. Counts of "unexplored" never include cells outside the maze's shape.
 Nothing global (the share explored, the grid size) is included: such features let a
 policy fitted on G10 tell G10 apart and lose at G40 (measured, docs/learner.md).
+
+The pocket rule's own numbers live here too, so that the rule (``explorers/pocket.py``) and
+the network read the same ones: :func:`pocket_counts` (features 0) and
+:func:`lookahead_values` (feature 1, :data:`NOTHING_AHEAD` when a candidate has no
+unexplored neighbour).
 """
 
 from __future__ import annotations
@@ -41,6 +46,8 @@ NUM_FEATURES = 10
 RADIUS = 3
 #: Distances to other agents are divided by this and capped at 1.
 DISTANCE_SCALE = 10.0
+#: The pocket rule's look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
+NOTHING_AHEAD = 6
 
 
 def patch_offsets(radius: int) -> np.ndarray:
@@ -83,7 +90,7 @@ def move_features(world, which: np.ndarray) -> np.ndarray:
     """``(n, 6, NUM_FEATURES)`` float32 for the agents ``which`` ``(B, k)``, row-major order."""
 
     b_idx, agent = np.nonzero(which)
-    n, k = len(b_idx), world.num_agents
+    k = world.num_agents
     cube = cube_coords(world.rows, world.cols).astype(np.int64)
     here = world.pos[b_idx, agent]
     target = world.nbr[here]  # (n, 6); -1 off grid
@@ -105,7 +112,9 @@ def move_features(world, which: np.ndarray) -> np.ndarray:
     exists = inside & world_exists(world)[rows, safe]
     unexplored = exists & ~world.explored[rows, safe]
     occupant = np.zeros((world.num_mazes, world.num_cells), dtype=np.int64)  # agent index + 1
-    occupant[np.repeat(np.arange(world.num_mazes), k), world.pos.reshape(-1)] = np.tile(np.arange(1, k + 1), world.num_mazes)
+    occupant[np.repeat(np.arange(world.num_mazes), k), world.pos.reshape(-1)] = np.tile(
+        np.arange(1, k + 1), world.num_mazes
+    )
     who = np.where(exists, occupant[rows, safe] - 1, -1)
     other = (who >= 0) & (who != agent[:, None, None])
     first = (who >= 0) & (who < agent[:, None, None]) & (ring == 1)
@@ -158,7 +167,3 @@ def lookahead_values(world) -> np.ndarray:
     c_unexplored = (cells >= 0) & unexplored[rows[..., 0], np.maximum(cells, 0)]
     counts = _count_around(world, ahead, unexplored) - c_unexplored[..., None]  # c is around each x
     return np.where(live, counts, NOTHING_AHEAD).min(-1)
-
-
-#: The pocket rule's look-ahead value of a candidate with no unexplored neighbour (nothing ahead).
-NOTHING_AHEAD = 6

@@ -50,9 +50,7 @@ NUM_SHARED_CHANNELS = 8  # explored, unexplored, six walls: the same for every a
 LOCAL_OBS_SIZE = 18
 EXTENDED_LOCAL_OBS_SIZE = 24
 LOCAL_OBS_SIZES = {"paper": LOCAL_OBS_SIZE, "extended": EXTENDED_LOCAL_OBS_SIZE}
-CHANNELS = ("explored", "unexplored", "own", "other") + tuple(
-    f"wall_{d}" for d in ("E", "NE", "NW", "W", "SW", "SE")
-)
+CHANNELS = ("explored", "unexplored", "own", "other") + tuple(f"wall_{d}" for d in ("E", "NE", "NW", "W", "SW", "SE"))
 _BITS = (1 << np.arange(6)).astype(np.uint8)
 
 
@@ -147,4 +145,3 @@ def images(state: CompactState, rows: int, cols: int) -> np.ndarray:
     others = np.arange(k)[None, :] != state.agent[:, None]
     out[np.repeat(row, k - 1), 3, state.pos[others]] = 1.0
     return out.reshape(n, NUM_IMAGE_CHANNELS, rows, cols)
-

@@ -102,16 +102,24 @@ class RolloutConfig:
 
     def check(self) -> None:
         from bamax.maze.families import make_generator
-        from bamax.maze.types import check_agents
         from bamax.maze.shapes import check_shape
+        from bamax.maze.types import check_agents
 
         check_shape(self.size, self.size)
         for family, shape in self.maze_kinds:
             cells = int(make_generator(family, self.size, self.size, shape).mask_of(0).sum())
             for k in self.team_sizes:
                 check_agents(k, cells)
-        for name in ("rounds", "mazes_per_round", "epochs", "batch_size", "hidden", "rollout_batch",
-                     "eval_mazes", "threads"):
+        for name in (
+            "rounds",
+            "mazes_per_round",
+            "epochs",
+            "batch_size",
+            "hidden",
+            "rollout_batch",
+            "eval_mazes",
+            "threads",
+        ):
             if getattr(self, name) < 1:
                 raise BamaxError(f"{name} must be positive, got {getattr(self, name)}")
         if not 0 < self.record_prob <= 1:
@@ -141,7 +149,9 @@ class RecordingPolicy:
         # the moves an agent really has: open unexplored sides no earlier agent claims this step
         actions, _ = claimed_choices(world, scores, deciding)
         cells = world.nbr[world.pos]  # (B, k, 6)
-        chosen_cell = np.where(actions >= 0, np.take_along_axis(cells, np.maximum(actions, 0)[..., None], -1)[..., 0], -1)
+        chosen_cell = np.where(
+            actions >= 0, np.take_along_axis(cells, np.maximum(actions, 0)[..., None], -1)[..., 0], -1
+        )
         earlier = np.tril(np.ones((world.num_agents, world.num_agents), dtype=bool), -1)  # [i, j]: j < i
         claimed = (cells[:, :, :, None] == chosen_cell[:, None, None, :]) & earlier[None, :, None, :]
         options = world.open_unexplored_sides() & ~claimed.any(-1)
@@ -183,8 +193,15 @@ def _policy(net):
 
 
 # -- one round ----------------------------------------------------------------------------
-def play(config: RolloutConfig, net, seeds: np.ndarray, agents: int, rng: np.random.Generator,
-         family: str = "paper", shape: str = "rect"):
+def play(
+    config: RolloutConfig,
+    net,
+    seeds: np.ndarray,
+    agents: int,
+    rng: np.random.Generator,
+    family: str = "paper",
+    shape: str = "rect",
+):
     """Step 1: play ``seeds`` with ``agents`` agents and the current policy; returns (world, keys, records)."""
     from bamax.core.rng import method_keys
     from bamax.runner import run_world
@@ -246,8 +263,8 @@ def centred_targets(lengths: np.ndarray, options: np.ndarray) -> np.ndarray:
 
 def validate(config: RolloutConfig, net) -> float:
     """Mean steps of the greedy policy on the validation mazes, first team size (step 4)."""
-    from bamax.runner import run_method
     from bamax.core.seeds import validation_seeds
+    from bamax.runner import run_method
 
     explorer = _explorer(_policy(net))
     agents = config.team_sizes[0]
@@ -313,16 +330,24 @@ def train(config: RolloutConfig, out: str | Path, progress: bool = True) -> dict
         writer.add_scalar("eval/steps", steps, round_index)
         if steps < best:
             best = steps
-            save_policy(out / "best.safetensors", net, {**policy_config, "eval_steps": steps, "eval_round": round_index})
+            save_policy(
+                out / "best.safetensors", net, {**policy_config, "eval_steps": steps, "eval_round": round_index}
+            )
         save_policy(out / "model.safetensors", net, policy_config)
         bar.update(1)
         bar.set_postfix(val=f"{steps:.2f}", best=f"{best:.2f}")
     bar.close()
     writer.close()
     wall = time.perf_counter() - start
-    summary = {"rounds": config.rounds, "decisions": int(sum(len(r[0]) for r in replay)), "rollouts": n_rollouts,
-               "updates": updates,
-               "best_eval": best, "evals": evals, "wall_seconds": wall}
+    summary = {
+        "rounds": config.rounds,
+        "decisions": int(sum(len(r[0]) for r in replay)),
+        "rollouts": n_rollouts,
+        "updates": updates,
+        "best_eval": best,
+        "evals": evals,
+        "wall_seconds": wall,
+    }
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
 

@@ -25,11 +25,10 @@ from collections import deque
 import numpy as np
 
 from bamax.core.errors import MazeError
-from bamax.maze.hexgrid import opposite
-from bamax.maze.types import PAPER
 from bamax.maze.generator import MazeGenerator, open_edges, random_spanning_tree, shape_edges
+from bamax.maze.hexgrid import opposite
 from bamax.maze.shapes import RECT
-from bamax.maze.types import Maze
+from bamax.maze.types import PAPER, Maze
 
 
 class PerfectGenerator(MazeGenerator):
@@ -160,14 +159,16 @@ class RoomsGenerator(MazeGenerator):
         return room_layout(nbr, exists, rng, self.CELLS_PER_ROOM, self.ROOM_RADIUS)
 
 
-def room_layout(nbr, exists, rng, cells_per_room: int, radius: int) -> np.ndarray:
+def room_layout(
+    nbr: np.ndarray, exists: np.ndarray, rng: np.random.Generator, cells_per_room: int, radius: int
+) -> np.ndarray:
     """Room number per cell (-1 corridor/missing): cells within ``radius`` of their
     nearest of ``max(1, round(cells / cells_per_room))`` random centres."""
     cells = np.nonzero(exists)[0]
     centres = rng.choice(cells, size=max(1, round(len(cells) / cells_per_room)), replace=False)
     owner = np.full(len(nbr), -1, dtype=np.int64)
     dist = np.full(len(nbr), -1, dtype=np.int64)
-    queue = deque()
+    queue: deque[int] = deque()
     for i, c in enumerate(centres.tolist()):
         owner[c], dist[c] = i, 0
         queue.append(c)
@@ -210,8 +211,9 @@ class OpenGenerator(MazeGenerator):
         return is_open
 
 
-FAMILY_CLASSES = {cls.name: cls for cls in (MazeGenerator, PerfectGenerator, BraidGenerator,
-                                            RoomsGenerator, OpenGenerator)}
+FAMILY_CLASSES = {
+    cls.name: cls for cls in (MazeGenerator, PerfectGenerator, BraidGenerator, RoomsGenerator, OpenGenerator)
+}
 FAMILIES = tuple(FAMILY_CLASSES)
 
 
@@ -221,14 +223,16 @@ def check_family(name: str) -> str:
     return name
 
 
-def make_generator(family: str = PAPER, rows: int = 10, cols: int = 10, shape: str = RECT,
-                   mask: np.ndarray | None = None) -> MazeGenerator:
+def make_generator(
+    family: str = PAPER, rows: int = 10, cols: int = 10, shape: str = RECT, mask: np.ndarray | None = None
+) -> MazeGenerator:
     """The generator of ``family`` on ``shape`` (or the custom ``mask``) of a ``rows x cols`` grid."""
     return FAMILY_CLASSES[check_family(family)](rows, cols, shape, mask)
 
 
-def generate_maze(rows: int, cols: int, seed: int, family: str = PAPER, shape: str = RECT,
-                  mask: np.ndarray | None = None) -> Maze:
+def generate_maze(
+    rows: int, cols: int, seed: int, family: str = PAPER, shape: str = RECT, mask: np.ndarray | None = None
+) -> Maze:
     """The maze of ``(family, shape, rows, cols, seed)``; ``mask`` gives a custom shape."""
 
     return make_generator(family, rows, cols, shape, mask)(seed)

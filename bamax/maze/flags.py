@@ -8,8 +8,20 @@ Shared by every command that takes a grid (``bamax.cli`` builds the parsers,
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING, Literal, overload
 
 from bamax.core.errors import BamaxError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+
+@overload
+def shape_from_args(args: argparse.Namespace, required: Literal[True] = True) -> tuple[int, int]: ...
+
+
+@overload
+def shape_from_args(args: argparse.Namespace, required: bool) -> tuple[int, int] | None: ...
 
 
 def shape_from_args(args: argparse.Namespace, required: bool = True) -> tuple[int, int] | None:
@@ -27,7 +39,7 @@ def shape_from_args(args: argparse.Namespace, required: bool = True) -> tuple[in
     return args.rows, args.cols
 
 
-def maze_kind_from_args(args: argparse.Namespace):
+def maze_kind_from_args(args: argparse.Namespace) -> tuple[str, str, np.ndarray | None]:
     """``(family, shape, mask)`` the flags name; ``mask`` is None unless ``--mask`` is given.
 
     With ``--mask`` the grid is the mask's; ``--size``/``--rows``/``--cols``, if given,
@@ -44,6 +56,7 @@ def maze_kind_from_args(args: argparse.Namespace):
     mask = load_mask_file(args.mask)
     grid = shape_from_args(args, required=False) if hasattr(args, "size") else None
     if grid is not None and grid != mask.shape:
-        raise BamaxError(f"--mask {args.mask} is {mask.shape[0]}x{mask.shape[1]}, "
-                         f"but the grid flags say {grid[0]}x{grid[1]}")
+        raise BamaxError(
+            f"--mask {args.mask} is {mask.shape[0]}x{mask.shape[1]}, but the grid flags say {grid[0]}x{grid[1]}"
+        )
     return family, CUSTOM, mask

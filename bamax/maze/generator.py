@@ -1,21 +1,26 @@
-"""TODO docstring."""
+"""The paper's maze generator, and the base class of every family (SPEC sections 2 and 9).
+
+:class:`MazeGenerator` (family ``paper``) draws a random spanning tree of the shape's cells
+(its edges, :func:`random_spanning_tree`) and then opens more sides until every cell has
+``min(3, in-shape neighbours)`` open sides; the other families (:mod:`bamax.maze.families`)
+subclass it and replace ``open_sides``. A maze is a pure function of
+``(family, shape, rows, cols, seed)``: the maze draws from ``[seed, _MAZE_STREAM]``, the
+start cells from their own stream (:func:`bamax.maze.types.start_cells`).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import minimum_spanning_tree
+
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import NUM_DIRECTIONS, opposite
-from bamax.maze.shapes import CUSTOM, RECT, check_mask, shape_mask
+from bamax.maze.shapes import CUSTOM, RECT, check_mask, check_shape, shape_mask
 from bamax.maze.types import PAPER, Maze, check_seed, shape_neighbours
-from bamax.maze.shapes import check_shape
-
 
 #: Directions whose neighbour has a larger flat index: each undirected edge once.
 FORWARD_DIRECTIONS = (0, 4, 5)
-
-
 #: Stream tag of the maze of a seed (the starts draw from their own, ``types._STARTS_STREAM``).
 _MAZE_STREAM = 0
 
@@ -107,7 +112,9 @@ def shape_edges(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(cells), np.concatenate(dirs)
 
 
-def random_spanning_tree(nbr: np.ndarray, rng: np.random.Generator, first=None) -> tuple[np.ndarray, np.ndarray]:
+def random_spanning_tree(
+    nbr: np.ndarray, rng: np.random.Generator, first: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Edges ``(a, b)`` of the minimum spanning tree under random distinct edge weights.
 
     ``first`` ``(E,)`` bool: edges weighted below all others (taken first, as Kruskal would).
@@ -128,5 +135,3 @@ def open_edges(nbr: np.ndarray, is_open: np.ndarray, a: np.ndarray, b: np.ndarra
     d = hit.argmax(1)
     is_open[a, d] = True
     is_open[b, opposite(d)] = True
-
-

@@ -182,8 +182,10 @@ def load_mask_file(path: str | Path) -> np.ndarray:
     mask = _read_png_mask(path) if path.suffix.lower() == ".png" else _read_text_mask(path)
 
     if max(mask.shape) > MAX_SIDE:
-        raise MazeError(f"mask file {path} is {mask.shape[0]}x{mask.shape[1]} cells (one pixel or character "
-                        f"per cell); at most {MAX_SIDE}x{MAX_SIDE} are allowed")
+        raise MazeError(
+            f"mask file {path} is {mask.shape[0]}x{mask.shape[1]} cells (one pixel or character "
+            f"per cell); at most {MAX_SIDE}x{MAX_SIDE} are allowed"
+        )
     return check_mask(mask, f"mask file {path}")
 
 
@@ -226,8 +228,6 @@ def _read_png_mask(path: Path) -> np.ndarray:
 def mask_to_text(mask: np.ndarray) -> str:
     """The text mask format: ``#`` for a cell, ``.`` for none, one line per row."""
     return "".join("".join("#" if v else "." for v in row) + "\n" for row in np.asarray(mask, bool))
-
-
 
 
 MAX_SIDE = 200

@@ -1,17 +1,17 @@
-"""Hexagonal mazes: the generator, the rules every maze obeys, and the ``bamax-maze/2`` file.
+"""Hexagonal mazes: :class:`Maze`, the rules every maze obeys, the ``bamax-maze/2`` file, start cells.
 
 A maze is a ``rows x cols`` array of wall bytes: bit ``d`` of ``walls[r, c]`` set means
 a wall on side ``d`` (SPEC section 1's direction order), a **shape** (the mask of cells
 that exist, :mod:`bamax.maze.shapes`) and a **family** (the generator's rules,
 :mod:`bamax.maze.families`). Every maze, generated or loaded, satisfies SPEC sections 2
-and 9: sides facing outside the grid or a missing cell are walls, a missing cell is
-walled all round, walls are symmetric and the open sides connect every cell of the
-shape. Family ``paper`` (:class:`MazeGenerator`, the default) also gives each cell at
-least ``min(3, in-shape neighbours)`` open sides.
+and 9 (:func:`validate_walls`): sides facing outside the grid or a missing cell are walls, a
+missing cell is walled all round, walls are symmetric and the open sides connect every cell
+of the shape. Family ``paper`` (the default) also gives each cell at least
+``min(3, in-shape neighbours)`` open sides.
 
-:func:`generate_maze` ``(rows, cols, seed, family=, shape=, mask=)`` is the one entry
-point every command (and the trainer) calls. Files: ``bamax-maze/2`` is written;
-``bamax-maze/1`` (shape ``rect``, family ``paper``) is still read.
+Mazes are made by :func:`bamax.maze.generate_maze` ``(rows, cols, seed, family=, shape=, mask=)``,
+the one entry point every command (and the trainer) calls. Files: ``bamax-maze/2`` is
+written; ``bamax-maze/1`` (shape ``rect``, family ``paper``) is still read.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -26,8 +27,7 @@ from scipy.sparse.csgraph import connected_components
 
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import NUM_DIRECTIONS, neighbour_table, opposite
-from bamax.maze.shapes import check_mask
-from bamax.maze.shapes import RECT, check_shape
+from bamax.maze.shapes import RECT, check_mask, check_shape
 
 MAZE_FORMAT = "bamax-maze/2"
 #: Formats the reader accepts (a ``/1`` file is family ``paper``, shape ``rect``).
@@ -37,8 +37,6 @@ PAPER = "paper"
 #: Stream tag of the starts of a seed (the maze draws from its own, ``generator._MAZE_STREAM``).
 _STARTS_STREAM = 1
 ALL_WALLS = (1 << NUM_DIRECTIONS) - 1
-
-
 
 
 def check_seed(seed: int) -> int:
@@ -86,11 +84,13 @@ class Maze:
     @property
     def exists(self) -> np.ndarray:
         """``(rows * cols,)`` bool: the flat cell mask."""
+        assert self.mask is not None  # __post_init__ always sets it
         return self.mask.reshape(-1)
 
     @property
     def cell_count(self) -> int:
         """N: the cells of the shape (what coverage counts)."""
+        assert self.mask is not None  # __post_init__ always sets it
         return int(self.mask.sum())
 
     @property
@@ -108,7 +108,7 @@ class Maze:
             and (self.rows, self.cols, self.seed, self.family, self.shape)
             == (other.rows, other.cols, other.seed, other.family, other.shape)
             and np.array_equal(self.walls, other.walls)
-            and np.array_equal(self.mask, other.mask)
+            and np.array_equal(cast(np.ndarray, self.mask), cast(np.ndarray, other.mask))
         )
 
     # -- file format -------------------------------------------------------------
@@ -122,15 +122,18 @@ class Maze:
     def to_dict(self) -> dict:
         data = self._head()
         data["walls"] = self.walls.tolist()
+        assert self.mask is not None  # __post_init__ always sets it
         data["mask"] = self.mask.astype(np.uint8).tolist()
         return data
 
     def to_json(self) -> str:
         """Canonical text: the same maze always gives the same bytes (one row per line)."""
         walls = ",\n  ".join(json.dumps(row) for row in self.walls.tolist())
+        assert self.mask is not None  # __post_init__ always sets it
         mask = ",\n  ".join(json.dumps(row) for row in self.mask.astype(np.uint8).tolist())
-        return (json.dumps(self._head())[:-1] + ',\n "walls": [\n  ' + walls
-                + '\n ],\n "mask": [\n  ' + mask + "\n ]\n}\n")
+        return (
+            json.dumps(self._head())[:-1] + ',\n "walls": [\n  ' + walls + '\n ],\n "mask": [\n  ' + mask + "\n ]\n}\n"
+        )
 
     def save(self, path: str | Path) -> None:
         from bamax.core.files import atomic_write_text
@@ -227,7 +230,9 @@ def validate_walls(walls: np.ndarray, mask: np.ndarray | None = None, min_open: 
         cell, d = bad[0]
         where = divmod(int(cell), cols)
         if not exists[cell]:
-            raise MazeError(f"cell {where} is outside the mask but open on side {d} (a missing cell is walled all round)")
+            raise MazeError(
+                f"cell {where} is outside the mask but open on side {d} (a missing cell is walled all round)"
+            )
         if grid[cell, d] >= 0:
             raise MazeError(f"cell {where} is open on side {d}, toward a missing cell (walls contradict the mask)")
         raise MazeError(f"cell {where} is open on side {d}, which faces outside the grid")
@@ -259,20 +264,6 @@ def _component_count(is_open: np.ndarray, nbr: np.ndarray, exists: np.ndarray | 
     if exists is None:
         return count
     return len(np.unique(label[exists]))
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 def check_agents(num_agents: int, num_cells: int) -> int:

@@ -107,12 +107,12 @@ def load_policy(path: str | Path) -> tuple[torch.nn.Module, dict]:
 
 def _build(path: Path, arch_text: str) -> torch.nn.Module:
     """The paper's network (``bamax-q``) or ``bamax``'s move scorer (``bamax-move-q``)."""
-    from bamax.models import move_scorer as move_net
+    from bamax.models import move_scorer
 
     try:
         arch = json.loads(arch_text)
-        if arch.get("name") == move_net.ARCHITECTURE:
-            return move_net.build(arch)
+        if arch.get("name") == move_scorer.ARCHITECTURE:
+            return move_scorer.build(arch)
         if arch.get("name") != "bamax-q":
             raise ValueError(f"architecture {arch.get('name')!r}")
         size = arch["image_size"]

@@ -33,8 +33,10 @@ class MoveQNetwork(nn.Module):
         super().__init__()
         self.hidden, self.features = tuple(int(h) for h in hidden), int(features)
         self.body = nn.Sequential(
-            nn.Linear(self.features, self.hidden[0]), nn.ReLU(),
-            nn.Linear(self.hidden[0], self.hidden[1]), nn.ReLU(),
+            nn.Linear(self.features, self.hidden[0]),
+            nn.ReLU(),
+            nn.Linear(self.hidden[0], self.hidden[1]),
+            nn.ReLU(),
             nn.Linear(self.hidden[1], 1),
         )
 
@@ -51,6 +53,8 @@ def build(arch: dict) -> MoveQNetwork:
     hidden, features = arch["hidden"], arch["features"]
     if features != NUM_FEATURES:
         raise ValueError(f"features {features!r} (this version computes {NUM_FEATURES})")
-    if not (isinstance(hidden, list) and len(hidden) == 2 and all(isinstance(h, int) and 1 <= h <= 4096 for h in hidden)):
+    if not (
+        isinstance(hidden, list) and len(hidden) == 2 and all(isinstance(h, int) and 1 <= h <= 4096 for h in hidden)
+    ):
         raise ValueError(f"hidden {hidden!r}")
     return MoveQNetwork(tuple(hidden))

@@ -126,6 +126,7 @@ class BamaxQNetwork(nn.Module):
         the dense layers run per agent (``positions (n, 2, S, S)``, ``local (n, 18)``).
         """
         weight, bias = self.maps.weight, self.maps.bias
+        assert bias is not None  # nn.Conv2d has a bias unless built with bias=False
         maps_shared = pointwise_conv_relu_pool(shared[:, :2], weight[:64], bias[:64])
         maps_agent = pointwise_conv_relu_pool(positions, weight[64:], bias[64:])
         walls = F.max_pool2d(F.relu(self.walls1(shared[:, 2:])), 4)
@@ -155,6 +156,7 @@ def pointwise_conv_relu_pool(x: torch.Tensor, weight: torch.Tensor, bias: torch.
     kernels = weight.view(1, c, -1, 1, 1)
     out = torch.where(kernels >= 0, kernels * hi, kernels * lo) + bias.view(1, c, -1, 1, 1)
     return F.relu(out).flatten(1)
+
 
 def architecture(net: BamaxQNetwork) -> dict:
     """What a checkpoint must say to rebuild ``net`` (checked on load)."""

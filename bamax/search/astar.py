@@ -1,16 +1,27 @@
-"""TODO docstring."""
+"""A* on the *known* graph: the first move of a shortest path to one given cell per agent.
+
+:func:`path_step` serves the BFS explorers' travel legs and every explorer that walks to an
+assigned target (``minpos``, ``hungarian``, the coordinated assistance). The heuristic is
+the hex distance (consistent for unit edges, so the first pop of the target is optimal);
+ties between equally short paths go to the heap's order, which is fixed, so paths are
+deterministic. The target itself may be unexplored (a frontier cell): it is entered, never
+expanded. Kernels work on preallocated scratch (:func:`astar_scratch`) and write 2-D arrays
+by row, so the compiled episodes call them without reference counting.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from bamax.world.lockstep import step_kernel
+
 from bamax.search.bfs import _blocked, known_rows
+from bamax.world.lockstep import World, step_kernel
 
 
 @step_kernel
-def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell, path,
-                path_row):
+def _astar_path(
+    nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell, path, path_row
+):
     """Shortest path ``source -> target`` on the known map ``known[row]`` (A*, hex heuristic),
     written into ``path[path_row]`` (2-D arrays and row numbers: no views, no reference counting).
 
@@ -63,8 +74,13 @@ def _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, p
             for d in range(6):
                 n = nbr[uc, d]
                 un = np.uint64(max(n, 0))
-                ok = ((n >= 0) & open_sides[uc, d] & (not blocked[un]) & (known[urow, un] | (n == target))
-                      & (np.uint64(g[un] - base) > np.uint64(gc)))
+                ok = (
+                    (n >= 0)
+                    & open_sides[uc, d]
+                    & (not blocked[un])
+                    & (known[urow, un] | (n == target))
+                    & (np.uint64(g[un] - base) > np.uint64(gc))
+                )
                 heap_cell[spare + count] = n
                 count += np.uint64(ok)
             for j in range(count):
@@ -96,11 +112,11 @@ def _direction(nbr, src, dst):
 
 
 @njit(cache=True)
-def _astar_first_move(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell,
-                      path):
+def _astar_first_move(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell, path):
     """First move of a shortest path ``source -> target`` on ``known[row]``; -1 if none or already there."""
-    length = _astar_path(nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell,
-                         path, 0)
+    length = _astar_path(
+        nbr, cube, open_sides, known, row, source, target, blocked, g, parent, heap_key, heap_cell, path, 0
+    )
     if length <= 0:
         return -1
     return _direction(nbr, source, path[0, 0])
@@ -170,8 +186,11 @@ def astar_scratch(n_cells):
     """Scratch arrays of the A* kernels, reused across searches (``g`` starts all -1):
     ``g, parent, path, heap_key, heap_cell`` (sizes: see ``_astar_path``)."""
     return (
-        np.full(n_cells + 1, -1, dtype=np.int64), np.empty(n_cells, dtype=np.int64), np.empty(n_cells, dtype=np.int64),
-        np.empty(6 * n_cells + 1, dtype=np.int64), np.empty(6 * n_cells + 7, dtype=np.int64),
+        np.full(n_cells + 1, -1, dtype=np.int64),
+        np.empty(n_cells, dtype=np.int64),
+        np.empty(n_cells, dtype=np.int64),
+        np.empty(6 * n_cells + 1, dtype=np.int64),
+        np.empty(6 * n_cells + 7, dtype=np.int64),
     )
 
 
@@ -190,14 +209,25 @@ def _path_step_batch(nbr, cube, open_sides, known, pos, target, blocked):
                 continue
             row = b * k + i if private else b
             out[b, i] = _astar_first_move(
-                nbr, cube, open_sides[b], known, row, pos[b, i], target[b, i], blocked[b],
-                g, parent, heap_key, heap_cell, path,
+                nbr,
+                cube,
+                open_sides[b],
+                known,
+                row,
+                pos[b, i],
+                target[b, i],
+                blocked[b],
+                g,
+                parent,
+                heap_key,
+                heap_cell,
+                path,
             )
     return out
 
 
 def path_step(
-    world,
+    world: World,
     target: np.ndarray,
     private: bool = False,
     blocked: np.ndarray | None = None,
@@ -213,6 +243,11 @@ def path_step(
 
     cube = cube_coords(world.rows, world.cols).astype(np.int64)
     return _path_step_batch(
-        world.nbr, cube, world.open_sides, known_rows(world, private), world.pos, target,
+        world.nbr,
+        cube,
+        world.open_sides,
+        known_rows(world, private),
+        world.pos,
+        target,
         _blocked(world, blocked),
     )

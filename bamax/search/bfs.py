@@ -1,4 +1,4 @@
-"""Graph search on the *known* graph: the backtrack planner of BAMAX and the frontier baselines.
+"""BFS on the *known* graph: the backtrack planner of BAMAX, distances, and frontier cells.
 
 The known graph of a maze is what the agents have revealed together: every explored
 cell with its open sides (``World.known_open``). An unexplored cell adjacent to an
@@ -12,13 +12,12 @@ so one call serves every agent of every maze of a lockstep :class:`~bamax.world.
   unexplored cell (the paper's backtrack assistance; an early-exit BFS, which is A*
   with every target at once - a hex-distance heuristic does not help a multi-target
   search, and with unit edges BFS already expands the fewest cells).
-- :func:`path_step`: the first move of a shortest known path to one given cell per
-  agent (A* with the hex-distance heuristic), used by the BFS explorers' travel legs.
+- :func:`nearest_unexplored_path`: the whole path, for the convoy rule.
 - :func:`known_distances` / :func:`known_distances_batch`: full BFS distances from
   source cells, for the frontier-assignment baselines (minpos, hungarian).
 - :func:`frontier_mask`: the frontier cells of every maze.
-- :func:`give_way`: the project's rule against agents blocking each other forever
-  (idle blockers and cycles of wanted cells step aside), shared by every explorer.
+
+A path to one given cell is A*'s (:mod:`bamax.search.astar`).
 
 Ties between equally short paths are broken deterministically: neighbours are expanded
 in direction order ``0..5`` (or, at the source cell, in a per-agent seeded order when
@@ -34,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from bamax.core.rng import tie_keys
-from bamax.world.lockstep import step_kernel
+from bamax.world.lockstep import World, step_kernel
 
 STAY = -1
 UNREACHABLE = -1
@@ -42,8 +41,7 @@ UNREACHABLE = -1
 
 # -- kernels ---------------------------------------------------------------------------
 @step_kernel
-def _nearest_unexplored(nbr, open_sides, known, source, order, blocked, seen, queue, first, depth, lower, bound,
-                        learn):
+def _nearest_unexplored(nbr, open_sides, known, source, order, blocked, seen, queue, first, depth, lower, bound, learn):
     """Nearest cell not in ``known`` from ``source``: ``(first move, that cell, its distance)``,
     ``(-1, -1, -1)`` if none.
 
@@ -135,8 +133,19 @@ def _nearest_batch(nbr, open_sides, known, pos, which, order, blocked):
                 continue
             row = b * k + i if private else b
             out[b, i] = _nearest_unexplored(
-                nbr, open_sides[b], known[row], pos[b, i], order[b, i], blocked[b], seen, queue, first, depth, depth,
-                -1, False,
+                nbr,
+                open_sides[b],
+                known[row],
+                pos[b, i],
+                order[b, i],
+                blocked[b],
+                seen,
+                queue,
+                first,
+                depth,
+                depth,
+                -1,
+                False,
             )[0]
     return out
 
@@ -188,30 +197,6 @@ def _distances_batch(nbr, open_sides, known, sources, blocked, stop_after):
     return out
 
 
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
 # -- public API ------------------------------------------------------------------------
 def direction_orders(keys: np.ndarray | None, step: int, batch: int, agents: int) -> np.ndarray:
     """``(B, k, 6)`` int64 direction orders: ``0..5`` without keys, else a seeded permutation."""
@@ -221,21 +206,21 @@ def direction_orders(keys: np.ndarray | None, step: int, batch: int, agents: int
     return np.argsort(draws, axis=-1, kind="stable").astype(np.int64)
 
 
-def known_rows(world, private: bool) -> np.ndarray:
+def known_rows(world: World, private: bool) -> np.ndarray:
     """The map searches treat as known: shared ``explored`` or private ``visited`` rows."""
     if private:
         return world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
     return world.explored
 
 
-def _blocked(world, blocked: np.ndarray | None) -> np.ndarray:
+def _blocked(world: World, blocked: np.ndarray | None) -> np.ndarray:
     if blocked is None:
         return np.zeros((world.num_mazes, world.num_cells), dtype=bool)
     return np.ascontiguousarray(blocked, dtype=bool)
 
 
 def nearest_unexplored_step(
-    world,
+    world: World,
     which: np.ndarray,
     keys: np.ndarray | None = None,
     private: bool = False,
@@ -258,14 +243,17 @@ def nearest_unexplored_step(
     which = np.asarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
     order = direction_orders(keys, world.t, world.num_mazes, world.num_agents)
     return _nearest_batch(
-        world.nbr, world.open_sides, known_rows(world, private), world.pos, which, order,
+        world.nbr,
+        world.open_sides,
+        known_rows(world, private),
+        world.pos,
+        which,
+        order,
         _blocked(world, blocked),
     )
 
 
-
-
-def known_distances(world, b: int, source_cells, blocked: np.ndarray | None = None) -> np.ndarray:
+def known_distances(world: World, b: int, source_cells: np.ndarray, blocked: np.ndarray | None = None) -> np.ndarray:
     """``(n_sources, N)`` int32 BFS distances on maze ``b``'s shared known graph (-1: unreachable).
 
     Unexplored cells behind known open sides get distances (they are reachable
@@ -278,7 +266,7 @@ def known_distances(world, b: int, source_cells, blocked: np.ndarray | None = No
 
 
 def known_distances_batch(
-    world, sources: np.ndarray, blocked: np.ndarray | None = None, frontier: np.ndarray | None = None
+    world: World, sources: np.ndarray, blocked: np.ndarray | None = None, frontier: np.ndarray | None = None
 ) -> np.ndarray:
     """``(B, S, N)`` int32 distances from ``sources`` ``(B, S)`` (negative: skipped, all -1).
 
@@ -294,7 +282,7 @@ def known_distances_batch(
     return _distances_batch(world.nbr, world.open_sides, world.explored, sources, _blocked(world, blocked), stop_after)
 
 
-def frontier_mask(world) -> np.ndarray:
+def frontier_mask(world: World) -> np.ndarray:
     """``(B, N)`` bool: unexplored cells adjacent to an explored cell through a known open side."""
     return _frontier_kernel(world.nbr, world.open_sides, world.explored)
 
@@ -312,18 +300,6 @@ def _frontier_kernel(nbr, open_sides, explored):
                 if n >= 0 and open_sides[b, c, d] and not explored[b, n]:
                     out[b, n] = True
     return out
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 # -- whole paths for the convoy rule (bamax.explorers.assisted) ----------------------------
@@ -366,7 +342,7 @@ def _nearest_path(nbr, open_sides, known, source, blocked, parent, queue, path):
     return length
 
 
-def nearest_unexplored_path(world, b: int, agent: int, blocked: np.ndarray | None = None) -> np.ndarray:
+def nearest_unexplored_path(world: World, b: int, agent: int, blocked: np.ndarray | None = None) -> np.ndarray:
     """Cells of a shortest known path from agent ``agent``'s cell in maze ``b`` to the
     nearest unexplored cell (first entry: its own cell; last: the unexplored cell);
     empty when none is reachable. ``blocked`` ``(N,)`` cells are avoided (failed agents).
@@ -377,6 +353,7 @@ def nearest_unexplored_path(world, b: int, agent: int, blocked: np.ndarray | Non
     parent = np.full(n, -2, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
     path = np.empty(n, dtype=np.int64)
-    length = _nearest_path(world.nbr, world.open_sides[b], world.explored[b], int(world.pos[b, agent]),
-                           mask, parent, queue, path)
+    length = _nearest_path(
+        world.nbr, world.open_sides[b], world.explored[b], int(world.pos[b, agent]), mask, parent, queue, path
+    )
     return path[:length].copy()

@@ -1,16 +1,40 @@
-"""TODO docstring."""
+"""Candidate columns for assigning agents to frontier cells: each agent's nearest frontier cells.
+
+By an exchange argument, some minimum-cost matching of ``a`` agents to frontier cells gives
+every agent one of its own ``a`` nearest cells (if agent ``i``'s cell is not among them, one
+of them is free - the other ``a - 1`` agents hold at most ``a - 1`` - and is no farther). So
+each agent's BFS stops after its ``a`` nearest frontier cells, the columns are their union
+(at most ``a * a`` cells, in cell order), and a pair the BFS did not reach costs ``FAR``:
+the matching found is still of minimum total distance.
+
+:func:`assignment_candidates` serves ``hungarian`` step by step; :func:`assisted_candidates`
+the coordinated backtrack assistance of ``bamax`` (cells other agents are about to take cost
+a penalty); :func:`match_targets` solves the matchings (SciPy's ``linear_sum_assignment``)
+and returns each agent's target. Only the known state is read.
+"""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import numpy as np
 from numba import njit
+
 from bamax.search.bfs import _bfs_distances
-from bamax.world.lockstep import step_kernel
 from bamax.search.frontier import FAR
+from bamax.world.lockstep import step_kernel
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 
-def match_targets(which: np.ndarray, cost: np.ndarray, columns: np.ndarray, n_columns: np.ndarray,
-                  full_costs=None) -> np.ndarray:
+def match_targets(
+    which: np.ndarray,
+    cost: np.ndarray,
+    columns: np.ndarray,
+    n_columns: np.ndarray,
+    full_costs: Callable[..., tuple[np.ndarray, np.ndarray]] | None = None,
+) -> np.ndarray:
     """``(B, k)`` target cell of each agent of ``which`` from a candidate kernel's output (-1: none).
 
     Per maze, ``scipy.optimize.linear_sum_assignment`` matches the agents to distinct
@@ -26,7 +50,8 @@ def match_targets(which: np.ndarray, cost: np.ndarray, columns: np.ndarray, n_co
         if n_columns[b] > 0:
             cells, matrix = columns[b, : n_columns[b]], cost[b, agents, : n_columns[b]]
         else:
-            cells, matrix = full_costs(b, agents)
+            # given by the callers whose kernel can give up on a maze (assisted_candidates)
+            cells, matrix = cast("Callable[..., tuple[np.ndarray, np.ndarray]]", full_costs)(b, agents)
         rows, cols = linear_sum_assignment(matrix)
         target[b, agents[rows]] = cells[cols]
         if rows.size < agents.size:
@@ -97,11 +122,13 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
             if not which[b, i]:
                 continue
             if levels:
-                reached[i] = _bfs_levels(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], reserved[b],
-                                         dist[i], queue[i], agents)
+                reached[i] = _bfs_levels(
+                    nbr, open_sides[b], explored[b], pos[b, i], blocked[b], reserved[b], dist[i], queue[i], agents
+                )
             else:
-                reached[i] = _bfs_distances(nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i],
-                                            queue[i], agents)
+                reached[i] = _bfs_distances(
+                    nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i], queue[i], agents
+                )
             count = _add_columns(explored[b], queue[i], reached[i], flag, columns[b], count, width)
         if count > width:  # too many to hold: the caller does this maze in full
             for i in range(k):

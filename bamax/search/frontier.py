@@ -1,35 +1,14 @@
-"""Numba kernels of the frontier-assignment baselines (``minpos``, ``hungarian``).
+"""The frontier of one maze, kept step by step inside compiled episodes.
 
-Both baselines used to run, every step, a full BFS from every agent over the whole
-explored region: ``O(k * explored)`` per maze and step, which made them 10-20x slower
-than ``nearest-frontier``. These kernels avoid most of that work, each exactly:
-
-- :func:`minpos_targets`: an agent next to a frontier cell that no lower-index agent
-  is also next to has MinPos's best possible score (0 agents ahead, distance 1), so
-  its choice is local and needs no search. Any other agent scores the frontier cells
-  in order of its distance, its BFS advanced one level at a time, and stops at the
-  first level holding a cell with nobody ahead, or once no frontier cell it has not
-  scored can beat its best; another agent's BFS is advanced (only as far as that level)
-  when the hex-distance lower bound cannot rule it out of being ahead. The targets are
-  identical to a full computation at every step (``tests/test_frontier_speedups.py``
-  checks it against a brute-force reference).
-- :func:`assignment_candidates`: by an exchange argument, some minimum-cost matching
-  of ``a`` agents to frontier cells gives every agent one of its own ``a`` nearest
-  cells (if agent ``i``'s cell is not among them, one of them is free - the other
-  ``a - 1`` agents hold at most ``a - 1`` - and is no farther). So each agent's BFS
-  stops after its ``a`` nearest frontier cells, the columns are their union (at most
-  ``a * a`` cells, in cell order), and a pair the BFS did not reach costs ``FAR``:
-  the matching found is still of minimum total distance.
-
-Everything reads only the known state: ``open_sides`` of explored cells (``hungarian_maze``'s
-``links`` copy every cell's sides, and are followed only out of explored cells).
-:func:`minpos_maze` and :func:`hungarian_maze` (one maze's targets) serve the compiled
-episodes (:mod:`bamax.explorers.frontier_episodes`); :func:`hungarian_maze` keeps a memory
-from step to step of one maze and prunes the candidate searches with it, exactly.
+A frontier cell is an unexplored cell next to an explored one through a known open side.
+:func:`start_frontier` lists a maze's frontier once (and builds its ``links`` table: the
+open, unblocked neighbour of each side, else -1); :func:`track_frontier` updates it after
+each step from the cells the agents entered. ``minpos`` (:mod:`bamax.search.minpos`) and
+``hungarian`` (:mod:`bamax.search.hungarian`) read it to stop their searches as soon as
+every frontier cell is scored. ``FAR`` is the cost of a pair whose distance is unknown.
 """
 
 from __future__ import annotations
-
 
 from bamax.world.lockstep import step_kernel
 
@@ -91,49 +70,3 @@ def _adjacent(links, here, cell):
         if links[here, d] == cell:
             return True
     return False
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-
-

@@ -1,26 +1,33 @@
-"""TODO docstring."""
+"""``hungarian``'s targets inside compiled episodes: candidate searches pruned by a memory, then the matching.
+
+:func:`hungarian_maze` computes one maze's targets for one step exactly as
+:func:`bamax.search.candidates.assignment_candidates` plus the assignment would, and keeps a
+memory from step to step of that maze: ``lower`` bounds of each cell's distance to the
+frontier, refreshed once the searches have met the explored cells ``REFRESH_AFTER`` times
+over, prune the candidate searches (:func:`_bounded_bfs`, :func:`_nearest_frontier_cells`) with
+the same answers. The matching runs in preallocated arrays (:func:`bamax.search.lsap.assign_into`),
+and a target whose shortest paths all start with the same move needs no A*
+(:func:`_forced_first_move`). Only the known state is read: the ``links`` copy every cell's
+sides and are followed only out of explored cells.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from bamax.search.candidates import _add_columns
+from bamax.search.frontier import FAR, FRONTIER, WORK, start_frontier, track_frontier
 from bamax.search.lsap import assign_into, assign_scratch
 from bamax.world.lockstep import step_kernel
-from bamax.search.frontier import FAR, FRONTIER, WORK, start_frontier, track_frontier
-from bamax.search.candidates import _add_columns
-
 
 # -- hungarian's targets, one maze at a time (compiled episodes) ------------------------------
 #: ``lower`` is refreshed once the searches have met this many times the maze's explored cells
 #: (a refresh costs about one search over every explored cell).
 REFRESH_AFTER = 16
-
-
 #: :func:`_forced_first_move`'s answer when the shortest paths to a target start differently
 #: (or are too many to follow): the caller runs A*.
 UNDECIDED = -2
-
-
 #: The most cells of one distance :func:`_forced_first_move` follows before it gives up.
 TRACE_WIDTH = 8
 
@@ -32,13 +39,30 @@ def hungarian_scratch(n_cells, k):
     ``memo``, the ``frontier`` cells and the ``links`` - which :func:`hungarian_forget` resets,
     the ``trace`` of :func:`_forced_first_move`, and room for the cost matrix, the matched
     columns and the matching's own arrays (:func:`bamax.search.lsap.assign_scratch`)."""
-    memory = (np.zeros(n_cells, dtype=np.int64), np.full(k, -1, dtype=np.int64), np.zeros(2, dtype=np.int64),
-              np.zeros(n_cells, dtype=np.bool_), np.empty((n_cells, 6), dtype=np.int32))
+    memory = (
+        np.zeros(n_cells, dtype=np.int64),
+        np.full(k, -1, dtype=np.int64),
+        np.zeros(2, dtype=np.int64),
+        np.zeros(n_cells, dtype=np.bool_),
+        np.empty((n_cells, 6), dtype=np.int32),
+    )
     hungarian_forget(*memory)
-    return ((np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
-             np.zeros(k, dtype=np.int64), np.zeros(n_cells, dtype=np.bool_), np.empty(k * k, dtype=np.int64))
-            + memory + (np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64), np.empty(k * k * k, dtype=np.float64),
-                        np.empty(k, dtype=np.int64), assign_scratch(k, k * k)))
+    return (
+        (
+            np.full((k, n_cells), -1, dtype=np.int32),
+            np.empty((k, n_cells + 1), dtype=np.int64),
+            np.zeros(k, dtype=np.int64),
+            np.zeros(n_cells, dtype=np.bool_),
+            np.empty(k * k, dtype=np.int64),
+        )
+        + memory
+        + (
+            np.empty((2, 6 * TRACE_WIDTH), dtype=np.int64),
+            np.empty(k * k * k, dtype=np.float64),
+            np.empty(k, dtype=np.int64),
+            assign_scratch(k, k * k),
+        )
+    )
 
 
 @step_kernel
@@ -51,8 +75,31 @@ def hungarian_forget(lower, reach, memo, frontier, links):
 
 
 @step_kernel
-def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blocked_b, dist, queue, reached, flag,
-                   columns, lower, reach, memo, frontier, links, trace, grid, col4row, lsap, target_b, first_b):
+def hungarian_maze(
+    nbr,
+    open_b,
+    explored_b,
+    explored_count,
+    pos_b,
+    active_b,
+    blocked_b,
+    dist,
+    queue,
+    reached,
+    flag,
+    columns,
+    lower,
+    reach,
+    memo,
+    frontier,
+    links,
+    trace,
+    grid,
+    col4row,
+    lsap,
+    target_b,
+    first_b,
+):
     """``HungarianExplorer.targets`` of one maze, written to ``target_b``: the same candidate
     columns and costs as :func:`assignment_candidates`, matched by :func:`bamax.search.lsap.assign_into`
     (SciPy's algorithm) with the unmatched-agent rule of :func:`match_targets`. ``first_b``:
@@ -81,8 +128,9 @@ def hungarian_maze(nbr, open_b, explored_b, explored_count, pos_b, active_b, blo
     for i in range(k):
         reached[i] = 0
         if active_b[i]:
-            reached[i] = _nearest_frontier_cells(links, explored_b, pos_b[i], dist[i], queue[i], agents, lower, reach,
-                                                 memo, i)
+            reached[i] = _nearest_frontier_cells(
+                links, explored_b, pos_b[i], dist[i], queue[i], agents, lower, reach, memo, i
+            )
             memo[WORK] += reached[i]
             count = _add_columns(explored_b, queue[i], reached[i], flag, columns, count, columns.shape[0])
     if count > 0:

@@ -32,12 +32,21 @@ def assign(cost, col4row):
 def assign_scratch(rows, cols):
     """Room for :func:`assign_into` on matrices of up to ``rows`` rows and ``cols`` columns
     (either way round: a tall matrix is solved transposed)."""
-    return (np.empty(rows * cols, dtype=np.float64), np.empty(rows), np.empty(cols), np.empty(cols),
-            np.empty(cols, dtype=np.int64), np.empty(rows, dtype=np.int64), np.empty(cols, dtype=np.int64),
-            np.empty(rows, dtype=np.bool_), np.empty(cols, dtype=np.bool_), np.empty(cols, dtype=np.int64))
+    return (
+        np.empty(rows * cols, dtype=np.float64),
+        np.empty(rows),
+        np.empty(cols),
+        np.empty(cols),
+        np.empty(cols, dtype=np.int64),
+        np.empty(rows, dtype=np.int64),
+        np.empty(cols, dtype=np.int64),
+        np.empty(rows, dtype=np.bool_),
+        np.empty(cols, dtype=np.bool_),
+        np.empty(cols, dtype=np.int64),
+    )
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # _nrt is valid at runtime, missing from the stubs
 def assign_into(cost, col4row, scratch):
     """:func:`assign` in the arrays of ``scratch`` (:func:`assign_scratch`): it allocates nothing,
     so compiled episodes call it every step without the allocator."""
@@ -88,7 +97,7 @@ def assign_into(cost, col4row, scratch):
             col4row[i] = col_of[i]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # _nrt is valid at runtime, missing from the stubs
 def _augmenting_path(cost, u, v, path, row_of, shortest, i, in_rows, in_cols, remaining):
     """SciPy's ``augmenting_path``: the shortest augmenting path from row ``i``; returns
     ``(its length, the sink column)``. Costs are finite, so a sink is always found."""
@@ -129,7 +138,7 @@ def _augmenting_path(cost, u, v, path, row_of, shortest, i, in_rows, in_cols, re
     return min_val, sink
 
 
-def linear_sum_assignment(cost) -> tuple[np.ndarray, np.ndarray]:
+def linear_sum_assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(rows, cols)`` as ``scipy.optimize.linear_sum_assignment(cost)`` (finite costs)."""
     cost = np.ascontiguousarray(cost, dtype=np.float64)
     if cost.ndim != 2:

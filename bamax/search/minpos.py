@@ -1,12 +1,31 @@
-"""TODO docstring."""
+"""``minpos``'s targets (Bautin et al. 2012): each agent's frontier cell with the fewest agents closer.
+
+Agent ``i`` scores a frontier cell ``f`` by ``(agents ahead of i at f, d_i(f), tie draw)``;
+an agent is ahead when its known-graph distance to ``f`` is shorter, or equal with a lower
+index. Computed exactly, but with little search:
+
+- an agent next to a frontier cell that no lower-index agent is also next to has the best
+  possible score (0 ahead, distance 1): its choice is local (:func:`_local_minpos`);
+- any other agent scores the frontier cells in order of its distance, its BFS advanced one
+  level at a time, and stops at the first level holding a cell with nobody ahead, or once
+  no frontier cell it has not scored can beat its best (:func:`_rest_is_out`); another
+  agent's BFS is advanced (only as far as that level) when the hex-distance lower bound
+  cannot rule it out of being ahead.
+
+The targets are identical to a full computation at every step (``tests/test_frontier_speedups.py``
+checks them against a brute-force reference). :func:`minpos_targets` serves the step-by-step
+explorer, :func:`minpos_maze` (one maze, with the frontier of :mod:`bamax.search.frontier`)
+the compiled episodes.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
 from bamax.core.rng import tie_draw
-from bamax.world.lockstep import step_kernel
 from bamax.search.frontier import FRONTIER, _adjacent, start_frontier
+from bamax.world.lockstep import step_kernel
 
 
 @step_kernel
@@ -74,8 +93,23 @@ def _hex(cube, a, b):
 
 
 @step_kernel
-def _searched_minpos(links, cube, explored_b, frontier, frontier_count, pos_b, active_b, i, dist, queue, state,
-                     cells, mixed_key, step, n_slots):
+def _searched_minpos(
+    links,
+    cube,
+    explored_b,
+    frontier,
+    frontier_count,
+    pos_b,
+    active_b,
+    i,
+    dist,
+    queue,
+    state,
+    cells,
+    mixed_key,
+    step,
+    n_slots,
+):
     """MinPos target of agent ``i`` by searches that stop as soon as the answer is known.
 
     Frontier cells are scored in order of ``i``'s distance ``r`` (its BFS advanced one
@@ -182,8 +216,22 @@ def minpos_targets(nbr, cube, open_sides, explored, pos, active, blocked, mixed_
     memo = np.zeros(2, dtype=np.int64)
     for b in range(b_count):
         start_frontier(nbr, open_sides[b], explored[b], blocked[b], memo, frontier, links)
-        minpos_maze(links, cube, explored[b], frontier, memo[FRONTIER], pos[b], active[b], mixed_keys[b], step, dist,
-                    queue, state, cells, out[b])
+        minpos_maze(
+            links,
+            cube,
+            explored[b],
+            frontier,
+            memo[FRONTIER],
+            pos[b],
+            active[b],
+            mixed_keys[b],
+            step,
+            dist,
+            queue,
+            state,
+            cells,
+            out[b],
+        )
     return out
 
 
@@ -192,13 +240,31 @@ def minpos_scratch(n_cells, k):
     """Scratch of :func:`minpos_maze`: per-agent distances (all -1), queues (one longer than
     the cells: :func:`_advance` writes one past its tail), search states and a list of the
     frontier cells (:func:`_rest_is_out`)."""
-    return (np.full((k, n_cells), -1, dtype=np.int32), np.empty((k, n_cells + 1), dtype=np.int64),
-            np.zeros((k, 2), np.int64), np.empty(n_cells + 1, dtype=np.int64))
+    return (
+        np.full((k, n_cells), -1, dtype=np.int32),
+        np.empty((k, n_cells + 1), dtype=np.int64),
+        np.zeros((k, 2), np.int64),
+        np.empty(n_cells + 1, dtype=np.int64),
+    )
 
 
 @step_kernel
-def minpos_maze(links, cube, explored_b, frontier, frontier_count, pos_b, active_b, mixed_key, step, dist, queue,
-                state, cells, out_b):
+def minpos_maze(
+    links,
+    cube,
+    explored_b,
+    frontier,
+    frontier_count,
+    pos_b,
+    active_b,
+    mixed_key,
+    step,
+    dist,
+    queue,
+    state,
+    cells,
+    out_b,
+):
     """:func:`minpos_targets` of one maze, written to ``out_b`` (also used by compiled episodes);
     ``links``, the ``frontier`` cells and their count: the maze's, from :func:`start_frontier`
     (and :func:`track_frontier` step after step)."""
@@ -216,8 +282,23 @@ def minpos_maze(links, cube, explored_b, frontier, frontier_count, pos_b, active
         dist[j, pos_b[j]] = 0
     for i in range(k):
         if active_b[i] and out_b[i] < 0:
-            out_b[i] = _searched_minpos(links, cube, explored_b, frontier, frontier_count, pos_b, active_b, i, dist,
-                                        queue, state, cells, mixed_key, step, n_slots)
+            out_b[i] = _searched_minpos(
+                links,
+                cube,
+                explored_b,
+                frontier,
+                frontier_count,
+                pos_b,
+                active_b,
+                i,
+                dist,
+                queue,
+                state,
+                cells,
+                mixed_key,
+                step,
+                n_slots,
+            )
     for j in range(k):
         for q in range(state[j, 1]):
             dist[j, queue[j, q]] = -1

@@ -28,11 +28,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_bytes
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    from matplotlib.image import AxesImage
 
 SQRT3 = np.sqrt(3.0)
 MAX_GIF_FRAMES = 300
@@ -65,7 +70,7 @@ def agent_colour(i: int) -> tuple[int, int, int]:
     hue = (i * 0.618033988749895) % 1.0
     import colorsys
 
-    return tuple(int(255 * x) for x in colorsys.hsv_to_rgb(hue, 0.85, 0.85))
+    return cast("tuple[int, int, int]", tuple(int(255 * x) for x in colorsys.hsv_to_rgb(hue, 0.85, 0.85)))
 
 
 def default_radius(rows: int, cols: int) -> int:
@@ -265,8 +270,9 @@ class PictureOptions:
 
     def __post_init__(self) -> None:
         if isinstance(self.trail, bool) or not isinstance(self.trail, (int, np.integer)) or self.trail < TRAIL_ALL:
-            raise BamaxError(f"trail must be a number of steps >= 0 or {TRAIL_ALL} (the whole path), "
-                             f"got {self.trail!r}")
+            raise BamaxError(
+                f"trail must be a number of steps >= 0 or {TRAIL_ALL} (the whole path), got {self.trail!r}"
+            )
 
 
 TRAIL_ALL = -1
@@ -292,8 +298,14 @@ def parse_trail(text: str) -> int:
     return value
 
 
-def picture_ids(maze, cells: np.ndarray, t: int, options: PictureOptions = PictureOptions(),
-                first: np.ndarray | None = None, total_steps: int | None = None) -> np.ndarray:
+def picture_ids(
+    maze,
+    cells: np.ndarray,
+    t: int,
+    options: PictureOptions = PictureOptions(),
+    first: np.ndarray | None = None,
+    total_steps: int | None = None,
+) -> np.ndarray:
     """``(H', W)`` palette indices of the state after step ``t`` of ``(T+1, k)`` cells.
 
     ``first`` (:func:`explored_over_time`, computed once per episode) saves recomputing
@@ -348,6 +360,7 @@ def legend_panel(width: int, num_agents: int, counter: str) -> np.ndarray:
     font, line = _font(size), size + 6
     entries = [f"agent_{i}" for i in range(num_agents)]
     widths = [int(font.getlength(text)) + size + 12 for text in entries]
+    rows: list[list[tuple[int, int]]]
     rows, x = [[]], 4
     for i, w in enumerate(widths):
         if rows[-1] and x + w > width - 4:
@@ -400,8 +413,9 @@ def explored_over_time(num_cells: int, cells: np.ndarray) -> np.ndarray:
     return first
 
 
-def save_episode_png(maze, cells: np.ndarray, path: str | Path, step: int | None = None,
-                     options: PictureOptions = PictureOptions()) -> None:
+def save_episode_png(
+    maze, cells: np.ndarray, path: str | Path, step: int | None = None, options: PictureOptions = PictureOptions()
+) -> None:
     """The state after ``step`` (default: the last) of an episode given as ``(T+1, k)`` cells."""
     cells = np.asarray(cells, dtype=np.int64)
     t = len(cells) - 1 if step is None else int(step)
@@ -418,8 +432,9 @@ def frame_steps(num_steps: int, max_frames: int = MAX_GIF_FRAMES) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, num_steps, max_frames)).astype(np.int64))
 
 
-def episode_frames(maze, cells: np.ndarray, max_frames: int = MAX_GIF_FRAMES,
-                   options: PictureOptions = PictureOptions()) -> np.ndarray:
+def episode_frames(
+    maze, cells: np.ndarray, max_frames: int = MAX_GIF_FRAMES, options: PictureOptions = PictureOptions()
+) -> np.ndarray:
     """``(F, H, W, 3)`` uint8 frames of an episode (subsampled to ``max_frames``)."""
     colours = palette(np.asarray(cells).shape[1])
     return colours[_episode_colour_ids(maze, cells, max_frames, options)]
@@ -434,8 +449,14 @@ def _episode_colour_ids(maze, cells: np.ndarray, max_frames: int, options: Pictu
     return np.stack([picture_ids(maze, cells, t, options, first, total) for t in steps])
 
 
-def save_episode_gif(maze, cells: np.ndarray, path: str | Path, fps: float = 12.0,
-                     max_frames: int = MAX_GIF_FRAMES, options: PictureOptions = PictureOptions()) -> None:
+def save_episode_gif(
+    maze,
+    cells: np.ndarray,
+    path: str | Path,
+    fps: float = 12.0,
+    max_frames: int = MAX_GIF_FRAMES,
+    options: PictureOptions = PictureOptions(),
+) -> None:
     """An animated GIF of an episode given as ``(T+1, k)`` flat cells (looping forever).
 
     Frames are written as palette images with the exact palette of :func:`palette`
@@ -463,8 +484,9 @@ def save_episode_gif(maze, cells: np.ndarray, path: str | Path, fps: float = 12.
     durations = [per_frame] * len(images)
     durations[-1] = max(per_frame, 1000)
     buffer = io.BytesIO()
-    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
-                   duration=durations, loop=0, optimize=True)
+    images[0].save(
+        buffer, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0, optimize=True
+    )
     atomic_write_bytes(path, buffer.getvalue())
 
 
@@ -483,7 +505,7 @@ class Display:
     def __init__(self, render_mode: str | None, title: str, fps: float):
         self.render_mode = check_render_mode(render_mode)
         self.title, self.fps = title, fps
-        self._window = None
+        self._window: Window | None = None
 
     def render(self, image: np.ndarray) -> np.ndarray | None:
         if self.render_mode == "rgb_array":
@@ -508,13 +530,18 @@ class Window:
 
     def __init__(self, title: str, fps: float):
         self.title, self.pause = title, 1.0 / fps
+        self._figure: Figure | None
+        self._image: AxesImage | None
         self._figure = self._image = None
         self.available = _interactive_display()
         if not self.available:
             import warnings
 
-            warnings.warn("render_mode='human': no display here, nothing is shown "
-                          "(use render_mode='rgb_array' or env.frame() for the picture)", stacklevel=3)
+            warnings.warn(
+                "render_mode='human': no display here, nothing is shown "
+                "(use render_mode='rgb_array' or env.frame() for the picture)",
+                stacklevel=3,
+            )
 
     def show(self, image: np.ndarray) -> None:
         if not self.available:
@@ -527,6 +554,7 @@ class Window:
             axes.set_axis_off()
             self._image = axes.imshow(image)
         else:
+            assert self._image is not None  # set with _figure
             self._image.set_data(image)
         plt.pause(self.pause)
 

@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from bamax.world.episode_file import check_episode, load_episode, positions_to_cells
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text
 from bamax.maze.types import Maze
 from bamax.viz.render import agent_colour
+from bamax.world.episode_file import check_episode, load_episode, positions_to_cells
 
 TEMPLATE = "viewer.html"
 DATA_MARK = "/*EPISODE_DATA*/null"
@@ -72,7 +72,7 @@ def page_data(record: dict) -> dict:
         "method": record["method"],
         "seed": maze.seed,
         "agents": int(record["agents"]),
-        "colours": ["#%02x%02x%02x" % agent_colour(i) for i in range(int(record["agents"]))],
+        "colours": ["#{:02x}{:02x}{:02x}".format(*agent_colour(i)) for i in range(int(record["agents"]))],
         "cells": cells.tolist(),
         "backtrack": flags.astype(int).tolist(),
         "trip": trips.tolist(),

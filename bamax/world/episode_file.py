@@ -1,24 +1,37 @@
-"""TODO docstring."""
+"""One episode as a file: its ``bamax-episode/1`` record (SPEC section 6) and an independent checker.
+
+:func:`episode_record` turns one maze of a recording :class:`~bamax.world.World` into
+the SPEC's JSON object. :func:`check_episode` validates such an object **without the
+world**: it rebuilds the maze from the record (:meth:`Maze.from_dict`, which checks
+every rule of SPEC section 2), restates the neighbour table of SPEC section 1, replays
+the positions under the step rule of SPEC section 3 and recounts the metrics that
+positions determine. It shares no step logic with :mod:`bamax.world.lockstep`, so a bug
+there shows up as a disagreement here.
+
+What the replay can and cannot see: a collision and a deliberate stay both leave an
+agent where it was, so ``collisions`` is only checked to be a non-negative integer;
+everything else in the record (coverage curve, ``steps``, ``completed``,
+``backtrack_moves``, ``backtracks``) is recomputed and compared.
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
+
 import numpy as np
+
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text
 from bamax.maze.types import Maze, check_agents
 
+if TYPE_CHECKING:
+    from bamax.world.lockstep import World
 
 EPISODE_FORMAT = "bamax-episode/1"
-
-
 METRIC_KEYS = ("steps", "completed", "backtracks", "backtrack_moves", "collisions", "coverage")
-
-
 RECORD_KEYS = ("format", "maze", "method", "agents", "starts", "positions", "steps", "completed", "metrics")
-
-
 #: How many problems a failed check lists before saying "and N more".
 _MAX_LISTED = 12
 
@@ -42,7 +55,7 @@ class EpisodeCheckError(BamaxError):
 
 
 # -- the record -------------------------------------------------------------------------
-def episode_record(world, b: int, method: str) -> dict:
+def episode_record(world: World, b: int, method: str) -> dict:
     """SPEC section 6's object for maze ``b`` of a finished world built with ``record=True``."""
     metrics = world.metrics(b)
     cols = world.cols
@@ -132,12 +145,14 @@ def _parse_cells(value: object, maze: Maze, k: int, what: str, problems: list[st
     cells = []
     for pair in value:
         ok = (
-            isinstance(pair, list) and len(pair) == 2
+            isinstance(pair, list)
+            and len(pair) == 2
             and all(isinstance(x, int) and not isinstance(x, bool) for x in pair)
         )
         if not ok or not (0 <= pair[0] < maze.rows and 0 <= pair[1] < maze.cols):
             problems.append(f"{what}: {pair!r} is not a cell of the {maze.rows}x{maze.cols} grid")
             return None
+        assert maze.mask is not None  # a Maze always has its mask (Maze.__post_init__)
         if not maze.mask[pair[0], pair[1]]:
             problems.append(f"{what}: {pair!r} is not a cell of the maze's shape ({maze.shape})")
             return None
@@ -201,7 +216,9 @@ def _replay(maze: Maze, positions: list, problems: list[str]) -> dict:
         if complete_at is None and len(explored) == n:
             complete_at = t
     if complete_at is not None and complete_at != len(positions) - 1:
-        problems.append(f"every cell is explored after step {complete_at}, but positions go on to step {len(positions) - 1}")
+        problems.append(
+            f"every cell is explored after step {complete_at}, but positions go on to step {len(positions) - 1}"
+        )
     return {
         "steps": len(positions) - 1,
         "completed": complete_at is not None,
@@ -237,8 +254,11 @@ def _compare_metrics(record: dict, replay: dict, problems: list[str]) -> None:
 def _same(recorded: object, replayed: object) -> bool:
     """Equal and of the same JSON type (``true`` is not ``1``), element by element."""
     if isinstance(replayed, list):
-        return isinstance(recorded, list) and len(recorded) == len(replayed) and all(
-            _same(a, b) for a, b in zip(recorded, replayed))
+        return (
+            isinstance(recorded, list)
+            and len(recorded) == len(replayed)
+            and all(_same(a, b) for a, b in zip(recorded, replayed))
+        )
     return recorded == replayed and isinstance(recorded, bool) == isinstance(replayed, bool)
 
 

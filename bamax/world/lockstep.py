@@ -42,8 +42,9 @@ failed agents; ``completed`` is false) or ``cap`` (``max_steps`` reached first).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -57,7 +58,7 @@ from bamax.maze.types import Maze, check_agents
 STAY = -1
 #: Decorator of the functions compiled episodes call every step: numba does not count
 #: references to their array arguments (that cost more than their work); they allocate nothing.
-step_kernel = njit(cache=True, _nrt=False)
+step_kernel = njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # _nrt is valid at runtime, not in the stubs
 NEVER = np.iinfo(np.int64).max
 END_REASONS = ("running", "complete", "unreachable", "cap")
 
@@ -139,8 +140,15 @@ class World:
     # -- construction helpers ----------------------------------------------------------
     @classmethod
     def from_seeds(
-        cls, rows: int, cols: int, seeds: Sequence[int], num_agents: int,
-        family: str = "paper", shape: str = "rect", mask: np.ndarray | None = None, **kwargs
+        cls,
+        rows: int,
+        cols: int,
+        seeds: Sequence[int],
+        num_agents: int,
+        family: str = "paper",
+        shape: str = "rect",
+        mask: np.ndarray | None = None,
+        **kwargs: Any,
     ) -> World:
         """The mazes and starts of ``seeds`` (SPEC: a pure function of family, shape, rows,
         cols, seed, k; ``mask`` a custom shape)."""
@@ -151,7 +159,7 @@ class World:
         return cls.from_mazes(mazes, num_agents, **kwargs)
 
     @classmethod
-    def from_mazes(cls, mazes: Sequence[Maze], num_agents: int, **kwargs) -> World:
+    def from_mazes(cls, mazes: Sequence[Maze], num_agents: int, **kwargs: Any) -> World:
         """Worlds on given mazes, starts drawn from each maze's seed (0 if it has none)."""
         starts = np.stack([m.starts(num_agents) for m in mazes])
         return cls(mazes, starts, **kwargs)
@@ -199,8 +207,18 @@ class World:
         moved = np.zeros((self.num_mazes, self.num_agents), dtype=bool)
         new_cell = np.zeros_like(moved)
         _move_agents_batch(
-            self.nbr, self.open_sides, np.where(acting, actions, STAY).astype(np.int64), self.pos, self.occupied,
-            self.explored, self.visited, self._in_trip, self.backtrack_moves, self.backtracks, moved, new_cell,
+            self.nbr,
+            self.open_sides,
+            np.where(acting, actions, STAY).astype(np.int64),
+            self.pos,
+            self.occupied,
+            self.explored,
+            self.visited,
+            self._in_trip,
+            self.backtrack_moves,
+            self.backtracks,
+            moved,
+            new_cell,
         )
         collided = acting & ~moved
         self.collisions += collided
@@ -245,7 +263,7 @@ class World:
             self.reachable[b] = self._reachable_cells(b)
             self.reachable_count[b] = self.reachable[b].sum()
 
-    def _reachable_cells(self, b: int) -> np.ndarray:
+    def _reachable_cells(self, b: int | np.integer) -> np.ndarray:
         """Cells a surviving agent of maze ``b`` can still stand on (failed agents block)."""
         n = self.num_cells
         blocked = np.zeros(n, dtype=bool)
@@ -295,7 +313,8 @@ class CoverageRows:
 
     def __init__(self, first: np.ndarray):
         self._rows = [first]
-        self._blocks = []  # (buffer (B, T), ends (B,), count, final (B,)), after the rows
+        # (buffer (B, T), ends (B,), count, final (B,)), after the rows
+        self._blocks: list[tuple[np.ndarray, np.ndarray, int, np.ndarray]] = []
         self._pending = 0  # rows held in the blocks
 
     def add_block(self, buffer: np.ndarray, ends: np.ndarray, count: int, final: np.ndarray) -> None:
@@ -321,7 +340,7 @@ class CoverageRows:
                 break
             take = min(rows, count - len(values))
             played = min(take, int(ends[maze]))
-            values += buffer[maze, 1: played + 1].tolist() + [int(final[maze])] * (take - played)
+            values += buffer[maze, 1 : played + 1].tolist() + [int(final[maze])] * (take - played)
         return values
 
     def append(self, row: np.ndarray) -> None:
@@ -344,8 +363,20 @@ class CoverageRows:
 
 # -- the move loop, compiled ---------------------------------------------------------------
 @step_kernel
-def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
-                backtrack_moves_b, backtracks_b, moved_b, new_cell_b):
+def move_agents(
+    nbr,
+    open_b,
+    actions_b,
+    pos_b,
+    occupied_b,
+    explored_b,
+    visited_b,
+    in_trip_b,
+    backtrack_moves_b,
+    backtracks_b,
+    moved_b,
+    new_cell_b,
+):
     """One maze's agents act in index order (SPEC section 3); ``actions_b`` -1 = does not act.
 
     A move succeeds when the side is open and the target cell is free at that moment.
@@ -355,14 +386,40 @@ def move_agents(nbr, open_b, actions_b, pos_b, occupied_b, explored_b, visited_b
     """
     found = 0
     for i in range(pos_b.shape[0]):
-        found += _move_agent(i, actions_b[i], nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
-                             backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
+        found += _move_agent(
+            i,
+            actions_b[i],
+            nbr,
+            open_b,
+            pos_b,
+            occupied_b,
+            explored_b,
+            visited_b,
+            in_trip_b,
+            backtrack_moves_b,
+            backtracks_b,
+            moved_b,
+            new_cell_b,
+        )
     return found
 
 
 @step_kernel
-def _move_agent(i, d, nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b,
-                backtracks_b, moved_b, new_cell_b):
+def _move_agent(
+    i,
+    d,
+    nbr,
+    open_b,
+    pos_b,
+    occupied_b,
+    explored_b,
+    visited_b,
+    in_trip_b,
+    backtrack_moves_b,
+    backtracks_b,
+    moved_b,
+    new_cell_b,
+):
     """Agent ``i``'s move ``d`` (-1: none) in ``move_agents``: 1 if it explored a new cell, else 0."""
     moved_b[i] = False
     new_cell_b[i] = False
@@ -396,11 +453,24 @@ def _move_agent(i, d, nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_
 
 
 @njit(cache=True)
-def _move_agents_batch(nbr, open_sides, actions, pos, occupied, explored, visited, in_trip,
-                       backtrack_moves, backtracks, moved, new_cell):
+def _move_agents_batch(
+    nbr, open_sides, actions, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, moved, new_cell
+):
     for b in range(pos.shape[0]):
-        move_agents(nbr, open_sides[b], actions[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b],
-                    backtrack_moves[b], backtracks[b], moved[b], new_cell[b])
+        move_agents(
+            nbr,
+            open_sides[b],
+            actions[b],
+            pos[b],
+            occupied[b],
+            explored[b],
+            visited[b],
+            in_trip[b],
+            backtrack_moves[b],
+            backtracks[b],
+            moved[b],
+            new_cell[b],
+        )
 
 
 # -- whole episodes in compiled code ---------------------------------------------------------
@@ -411,14 +481,29 @@ def _move_agents_batch(nbr, open_sides, actions, pos, occupied, explored, visite
 def _kernel_state(world: World, explored_reachable: np.ndarray) -> tuple:
     """The World arrays a compiled episode reads and updates in place (see ``step_maze``)."""
     return (
-        world.nbr, world.open_sides, world.pos, world.occupied, world.explored, world.visited,
-        world._in_trip, world.backtrack_moves, world.backtracks, world.collisions, world.explored_count,
-        world.reachable, explored_reachable, world.reachable_count, world.done, world.completed,
-        world.steps, world.end_reason, world.failed,
+        world.nbr,
+        world.open_sides,
+        world.pos,
+        world.occupied,
+        world.explored,
+        world.visited,
+        world._in_trip,
+        world.backtrack_moves,
+        world.backtracks,
+        world.collisions,
+        world.explored_count,
+        world.reachable,
+        explored_reachable,
+        world.reachable_count,
+        world.done,
+        world.completed,
+        world.steps,
+        world.end_reason,
+        world.failed,
     )
 
 
-def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
+def run_compiled(world: World, stop: int, kernel: Callable[..., np.ndarray], *explorer_state: object) -> None:
     """Advance every running maze to step ``stop`` (or its end) with one ``kernel`` call.
 
     ``kernel(state, t0, stop, goal, max_steps, coverage, history, record, *explorer_state)``,
@@ -437,8 +522,7 @@ def run_compiled(world: World, stop: int, kernel, *explorer_state) -> None:
     explored_reachable = (world.explored & world.reachable).sum(1)
     state = _kernel_state(world, explored_reachable)
     goal = np.ascontiguousarray(world.cell_counts, dtype=np.int64)
-    last = kernel(state, t0, stop, goal, world.max_steps, coverage, history,
-                  world.history is not None, *explorer_state)
+    last = kernel(state, t0, stop, goal, world.max_steps, coverage, history, world.history is not None, *explorer_state)
     end = int(last.max())
     world.coverage.add_block(coverage, last - t0, end - t0, world.explored_count.copy())
     if world.history is not None:
@@ -466,16 +550,60 @@ def maze_views(state, b):
     """Maze ``b``'s rows of what ``step_maze`` updates, taken once per episode: hot kernels
     pass arrays one by one (a tuple of arrays handed to a function is reference-counted,
     element by element, at every call)."""
-    (nbr, open_sides, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, collisions,
-     explored_count, reachable, explored_reachable, reachable_count, done, completed, steps, end_reason,
-     failed) = state
-    return (open_sides[b], pos[b], occupied[b], explored[b], visited[b], in_trip[b], backtrack_moves[b],
-            backtracks[b], collisions[b], reachable[b])
+    (
+        nbr,
+        open_sides,
+        pos,
+        occupied,
+        explored,
+        visited,
+        in_trip,
+        backtrack_moves,
+        backtracks,
+        collisions,
+        explored_count,
+        reachable,
+        explored_reachable,
+        reachable_count,
+        done,
+        completed,
+        steps,
+        end_reason,
+        failed,
+    ) = state
+    return (
+        open_sides[b],
+        pos[b],
+        occupied[b],
+        explored[b],
+        visited[b],
+        in_trip[b],
+        backtrack_moves[b],
+        backtracks[b],
+        collisions[b],
+        reachable[b],
+    )
 
 
 @step_kernel
-def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, backtrack_moves_b, backtracks_b,
-              collisions_b, reachable_b, actions_b, active_b, moved_b, new_cell_b, collided_b):
+def step_maze(
+    nbr,
+    open_b,
+    pos_b,
+    occupied_b,
+    explored_b,
+    visited_b,
+    in_trip_b,
+    backtrack_moves_b,
+    backtracks_b,
+    collisions_b,
+    reachable_b,
+    actions_b,
+    active_b,
+    moved_b,
+    new_cell_b,
+    collided_b,
+):
     """One step of one maze, as :meth:`World.step`: returns ``(new cells, new reachable cells)``.
 
     ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
@@ -485,8 +613,21 @@ def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, 
     for i in range(actions_b.shape[0]):  # one pass: agent i's move sees the moves of agents 0..i-1
         d = actions_b[i] if active_b[i] else -1
         actions_b[i] = d
-        fresh = _move_agent(i, d, nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b,
-                            backtrack_moves_b, backtracks_b, moved_b, new_cell_b)
+        fresh = _move_agent(
+            i,
+            d,
+            nbr,
+            open_b,
+            pos_b,
+            occupied_b,
+            explored_b,
+            visited_b,
+            in_trip_b,
+            backtrack_moves_b,
+            backtracks_b,
+            moved_b,
+            new_cell_b,
+        )
         found += fresh
         collided_b[i] = d >= 0 and not moved_b[i]
         collisions_b[i] += collided_b[i]
@@ -496,8 +637,26 @@ def step_maze(nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, 
 
 
 @step_kernel
-def end_step(b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable, reachable_count,
-             done, completed, steps, end_reason, coverage, history, record, pos_b):
+def end_step(
+    b,
+    t,
+    t0,
+    goal,
+    max_steps,
+    found,
+    found_reachable,
+    explored_count,
+    explored_reachable,
+    reachable_count,
+    done,
+    completed,
+    steps,
+    end_reason,
+    coverage,
+    history,
+    record,
+    pos_b,
+):
     """After ``step_maze``: count, record coverage (and positions) at row ``t - t0``, and
     apply the end rule of ``World._finish_if_complete`` to maze ``b``. True if it ended.
     ``coverage`` is ``(B, T)``, ``history`` ``(B, T, k)``: one row per maze."""

@@ -101,9 +101,9 @@ class TrainConfig:
     """torch intra-op threads (the nets are small; 1 avoids fighting other processes)."""
 
     def check(self) -> None:
-        from bamax.maze.types import check_agents
-        from bamax.maze.shapes import check_shape
         from bamax.learner.paper.rewards import REWARDS
+        from bamax.maze.shapes import check_shape
+        from bamax.maze.types import check_agents
 
         check_shape(self.size, self.size)
         check_agents(self.agents, self.size * self.size)
@@ -128,8 +128,6 @@ class TrainConfig:
         return 1.0 / 50.0 if self.reward in ("paper", "pocket") else 1.0
 
 
-
-
 # -- the run's state -------------------------------------------------------------------
 @dataclass
 class Counters:
@@ -148,10 +146,10 @@ class Trainer:
     def __init__(self, config: TrainConfig, out: Path):
         import torch
 
-        from bamax.models.paper_network import BamaxQNetwork
         from bamax.features.observation import LOCAL_OBS_SIZES
         from bamax.learner.paper.replay import ReplayBuffer
         from bamax.learner.paper.rewards import get_reward
+        from bamax.models.paper_network import BamaxQNetwork
 
         config.check()
         self.config, self.out = config, out
@@ -188,11 +186,11 @@ class Trainer:
 
     # -- one round of num_envs episodes ------------------------------------------------
     def run_round(self, n_envs: int, on_update) -> dict:
-        from bamax.explorers.learned import action_mask, backtrack_steps
-        from bamax.core.seeds import training_seeds
         from bamax.core.rng import method_keys
-        from bamax.world.lockstep import STAY, World
+        from bamax.core.seeds import training_seeds
+        from bamax.explorers.learned import action_mask, backtrack_steps
         from bamax.features.observation import known_walls, local_observation, maze_wall_bytes
+        from bamax.world.lockstep import STAY, World
 
         c = self.config
         seeds = training_seeds(self.rng, n_envs)
@@ -281,8 +279,8 @@ class Trainer:
     # -- evaluation ----------------------------------------------------------------------
     def evaluate(self) -> float:
         """Mean simulation steps of the greedy policy on the validation mazes."""
-        from bamax.explorers.learned import BamaxPaperExplorer
         from bamax.core.seeds import validation_seeds
+        from bamax.explorers.learned import BamaxPaperExplorer
         from bamax.runner import run_method
 
         c = self.config
@@ -341,7 +339,7 @@ def save_state(trainer: Trainer) -> None:
     meta = {"format": STATE_FORMAT, "param_groups": json.dumps(opt["param_groups"])}
     atomic_write_bytes(state_dir / f"train-{tag}.safetensors", tensors_to_bytes(tensors, meta))
     buf = io.BytesIO()
-    np.savez(buf, **trainer.buffer.state_dict())
+    np.savez(buf, **trainer.buffer.state_dict())  # type: ignore[arg-type]  # array names, never allow_pickle
     atomic_write_bytes(state_dir / f"replay-{tag}.npz", buf.getvalue())
     latest = {
         "format": STATE_FORMAT,
@@ -433,7 +431,7 @@ def train(
         writer.add_scalar("charts/coverage", stats["coverage"], counters.episodes)
         bar.update(n_envs)
         bar.set_postfix(steps=f"{stats['steps']:.1f}", eps=f"{trainer.epsilon():.2f}", best=f"{counters.best_eval:.2f}")
-        crossed = lambda every: every and counters.episodes // every > before // every  # noqa: E731
+        crossed = lambda every: every and counters.episodes // every > before // every  # noqa: E731, B023 (used in this iteration)
         finished = counters.episodes >= c.episodes
         if crossed(c.eval_interval) or finished:
             _evaluate(trainer, writer, save_policy, policy_config)
@@ -462,8 +460,11 @@ def _evaluate(trainer: Trainer, writer, save_policy, policy_config: dict) -> Non
     writer.add_scalar("eval/steps", steps, counters.episodes)
     if steps < counters.best_eval:
         counters.best_eval = steps
-        save_policy(trainer.out / "best.safetensors", trainer.net, {**policy_config, "eval_steps": steps,
-                                                                    "eval_episode": counters.episodes})
+        save_policy(
+            trainer.out / "best.safetensors",
+            trainer.net,
+            {**policy_config, "eval_steps": steps, "eval_episode": counters.episodes},
+        )
 
 
 def _apply_flags(config: TrainConfig, args) -> TrainConfig:
