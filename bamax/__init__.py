@@ -1,16 +1,20 @@
 """bamax: Backtrack Assisted Multi-Agent Exploration in hexagonal mazes.
 
-The data flows one way: ``hexgrid`` (geometry) -> ``shapes`` / ``maze`` / ``families``
-(cell masks, generators, file) ->
-``world`` (lockstep step rule, maps, metrics) -> ``planner`` / ``explorers`` /
-``learner`` -> ``experiments`` (benchmark, lower bound, report, plots).
+The data flows one way, through layers that import only downward (docs/architecture.md):
+``core`` -> ``maze`` (geometry, shapes, families, the generator, the file) -> ``world``
+(lockstep step rule, maps, metrics, episode files) -> ``viz`` -> ``search`` -> ``features`` ->
+``models`` -> ``explorers`` -> ``runner`` -> ``envs`` -> ``learner`` -> ``experiments``
+(benchmark, lower bound, report, plots) -> ``cli``.
 
 For people who train their own policies: :func:`parallel_env` (PettingZoo),
-:func:`aec_env`, the Gymnasium env ``bamax/Explore-v0`` (registered on import) and
-:mod:`bamax.envs.sb3` (Stable-Baselines3, the ``[sb3]`` extra).
+:func:`aec_env`, :func:`vector_env`, the Gymnasium env ``bamax/Explore-v0`` (registered on
+import) and :mod:`bamax.envs.sb3` (Stable-Baselines3, the ``[sb3]`` extra). Bad input raises
+:class:`BamaxError` (a ``ValueError``).
 """
 
-__version__ = "0.1.0"
+from bamax.core.errors import BamaxError
+
+__version__ = "0.2.0"
 
 
 def parallel_env(
@@ -69,4 +73,4 @@ def _register_gymnasium_env() -> None:
 
 _register_gymnasium_env()
 
-__all__ = ["parallel_env", "aec_env", "vector_env", "__version__"]
+__all__ = ["BamaxError", "parallel_env", "aec_env", "vector_env", "__version__"]

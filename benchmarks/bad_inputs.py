@@ -33,7 +33,7 @@ class _Exploit:
 
 
 def _maze(rows=3, cols=3, seed=1) -> dict:
-    from bamax.maze.families import generate_maze
+    from bamax.maze import generate_maze
 
     return generate_maze(rows, cols, seed).to_dict()
 
@@ -89,7 +89,7 @@ def make_files(folder: Path) -> None:
 def _mask_files(f: Path) -> None:
     """Custom shapes (SPEC section 9): one good, the bad ones, and a /2 maze file whose
     walls open a side toward a missing cell."""
-    from bamax.maze.families import generate_maze
+    from bamax.maze import generate_maze
 
     (f / "plan.txt").write_text("####\n#..#\n####\n")
     (f / "mask_empty.txt").write_text("...\n...\n")

@@ -35,11 +35,10 @@ from bamax.core.errors import BamaxError
 from bamax.core.rng import method_keys
 from bamax.core.seeds import evaluation_seeds
 from bamax.explorers import make_explorer
-from bamax.maze.families import generate_maze
+from bamax.maze import Maze, generate_maze, start_cells
 from bamax.maze.hexgrid import neighbour_table
-from bamax.maze.types import Maze, start_cells
 from bamax.runner import run_world
-from bamax.world.lockstep import World
+from bamax.world import World
 
 METHODS = ["dfs", "bfs", "collab-dfs", "collab-bfs", "nearest-frontier", "minpos", "hungarian", "pocket"]
 

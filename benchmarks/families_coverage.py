@@ -22,8 +22,7 @@ from pathlib import Path
 
 from bamax.cli import main as bamax
 from bamax.experiments.benchmark import RESULTS, read_results
-from bamax.maze.families import FAMILIES
-from bamax.maze.shapes import SHAPES
+from bamax.maze import FAMILIES, SHAPES
 
 GUARANTEED = ("nearest-frontier", "minpos", "hungarian", "bamax")
 

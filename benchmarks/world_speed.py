@@ -27,9 +27,8 @@ import time
 
 import numpy as np
 
-from bamax.maze.families import generate_maze
-from bamax.maze.types import start_cells
-from bamax.world.lockstep import World
+from bamax.maze import generate_maze, start_cells
+from bamax.world import World
 
 
 def make_worlds(mazes, starts, batched: bool, max_steps: int) -> list[World]:
@@ -61,7 +60,7 @@ def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[
     """Seconds for ``steps`` random masked steps of a vector env, seconds of that spent
     generating mazes at auto-resets, and the number of episodes that ended."""
     import bamax
-    from bamax.maze.generator import MazeGenerator
+    from bamax.maze import MazeGenerator
 
     env = bamax.vector_env(num_envs, size, size, agents)
     generate = env._generator

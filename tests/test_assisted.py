@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from bamax.explorers.assisted import POLICIES, AssistedExplorer, ConvoyRule, adversarial_explorer
-from bamax.maze.families import generate_maze
-from bamax.maze.types import Maze
+from bamax.maze import Maze, generate_maze
 from bamax.runner import run_method
 from bamax.search.bfs import nearest_unexplored_path
-from bamax.world.lockstep import NEVER, World
+from bamax.world import World
+from bamax.world.lockstep import NEVER
 
 SEEDS = list(range(300, 312))
 SHAPES = [((1, 2), 1), ((2, 3), 6), ((4, 4), 8), ((3, 11), 4), ((9, 7), 2)]

@@ -69,7 +69,7 @@ def test_checkpoint_loader_rejects_the_crafted_files(scratch):
 # -- the Python API ----------------------------------------------------------------------
 @pytest.mark.parametrize("rows,cols", [(0, 5), (5, -1), (1, 1), (201, 3), (2.5, 3), ("4", 4), (True, 4)])
 def test_generate_maze_rejects_bad_shapes(rows, cols):
-    from bamax.maze.families import generate_maze
+    from bamax.maze import generate_maze
 
     with pytest.raises(MazeError):
         generate_maze(rows, cols, 0)
@@ -77,15 +77,15 @@ def test_generate_maze_rejects_bad_shapes(rows, cols):
 
 @pytest.mark.parametrize("seed", [-1, 1.5, "7", None])
 def test_generate_maze_rejects_bad_seeds(seed):
-    from bamax.maze.families import generate_maze
+    from bamax.maze import generate_maze
 
     with pytest.raises(BamaxError):
         generate_maze(4, 4, seed)
 
 
 def test_world_rejects_bad_arguments():
-    from bamax.maze.families import generate_maze
-    from bamax.world.lockstep import World
+    from bamax.maze import generate_maze
+    from bamax.world import World
 
     maze = generate_maze(3, 3, 1)
     cases = [

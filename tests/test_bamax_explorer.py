@@ -20,7 +20,7 @@ from bamax.features.moves import (
 )
 from bamax.maze.hexgrid import cube_coords
 from bamax.runner import run_method
-from bamax.world.lockstep import World
+from bamax.world import World
 
 
 def _mid_episode(size=8, seeds=range(6), agents=3, steps=6, method="nearest-frontier"):

@@ -11,7 +11,7 @@ import pytest
 from bamax.core.rng import method_keys
 from bamax.explorers import give_way, make_explorer
 from bamax.runner import run_method, run_world
-from bamax.world.lockstep import World
+from bamax.world import World
 
 CLASSICAL = ["dfs", "bfs", "collab-dfs", "collab-bfs"]
 FRONTIER = ["nearest-frontier", "minpos", "hungarian"]
@@ -192,7 +192,7 @@ def test_dfs_agents_blocking_each_other_in_corridors_retreat_instead_of_waiting_
     """These episodes used to end at the cap (agents waiting for each other, or side-steps
     resetting the jam count); after DFS_RETREAT_STEPS turns without progress an agent
     backtracks instead of waiting, and the corridor clears."""
-    from bamax.maze.families import make_generator
+    from bamax.maze import make_generator
 
     maze = make_generator(family, 20, 20, shape)(seed)
     world = run_method("dfs", 20, 20, [maze.seed], agents, mazes=[maze])

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from bamax.cli import main
-from bamax.maze.families import generate_maze
-from bamax.maze.types import Maze
+from bamax.maze import Maze, generate_maze
 from bamax.world.episode_file import check_episode, load_episode
 
 
@@ -240,3 +239,14 @@ def test_failed_agent_episode_ends_cleanly_and_replays(tmp_path):
     check_episode(record)
     assert record["metrics"]["failures"] == [[0, 4], [2, 1]]
     assert record["positions"][-1][2] == record["positions"][0][2]  # failed at step 1: never moved
+
+
+def test_version_is_the_packages():
+    import tomllib
+    from pathlib import Path
+
+    import bamax
+
+    project = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())["project"]
+    assert bamax.__version__ == project["version"]
+    assert _run(["--version"], cwd=".").stdout.strip() == f"bamax {project['version']}"

@@ -8,8 +8,7 @@ from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 import bamax
 from bamax.core.errors import BamaxError
-from bamax.maze.families import generate_maze
-from bamax.maze.types import start_cells
+from bamax.maze import generate_maze, start_cells
 
 
 @pytest.mark.parametrize("rows,cols,agents", [(10, 10, 4), (60, 60, 4), (1, 2, 1)])

@@ -8,11 +8,10 @@ import pytest
 
 from bamax.core.errors import BamaxError
 from bamax.experiments.episode import parse_failures, run_episode
-from bamax.maze.families import generate_maze
-from bamax.maze.types import Maze
+from bamax.maze import Maze, generate_maze
 from bamax.runner import run_method
+from bamax.world import World
 from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record, load_episode, save_episode
-from bamax.world.lockstep import World
 
 
 @pytest.fixture(scope="module")

@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 from maze_oracle import cell_graph, in_shape_degree, problems
 
 from bamax.core.errors import MazeError
-from bamax.maze.families import FAMILIES, RoomsGenerator, generate_maze, make_generator
-from bamax.maze.shapes import SHAPES, cell_count, check_mask, load_mask_file, shape_fits, shape_mask
-from bamax.maze.types import Maze, start_cells
+from bamax.maze import FAMILIES, SHAPES, Maze, generate_maze, load_mask_file, make_generator, shape_mask, start_cells
+from bamax.maze.families import RoomsGenerator
+from bamax.maze.shapes import cell_count, check_mask, shape_fits
 
 
 def open_count(data: dict, r: int, c: int) -> int:

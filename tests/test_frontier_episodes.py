@@ -13,7 +13,7 @@ from bamax.explorers.pocket import PocketExplorer
 from bamax.runner import run_method, run_world
 from bamax.search import frontier, hungarian
 from bamax.search.astar import path_step
-from bamax.world.lockstep import World
+from bamax.world import World
 
 METHODS = ["nearest-frontier", "pocket", "minpos", "hungarian"]
 SEEDS = list(range(1000, 1012))

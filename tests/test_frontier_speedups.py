@@ -14,7 +14,7 @@ from scipy.optimize import linear_sum_assignment
 from bamax.core.rng import method_keys, tie_keys
 from bamax.explorers import make_explorer
 from bamax.search import bfs
-from bamax.world.lockstep import World
+from bamax.world import World
 
 CASES = [((5, 5), 3, None), ((8, 9), 4, None), ((10, 10), 4, 25), ((7, 12), 6, 15), ((6, 6), 2, None)]
 SEEDS = [41, 42, 43]

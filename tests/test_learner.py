@@ -16,7 +16,7 @@ from bamax.learner.paper.replay import ReplayBuffer
 from bamax.learner.paper.rewards import team_reward
 from bamax.models.checkpoint import load_policy, save_policy
 from bamax.models.paper_network import BamaxQNetwork, area_weights
-from bamax.world.lockstep import StepInfo, World
+from bamax.world import StepInfo, World
 
 torch.set_num_threads(1)
 

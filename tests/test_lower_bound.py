@@ -11,11 +11,10 @@ import pytest
 from bamax.core.errors import BamaxError
 from bamax.experiments.lower_bound import lower_bound, lower_bounds
 from bamax.explorers import make_explorer
-from bamax.maze.families import generate_maze
+from bamax.maze import generate_maze, start_cells
 from bamax.maze.hexgrid import neighbour_table
-from bamax.maze.types import start_cells
 from bamax.runner import run_method
-from bamax.world.lockstep import World
+from bamax.world import World
 
 CANDIDATE_METHODS = [
     "random",

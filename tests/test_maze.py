@@ -6,10 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bamax.core.errors import MazeError
-from bamax.maze.families import generate_maze
-from bamax.maze.generator import MazeGenerator
+from bamax.maze import Maze, MazeGenerator, generate_maze, start_cells
 from bamax.maze.hexgrid import neighbour_table, opposite
-from bamax.maze.types import Maze, start_cells, validate_walls
+from bamax.maze.types import validate_walls
 
 
 def _open(maze):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bamax.core.errors import BamaxError
-from bamax.maze.families import generate_maze
+from bamax.maze import generate_maze
 from bamax.runner import run_method
 from bamax.viz.render import (
     GRID,

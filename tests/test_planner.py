@@ -9,7 +9,7 @@ import pytest
 from bamax.core.rng import method_keys, tie_draw
 from bamax.explorers.random import RandomExplorer
 from bamax.search import astar, bfs
-from bamax.world.lockstep import World
+from bamax.world import World
 
 SHAPES = [(1, 2), (2, 3), (5, 5), (7, 4), (10, 10), (12, 17)]
 

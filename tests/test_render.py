@@ -4,7 +4,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from bamax.maze.families import generate_maze
+from bamax.maze import generate_maze
 from bamax.maze.hexgrid import neighbour_table
 from bamax.viz.render import (
     AGENT_COLOURS,

@@ -59,7 +59,7 @@ def test_override_policy_forces_exactly_one_move():
         def scores(self, world, deciding):
             return np.zeros(deciding.shape + (6,))
 
-    from bamax.world.lockstep import World
+    from bamax.world import World
 
     world = World.from_seeds(5, 5, [1, 2], 2)
     policy = OverridePolicy(Flat(), np.array([0, 5]), np.array([1, 0]), np.array([3, 2]))

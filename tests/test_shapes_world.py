@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 from bamax.experiments.lower_bound import lower_bound, lower_bounds
-from bamax.maze.families import FAMILIES, make_generator
-from bamax.maze.shapes import SHAPES
+from bamax.maze import FAMILIES, SHAPES, make_generator
 from bamax.runner import run_method
+from bamax.world import World
 from bamax.world.episode_file import check_episode, episode_record
-from bamax.world.lockstep import World
 
 #: Backtrack-assisted methods: full coverage on every family, shape and team size
 #: (docs/guarantees.md).
@@ -143,7 +142,7 @@ def test_parallel_env_on_a_ring_and_a_png_mask(tmp_path):
     from pettingzoo.test import parallel_api_test
 
     import bamax
-    from bamax.maze.shapes import load_mask_file
+    from bamax.maze import load_mask_file
 
     env = bamax.parallel_env(9, 9, num_agents=3, family="perfect", shape="ring")
     parallel_api_test(env, num_cycles=200)

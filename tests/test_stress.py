@@ -11,8 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bamax.experiments import stress
-from bamax.maze.families import FAMILIES
-from bamax.maze.shapes import SHAPES, cell_count, shape_fits
+from bamax.maze import FAMILIES, SHAPES
+from bamax.maze.shapes import cell_count, shape_fits
 
 METHODS = stress.available(
     [

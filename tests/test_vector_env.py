@@ -8,7 +8,7 @@ import pytest
 import bamax
 from bamax.core.errors import BamaxError
 from bamax.envs.vector_env import PER_MAZE_FIELDS
-from bamax.world.lockstep import World
+from bamax.world import World
 
 
 def random_masked_actions(rng, masks):

@@ -1,15 +1,15 @@
 import numpy as np
 import pytest
 
-from bamax.maze.families import generate_maze
+from bamax.maze import generate_maze
 from bamax.maze.hexgrid import neighbour_table
 from bamax.runner import run_method
-from bamax.world.lockstep import STAY, World
+from bamax.world import STAY, World
 
 
 def open_maze(rows, cols):
     """A maze with every in-grid side open (valid: connected, enough open sides)."""
-    from bamax.maze.types import Maze
+    from bamax.maze import Maze
 
     nbr = neighbour_table(rows, cols)
     walls = ((nbr < 0) << np.arange(6)).sum(1).astype(np.uint8)
