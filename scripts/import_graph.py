@@ -122,16 +122,23 @@ def layer_edges(graph: dict[str, set[str]]) -> Counter:
     )
 
 
+def _pyplot():
+    """matplotlib's pyplot on the Agg canvas (files only, no display)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def draw_layers(graph: dict[str, set[str]], path: Path) -> None:
     """A layer-by-layer matrix: how many imports each layer (row) makes into each (column).
 
     Rows run from the top layer down, columns from the lowest layer up, so with no back-import
     every count lies left of the diagonal of same-layer cells (grey).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
     import numpy as np
 
     names = [name for name, _, _ in LAYERS]
@@ -165,10 +172,7 @@ def draw_layers(graph: dict[str, set[str]], path: Path) -> None:
 
 def draw_modules(graph: dict[str, set[str]], path: Path) -> None:
     """Every module, one row per layer (lowest at the bottom), an arrow per import."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     rows: dict[int, list[str]] = {}
     for module in sorted(graph):

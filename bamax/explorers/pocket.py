@@ -68,4 +68,4 @@ class PocketExplorer(AssistedExplorer):
         super().__init__(pocket_policy(lookahead), **options)
 
 
-__all__ = ["PocketExplorer", "pocket_policy", "pocket_counts", "lookahead_values"]
+__all__ = ["PocketExplorer", "pocket_policy"]

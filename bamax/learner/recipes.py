@@ -10,14 +10,16 @@ from bamax.learner import rollouts
 from bamax.learner.paper import train
 
 
+def _recipe(args):
+    """The module of the recipe ``args.recipe`` names (``paper`` when the flag is absent)."""
+    return rollouts if getattr(args, "recipe", "paper") == "bamax" else train
+
+
 def config_from_args(args, size: int, seed: int):
-    """The checked config of the recipe ``args.recipe`` names (bad input: BamaxError, nothing written)."""
-    recipe = rollouts if getattr(args, "recipe", "paper") == "bamax" else train
-    return recipe.config_from_args(args, size=size, seed=seed)
+    """The checked config of the recipe ``args`` names (bad input: BamaxError, nothing written)."""
+    return _recipe(args).config_from_args(args, size=size, seed=seed)
 
 
 def main(args) -> int:
-    """``bamax train``: run the recipe ``args.recipe`` names (``paper`` when the flag is absent)."""
-    if getattr(args, "recipe", "paper") == "bamax":
-        return rollouts.main(args)
-    return train.main(args)
+    """``bamax train``: run the recipe ``args.recipe`` names."""
+    return _recipe(args).main(args)
