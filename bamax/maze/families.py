@@ -20,15 +20,18 @@ open        a spanning tree plus all but 15% of the other sides open: few walls
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
+from numba import njit
 
 from bamax.core.errors import MazeError
-from bamax.maze.generator import MazeGenerator, open_edges, random_spanning_tree, shape_edges
-from bamax.maze.hexgrid import opposite
+from bamax.maze.generator import MazeGenerator, open_side, open_spanning_tree, shape_edges
+from bamax.maze.pcg import bounded, choice_indices, next_double, shuffle, skip_doubles, stream_state
 from bamax.maze.shapes import RECT
 from bamax.maze.types import PAPER, Maze
+
+#: Wilson's walk draws its doubles in blocks of this many (the numpy code's ``rng.random(4096)``);
+#: the unused rest of the last block is skipped, so the draws after it stay where they were.
+_DRAW_BLOCK = 4096
 
 
 class PerfectGenerator(MazeGenerator):
@@ -45,37 +48,44 @@ class PerfectGenerator(MazeGenerator):
 
     name = "perfect"
 
-    def carve(self, nbr, exists, rng):
-        return wilson_tree(nbr, exists, rng)
+    def carve(self, nbr: np.ndarray, exists: np.ndarray, state: np.ndarray) -> np.ndarray:
+        return wilson_tree(nbr, np.flatnonzero(exists), state)
 
 
-def wilson_tree(nbr: np.ndarray, exists: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """``(N, 6)`` open sides of a uniform spanning tree of the cells ``exists``."""
-    is_open = np.zeros(nbr.shape, dtype=bool)
-    cells = np.nonzero(exists)[0]
-    choices = [[int(m) for m in row if m >= 0] for row in nbr.tolist()]
-    in_tree = np.zeros(len(nbr), dtype=bool)
-    order = rng.permutation(cells)
+@njit(cache=True)
+def wilson_tree(nbr, cells, state):
+    """``(N, 6)`` open sides of a uniform spanning tree of ``cells`` (ascending flat indices).
+
+    Each step's neighbour is ``options[int(u * len(options))]`` for the next double ``u``,
+    the options being the cell's in-shape neighbours in direction order.
+    """
+    is_open = np.zeros(nbr.shape, dtype=np.bool_)
+    in_tree = np.zeros(len(nbr), dtype=np.bool_)
+    exit_dir = np.full(len(nbr), -1, dtype=np.int64)
+    options = np.empty(6, dtype=np.int64)
+    order = cells.copy()
+    shuffle(state, order)  # numpy's permutation(cells)
     in_tree[order[0]] = True
-    exit_to = np.full(len(nbr), -1, dtype=np.int64)
-    draws, used = rng.random(4096), 0
-    for start in order[1:].tolist():
+    used = 0
+    for start in order[1:]:
         cell = start
         while not in_tree[cell]:
-            if used == len(draws):
-                draws, used = rng.random(4096), 0
-            options = choices[cell]
-            exit_to[cell] = options[int(draws[used] * len(options))]
+            if used == _DRAW_BLOCK:
+                used = 0
+            count = 0
+            for d in range(6):
+                if nbr[cell, d] >= 0:
+                    options[count] = d
+                    count += 1
+            exit_dir[cell] = options[int(next_double(state) * count)]
             used += 1
-            cell = exit_to[cell]
+            cell = nbr[cell, exit_dir[cell]]
         cell = start
         while not in_tree[cell]:
             in_tree[cell] = True
-            nxt = exit_to[cell]
-            d = int(np.nonzero(nbr[cell] == nxt)[0][0])
-            is_open[cell, d] = True
-            is_open[nxt, opposite(d)] = True
-            cell = nxt
+            open_side(nbr, is_open, cell, exit_dir[cell])
+            cell = nbr[cell, exit_dir[cell]]
+    skip_doubles(state, _DRAW_BLOCK - used)
     return is_open
 
 
@@ -94,20 +104,47 @@ class BraidGenerator(MazeGenerator):
 
     name = "braid"
 
-    def carve(self, nbr, exists, rng):
-        is_open = wilson_tree(nbr, exists, rng)
-        for cell in rng.permutation(np.nonzero(exists)[0]).tolist():
-            if is_open[cell].sum() != 1:
-                continue
-            closed = np.nonzero(~is_open[cell] & (nbr[cell] >= 0))[0]
-            if not len(closed):
-                continue
-            dead = [d for d in closed if is_open[nbr[cell, d]].sum() == 1]
-            pool = dead if dead else closed
-            d = int(pool[int(rng.integers(len(pool)))])
-            is_open[cell, d] = True
-            is_open[nbr[cell, d], opposite(d)] = True
+    def carve(self, nbr: np.ndarray, exists: np.ndarray, state: np.ndarray) -> np.ndarray:
+        cells = np.flatnonzero(exists)
+        is_open = wilson_tree(nbr, cells, state)
+        remove_dead_ends(nbr, is_open, cells, state)
         return is_open
+
+
+@njit(cache=True)
+def _open_count(is_open, cell):
+    count = 0
+    for d in range(6):
+        count += is_open[cell, d]
+    return count
+
+
+@njit(cache=True)
+def remove_dead_ends(nbr, is_open, cells, state):
+    """Braid's second step (class docstring); the side is ``pool[integers(len(pool))]``,
+    the pool in direction order."""
+    closed = np.empty(6, dtype=np.int64)
+    dead = np.empty(6, dtype=np.int64)
+    order = cells.copy()
+    shuffle(state, order)  # numpy's permutation(cells)
+    for cell in order:
+        if _open_count(is_open, cell) != 1:
+            continue
+        num_closed, num_dead = 0, 0
+        for d in range(6):
+            if nbr[cell, d] >= 0 and not is_open[cell, d]:
+                closed[num_closed] = d
+                num_closed += 1
+                if _open_count(is_open, nbr[cell, d]) == 1:
+                    dead[num_dead] = d
+                    num_dead += 1
+        if num_closed == 0:
+            continue
+        if num_dead:
+            d = dead[bounded(state, num_dead - 1)]
+        else:
+            d = closed[bounded(state, num_closed - 1)]
+        open_side(nbr, is_open, cell, d)
 
 
 class RoomsGenerator(MazeGenerator):
@@ -136,51 +173,65 @@ class RoomsGenerator(MazeGenerator):
     ROOM_RADIUS = 2
     CELLS_PER_ROOM = 40
 
-    def carve(self, nbr, exists, rng):
-        room = room_layout(nbr, exists, rng, self.CELLS_PER_ROOM, self.ROOM_RADIUS)
-        u, d = shape_edges(nbr)
-        v = nbr[u, d]
-        inside = (room[u] >= 0) & (room[u] == room[v])
-        is_open = np.zeros(nbr.shape, dtype=bool)
-        a, b = random_spanning_tree(nbr, rng, first=inside)
-        open_edges(nbr, is_open, a, b)
-        is_open[u[inside], d[inside]] = True
-        is_open[v[inside], opposite(d[inside])] = True
-        return is_open
+    def carve(self, nbr: np.ndarray, exists: np.ndarray, state: np.ndarray) -> np.ndarray:
+        cells = np.flatnonzero(exists)
+        return carve_rooms(nbr, cells, self._room_count(len(cells)), self.ROOM_RADIUS, state)
+
+    def _room_count(self, cells: int) -> int:
+        return max(1, round(cells / self.CELLS_PER_ROOM))  # Python's round: halves to even
 
     def layout(self, seed: int) -> np.ndarray:
         """``(N,)`` room number of each cell of the maze of ``seed`` (-1: corridor or missing)."""
         from bamax.maze.generator import _MAZE_STREAM
-        from bamax.maze.types import shape_neighbours
 
-        exists = self.mask_of(seed).reshape(-1)
-        nbr = shape_neighbours(self.rows, self.cols, exists)
-        rng = np.random.default_rng([seed, _MAZE_STREAM])
-        return room_layout(nbr, exists, rng, self.CELLS_PER_ROOM, self.ROOM_RADIUS)
+        mask, nbr = self.shape_of(seed)
+        cells = np.flatnonzero(mask)
+        state = stream_state(seed, _MAZE_STREAM)
+        return room_layout(nbr, cells, self._room_count(len(cells)), self.ROOM_RADIUS, state)
 
 
-def room_layout(
-    nbr: np.ndarray, exists: np.ndarray, rng: np.random.Generator, cells_per_room: int, radius: int
-) -> np.ndarray:
-    """Room number per cell (-1 corridor/missing): cells within ``radius`` of their
-    nearest of ``max(1, round(cells / cells_per_room))`` random centres."""
-    cells = np.nonzero(exists)[0]
-    centres = rng.choice(cells, size=max(1, round(len(cells) / cells_per_room)), replace=False)
+@njit(cache=True)
+def room_layout(nbr, cells, rooms, radius, state):
+    """Room number per cell (-1 corridor/missing): cells within ``radius`` of their nearest
+    of ``rooms`` centres, drawn as numpy's ``choice(cells, rooms, replace=False)``."""
+    centres = cells[choice_indices(state, len(cells), rooms)]
     owner = np.full(len(nbr), -1, dtype=np.int64)
     dist = np.full(len(nbr), -1, dtype=np.int64)
-    queue: deque[int] = deque()
-    for i, c in enumerate(centres.tolist()):
-        owner[c], dist[c] = i, 0
-        queue.append(c)
-    while queue:
-        cell = queue.popleft()
+    queue = np.empty(len(nbr), dtype=np.int64)
+    tail = 0
+    for i in range(len(centres)):
+        owner[centres[i]], dist[centres[i]] = i, 0
+        queue[tail] = centres[i]
+        tail += 1
+    head = 0
+    while head < tail:
+        cell = queue[head]
+        head += 1
         if dist[cell] >= radius:
             continue
-        for other in nbr[cell].tolist():
+        for d in range(6):
+            other = nbr[cell, d]
             if other >= 0 and owner[other] < 0:
                 owner[other], dist[other] = owner[cell], dist[cell] + 1
-                queue.append(other)
+                queue[tail] = other
+                tail += 1
     return owner
+
+
+@njit(cache=True)
+def carve_rooms(nbr, cells, rooms, radius, state):
+    """Rooms' steps 1-3 (class docstring): the layout, the tree with room edges first, the rooms opened."""
+    room = room_layout(nbr, cells, rooms, radius, state)
+    u, d = shape_edges(nbr)
+    inside = np.empty(len(u), dtype=np.bool_)
+    for e in range(len(u)):
+        inside[e] = room[u[e]] >= 0 and room[u[e]] == room[nbr[u[e], d[e]]]
+    is_open = np.zeros(nbr.shape, dtype=np.bool_)
+    open_spanning_tree(nbr, is_open, u, d, inside, state)
+    for e in range(len(u)):
+        if inside[e]:
+            open_side(nbr, is_open, u[e], d[e])
+    return is_open
 
 
 class OpenGenerator(MazeGenerator):
@@ -197,18 +248,28 @@ class OpenGenerator(MazeGenerator):
     name = "open"
     WALL_FRACTION = 0.15
 
-    def carve(self, nbr, exists, rng):
-        u, d = shape_edges(nbr)
-        v = nbr[u, d]
-        is_open = np.zeros(nbr.shape, dtype=bool)
-        a, b = random_spanning_tree(nbr, rng)
-        open_edges(nbr, is_open, a, b)
-        spare = np.nonzero(~is_open[u, d])[0]
-        walled = int(np.floor(self.WALL_FRACTION * len(spare)))
-        opened = rng.permutation(spare)[walled:]
-        is_open[u[opened], d[opened]] = True
-        is_open[v[opened], opposite(d[opened])] = True
-        return is_open
+    def carve(self, nbr: np.ndarray, exists: np.ndarray, state: np.ndarray) -> np.ndarray:
+        return carve_open(nbr, self.WALL_FRACTION, state)
+
+
+@njit(cache=True)
+def carve_open(nbr, wall_fraction, state):
+    """Open's algorithm (class docstring): the walled edges are the first
+    ``floor(fraction * spare)`` of a permutation of the spare edges (in edge order)."""
+    u, d = shape_edges(nbr)
+    is_open = np.zeros(nbr.shape, dtype=np.bool_)
+    open_spanning_tree(nbr, is_open, u, d, np.zeros(0, dtype=np.bool_), state)
+    spare = np.empty(len(u), dtype=np.int64)
+    count = 0
+    for e in range(len(u)):
+        if not is_open[u[e], d[e]]:
+            spare[count] = e
+            count += 1
+    spare = spare[:count]
+    shuffle(state, spare)  # numpy's permutation(spare)
+    for e in spare[int(np.floor(wall_fraction * count)) :]:
+        open_side(nbr, is_open, u[e], d[e])
+    return is_open
 
 
 FAMILY_CLASSES = {

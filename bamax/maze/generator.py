@@ -1,21 +1,26 @@
 """The paper's maze generator, and the base class of every family (SPEC sections 2 and 9).
 
 :class:`MazeGenerator` (family ``paper``) draws a random spanning tree of the shape's cells
-(its edges, :func:`random_spanning_tree`) and then opens more sides until every cell has
+(its edges, :func:`open_spanning_tree`) and then opens more sides until every cell has
 ``min(3, in-shape neighbours)`` open sides; the other families (:mod:`bamax.maze.families`)
-subclass it and replace ``open_sides``. A maze is a pure function of
+subclass it and replace ``carve``. A maze is a pure function of
 ``(family, shape, rows, cols, seed)``: the maze draws from ``[seed, _MAZE_STREAM]``, the
 start cells from their own stream (:func:`bamax.maze.types.start_cells`).
+
+The carving runs in numba kernels that draw from :mod:`bamax.maze.pcg`, a compiled copy
+of ``numpy.random.default_rng([seed, _MAZE_STREAM])``: every draw (``permutation``,
+``random``, ``integers``, ``choice``) is the one numpy's ``Generator`` would make, so the
+mazes are bit for bit those of the numpy/scipy code they replace (kept as the test oracle
+``tests/maze_reference.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import minimum_spanning_tree
+from numba import njit
 
 from bamax.core.errors import MazeError
-from bamax.maze.hexgrid import NUM_DIRECTIONS, opposite
+from bamax.maze.pcg import permutation, shuffle, stream_state
 from bamax.maze.shapes import CUSTOM, RECT, check_mask, check_shape, shape_mask
 from bamax.maze.types import PAPER, Maze, check_seed, shape_neighbours
 
@@ -25,16 +30,10 @@ FORWARD_DIRECTIONS = (0, 4, 5)
 _MAZE_STREAM = 0
 
 
-def walls_from_open(is_open: np.ndarray, rows: int, cols: int) -> np.ndarray:
-    """``(N, 6)`` open sides -> ``(rows, cols)`` wall bytes."""
-    bits = (~is_open).astype(np.uint8) << np.arange(NUM_DIRECTIONS, dtype=np.uint8)
-    return bits.sum(1, dtype=np.uint8).reshape(rows, cols)
-
-
 class MazeGenerator:
     """Family ``paper``, the paper's mazes: ``MazeGenerator(rows, cols)(seed) -> Maze``.
 
-    Algorithm (a pure function of ``(shape, rows, cols, seed)``, explicit ``numpy`` RNG;
+    Algorithm (a pure function of ``(shape, rows, cols, seed)``, explicit seeded RNG;
     "in-shape" edges join two existing cells, on ``rect`` every in-grid edge):
 
     1. **Random spanning tree.** Every in-shape edge gets a distinct random weight (a
@@ -50,7 +49,9 @@ class MazeGenerator:
 
     This class is also the base of every family (:mod:`bamax.maze.families`): it draws the
     shape's mask, builds the shape's neighbour table and the wall bytes; a family
-    overrides :meth:`carve` (and ``name``).
+    overrides :meth:`carve` (and ``name``). The maze it returns is trusted: the rules are
+    the generator's promise (held by the property tests), so only a maze read from a
+    file is validated (:meth:`bamax.maze.Maze.from_dict`).
     """
 
     name = PAPER
@@ -66,72 +67,149 @@ class MazeGenerator:
         self.shape, self._mask = shape, mask
         if mask is None:
             shape_mask(shape, self.rows, self.cols, 0)  # an unknown or unfitting shape fails now
+        # Every shape but blob has one mask for all seeds: its neighbour table is built once.
+        self._fixed: tuple[np.ndarray, np.ndarray] | None = None
+        if mask is not None or shape != "blob":
+            fixed = self.mask_of(0)
+            self._fixed = fixed, shape_neighbours(self.rows, self.cols, fixed.reshape(-1))
 
     def mask_of(self, seed: int) -> np.ndarray:
         """The ``(rows, cols)`` mask of the maze of ``seed`` (only ``blob`` depends on it)."""
-        return self._mask if self._mask is not None else shape_mask(self.shape, self.rows, self.cols, seed)
+        if self._mask is not None:
+            return self._mask
+        if self._fixed is not None:
+            return self._fixed[0]
+        return shape_mask(self.shape, self.rows, self.cols, seed)
+
+    def shape_of(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """The mask of the maze of ``seed`` and the shape's ``(N, 6)`` neighbour table."""
+        if self._fixed is not None:
+            return self._fixed
+        mask = self.mask_of(seed)
+        return mask, shape_neighbours(self.rows, self.cols, mask.reshape(-1))
 
     def __call__(self, seed: int) -> Maze:
         seed = check_seed(seed)
-        mask = self.mask_of(seed)
-        exists = mask.reshape(-1)
-        nbr = shape_neighbours(self.rows, self.cols, exists)
-        rng = np.random.default_rng([seed, _MAZE_STREAM])
-        is_open = self.carve(nbr, exists, rng)
+        mask, nbr = self.shape_of(seed)
+        is_open = self.carve(nbr, mask.reshape(-1), stream_state(seed, _MAZE_STREAM))
         walls = walls_from_open(is_open, self.rows, self.cols)
-        return Maze(self.rows, self.cols, walls, seed, self.name, self.shape, mask)
+        return Maze.trusted(self.rows, self.cols, walls, seed, self.name, self.shape, mask, is_open)
 
-    def carve(self, nbr: np.ndarray, exists: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """``(N, 6)`` bool open sides of a new maze on the shape's neighbour table ``nbr``."""
-        is_open = np.zeros(nbr.shape, dtype=bool)
-        tree_row, tree_col = random_spanning_tree(nbr, rng)
-        open_edges(nbr, is_open, tree_row, tree_col)
-        self._open_extra_sides(nbr, is_open, rng)
-        return is_open
-
-    @staticmethod
-    def _open_extra_sides(nbr: np.ndarray, is_open: np.ndarray, rng: np.random.Generator) -> None:
-        need = np.minimum(3, (nbr >= 0).sum(1))
-        for cell in rng.permutation(len(is_open)):
-            missing = need[cell] - is_open[cell].sum()
-            if missing <= 0:
-                continue
-            closed = np.nonzero(~is_open[cell] & (nbr[cell] >= 0))[0]
-            for d in rng.permutation(closed)[:missing]:
-                is_open[cell, d] = True
-                is_open[nbr[cell, d], opposite(d)] = True
+    def carve(self, nbr: np.ndarray, exists: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """``(N, 6)`` bool open sides of a new maze on the shape's neighbour table ``nbr``;
+        ``state`` is the maze's random stream (:func:`bamax.maze.pcg.stream_state`)."""
+        return carve_paper(nbr, state)
 
 
-def shape_edges(nbr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Every in-shape edge once, as ``(cells, directions)`` (forward directions E, SW, SE)."""
-    cells, dirs = [], []
-    for d in FORWARD_DIRECTIONS:
-        inside = np.nonzero(nbr[:, d] >= 0)[0]
-        cells.append(inside)
-        dirs.append(np.full(len(inside), d))
-    return np.concatenate(cells), np.concatenate(dirs)
-
-
-def random_spanning_tree(
-    nbr: np.ndarray, rng: np.random.Generator, first: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Edges ``(a, b)`` of the minimum spanning tree under random distinct edge weights.
-
-    ``first`` ``(E,)`` bool: edges weighted below all others (taken first, as Kruskal would).
-    """
+@njit(cache=True)
+def carve_paper(nbr, state):
+    """The paper's maze: a random spanning tree, then the extra openings (class docstring)."""
+    is_open = np.zeros(nbr.shape, dtype=np.bool_)
     u, d = shape_edges(nbr)
-    v = nbr[u, d]
-    n = len(nbr)
-    weights = rng.permutation(len(u)).astype(np.float64) + 1.0
-    if first is not None:
-        weights = weights + np.where(first, 0.0, float(len(u)))
-    tree = minimum_spanning_tree(coo_matrix((weights, (u, v)), shape=(n, n))).tocoo()
-    return tree.row, tree.col
+    open_spanning_tree(nbr, is_open, u, d, np.zeros(0, dtype=np.bool_), state)
+    open_extra_sides(nbr, is_open, state)
+    return is_open
 
 
-def open_edges(nbr: np.ndarray, is_open: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-    """Open the sides joining adjacent cells ``a[i]`` and ``b[i]`` (both ways)."""
-    hit = nbr[a] == b[:, None]
-    d = hit.argmax(1)
-    is_open[a, d] = True
-    is_open[b, opposite(d)] = True
+@njit(cache=True)
+def open_extra_sides(nbr, is_open, state):
+    """Step 2: cells in random order (all grid cells) open random closed sides up to
+    ``min(3, in-shape neighbours)``; the closed sides are shuffled whole (numpy's
+    ``permutation(closed)[:missing]``), so the draws are those of the numpy code."""
+    closed = np.empty(6, dtype=np.int64)
+    for cell in permutation(state, len(nbr)):
+        neighbours, have, count = 0, 0, 0
+        for d in range(6):
+            if nbr[cell, d] >= 0:
+                neighbours += 1
+                if is_open[cell, d]:
+                    have += 1
+                else:
+                    closed[count] = d
+                    count += 1
+        missing = min(3, neighbours) - have
+        if missing <= 0:
+            continue
+        shuffle(state, closed[:count])
+        for i in range(missing):
+            open_side(nbr, is_open, cell, closed[i])
+
+
+@njit(cache=True)
+def open_side(nbr, is_open, cell, d):
+    """Open side ``d`` of ``cell`` and the matching side of its neighbour (walls stay symmetric)."""
+    is_open[cell, d] = True
+    is_open[nbr[cell, d], (d + 3) % 6] = True
+
+
+@njit(cache=True)
+def shape_edges(nbr):
+    """Every in-shape edge once, as ``(cells, directions)``: direction E, then SW, then SE,
+    cells ascending within each (the edge order the weights are drawn in)."""
+    count = 0
+    for d in (0, 4, 5):
+        for cell in range(len(nbr)):
+            if nbr[cell, d] >= 0:
+                count += 1
+    cells = np.empty(count, dtype=np.int64)
+    dirs = np.empty(count, dtype=np.int64)
+    e = 0
+    for d in (0, 4, 5):
+        for cell in range(len(nbr)):
+            if nbr[cell, d] >= 0:
+                cells[e], dirs[e] = cell, d
+                e += 1
+    return cells, dirs
+
+
+@njit(cache=True)
+def open_spanning_tree(nbr, is_open, u, d, first, state):
+    """Open the minimum spanning tree of the edges ``(u, d)`` under random distinct weights.
+
+    Edge ``e`` weighs ``permutation(E)[e]``, plus ``E`` unless ``first[e]`` (``first``
+    empty: no edge is first), so ``first`` edges are taken before all others. Distinct
+    weights make the tree unique, so Kruskal's algorithm here opens exactly the tree
+    that scipy's ``minimum_spanning_tree`` found in the numpy code.
+    """
+    num_edges = len(u)
+    weight = permutation(state, num_edges)
+    by_weight = np.full(2 * num_edges, -1, dtype=np.int64)
+    for e in range(num_edges):
+        late = len(first) == 0 or not first[e]
+        by_weight[weight[e] + (num_edges if late else 0)] = e
+    root = np.arange(len(nbr))  # union-find forest, union by size, path halving
+    size = np.ones(len(nbr), dtype=np.int64)
+    for k in range(2 * num_edges):
+        e = by_weight[k]
+        if e < 0:
+            continue
+        a, b = u[e], nbr[u[e], d[e]]
+        while root[a] != a:
+            root[a] = root[root[a]]
+            a = root[a]
+        while root[b] != b:
+            root[b] = root[root[b]]
+            b = root[b]
+        if a != b:
+            if size[a] < size[b]:
+                a, b = b, a
+            root[b] = a
+            size[a] += size[b]
+            open_side(nbr, is_open, u[e], d[e])
+
+
+@njit(cache=True)
+def _walls(is_open):
+    walls = np.empty(len(is_open), dtype=np.uint8)
+    for cell in range(len(is_open)):
+        bits = 0
+        for d in range(6):
+            if not is_open[cell, d]:
+                bits |= 1 << d
+        walls[cell] = bits
+    return walls
+
+
+def walls_from_open(is_open: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """``(N, 6)`` open sides -> ``(rows, cols)`` wall bytes."""
+    return _walls(is_open).reshape(rows, cols)

@@ -31,7 +31,8 @@ from bamax.core.errors import MazeError
 
 _U = np.uint64
 _M32 = _U(0xFFFFFFFF)
-_0, _1, _11, _16, _32, _58, _63, _64 = _U(0), _U(1), _U(11), _U(16), _U(32), _U(58), _U(63), _U(64)
+_0, _1, _2, _4, _8, _11, _16 = _U(0), _U(1), _U(2), _U(4), _U(8), _U(11), _U(16)
+_32, _58, _63, _64 = _U(32), _U(58), _U(63), _U(64)
 # SeedSequence's hash constants (numpy/random/bit_generator.pyx).
 _INIT_A, _MULT_A = _U(0x43B0D7E5), _U(0x931E8875)
 _INIT_B, _MULT_B = _U(0x8B51F9DD), _U(0x58F38DED)
@@ -78,7 +79,7 @@ def _mix(x, y):
     return result ^ (result >> _16)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mul128(a_hi, a_lo, b_hi, b_lo):
     """``(a * b) mod 2**128`` on ``(hi, lo)`` uint64 halves."""
     x0, x1 = a_lo & _M32, a_lo >> _32
@@ -89,7 +90,7 @@ def _mul128(a_hi, a_lo, b_hi, b_lo):
     return hi + a_hi * b_lo + a_lo * b_hi, a_lo * b_lo
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _step(state):
     """One PCG64 LCG step, ``state = state * MULT + inc`` (mod 2**128)."""
     hi, lo = _mul128(state[0], state[1], _MUL_HI, _MUL_LO)
@@ -134,7 +135,7 @@ def seeded_state(words):
     return state
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_uint64(state):
     """PCG64's next 64-bit output (step, then XSL-RR of the new state)."""
     _step(state)
@@ -143,7 +144,7 @@ def next_uint64(state):
     return (value >> rot) | (value << ((_64 - rot) & _63))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_uint32(state):
     """numpy's buffered 32-bit draw: the low half of a 64-bit output, then its high half."""
     if state[4]:
@@ -155,7 +156,7 @@ def next_uint32(state):
     return value & _M32
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_double(state):
     """``Generator.random()``: the top 53 bits of a 64-bit output, in ``[0, 1)``."""
     return np.float64(next_uint64(state) >> _11) * _TO_DOUBLE
@@ -168,15 +169,18 @@ def skip_doubles(state, count):
         _step(state)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interval(state, top):
     """numpy's ``random_interval``: uniform in ``0..top`` by masked rejection (``shuffle``'s draw)."""
     if top == 0:
         return 0
     limit = _U(top)
-    mask = limit
-    for shift in (1, 2, 4, 8, 16, 32):
-        mask |= mask >> _U(shift)
+    mask = limit | (limit >> _1)  # all ones up to top's highest bit
+    mask |= mask >> _2
+    mask |= mask >> _4
+    mask |= mask >> _8
+    mask |= mask >> _16
+    mask |= mask >> _32
     if limit <= _M32:
         value = next_uint32(state) & mask
         while value > limit:
@@ -188,7 +192,7 @@ def interval(state, top):
     return np.int64(value)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bounded(state, top):
     """numpy's ``random_bounded_uint64`` (Lemire, 32-bit path): uniform in ``0..top``, top < 2**32
     (``integers(top + 1)`` and ``choice``'s draw)."""

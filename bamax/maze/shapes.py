@@ -29,9 +29,11 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import cube_coords, neighbour_table
+from bamax.maze.pcg import next_double, stream_state
 
 SHAPES = ("rect", "hexagon", "ring", "lshape", "blob")
 #: The paper's shape, the default of every maze: every cell of the grid.
@@ -110,27 +112,34 @@ def _blob(rows: int, cols: int, seed: int) -> np.ndarray:
     n = rows * cols
     if n < 2:
         raise MazeError(f"shape blob needs at least 2 cells, got {rows}x{cols}")
-    target = max(2, round(BLOB_FRACTION * n))
-    nbr = neighbour_table(rows, cols)
-    rng = np.random.default_rng([int(seed), _SHAPE_STREAM])
-    inside = np.zeros(n, dtype=bool)
-    queued = np.zeros(n, dtype=bool)
-    border: list[int] = []
-    centre = (rows // 2) * cols + cols // 2
+    target = max(2, round(BLOB_FRACTION * n))  # Python's round: halves to even
+    state = stream_state(int(seed), _SHAPE_STREAM)
+    return _grow_blob(neighbour_table(rows, cols), (rows // 2) * cols + cols // 2, target, state).reshape(rows, cols)
+
+
+@njit(cache=True)
+def _grow_blob(nbr, centre, target, state):
+    """Eden growth from ``centre``: ``target`` times, the border cell at ``int(u * len(border))``
+    (``u`` the next double) joins the blob and is replaced in the border list by its last
+    entry; the cell's new neighbours are appended in direction order."""
+    inside = np.zeros(len(nbr), dtype=np.bool_)
+    queued = np.zeros(len(nbr), dtype=np.bool_)
+    border = np.empty(len(nbr), dtype=np.int64)
+    border[0], size = centre, 1
     queued[centre] = True
-    border.append(centre)
-    draws = rng.random(target)
-    for i in range(target):
-        j = int(draws[i] * len(border))
+    for _ in range(target):
+        j = int(next_double(state) * size)
         cell = border[j]
-        border[j] = border[-1]
-        border.pop()
+        border[j] = border[size - 1]
+        size -= 1
         inside[cell] = True
-        for other in nbr[cell]:
+        for d in range(6):
+            other = nbr[cell, d]
             if other >= 0 and not queued[other]:
                 queued[other] = True
-                border.append(int(other))
-    return inside.reshape(rows, cols)
+                border[size] = other
+                size += 1
+    return inside
 
 
 # -- validation and files -------------------------------------------------------------------

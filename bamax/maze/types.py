@@ -27,6 +27,7 @@ from scipy.sparse.csgraph import connected_components
 
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import NUM_DIRECTIONS, neighbour_table, opposite
+from bamax.maze.pcg import permutation, stream_state
 from bamax.maze.shapes import RECT, check_mask, check_shape
 
 MAZE_FORMAT = "bamax-maze/2"
@@ -75,6 +76,33 @@ class Maze:
         open_sides = bits == 0
         open_sides.setflags(write=False)
         object.__setattr__(self, "open_sides", open_sides)
+
+    @classmethod
+    def trusted(
+        cls,
+        rows: int,
+        cols: int,
+        walls: np.ndarray,
+        seed: int | None,
+        family: str,
+        shape: str,
+        mask: np.ndarray,
+        open_sides: np.ndarray,
+    ) -> Maze:
+        """A generator's own maze, built without re-deriving what it already holds.
+
+        ``walls`` ``(rows, cols)`` uint8, ``mask`` ``(rows, cols)`` bool (shared, made
+        read-only) and ``open_sides`` ``(N, 6)`` bool must agree (the generator's promise,
+        held by the property tests); files go through :meth:`from_dict`, which validates.
+        """
+        maze = object.__new__(cls)
+        for array in (walls, mask, open_sides):
+            array.setflags(write=False)
+        fields: dict[str, object] = dict(rows=rows, cols=cols, walls=walls, seed=seed, family=family, shape=shape)
+        fields.update(mask=mask, open_sides=open_sides)
+        for name, value in fields.items():
+            object.__setattr__(maze, name, value)
+        return maze
 
     @property
     def num_cells(self) -> int:
@@ -283,7 +311,7 @@ def start_cells(rows: int, cols: int, seed: int, num_agents: int, mask: np.ndarr
     they are what they were before shapes existed).
     """
     check_shape(rows, cols)
-    order = np.random.default_rng([check_seed(seed), _STARTS_STREAM]).permutation(rows * cols)
+    order = permutation(stream_state(check_seed(seed), _STARTS_STREAM), rows * cols)
     if mask is not None:
         order = order[np.asarray(mask, dtype=bool).reshape(-1)[order]]
     check_agents(num_agents, len(order))
