@@ -216,18 +216,38 @@ class BamaxVectorEnv(VectorEnv):
     def _new_world(self, mazes, maze_seeds) -> World:
         starts = np.stack([start_cells(self.rows, self.cols, s, self.num_agents) for s in maze_seeds])
         # The env truncates by its own per-env step count: the shared world never caps.
-        return World(mazes, starts, max_steps=NEVER)
+        world = World(mazes, starts, max_steps=NEVER)
+        # A fresh one-maze world: what every per-maze row holds at an episode's start that
+        # does not depend on the maze's walls or starts (all mazes are rect, of one size).
+        self._template = World(mazes[:1], starts[:1], max_steps=NEVER)
+        return world
 
     def _restart(self, envs: np.ndarray) -> None:
-        """Start each env's next episode on the next maze seed of its generator."""
+        """Start each env's next episode on the next maze seed of its generator.
+
+        The slots' rows of every per-maze world array are rewritten in place, as a new
+        ``World`` of these mazes would hold them (a test compares the two): copied from
+        the fresh template, then the walls, starts and start cells of the new episodes.
+        Building that ``World`` instead cost more than the new mazes themselves.
+        """
         seeds = [self._draw_seed(e) for e in envs]
         mazes = [self._generator(s) for s in seeds]
-        fresh = self._new_world(mazes, seeds)
-        assert self.world is not None  # only step() restarts, once a world exists
+        starts = np.stack([start_cells(self.rows, self.cols, s, self.num_agents) for s in seeds])
+        world = self.world
+        assert world is not None  # only step() restarts, once a world exists
         for name in PER_MAZE_FIELDS:
-            getattr(self.world, name)[envs] = getattr(fresh, name)
+            getattr(world, name)[envs] = getattr(self._template, name)[0]
+        world.open_sides[envs] = np.stack([m.open_sides for m in mazes])
+        world.starts[envs] = starts
+        world.pos[envs] = starts
+        slots = envs[:, None]
+        for cells in (world.explored, world.occupied):
+            cells[envs] = False
+            cells[slots, starts] = True
+        world.visited[envs] = False
+        world.visited[slots, np.arange(self.num_agents)[None, :], starts] = True
         for e, maze in zip(envs, mazes):
-            self.world.mazes[e] = maze
+            world.mazes[e] = maze
         self._walls[envs] = np.stack([m.walls.reshape(-1) for m in mazes])
         self.maze_seeds[envs] = seeds
         self._elapsed[envs] = 0
