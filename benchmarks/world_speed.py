@@ -16,7 +16,8 @@ Then :func:`bamax.vector_env` (``--vector-envs`` G``--vector-size`` envs, same a
 stepped ``--vector-steps`` times with random *masked* actions (a random open side per
 agent, drawn from the returned ``action_mask``, as an RL user's untrained policy would):
 the timing covers drawing the actions, ``step`` (observations, rewards, auto-resets with
-their maze generation) - everything after ``reset``.
+their maze generation) - everything after ``reset``; the time in auto-resets, and in the
+maze generation within them, is reported too.
 """
 
 from __future__ import annotations
@@ -56,15 +57,16 @@ def time_one_at_a_time(mazes, starts, actions: np.ndarray) -> float:
     return time.perf_counter() - began
 
 
-def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[float, float, int]:
-    """Seconds for ``steps`` random masked steps of a vector env, seconds of that spent
-    generating mazes at auto-resets, and the number of episodes that ended."""
+def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[float, float, float, int]:
+    """Seconds for ``steps`` random masked steps of a vector env, seconds of that spent in
+    auto-resets, seconds of those spent generating their mazes, and the number of episodes
+    that ended."""
     import bamax
     from bamax.maze import MazeGenerator
 
     env = bamax.vector_env(num_envs, size, size, agents)
-    generate = env._generator
-    generating = [0.0]
+    generate, restart = env._generator, env._restart
+    generating, restarting = [0.0], [0.0]
 
     def timed_generate(seed):
         began = time.perf_counter()
@@ -72,8 +74,14 @@ def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[
         generating[0] += time.perf_counter() - began
         return maze
 
+    def timed_restart(envs):
+        began = time.perf_counter()
+        restart(envs)
+        restarting[0] += time.perf_counter() - began
+
     assert isinstance(generate, MazeGenerator)
     env._generator = timed_generate
+    env._restart = timed_restart
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     generating[0] = 0.0
@@ -83,7 +91,7 @@ def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[
         actions = (rng.random(obs["action_mask"].shape) * obs["action_mask"]).argmax(-1)
         obs, _, terminated, truncated, _ = env.step(actions)
         ended += int((terminated | truncated).sum())
-    return time.perf_counter() - began, generating[0], ended
+    return time.perf_counter() - began, restarting[0], generating[0], ended
 
 
 def main() -> None:
@@ -114,7 +122,9 @@ def main() -> None:
     print(f"one maze at a time (B=1 loop): {agent_steps / single:12,.0f} agent-steps/s  ({single:.2f} s)")
     print(f"lockstep speed-up:             {single / lockstep:12.1f} x")
 
-    wall, generating, ended = time_vector_env(args.vector_envs, args.vector_size, args.agents, args.vector_steps)
+    wall, restarting, generating, ended = time_vector_env(
+        args.vector_envs, args.vector_size, args.agents, args.vector_steps
+    )
     vector_steps = args.vector_steps * args.vector_envs * args.agents
     print(
         f"vector_env: {args.vector_envs} G{args.vector_size} envs x {args.agents} agents x {args.vector_steps} "
@@ -122,7 +132,7 @@ def main() -> None:
     )
     print(
         f"vector_env:                    {vector_steps / wall:12,.0f} agent-steps/s  ({wall:.2f} s, of which "
-        f"{generating:.2f} s generating mazes for auto-resets)"
+        f"{restarting:.2f} s in auto-resets, {generating:.2f} s of those generating mazes)"
     )
     print(f"vector_env without maze generation: {vector_steps / (wall - generating):12,.0f} agent-steps/s")
     print(f"load average: {os.getloadavg()[0]:.2f}")

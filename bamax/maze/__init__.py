@@ -5,6 +5,8 @@
 - :mod:`~bamax.maze.types`: :class:`Maze`, the rules every maze obeys, the file format, start cells;
 - :mod:`~bamax.maze.generator`: the paper's generator (spanning tree plus openings), the base class;
 - :mod:`~bamax.maze.families`: the other families and :func:`generate_maze`, the one entry point;
+- :mod:`~bamax.maze.pcg`: numpy's seeded ``default_rng([seed, stream])`` compiled, draw for draw
+  (the generators carve in numba kernels; importing this package compiles nothing);
 - :mod:`~bamax.maze.flags`: the command-line flags that name a grid, family, shape or mask.
 
 A new family is one generator class in ``families.py`` (a new shape: one mask function
