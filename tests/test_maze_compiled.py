@@ -130,3 +130,20 @@ def test_trusted_maze_is_the_validated_one(family):
         assert np.array_equal(maze.open_sides, again.open_sides)
         for array in (maze.walls, maze.mask, maze.open_sides):
             assert not array.flags.writeable
+
+
+def test_importing_the_maze_package_compiles_nothing():
+    """The kernels compile (or load from numba's cache) on first use, not at import."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, bamax.maze\n"
+        "from numba.core.registry import CPUDispatcher\n"
+        "kernels = [f for name, m in list(sys.modules.items()) if name.startswith('bamax.maze')\n"
+        "           for f in vars(m).values() if isinstance(f, CPUDispatcher)]\n"
+        "assert len(kernels) > 10, len(kernels)\n"
+        "print(sum(len(f.signatures) for f in kernels))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "0"
