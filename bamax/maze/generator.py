@@ -179,10 +179,19 @@ def open_spanning_tree(nbr, is_open, u, d, first, state):
         by_weight[weight[e] + (num_edges if late else 0)] = e
     root = np.arange(len(nbr))  # union-find forest, union by size, path halving
     size = np.ones(len(nbr), dtype=np.int64)
+    missing = 0  # tree edges still to find: one less than the cells of the shape
+    for cell in range(len(nbr)):
+        for side in range(6):
+            if nbr[cell, side] >= 0:
+                missing += 1
+                break
+    missing -= 1
     for k in range(2 * num_edges):
         e = by_weight[k]
         if e < 0:
             continue
+        if missing == 0:
+            break  # the tree is complete: every later edge would close a loop
         a, b = u[e], nbr[u[e], d[e]]
         while root[a] != a:
             root[a] = root[root[a]]
@@ -195,6 +204,7 @@ def open_spanning_tree(nbr, is_open, u, d, first, state):
                 a, b = b, a
             root[b] = a
             size[a] += size[b]
+            missing -= 1
             open_side(nbr, is_open, u[e], d[e])
 
 

@@ -91,13 +91,32 @@ def _mul128(a_hi, a_lo, b_hi, b_lo):
 
 
 @njit(cache=True, inline="always")
+def _advance(hi, lo, inc_hi, inc_lo):
+    """One PCG64 step on the 128-bit state ``(hi, lo)``, ``state * MULT + inc`` (mod 2**128),
+    and the new state's XSL-RR output: ``(hi, lo, output)``."""
+    mul_hi, mul_lo = _mul128(hi, lo, _MUL_HI, _MUL_LO)
+    lo = mul_lo + inc_lo
+    hi = mul_hi + inc_hi + (_1 if lo < mul_lo else _0)
+    value = hi ^ lo
+    rot = hi >> _58
+    return hi, lo, (value >> rot) | (value << ((_64 - rot) & _63))
+
+
+@njit(cache=True, inline="always")
 def _step(state):
-    """One PCG64 LCG step, ``state = state * MULT + inc`` (mod 2**128)."""
-    hi, lo = _mul128(state[0], state[1], _MUL_HI, _MUL_LO)
-    new_lo = lo + state[3]
-    carry = _1 if new_lo < lo else _0
-    state[0] = hi + state[2] + carry
-    state[1] = new_lo
+    """One PCG64 LCG step of a state array."""
+    state[0], state[1], _ = _advance(state[0], state[1], state[2], state[3])
+
+
+@njit(cache=True, inline="always")
+def _mask_of(limit):
+    """All ones up to ``limit``'s highest set bit (numpy's mask of ``random_interval``)."""
+    mask = limit | (limit >> _1)
+    mask |= mask >> _2
+    mask |= mask >> _4
+    mask |= mask >> _8
+    mask |= mask >> _16
+    return mask | (mask >> _32)
 
 
 @njit(cache=True)
@@ -138,10 +157,8 @@ def seeded_state(words):
 @njit(cache=True, inline="always")
 def next_uint64(state):
     """PCG64's next 64-bit output (step, then XSL-RR of the new state)."""
-    _step(state)
-    value = state[0] ^ state[1]
-    rot = state[0] >> _58
-    return (value >> rot) | (value << ((_64 - rot) & _63))
+    state[0], state[1], value = _advance(state[0], state[1], state[2], state[3])
+    return value
 
 
 @njit(cache=True, inline="always")
@@ -175,12 +192,7 @@ def interval(state, top):
     if top == 0:
         return 0
     limit = _U(top)
-    mask = limit | (limit >> _1)  # all ones up to top's highest bit
-    mask |= mask >> _2
-    mask |= mask >> _4
-    mask |= mask >> _8
-    mask |= mask >> _16
-    mask |= mask >> _32
+    mask = _mask_of(limit)
     if limit <= _M32:
         value = next_uint32(state) & mask
         while value > limit:
@@ -211,10 +223,28 @@ def bounded(state, top):
 
 @njit(cache=True)
 def shuffle(state, x):
-    """``Generator.shuffle`` of a 1-D array, in place (so ``permutation(x)`` on a copy)."""
+    """``Generator.shuffle`` of a 1-D array (shorter than 2**32), in place (so
+    ``permutation(x)`` on a copy): :func:`interval` for ``i = len - 1 .. 1``, swap.
+
+    The stream is kept in local variables for the whole loop (written back at the end),
+    which makes the large shuffles of a maze about 1.5x faster than through the array.
+    """
+    hi, lo, inc_hi, inc_lo, has, held = state[0], state[1], state[2], state[3], state[4], state[5]
     for i in range(len(x) - 1, 0, -1):
-        j = interval(state, i)
+        limit = _U(i)
+        mask = _mask_of(limit)
+        while True:  # next_uint32 & mask until it is at most i
+            if has:
+                has, word = _0, held
+            else:
+                hi, lo, value = _advance(hi, lo, inc_hi, inc_lo)
+                has, held, word = _1, value >> _32, value & _M32
+            word &= mask
+            if word <= limit:
+                break
+        j = np.int64(word)
         x[i], x[j] = x[j], x[i]
+    state[0], state[1], state[4], state[5] = hi, lo, has, held
 
 
 @njit(cache=True)
