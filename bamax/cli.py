@@ -225,7 +225,9 @@ def _add_train(sub) -> None:
     p.add_argument("--seed", type=nonnegative_int, default=1, help="training seed (default 1)")
     p.add_argument("--out", required=True, help="run folder (checkpoints, config, TensorBoard logs)")
     p.add_argument(
-        "--resume", action="store_true", help="continue from the run folder's last checkpoint (paper recipe)"
+        "--resume",
+        action="store_true",
+        help="continue the run folder's last finished round (bamax) or checkpoint (paper)",
     )
     p.add_argument("--reward", help="reward function of the paper recipe: paper (default), pocket or team")
     p.add_argument("--agents", type=positive_int, help="agents per maze")

@@ -106,3 +106,63 @@ def test_the_shipped_model_records_its_recipe():
     sidecar = json.loads(SHIPPED_MODEL.with_suffix(".json").read_text())
     assert sidecar["architecture"]["name"] == "bamax-move-q"
     assert sidecar["config"]["recipe"] == "bamax" and sidecar["config"]["size"] == 10
+
+
+def _tensors(path):
+    from safetensors.numpy import load_file
+
+    return load_file(str(path))
+
+
+def _same_run(a, b) -> None:
+    for name in ("best.safetensors", "model.safetensors"):
+        left, right = _tensors(a / name), _tensors(b / name)
+        assert left.keys() == right.keys()
+        assert all(np.array_equal(left[k], right[k]) for k in left)
+    summary_a, summary_b = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    for key in ("rounds", "decisions", "rollouts", "updates", "evals", "best_eval"):
+        assert summary_a[key] == summary_b[key], key
+
+
+def test_a_stopped_run_resumes_to_the_same_tensors(tmp_path):
+    config = tiny(rounds=3)
+    train(config, tmp_path / "whole", progress=False)
+    partial = train(config, tmp_path / "split", progress=False, stop_after=1)
+    assert partial["rounds"] == 1
+    train(config, tmp_path / "split", progress=False, resume=True)
+    _same_run(tmp_path / "whole", tmp_path / "split")
+
+
+def test_kill_9_then_resume_gives_the_tensors_of_an_uninterrupted_run(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    flags = ["--size", "6", "--seed", "2"]
+    sets = ["agents=3,2", "rounds=5", "mazes_per_round=12", "record_prob=0.5", "epochs=2", "batch_size=32"]
+    sets.append("eval_mazes=4")
+    argv = ["train", *flags, *(x for s in sets for x in ("--set", s))]
+    killed = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    proc = subprocess.Popen([sys.executable, "-m", "bamax.cli", *argv, "--out", str(killed)], env=env)
+    latest = killed / "state" / "latest.json"
+    try:
+        deadline = time.monotonic() + 120
+        while not latest.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        os.kill(proc.pid, signal.SIGKILL)  # mid-way through the second round (or later)
+    finally:
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert json.loads(latest.read_text())["rounds_done"] < 5  # killed before the end
+    assert main(["train", "--out", str(killed), "--resume"]) == 0
+    assert main([*argv, "--out", str(tmp_path / "whole")]) == 0
+    _same_run(tmp_path / "whole", killed)
+
+
+def test_resume_without_a_run_folder_is_one_error_line(tmp_path, capsys):
+    assert main(["train", "--out", str(tmp_path / "none"), "--resume"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nothing to resume" in err[0]

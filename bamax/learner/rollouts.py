@@ -43,6 +43,10 @@ import numpy as np
 
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text, ensure_dir
+from bamax.features.moves import NUM_FEATURES
+
+#: Stream tag of the network's initial weights (apart from the run's own ``default_rng(seed)``).
+INIT_STREAM = 1
 
 
 @dataclass
@@ -234,25 +238,16 @@ def rollouts(config: RolloutConfig, net, world, keys, records) -> np.ndarray:
     return lengths
 
 
-def fit(net, optimizer, views, options, targets, config: RolloutConfig, rng, on_loss) -> None:
-    """Step 3: regress the centred Q of allowed moves onto the centred negative lengths."""
-    import torch
+def fit(params, views, options, targets, config: RolloutConfig, rng) -> np.ndarray:
+    """Step 3: ``epochs`` passes (minibatches in ``rng``'s order) of :func:`bamax.learner.fit.fit_epoch`;
+    returns every update's loss."""
+    from bamax.learner.fit import fit_epoch
 
-    x = torch.from_numpy(views)
-    m = torch.from_numpy(options.astype(np.float32))
-    y = torch.from_numpy(targets.astype(np.float32))
-    n = len(views)
-    for _ in range(config.epochs):
-        order = rng.permutation(n)
-        for start in range(0, n, config.batch_size):
-            idx = torch.from_numpy(order[start : start + config.batch_size])
-            q, mask, target = net(x[idx]), m[idx], y[idx]
-            centred = q - (q * mask).sum(1, keepdim=True) / mask.sum(1, keepdim=True)
-            loss = ((centred - target) ** 2 * mask).sum() / mask.sum()
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            on_loss(loss.item())
+    losses = [
+        fit_epoch(params, views, options, targets, rng.permutation(len(views)), config.batch_size, config.learning_rate)
+        for _ in range(config.epochs)
+    ]
+    return np.concatenate(losses)
 
 
 def centred_targets(lengths: np.ndarray, options: np.ndarray) -> np.ndarray:
@@ -273,43 +268,134 @@ def validate(config: RolloutConfig, net) -> float:
 
 
 # -- the command --------------------------------------------------------------------------
-def train(config: RolloutConfig, out: str | Path, progress: bool = True) -> dict:
-    """Run every round into folder ``out``; returns the summary (also ``out/summary.json``)."""
+STATE_FORMAT = "bamax-rollouts-state/1"
+
+
+@dataclass
+class RunState:
+    """Everything a run carries from one round to the next (saved after every round, for ``--resume``)."""
+
+    params: object
+    """The network's weights and Adam state (:class:`bamax.learner.fit.ScorerParams`)."""
+    rng: np.random.Generator
+    """The one stream of mazes, decision sampling and minibatch orders."""
+    replay: list = dataclasses.field(default_factory=list)
+    """``(views, options, targets)`` of every round so far."""
+    rounds_done: int = 0
+    updates: int = 0
+    rollouts: int = 0
+    best: float = float("inf")
+    evals: list = dataclasses.field(default_factory=list)
+    recent_losses: list = dataclasses.field(default_factory=list)
+    """The last (at most 100) losses, for the TensorBoard means."""
+    wall_seconds: float = 0.0
+
+
+def _network(params):
+    """The playing network of ``params`` (float32 weights, as a checkpoint holds them)."""
     import torch
+
+    from bamax.models.move_scorer import MoveQNetwork
+
+    net = MoveQNetwork(params.hidden, params.features)
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in params.tensors().items()})
+    return net.eval()
+
+
+def save_state(out: Path, state: RunState) -> None:
+    """Write ``out/state`` atomically: the arrays first, then ``latest.json`` naming them (the commit)."""
+    import io
+
+    from bamax.core.files import atomic_write_bytes
+
+    state_dir = ensure_dir(out / "state")
+    tag = f"round{state.rounds_done}"
+    views, options, targets = (np.concatenate(f) for f in zip(*state.replay))
+    p = state.params
+    buf = io.BytesIO()
+    np.savez(buf, theta=p.theta, adam_m=p.adam_m, adam_v=p.adam_v, views=views, options=options, targets=targets)
+    atomic_write_bytes(state_dir / f"state-{tag}.npz", buf.getvalue())
+    latest = {
+        "format": STATE_FORMAT,
+        "tag": tag,
+        "rng": state.rng.bit_generator.state,
+        "adam": [p.adam_t, *p.adam_powers],
+        **{
+            name: getattr(state, name)
+            for name in ("rounds_done", "updates", "rollouts", "best", "evals", "recent_losses", "wall_seconds")
+        },
+    }
+    atomic_write_text(state_dir / "latest.json", json.dumps(latest) + "\n")
+    for old in state_dir.glob("state-*.npz"):
+        if old.name != f"state-{tag}.npz":
+            old.unlink(missing_ok=True)
+
+
+def load_state(out: Path, config: RolloutConfig) -> RunState:
+    """The state :func:`save_state` wrote last; a missing or damaged one is a CheckpointError."""
+    from bamax.core.errors import CheckpointError
+    from bamax.learner.fit import ScorerParams
+
+    state_dir = out / "state"
+    try:
+        latest = json.loads((state_dir / "latest.json").read_text())
+        if latest.get("format") != STATE_FORMAT:
+            raise ValueError(f"format {latest.get('format')!r}")
+        with np.load(state_dir / f"state-{latest['tag']}.npz", allow_pickle=False) as saved:
+            arrays = {k: saved[k] for k in saved.files}
+        adam_t, *powers = latest["adam"]
+        params = ScorerParams(
+            NUM_FEATURES, (config.hidden, config.hidden), arrays["theta"], arrays["adam_m"], arrays["adam_v"]
+        )
+        params.adam_t, params.adam_powers = int(adam_t), (float(powers[0]), float(powers[1]))
+        rng = np.random.default_rng()
+        rng.bit_generator.state = latest["rng"]
+        replay = [(arrays["views"], arrays["options"], arrays["targets"])]
+        counters = {k: latest[k] for k in ("rounds_done", "updates", "rollouts", "best", "evals", "wall_seconds")}
+        return RunState(params, rng, replay, recent_losses=list(latest["recent_losses"]), **counters)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CheckpointError(f"no complete training state to resume from in {state_dir} ({exc})") from None
+
+
+def train(
+    config: RolloutConfig, out: str | Path, progress: bool = True, resume: bool = False, stop_after: int | None = None
+) -> dict:
+    """Run every round into folder ``out``; returns the summary (also ``out/summary.json``).
+
+    ``resume`` continues from the last finished round saved in ``out/state`` (the same tensors
+    as a run never stopped); ``stop_after`` ends the run after that many rounds, as if killed.
+    """
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
     from bamax.core.seeds import training_seeds
+    from bamax.learner.fit import ScorerParams
     from bamax.models.checkpoint import save_policy
-    from bamax.models.move_scorer import MoveQNetwork
 
     config.check()
     out = ensure_dir(out)
-    atomic_write_text(out / "config.json", json.dumps(dataclasses.asdict(config), indent=2) + "\n")
-    torch.set_num_threads(config.threads)
-    torch.manual_seed(config.seed)
-    torch.use_deterministic_algorithms(True)
-    rng = np.random.default_rng(config.seed)
-    net = MoveQNetwork((config.hidden, config.hidden))
-    net.train()
-    optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
+    if resume and (out / "state" / "latest.json").exists():
+        state = load_state(out, config)
+    else:  # a run killed before its first round kept nothing: start afresh
+        atomic_write_text(out / "config.json", json.dumps(dataclasses.asdict(config), indent=2) + "\n")
+        rng = np.random.default_rng(config.seed)
+        init = np.random.default_rng([config.seed, INIT_STREAM])
+        state = RunState(ScorerParams.initial(NUM_FEATURES, (config.hidden, config.hidden), init), rng)
+    rng, params = state.rng, state.params
     writer = SummaryWriter(str(out / "tb"))
-    replay: list[tuple[np.ndarray, ...]] = []
-    start = time.perf_counter()
-    updates, losses, evals, n_rollouts = 0, [], [], 0
-    best = float("inf")
+    start = time.perf_counter() - state.wall_seconds
     policy_config = {"recipe": "bamax", **dataclasses.asdict(config), "mask": "unexplored", "assistance": "assigned"}
 
-    def on_loss(loss: float) -> None:
-        nonlocal updates
-        updates += 1
-        losses.append(loss)
-        if updates % 100 == 0:
-            writer.add_scalar("losses/q_loss", float(np.mean(losses[-100:])), updates)
+    def log_losses(losses: np.ndarray) -> None:
+        for loss in losses.tolist():
+            state.updates += 1
+            state.recent_losses = [*state.recent_losses[-99:], loss]
+            if state.updates % 100 == 0:
+                writer.add_scalar("losses/q_loss", float(np.mean(state.recent_losses)), state.updates)
 
-    bar = tqdm(total=config.rounds, unit="round", disable=not progress, dynamic_ncols=True)
-    for round_index in range(config.rounds):
-        playing = None if round_index == 0 else net
+    bar = tqdm(total=config.rounds, initial=state.rounds_done, unit="round", disable=not progress, dynamic_ncols=True)
+    for round_index in range(state.rounds_done, config.rounds if stop_after is None else stop_after):
+        playing = None if round_index == 0 else _network(params)
         for (family, shape), agents in itertools.product(config.maze_kinds, config.team_sizes):
             seeds = training_seeds(rng, config.mazes_per_round)
             world, keys, records = play(config, playing, seeds, agents, rng, family, shape)
@@ -317,36 +403,37 @@ def train(config: RolloutConfig, out: str | Path, progress: bool = True) -> dict
             writer.add_scalar(f"charts/episode_steps_{tag}", float(world.steps.mean()), round_index)
             if records is not None:
                 lengths = rollouts(config, playing, world, keys, records)
-                n_rollouts += int(records[3].sum())
-                replay.append((records[4], records[3], centred_targets(lengths, records[3])))
-        writer.add_scalar("charts/rollouts", n_rollouts, round_index)
-        views, options, targets = (np.concatenate(f) for f in zip(*replay))
+                state.rollouts += int(records[3].sum())
+                state.replay.append((records[4], records[3], centred_targets(lengths, records[3])))
+        writer.add_scalar("charts/rollouts", state.rollouts, round_index)
+        views, options, targets = (np.concatenate(f) for f in zip(*state.replay))
+        state.replay = [(views, options, targets)]
         writer.add_scalar("charts/decisions", len(views), round_index)
-        net.train()
-        fit(net, optimizer, views, options, targets, config, rng, on_loss)
-        net.eval()
-        steps = validate(config, net)
-        evals.append([round_index, steps])
+        log_losses(fit(params, views, options, targets, config, rng))
+        steps = validate(config, _network(params))
+        state.evals.append([round_index, steps])
         writer.add_scalar("eval/steps", steps, round_index)
-        if steps < best:
-            best = steps
+        if steps < state.best:
+            state.best = steps
             save_policy(
-                out / "best.safetensors", net, {**policy_config, "eval_steps": steps, "eval_round": round_index}
+                out / "best.safetensors", params, {**policy_config, "eval_steps": steps, "eval_round": round_index}
             )
-        save_policy(out / "model.safetensors", net, policy_config)
+        save_policy(out / "model.safetensors", params, policy_config)
+        state.rounds_done = round_index + 1
+        state.wall_seconds = time.perf_counter() - start
+        save_state(out, state)
         bar.update(1)
-        bar.set_postfix(val=f"{steps:.2f}", best=f"{best:.2f}")
+        bar.set_postfix(val=f"{steps:.2f}", best=f"{state.best:.2f}")
     bar.close()
     writer.close()
-    wall = time.perf_counter() - start
     summary = {
-        "rounds": config.rounds,
-        "decisions": int(sum(len(r[0]) for r in replay)),
-        "rollouts": n_rollouts,
-        "updates": updates,
-        "best_eval": best,
-        "evals": evals,
-        "wall_seconds": wall,
+        "rounds": state.rounds_done,
+        "decisions": int(sum(len(r[0]) for r in state.replay)),
+        "rollouts": state.rollouts,
+        "updates": state.updates,
+        "best_eval": state.best,
+        "evals": state.evals,
+        "wall_seconds": time.perf_counter() - start,
     }
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return summary
@@ -356,7 +443,7 @@ def config_from_args(args, size: int, seed: int) -> RolloutConfig:
     """The checked :class:`RolloutConfig` of ``bamax train`` flags (bad input: BamaxError)."""
     from bamax.learner.config import parse_overrides
 
-    for flag in ("episodes", "reward", "resume"):
+    for flag in ("episodes", "reward"):
         if getattr(args, flag, None):
             raise BamaxError(f"--{flag} belongs to the paper recipe (--recipe paper); the bamax recipe has rounds")
     config = RolloutConfig(size=size, seed=seed)
@@ -370,10 +457,28 @@ def config_from_args(args, size: int, seed: int) -> RolloutConfig:
     return config
 
 
+def resumed_config(args) -> RolloutConfig:
+    """``--resume``: the run folder's own ``config.json``, with ``--set`` overrides (e.g. more rounds)."""
+    from bamax.learner.config import parse_overrides
+
+    saved = Path(args.out) / "config.json"
+    try:
+        fields = json.loads(saved.read_text())
+        config = RolloutConfig(**fields)
+    except FileNotFoundError:
+        raise BamaxError(f"nothing to resume in {args.out} (no config.json)") from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise BamaxError(f"cannot read {saved}: {exc}") from None
+    parse_overrides(config, args.set)
+    config.check()
+    return config
+
+
 def main(args) -> int:
-    """``bamax train`` (recipe ``bamax``): flags -> :class:`RolloutConfig` -> :func:`train`."""
-    config = config_from_args(args, args.size, args.seed)  # bad input fails before anything is written
-    summary = train(config, args.out)
+    """``bamax train`` (recipe ``bamax``): flags -> :class:`RolloutConfig` -> :func:`train` (or resume)."""
+    # bad input fails before anything is written
+    config = resumed_config(args) if args.resume else config_from_args(args, args.size, args.seed)
+    summary = train(config, args.out, resume=args.resume)
     print(
         f"trained {config.rounds} rounds in {summary['wall_seconds']:.0f} s ({summary['decisions']} decisions, "
         f"{summary['rollouts']} rollouts, {summary['updates']} updates); best validation steps "

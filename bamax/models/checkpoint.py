@@ -22,6 +22,7 @@ import json
 import struct
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from bamax.core.errors import CheckpointError
@@ -36,7 +37,12 @@ def config_path(weights: str | Path) -> Path:
     return Path(weights).with_suffix(".json")
 
 
-def tensors_to_bytes(tensors: dict[str, torch.Tensor], metadata: dict[str, str]) -> bytes:
+def tensors_to_bytes(tensors: dict, metadata: dict[str, str]) -> bytes:
+    """The safetensors bytes of ``tensors`` (torch tensors, or numpy arrays: no torch needed)."""
+    if all(isinstance(v, np.ndarray) for v in tensors.values()):
+        from safetensors.numpy import save as save_numpy
+
+        return save_numpy({k: np.ascontiguousarray(v) for k, v in tensors.items()}, metadata=metadata)
     from safetensors.torch import save
 
     return save({k: v.detach().contiguous().cpu() for k, v in tensors.items()}, metadata=metadata)
@@ -47,7 +53,8 @@ def save_policy(path: str | Path, net, config: dict | None = None) -> Path:
     path = Path(path)
     arch = net.architecture() if hasattr(net, "architecture") else architecture(net)
     meta = {"format": POLICY_FORMAT, "architecture": json.dumps(arch, sort_keys=True)}
-    atomic_write_bytes(path, tensors_to_bytes(net.state_dict(), meta))
+    tensors = net.tensors() if hasattr(net, "tensors") else net.state_dict()  # numpy weights, or a torch module
+    atomic_write_bytes(path, tensors_to_bytes(tensors, meta))
     sidecar = {"format": POLICY_FORMAT, "architecture": arch, "config": config or {}}
     atomic_write_text(config_path(path), json.dumps(sidecar, indent=2, sort_keys=True) + "\n")
     return path
