@@ -7,8 +7,9 @@ The data flows one way, through layers that import only downward (docs/architect
 (benchmark, lower bound, report, plots) -> ``cli``.
 
 For people who train their own policies: :func:`parallel_env` (PettingZoo),
-:func:`aec_env`, :func:`vector_env`, the Gymnasium env ``bamax/Explore-v0`` (registered on
-import) and :mod:`bamax.envs.sb3` (Stable-Baselines3, the ``[sb3]`` extra). Bad input raises
+:func:`aec_env`, :func:`vector_env`, the Gymnasium env ``bamax/Explore-v0`` (registered by
+``import bamax``, or as Gymnasium is first imported after it) and :mod:`bamax.envs.sb3`
+(Stable-Baselines3, the ``[sb3]`` extra). Bad input raises
 :class:`BamaxError` (a ``ValueError``).
 """
 
@@ -71,6 +72,44 @@ def _register_gymnasium_env() -> None:
         gymnasium.register(id="bamax/Explore-v0", entry_point="bamax.envs.gym_env:ExploreEnv")
 
 
-_register_gymnasium_env()
+class _RegisterOnGymnasiumImport:
+    """Registers the env the moment Gymnasium is imported, so ``import bamax`` itself stays cheap.
+
+    Importing Gymnasium costs a quarter of a second, which every ``bamax`` command would pay
+    though only the environments use it. This finder sees the first ``import gymnasium``
+    (after ``import bamax``), lets the normal import run, then registers ``bamax/Explore-v0``.
+    """
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "gymnasium":
+            return None
+        import importlib.machinery
+        import sys
+
+        sys.meta_path.remove(self)  # find the real module, once
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is None or spec.loader is None:
+            return spec
+        loader = spec.loader
+        run = loader.exec_module
+
+        def exec_module(module):
+            run(module)
+            _register_gymnasium_env()
+
+        loader.exec_module = exec_module  # type: ignore[method-assign]
+        return spec
+
+
+def _register_when_gymnasium_is_imported() -> None:
+    import sys
+
+    if "gymnasium" in sys.modules:
+        _register_gymnasium_env()
+    else:
+        sys.meta_path.insert(0, _RegisterOnGymnasiumImport())
+
+
+_register_when_gymnasium_is_imported()
 
 __all__ = ["BamaxError", "parallel_env", "aec_env", "vector_env", "__version__"]

@@ -48,8 +48,6 @@ from typing import Any
 
 import numpy as np
 from numba import njit
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from bamax.core.errors import BamaxError
 from bamax.maze.hexgrid import neighbour_table, to_rowcol
@@ -265,6 +263,9 @@ class World:
 
     def _reachable_cells(self, b: int | np.integer) -> np.ndarray:
         """Cells a surviving agent of maze ``b`` can still stand on (failed agents block)."""
+        from scipy.sparse import coo_matrix  # only after a failure: no scipy at start-up
+        from scipy.sparse.csgraph import connected_components
+
         n = self.num_cells
         blocked = np.zeros(n, dtype=bool)
         blocked[self.pos[b][self.failed[b]]] = True
