@@ -353,3 +353,13 @@ def test_max_steps_caps_every_episode_and_resume_keeps_to_one_cap(tmp_path, caps
     assert main(base + ["--max-steps", "5000"]) == 0  # a new run (no --resume) replaces the folder's results
     records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     assert all(r["completed"] and r["max_steps"] == 5000 for r in records)
+
+
+def test_warm_up_runs_one_short_unit_per_method_before_the_pool_starts():
+    units = [
+        benchmark.Unit("dfs", 20, 20, 4, 0, (1, 2, 3)),
+        benchmark.Unit("dfs", 10, 10, 4, 0, (4, 5)),
+        benchmark.Unit("pocket", 40, 40, 4, 0, (6,)),
+    ]
+    warm = benchmark.warm_up_units(units)
+    assert [(u.method, u.rows, u.maze_seeds) for u in warm] == [("dfs", 10, (4,)), ("pocket", 40, (6,))]

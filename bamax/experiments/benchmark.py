@@ -52,7 +52,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -419,6 +419,22 @@ def start_pool(workers: int):
     return _process_context().Pool(workers, initializer=_worker_init) if workers > 1 else None
 
 
+def warm_up_units(units: list[Unit]) -> list[Unit]:
+    """One short unit per method: its cheapest unit's first maze.
+
+    A method's kernels compile (or load from numba's cache) on its first episode in each
+    worker. Run on a fresh install with every worker starting on the same method, each
+    worker compiles the same kernels at once; these units, one method per worker at a
+    time, compile every method's kernels once and in parallel, and the workers then load
+    them from the cache. On a warm cache they cost one small episode per method.
+    """
+    cheapest: dict[str, Unit] = {}
+    for unit in units:
+        if unit.method not in cheapest or unit.cost < cheapest[unit.method].cost:
+            cheapest[unit.method] = unit
+    return [replace(u, maze_seeds=u.maze_seeds[:1]) for u in cheapest.values()]
+
+
 def execute(units: list[Unit], pool, on_done) -> None:
     """Run ``units`` (inline, or on ``pool``); ``on_done(records)`` as each ends; closes the pool."""
     if pool is None:
@@ -426,6 +442,8 @@ def execute(units: list[Unit], pool, on_done) -> None:
             on_done(run_unit(unit))
         return
     try:
+        for _ in pool.imap_unordered(run_unit, warm_up_units(units), chunksize=1):
+            pass  # compiled; the records come again from the units themselves
         for records in pool.imap_unordered(run_unit, units, chunksize=1):
             on_done(records)
         pool.close()
