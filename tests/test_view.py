@@ -20,6 +20,12 @@ from bamax.viz.viewer import backtrack_moves, page_data, render_page
 from bamax.world.episode_file import episode_record, save_episode
 
 
+def expect(locator):
+    from playwright.sync_api import expect as playwright_expect
+
+    return playwright_expect(locator)
+
+
 def _chromium() -> str | None:
     for name in ("chromium", "chromium-browser", "google-chrome"):
         path = shutil.which(name)
@@ -92,12 +98,11 @@ def test_view_cli_and_playback_in_headless_chromium(tmp_path, browser):
     page.goto(out.as_uri())
     assert page.inner_text("#step-label") == f"step 0 / {steps}"
     page.click("#play")
-    page.wait_for_function(f"document.getElementById('step-label').textContent !== 'step 0 / {steps}'", timeout=5000)
+    # Locator assertions poll from Playwright's own world: the page's CSP forbids eval.
+    expect(page.locator("#step-label")).not_to_have_text(f"step 0 / {steps}", timeout=5000)
     assert page.inner_text("#play") == "Pause"
     # Played to the end, the counter shows the last step and full coverage.
-    page.wait_for_function(
-        f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'", timeout=30000
-    )
+    expect(page.locator("#step-label")).to_have_text(f"step {steps} / {steps}", timeout=30000)
     assert page.inner_text("#coverage-label") == f"explored {cells} / {cells} (100%)"
     assert page.inner_text("#trips-label") == f"backtrack trips {record['metrics']['backtracks']}"
     # The slider moves the picture back.
@@ -159,8 +164,6 @@ def test_view_of_a_shaped_maze_counts_only_the_cells_that_exist(tmp_path, browse
     page.goto(view.as_uri())
     page.click("#play")
     steps = record["steps"]
-    page.wait_for_function(
-        f"document.getElementById('step-label').textContent === 'step {steps} / {steps}'", timeout=30000
-    )
+    expect(page.locator("#step-label")).to_have_text(f"step {steps} / {steps}", timeout=30000)
     assert page.inner_text("#coverage-label") == f"explored {cells} / {cells} (100%)"
     page.close()

@@ -9,9 +9,7 @@ pictures from :mod:`bamax.viz.render`.
 from __future__ import annotations
 
 import argparse
-import os
 import re
-from pathlib import Path
 
 import numpy as np
 
@@ -54,20 +52,6 @@ def _maze_from_args(args: argparse.Namespace) -> Maze:
     from bamax.maze.families import make_generator
 
     return make_generator(family, rows, cols, shape, mask)(0 if args.seed is None else args.seed)
-
-
-def _check_writable(path: str | None) -> None:
-    """Fail before the (possibly long) run, not after it, when an output cannot be written."""
-    if path is None:
-        return
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    if target.is_dir():
-        raise BamaxError(f"cannot write {path}: it is a directory")
-    if not folder.is_dir():
-        raise BamaxError(f"cannot write {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise BamaxError(f"cannot write {path}: folder {folder} is not writable")
 
 
 def run_episode(
@@ -116,8 +100,14 @@ def failure_schedule(failures: dict[int, list[int]], num_agents: int) -> np.ndar
 
 def main(args: argparse.Namespace) -> int:
     """``bamax episode``: run one episode, write its record and pictures, print a summary."""
-    for path in (args.out, args.gif, args.png):
-        _check_writable(path)
+    from bamax.core.files import check_outputs
+
+    # Every output checked before the (possibly long) run, none an input or another output.
+    check_outputs(
+        [args.out, args.gif, args.png],
+        [args.maze, args.mask, args.checkpoint],
+        {args.out: "--out", args.gif: "--gif", args.png: "--png"},
+    )
     if args.gif or args.png:
         from bamax.viz.render import options_from_args
 

@@ -14,7 +14,11 @@ agents' cells, whether each move was a backtrack move, and which trip it belongs
 from __future__ import annotations
 
 import argparse
+import base64
+import hashlib
+import html
 import json
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -28,6 +32,10 @@ from bamax.world.episode_file import check_episode, load_episode, positions_to_c
 
 TEMPLATE = "viewer.html"
 DATA_MARK = "/*EPISODE_DATA*/null"
+TITLE_MARK = "{{TITLE}}"
+CSP_MARK = "{{CSP}}"
+_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+_MARKS = re.compile("|".join(re.escape(mark) for mark in (DATA_MARK, TITLE_MARK, CSP_MARK)))
 
 
 def backtrack_moves(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,15 +90,58 @@ def page_data(record: dict) -> dict:
     }
 
 
+def html_text(text: object) -> str:
+    """``text`` safe as HTML text or a quoted attribute value: ``& < > " '`` escaped."""
+    return html.escape(str(text), quote=True)
+
+
+#: Characters that must not appear raw in JSON inside ``<script>``: ``<`` and ``>`` could
+#: form ``</script>`` or ``<!--``, ``&`` an entity in XHTML, U+2028/2029 end a JS line.
+_SCRIPT_ESCAPES = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028", "\u2029": "\\u2029"}
+
+
+def script_json(data: object) -> str:
+    """``data`` as JSON that stays data inside a ``<script>`` element whatever its strings hold."""
+    text = json.dumps(data, separators=(",", ":"))
+    return "".join(_SCRIPT_ESCAPES.get(char, char) for char in text)
+
+
+def _sha256_source(source: str) -> str:
+    """A CSP source allowing exactly the inline element whose text is ``source``."""
+    return "'sha256-" + base64.b64encode(hashlib.sha256(source.encode()).digest()).decode() + "'"
+
+
+def content_security_policy(template: str) -> str:
+    """No network, no plugins, no forms, and only the template's own script and style block.
+
+    Hashes (not ``'unsafe-inline'``) name the page's one ``<script>`` and one ``<style>``,
+    so even markup that slipped into the page could not run script or restyle it.
+    """
+    script = re.search(r"<script>(.*?)</script>", template, re.S)
+    style = re.search(r"<style>(.*?)</style>", template, re.S)
+    assert script is not None and style is not None  # the template ships with the package
+    return (
+        "default-src 'none'; connect-src 'none'; img-src 'none'; base-uri 'none'; form-action 'none'; "
+        f"script-src {_sha256_source(script.group(1))}; style-src {_sha256_source(style.group(1))}"
+    )
+
+
 def render_page(record: dict, fps: int = 8) -> str:
-    """The whole HTML page for a checked episode record."""
+    """The whole HTML page for a checked episode record.
+
+    Every marker is replaced in one pass over the template, so text from the file (the
+    method's name in the title, the data) is never searched for markers again.
+    """
     template = resources.files("bamax.viz").joinpath(TEMPLATE).read_text(encoding="utf-8")
     data = page_data(record)
     data["fps"] = int(fps)
-    # Inline JSON inside <script>: "</" must not close the tag early.
-    blob = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
     title = f"bamax: {data['method']} on {data['rows']}x{data['cols']}, {data['agents']} agents"
-    return template.replace(DATA_MARK, blob).replace("{{TITLE}}", title)
+    values = {
+        DATA_MARK: script_json(data),
+        TITLE_MARK: html_text(title),
+        CSP_MARK: html_text(content_security_policy(template)),
+    }
+    return _MARKS.sub(lambda match: values[match.group(0)], template)
 
 
 def write_view(episode_path: str | Path, out_path: str | Path, fps: int = 8) -> dict:
@@ -108,11 +159,10 @@ def main(args: argparse.Namespace) -> int:
     """``bamax view EPISODE --out FILE``."""
     if not 1 <= args.fps <= 60:
         raise BamaxError(f"--fps must be between 1 and 60, got {args.fps}")
-    out = Path(args.out)
-    if out.is_dir():
-        raise BamaxError(f"--out {out} is a folder; give a file name such as view.html")
-    if not out.parent.exists():
-        raise BamaxError(f"--out: folder {out.parent} does not exist")
+    from bamax.core.files import check_outputs
+
+    (out,) = check_outputs([args.out], [args.episode], {args.out: "--out"})
     record = write_view(args.episode, out, args.fps)
-    print(f"wrote {out} ({record['method']}, {record['steps']} steps, {record['agents']} agents)")
+    method = _CONTROL.sub("?", str(record["method"]))  # the file's text never drives the terminal
+    print(f"wrote {out} ({method}, {record['steps']} steps, {record['agents']} agents)")
     return 0
