@@ -167,3 +167,75 @@ def test_view_of_a_shaped_maze_counts_only_the_cells_that_exist(tmp_path, browse
     expect(page.locator("#step-label")).to_have_text(f"step {steps} / {steps}", timeout=30000)
     assert page.inner_text("#coverage-label") == f"explored {cells} / {cells} (100%)"
     page.close()
+
+
+HOSTILE = "</script><script>alert(1)</script><img src=x onerror=alert(2)>{{TITLE}}/*EPISODE_DATA*/null{{CSP}}\u2028<!--"
+
+
+def _watch(page) -> list[str]:
+    """Everything a hostile page must not do: dialogs, requests beyond its own file, errors."""
+    problems: list[str] = []
+
+    def on_dialog(dialog):
+        problems.append(f"dialog {dialog.message}")
+        dialog.dismiss()
+
+    page.on("dialog", on_dialog)
+    page.on("console", lambda m: problems.append(f"console {m.text}") if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(f"page error {e}"))
+    page.on("request", lambda r: None if r.url.startswith("file:") else problems.append(f"request {r.url}"))
+    # Chromium reports a request its CSP blocked as requested, then failed with "csp": it never left.
+    page.on("requestfailed", lambda r: problems.remove(f"request {r.url}") if r.failure == "csp" else None)
+    return problems
+
+
+def test_a_hostile_episode_runs_no_script_and_still_renders(tmp_path, browser):
+    """The method name is the file's free text: markup, a script end tag, template markers."""
+    episode, record = _episode_file(tmp_path, size=5, agents=2)
+    record["method"] = HOSTILE
+    episode.write_text(json.dumps(record))
+    out = tmp_path / "hostile.html"
+    run = subprocess.run(
+        [sys.executable, "-m", "bamax.cli", "view", str(episode), "--out", str(out)], capture_output=True
+    )
+    assert run.returncode == 0, run.stderr
+    page = browser.new_page()
+    problems = _watch(page)
+    page.goto(out.as_uri())
+    title = f"bamax: {HOSTILE} on 5x5, 2 agents"
+    assert page.inner_text("h1") == title and page.title() == title  # shown as text, markers not expanded
+    assert page.inner_text("#step-label") == f"step 0 / {record['steps']}"
+    assert page.evaluate("() => document.querySelectorAll('script').length") == 2  # data and the page's own
+    page.close()
+    assert problems == []
+
+
+def test_the_pages_policy_blocks_injected_script(tmp_path, browser):
+    """The CSP is what stops a script that got into the page; without it the same page alerts
+    (so the dialog check above can fail)."""
+    _, record = _episode_file(tmp_path, size=5, agents=2)
+    page_text = render_page(record)
+    csp = re.search(r'<meta http-equiv="Content-Security-Policy" content="([^"]+)">', page_text).group(1)
+    assert "default-src &#x27;none&#x27;" in csp and "connect-src &#x27;none&#x27;" in csp
+    injected = page_text.replace("<body>", "<body><script>alert('ran')</script><img src='http://example.invalid/x'>")
+    results = {}
+    for name, text in (("with", injected), ("without", re.sub(r"<meta http-equiv=[^>]+>", "", injected))):
+        path = tmp_path / f"{name}.html"
+        path.write_text(text)
+        page = browser.new_page()
+        problems = _watch(page)
+        page.goto(path.as_uri())
+        page.wait_for_timeout(300)  # let the image request end (blocked or failed)
+        page.close()
+        results[name] = problems
+    assert not any(p.startswith(("dialog", "request")) for p in results["with"]), results["with"]
+    assert any(p.startswith("dialog") for p in results["without"]), results["without"]
+    assert any(p.startswith("request") for p in results["without"]), results["without"]
+
+
+def test_script_data_cannot_close_its_element():
+    from bamax.viz.viewer import script_json
+
+    text = script_json({"s": "</script><!--\u2028\u2029&"})
+    assert not re.search(r"[<>&\u2028\u2029]", text)
+    assert json.loads(text) == {"s": "</script><!--\u2028\u2029&"}
