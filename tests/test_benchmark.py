@@ -312,8 +312,13 @@ def test_resume_refuses_episodes_of_another_checkpoint(tmp_path, capsys):
     records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     assert all(len(r["policy"]) == 16 for r in records)
     other = tmp_path / "other.safetensors"
-    other.write_bytes(SHIPPED_MODEL.read_bytes())  # same weights: same fingerprint, resume is fine
+    other.write_bytes(SHIPPED_MODEL.read_bytes())  # same weights and config: same fingerprint, resume is fine
+    other.with_suffix(".json").write_bytes(SHIPPED_MODEL.with_suffix(".json").read_bytes())
     assert main(base + ["--resume", "--checkpoint", str(other)]) == 0
+    other.with_suffix(".json").write_text('{"config": {"mask": "open"}}')  # same weights, another config
+    capsys.readouterr()
+    assert main(base + ["--resume", "--checkpoint", str(other)]) == 2
+    assert "another checkpoint" in capsys.readouterr().err
     records[0]["policy"] = "0" * 16  # as if made by another checkpoint
     (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     capsys.readouterr()

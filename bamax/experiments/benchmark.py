@@ -58,7 +58,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bamax.core.errors import BamaxError
-from bamax.core.files import atomic_write_text, ensure_dir
+from bamax.core.files import atomic_write_text, check_output_folder, ensure_dir
 from bamax.core.seeds import evaluation_seeds
 from bamax.experiments import ray_runner, report
 from bamax.maze.shapes import CUSTOM, cell_count, check_shape
@@ -69,6 +69,8 @@ if TYPE_CHECKING:
 
 RESULTS = "results.jsonl"
 PARTIAL = "results.jsonl.partial"
+#: The fixed files a sweep writes in ``--out`` (checked before any is written).
+OUTPUT_NAMES = (RESULTS, PARTIAL, "summary.json", "table.md")
 #: Largest lockstep batch of one unit (more mazes per unit amortise the per-step cost).
 MAX_CHUNK = 100
 
@@ -83,6 +85,20 @@ class MaskSource:
     @property
     def cells(self) -> int:
         return int(self.mask.sum())
+
+    @property
+    def digest(self) -> str:
+        """:func:`mask_digest` of the mask: what ``--resume`` compares, not the file's name."""
+        return mask_digest(self.mask)
+
+
+def mask_digest(mask: np.ndarray) -> str:
+    """First 16 hex digits of the SHA-256 of a mask's grid size and cells (row-major, 0/1)."""
+    import numpy as np
+
+    cells = np.ascontiguousarray(np.asarray(mask, dtype=bool), dtype=np.uint8)
+    head = f"{cells.shape[0]}x{cells.shape[1]}:".encode()
+    return hashlib.sha256(head + cells.tobytes()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -144,7 +160,7 @@ def run_unit(unit: Unit) -> list[dict]:
             "shape": unit.shape,
         }
         if unit.mask is not None:
-            record.update(mask_file=unit.mask.path, cells=unit.mask.cells)
+            record.update(mask_file=unit.mask.path, cells=unit.mask.cells, mask_sha256=unit.mask.digest)
         record["max_steps"] = world.max_steps
         record.update(metrics)
         if unit.policy is not None:
@@ -173,6 +189,9 @@ def read_results(path: Path, note=None) -> list[dict]:
                     note(f"{path}: dropping a half-written last line ({number})")
                 break
             raise BamaxError(f"{path} line {number} is not a benchmark record; fix or remove the file")
+        problem = record_problem(record)
+        if problem:
+            raise BamaxError(f"{path} line {number}: {problem}; fix or remove the line")
         records.append(record)
     return records
 
@@ -180,11 +199,58 @@ def read_results(path: Path, note=None) -> list[dict]:
 def _parse_record(line: str) -> dict | None:
     try:
         record = json.loads(line)
-    except json.JSONDecodeError:
+    except (json.JSONDecodeError, RecursionError, ValueError):
         return None
     if not isinstance(record, dict) or any(f not in record for f in report.REQUIRED_FIELDS):
         return None
     return record
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value) -> bool:
+    return (_is_int(value) or isinstance(value, float)) and math.isfinite(value)
+
+
+#: What each field a report, a resume or a merge uses must hold (a check, its words).
+_FIELD_TYPES = {
+    "method": (lambda v: isinstance(v, str) and 0 < len(v) <= 200, "a method name"),
+    "family": (lambda v: isinstance(v, str) and 0 < len(v) <= 200, "a family name"),
+    "shape": (lambda v: isinstance(v, str) and 0 < len(v) <= 200, "a shape name"),
+    "mask_file": (lambda v: isinstance(v, str), "a file name"),
+    "mask_sha256": (lambda v: isinstance(v, str), "a hex digest"),
+    "policy": (lambda v: v is None or isinstance(v, str), "a fingerprint"),
+    "completed": (lambda v: isinstance(v, bool), "true or false"),
+    "coverage": (
+        lambda v: isinstance(v, list) and len(v) > 0 and all(_is_int(c) and c >= 0 for c in v),
+        "a list of counts",
+    ),
+    "wall_s": (_is_number, "a number of seconds"),
+}
+#: Fields that must be non-negative integers (positive ones: :data:`_POSITIVE`).
+_COUNTS = ("maze_seed", "run_seed", "steps", "backtracks", "lower_bound", "backtrack_moves", "collisions", "cells")
+_POSITIVE = ("rows", "cols", "agents", "max_steps")
+
+
+def record_problem(record: dict) -> str:
+    """What is wrong with a parsed record's fields ('' if nothing): a wrong type would crash
+    the report or mix a resume, so it is refused when the file is read."""
+    for name, value in record.items():
+        if name in _FIELD_TYPES:
+            check, words = _FIELD_TYPES[name]
+            ok = check(value)
+        elif name in _COUNTS or name in _POSITIVE:
+            words = "a positive integer" if name in _POSITIVE else "a non-negative integer"
+            ok = _is_int(value) and value >= (1 if name in _POSITIVE else 0) and value < 2**63
+        else:
+            continue
+        if not ok:
+            shown = json.dumps(value)
+            shown = shown if len(shown) <= 40 else shown[:37] + "..."
+            return f"field {name!r} must be {words}, got {shown}"
+    return ""
 
 
 def merge_records(*sources: list[dict]) -> list[dict]:
@@ -210,15 +276,23 @@ def note(message: str) -> None:
 
 
 def policy_fingerprint(method: str, args) -> str | None:
-    """First 16 hex digits of the SHA-256 of a learned method's checkpoint, else None.
+    """First 16 hex digits of the SHA-256 of a learned method's checkpoint (its weights and
+    its ``.json`` config beside them), else None.
 
     Recorded with each episode so that ``--resume`` and ``--merge`` never mix episodes
     of two different policies under one method name.
     """
     from bamax.explorers.learned import checkpoint_for
+    from bamax.models.checkpoint import config_path
 
     path = checkpoint_for(method, getattr(args, "checkpoint", None))
-    return None if path is None else hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    if path is None:
+        return None
+    digest = hashlib.sha256(path.read_bytes())
+    sidecar = config_path(path)
+    if sidecar.is_file():  # its config (the action mask, say) changes what the policy does
+        digest.update(b"\0" + sidecar.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def check_same_policies(records: list[dict], policies: dict[str, str | None]) -> None:
@@ -240,6 +314,31 @@ def check_same_cap(records: list[dict], max_steps: int | None) -> None:
             raise BamaxError(
                 f"the results in this folder were capped at {record['max_steps']} steps ({record['method']}, "
                 f"G{record['rows']}), this run caps at {wanted}; use a new --out or the same --max-steps"
+            )
+
+
+def check_same_masks(records: list[dict], kinds: list[MazeKind]) -> None:
+    """Refuse to resume when recorded custom-shape episodes ran on other cells than this run's
+    ``--mask`` (compared by :func:`mask_digest`, not by the file's name), or on a mask that
+    was never hashed (records of bamax 0.2 and older: they cannot be told apart)."""
+    wanted = {(k.rows, k.cols): k.mask.digest for k in kinds if k.mask is not None}
+    if not wanted:
+        return
+    for record in records:
+        if record.get("shape") != CUSTOM:
+            continue
+        digest = record.get("mask_sha256")
+        if digest is None:
+            raise BamaxError(
+                f"the results in this folder hold custom-shape episodes of {record.get('mask_file', 'a mask')} "
+                "recorded without a hash of its cells (bamax 0.2 or older), so this run cannot tell whether "
+                "the mask changed; use a new --out"
+            )
+        this = wanted.get((record["rows"], record["cols"]))
+        if digest != this:
+            raise BamaxError(
+                f"the results in this folder hold episodes of another mask (cells {digest}, from "
+                f"{record.get('mask_file')}); this run's --mask has cells {this}; use a new --out or the same mask"
             )
 
 
@@ -447,20 +546,22 @@ def run_sweep(args) -> list[dict]:
     if not seeds:
         raise BamaxError(f"--shard {shard_index}/{shard_count} selects none of the {args.mazes} mazes")
     run_seed = 0
-    ray = _ray(args)  # connect (or fail) before anything is written
-    out = ensure_dir(args.out)
+    inputs = [getattr(args, "mask", None), getattr(args, "checkpoint", None)]
+    check_output_folder(args.out, OUTPUT_NAMES, inputs)
+    out = Path(args.out)
     results_path, partial_path = out / RESULTS, out / PARTIAL
-
     kept = []
     if args.resume:
         kept = merge_records(read_results(results_path, note), read_results(partial_path, note))
-    elif partial_path.exists():
-        os.replace(partial_path, out / (PARTIAL + ".old"))
-        note(f"an unfinished run's records were moved to {PARTIAL}.old (use --resume to continue a run)")
     policies = {m: policy_fingerprint(m, args) for m in methods}
     check_same_policies(kept, policies)
     max_steps = getattr(args, "max_steps", None)
     check_same_cap(kept, max_steps)
+    check_same_masks(kept, kinds)
+    ray = _ray(args)  # connect (or fail) before anything is written
+    out = ensure_dir(args.out)
+    if not args.resume:
+        set_aside_partial(partial_path)
     done = {report.episode_key(r) for r in kept}
     workers = args.workers or (ray_runner.cluster_cpus(ray) if ray else os.cpu_count() or 1)
     options = {m: explorer_options(m, args) for m in methods}
@@ -501,6 +602,38 @@ def run_sweep(args) -> list[dict]:
     return records
 
 
+def set_aside_partial(partial_path: Path) -> Path | None:
+    """Keep an unfinished run's records before a new run (without ``--resume``) starts its own.
+
+    They move to the first free name of ``results.jsonl.partial.old``, ``.old.2``, ``.old.3``, ...:
+    a saved file is never overwritten. A partial file holding no record is removed instead
+    (nothing is lost, and failed runs do not pile up empty files). Returns the new name.
+    """
+    try:
+        if partial_path.stat().st_size == 0 or not partial_path.read_text(errors="replace").strip():
+            partial_path.unlink()
+            return None
+    except FileNotFoundError:
+        return None
+    for number in range(1, 10_000):
+        saved = partial_path.with_name(PARTIAL + ".old" + ("" if number == 1 else f".{number}"))
+        if saved.exists() or saved.is_symlink():
+            continue
+        try:
+            os.link(partial_path, saved)  # fails if the name was taken meanwhile: never replaces
+        except FileExistsError:
+            continue
+        except OSError:  # a file system without hard links
+            os.rename(partial_path, saved)
+            break
+        partial_path.unlink()
+        break
+    else:
+        raise BamaxError(f"{partial_path.parent} holds 9999 saved partial files; remove some")
+    note(f"an unfinished run's records were moved to {saved.name} (use --resume to continue a run)")
+    return saved
+
+
 def _ray(args):
     """The connected ``ray`` module with ``--ray [ADDRESS]``, else None (Ray is not imported)."""
     return None if getattr(args, "ray", None) is None else ray_runner.connect(args.ray)
@@ -509,10 +642,7 @@ def _ray(args):
 # -- reporting --------------------------------------------------------------------------
 def write_report(records: list[dict], out: Path, plots: bool = True) -> str:
     """``summary.json``, ``table.md`` and the coverage plots of ``records``; returns the table."""
-    if not records:
-        raise BamaxError("no benchmark records to report")
-    summary = report.summarize(records)
-    table = report.to_markdown(summary)
+    summary, table = build_report(records)
     atomic_write_text(out / "summary.json", report.summary_json(summary))
     atomic_write_text(out / "table.md", table)
     if plots:
@@ -520,6 +650,14 @@ def write_report(records: list[dict], out: Path, plots: bool = True) -> str:
 
         save_coverage_plots(records, out)
     return table
+
+
+def build_report(records: list[dict]) -> tuple[dict, str]:
+    """The summary and table of ``records``, computed before anything is written."""
+    if not records:
+        raise BamaxError("no benchmark records to report")
+    summary = report.summarize(records)
+    return summary, report.to_markdown(summary)
 
 
 def _results_file(path: str | Path) -> Path:
@@ -532,11 +670,19 @@ def _results_file(path: str | Path) -> Path:
 
 
 def merge_main(args) -> list[dict]:
-    """``--merge A B ...``: union of results files (and ``--out``'s own) into ``--out``."""
-    out = ensure_dir(args.out)
+    """``--merge A B ...``: union of results files (and ``--out``'s own) into ``--out``.
+
+    Everything is read, checked, merged and summarised before ``--out`` is created or
+    written, so a failing merge leaves every file as it was.
+    """
+    check_output_folder(args.out, OUTPUT_NAMES)
+    out = Path(args.out)
     sources = [read_results(_results_file(p), note) for p in args.merge]
-    records = merge_records(read_results(out / RESULTS, note), *sources)
-    write_results(out / RESULTS, records)
+    records = merge_records(read_results(out / RESULTS, note) if out.is_dir() else [], *sources)
+    if not records:
+        raise BamaxError(f"--merge {' '.join(args.merge)}: no benchmark records to merge")
+    build_report(records)  # a record the report cannot use fails here, before any write
+    write_results(ensure_dir(out) / RESULTS, records)
     return records
 
 
@@ -545,6 +691,7 @@ def main(args) -> int:
         records = merge_main(args)
     elif getattr(args, "report_only", False):
         out = Path(args.out)
+        check_output_folder(out, OUTPUT_NAMES)
         records = read_results(_results_file(str(out)), note)
     else:
         records = run_sweep(args)

@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bamax.core.files import atomic_write_bytes, atomic_write_text, ensure_dir
+from bamax.core.files import atomic_write_bytes, atomic_write_text, check_output_folder, ensure_dir
 from bamax.experiments import report
-from bamax.experiments.benchmark import run_sweep
+from bamax.experiments.benchmark import OUTPUT_NAMES, run_sweep
 from bamax.explorers.learned import LEARNED
 
 FORMAT = "bamax-generalisation/1"
@@ -201,10 +201,16 @@ def save_heatmap(summary: dict, families, agents, methods, path: Path) -> None:
     atomic_write_bytes(path, buffer.getvalue())
 
 
+#: The files this study writes besides the sweep's.
+STUDY_OUTPUTS = ("generalisation.md", "generalisation.json", "rank_heatmap.png")
+
+
 def main(args) -> int:
     from bamax.maze.families import FAMILIES
     from bamax.maze.shapes import SHAPES
 
+    # This study's own files too are checked before the sweep runs (and writes results.jsonl).
+    check_output_folder(args.out, OUTPUT_NAMES + STUDY_OUTPUTS, [args.checkpoint])
     sweep = Namespace(
         methods=args.methods,
         sizes=[args.size],

@@ -20,6 +20,13 @@ def config_from_args(args, size: int, seed: int):
     return _recipe(args).config_from_args(args, size=size, seed=seed)
 
 
+#: The fixed files a training run writes in its ``--out`` folder (both recipes).
+RUN_OUTPUTS = ("config.json", "summary.json", "model.safetensors", "model.json", "best.safetensors", "best.json")
+
+
 def main(args) -> int:
-    """``bamax train``: run the recipe ``args.recipe`` names."""
+    """``bamax train``: run the recipe ``args.recipe`` names, once its outputs are known writable."""
+    from bamax.core.files import check_output_folder
+
+    check_output_folder(args.out, RUN_OUTPUTS)
     return _recipe(args).main(args)
