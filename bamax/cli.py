@@ -200,6 +200,7 @@ def _add_benchmark(sub) -> None:
         help="run the work as Ray tasks: on a local Ray instance, or on the cluster at ADDRESS "
         "(auto, ray://HEAD:10001); needs pip install 'bamax[ray]'",
     )
+    add_verbose_argument(p)
 
 
 # -- generalise -------------------------------------------------------------------------
@@ -266,6 +267,14 @@ def _add_train_seeds(sub) -> None:
         metavar="ADDRESS",
         help="run each seed as a Ray task: on a local Ray instance, or on the cluster at ADDRESS; "
         "needs pip install 'bamax[ray]' and an OUT every node can write",
+    )
+    add_verbose_argument(p)
+
+
+def add_verbose_argument(parser: argparse.ArgumentParser) -> None:
+    """``--verbose``: let Ray's own log lines through to the terminal (kept in a log file otherwise)."""
+    parser.add_argument(
+        "--verbose", action="store_true", help="with --ray: show Ray's own log lines (default: kept in a log file)"
     )
 
 

@@ -636,7 +636,9 @@ def set_aside_partial(partial_path: Path) -> Path | None:
 
 def _ray(args):
     """The connected ``ray`` module with ``--ray [ADDRESS]``, else None (Ray is not imported)."""
-    return None if getattr(args, "ray", None) is None else ray_runner.connect(args.ray)
+    if getattr(args, "ray", None) is None:
+        return None
+    return ray_runner.connect(args.ray, verbose=getattr(args, "verbose", False))
 
 
 # -- reporting --------------------------------------------------------------------------

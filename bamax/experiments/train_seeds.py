@@ -63,7 +63,9 @@ def main(args) -> int:
     seeds = list(dict.fromkeys(args.seeds))
     check_flags(args, seeds[0])
     jobs = [(seed, train_arguments(args, seed)) for seed in seeds]
-    ray = ray_runner.connect(args.ray) if getattr(args, "ray", None) is not None else None
+    ray = None
+    if getattr(args, "ray", None) is not None:
+        ray = ray_runner.connect(args.ray, verbose=getattr(args, "verbose", False))
     Path(args.out).mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
 
