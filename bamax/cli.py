@@ -82,7 +82,7 @@ def run_maze(args: argparse.Namespace) -> int:
     from bamax.maze.families import make_generator
 
     # Both outputs are checked before either is written (and neither may be the --mask).
-    check_outputs([args.out, args.png], [args.mask], {args.out: "--out", args.png: "--png"})
+    check_outputs({"--out": args.out, "--png": args.png}, [args.mask])
     family, shape, mask = maze_kind_from_args(args)
     rows, cols = mask.shape if mask is not None else shape_from_args(args)
     maze = make_generator(family, rows, cols, shape, mask)(args.seed)

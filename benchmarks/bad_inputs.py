@@ -17,6 +17,7 @@ import hashlib
 import json
 import os
 import pickle
+import stat
 import subprocess
 import sys
 import tempfile
@@ -84,6 +85,7 @@ def make_files(folder: Path) -> None:
     (f / "results" / "results.jsonl").write_text('{"kept": true}\n')
     (f / "afile").write_text("a file, not a folder\n")
     (f / "adir").mkdir()
+    _output_files(f)
 
 
 def _mask_files(f: Path) -> None:
@@ -100,6 +102,76 @@ def _mask_files(f: Path) -> None:
     data = generate_maze(8, 8, 1, "open", "lshape").to_dict()
     data["walls"][0][3] &= ~1  # the E side of the L's top row faces the missing quadrant
     (f / "contradict.json").write_text(json.dumps(data))
+
+
+#: A local HTTP server that is no Ray cluster (started by :func:`make_files`), for ``--ray``.
+HTTP_PORT = 0
+
+
+def _output_files(f: Path) -> None:
+    """Issue 20's writing classes: a hostile but valid episode, a FIFO and a dangling symlink
+    given as outputs, results folders with a bad record, masked results of another mask."""
+    from bamax.experiments.benchmark import MaskSource, Unit, run_unit
+    from bamax.maze.shapes import load_mask_file
+    from bamax.runner import run_method
+    from bamax.world.episode_file import episode_record, save_episode
+
+    record = episode_record(run_method("dfs", 4, 4, [1], 2, record=True), 0, "dfs")
+    save_episode({**record, "method": "</script><script>alert(1)</script>{{TITLE}}"}, f / "hostile.json")
+    (f / "notname.json").write_text(json.dumps({**record, "method": {"<b>": 1}}))
+    os.mkfifo(f / "pipe.fifo")
+    (f / "fifo-out").mkdir()
+    os.mkfifo(f / "fifo-out" / "results.jsonl")
+    (f / "dangling.json").symlink_to(f / "nothing-here.json")
+    records = run_unit(Unit("dfs", 4, 4, 2, 0, (1, 2)))
+    lines = [json.dumps(r) for r in records]
+    (f / "merged").mkdir()
+    (f / "merged" / "results.jsonl").write_text("\n".join(lines) + "\n")
+    (f / "badtype").mkdir()
+    (f / "badtype" / "results.jsonl").write_text(
+        "\n".join([lines[0], json.dumps({**records[1], "maze_seed": 99, "steps": "many"})]) + "\n"
+    )
+    (f / "badline").mkdir()
+    (f / "badline" / "results.jsonl").write_text("\n".join([lines[0], "[1, 2]", lines[1]]) + "\n")
+    (f / "noresults").mkdir()
+    (f / "emptyresults").mkdir()
+    (f / "emptyresults" / "results.jsonl").write_text("")
+    mask = load_mask_file(f / "plan.txt")
+    masked = run_unit(Unit("dfs", 3, 4, 2, 0, (1, 2), shape="custom", mask=MaskSource("plan.txt", mask)))
+    for name, edit in (("masked", {"mask_sha256": "0" * 16}), ("masked_old", {"mask_sha256": None})):
+        (f / name).mkdir()
+        rows = [{k: v for k, v in {**r, **edit}.items() if v is not None} for r in masked]
+        (f / name / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    _start_http_server()
+
+
+def _start_http_server() -> None:
+    """Serve HTTP on :data:`HTTP_PORT` (a daemon thread of this process) unless already serving."""
+    import http.server
+    import threading
+
+    global HTTP_PORT
+    if HTTP_PORT:
+        return
+
+    class Quiet(http.server.BaseHTTPRequestHandler):
+        def log_message(self, *args):  # the cases' stderr is theirs alone
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", _FREE_PORT), Quiet)
+    HTTP_PORT = server.server_address[1]
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+_FREE_PORT = _free_port()
 
 
 def _disconnected() -> dict:
@@ -417,15 +489,77 @@ CASES: list[tuple[str, list[str]]] = [
         "train-seeds: more agents than cells",
         ["train-seeds", "--seeds", "1", "--size", "2", "--agents", "9", "--out", "seeds"],
     ),
+    # -- issue 20, the writing classes (1: viewer, 2: outputs, 3: records, 4: resume, 9: --ray) --
+    ("class 1 view: method not a string", ["view", "notname.json", "--out", "v.html"]),
+    ("class 1 view: hostile episode written over itself", ["view", "hostile.json", "--out", "hostile.json"]),
+    (
+        "class 2 maze --png in a missing folder (--out kept)",
+        ["maze", "--size", "5", "--out", "keep.json", "--png", "nowhere/m.png"],
+    ),
+    ("class 2 maze --png same file as --out", ["maze", "--size", "5", "--out", "keep.json", "--png", "keep.json"]),
+    ("class 2 maze --out is its --mask", ["maze", "--mask", "plan.txt", "--out", "plan.txt"]),
+    ("class 2 maze --out is a FIFO", ["maze", "--size", "5", "--out", "pipe.fifo"]),
+    ("class 2 maze --out is a dangling symlink", ["maze", "--size", "5", "--out", "dangling.json"]),
+    ("class 2 view --out is a FIFO", ["view", "hostile.json", "--out", "pipe.fifo"]),
+    (
+        "class 2 episode --out is its --maze",
+        ["episode", "--maze", "keep.json", "--method", "dfs", "--out", "keep.json"],
+    ),
+    (
+        "class 2 episode --gif same file as --out",
+        ["episode", "--size", "4", "--method", "dfs", "--out", "keep.json", "--gif", "keep.json"],
+    ),
+    (
+        "class 2 episode --png in a missing folder (--out kept)",
+        ["episode", "--size", "4", "--method", "dfs", "--out", "keep.json", "--png", "nowhere/e.png"],
+    ),
+    (
+        "class 2 benchmark results.jsonl is a FIFO",
+        ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "1", "--out", "fifo-out"],
+    ),
+    ("class 3 --merge: a record with steps 'many'", ["benchmark", "--merge", "badtype", "--out", "merged"]),
+    ("class 3 --merge: a line that is no record", ["benchmark", "--merge", "badline", "--out", "merged"]),
+    ("class 3 --merge: an empty results file", ["benchmark", "--merge", "emptyresults", "--out", "new-merge"]),
+    ("class 3 --merge: a folder without results", ["benchmark", "--merge", "noresults", "--out", "merged"]),
+    ("class 3 --report-only: a record with steps 'many'", ["benchmark", "--report-only", "--out", "badtype"]),
+    (
+        "class 4 --resume: the mask's cells changed",
+        ["benchmark", "--methods", "dfs", "--mazes", "2", "--mask", "plan.txt", "--resume", "--out", "masked"],
+    ),
+    (
+        "class 4 --resume: masked records without a hash",
+        ["benchmark", "--methods", "dfs", "--mazes", "2", "--mask", "plan.txt", "--resume", "--out", "masked_old"],
+    ),
+    (
+        "class 9 --ray at an HTTP server",
+        [
+            "benchmark",
+            "--methods",
+            "dfs",
+            "--sizes",
+            "4",
+            "--mazes",
+            "1",
+            "--ray",
+            f"127.0.0.1:{_FREE_PORT}",
+            "--out",
+            "ray-out",
+        ],
+    ),
 ]
 
 
 def fingerprint(folder: Path) -> dict[str, str]:
-    """Hashes of the files that a failed run must leave alone."""
+    """Hashes of the files that a failed run must leave alone; for FIFOs, symlinks and other
+    entries that are not regular files, their type (a run must not replace them either)."""
     out = {}
     for path in sorted(folder.rglob("*")):
-        if path.is_file() and path.name != MARKER:
+        mode = path.lstat().st_mode
+        if stat.S_ISREG(mode) and path.name != MARKER:
             out[str(path.relative_to(folder))] = hashlib.sha256(path.read_bytes()).hexdigest()
+        elif not stat.S_ISDIR(mode) and not stat.S_ISREG(mode):
+            target = os.readlink(path) if stat.S_ISLNK(mode) else ""
+            out[str(path.relative_to(folder))] = stat.filemode(mode)[0] + target
     return out
 
 

@@ -83,8 +83,8 @@ def test_an_output_may_not_be_an_input_or_another_output(tmp_path):
     (tmp_path / "b").mkdir()
     with pytest.raises(BamaxError, match="same file as the output"):
         check_outputs([tmp_path / "a.json", tmp_path / "b" / ".." / "a.json"])
-    with pytest.raises(BamaxError, match="same file as the output"):
-        check_outputs([tmp_path / "x.json", tmp_path / "x.json"], flags={str(tmp_path / "x.json"): "--png"})
+    with pytest.raises(BamaxError, match="output --png .*x.json is the same file as the output --out .*x.json"):
+        check_outputs({"--out": tmp_path / "x.json", "--png": tmp_path / "x.json"})
     assert check_outputs([tmp_path / "a.json", None, tmp_path / "b.json"], [source]) == [
         tmp_path / "a.json",
         tmp_path / "b.json",

@@ -30,7 +30,7 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from bamax.core.errors import BamaxError
@@ -107,19 +107,21 @@ def _same(a: tuple[str, tuple[int, int] | None], b: tuple[str, tuple[int, int] |
 
 
 def check_outputs(
-    outputs: Iterable[PathLike | None], inputs: Iterable[PathLike | None] = (), flags: dict | None = None
+    outputs: Mapping[str, PathLike | None] | Iterable[PathLike | None], inputs: Iterable[PathLike | None] = ()
 ) -> list[Path]:
     """Check every output of a command before any is written; returns them (``None`` left out).
 
-    ``inputs`` are the files the command reads; ``flags`` optionally maps a path (as
-    given) to the flag that named it, for the message (``--png``).
+    ``outputs`` is a list of paths, or a mapping from the flag that named each (``--png``)
+    to its path, for the messages; ``inputs`` are the files the command reads.
     """
-    flags = flags or {}
-    given = [p for p in outputs if p is not None]
-    seen: list[tuple[str, tuple[str, tuple[int, int] | None]]] = []
+    pairs = list(outputs.items()) if isinstance(outputs, Mapping) else [("", p) for p in outputs]
     read = [(Path(p), _identity(Path(p))) for p in inputs if p is not None and str(p) != ""]
-    for path in given:
-        name = f"{flags[str(path)]} {path}" if str(path) in flags else str(path)
+    seen: list[tuple[str, tuple[str, tuple[int, int] | None]]] = []
+    given = []
+    for flag, path in pairs:
+        if path is None:
+            continue
+        name = f"{flag} {path}".strip()
         write_target(path)
         me = _identity(Path(path))
         for source, identity in read:
@@ -129,7 +131,8 @@ def check_outputs(
             if _same(me, identity):
                 raise BamaxError(f"output {name} is the same file as the output {other}; give two names")
         seen.append((name, me))
-    return [Path(p) for p in given]
+        given.append(Path(path))
+    return given
 
 
 def check_output_folder(folder: PathLike, names: Iterable[str] = (), inputs: Iterable[PathLike | None] = ()) -> Path:

@@ -103,11 +103,7 @@ def main(args: argparse.Namespace) -> int:
     from bamax.core.files import check_outputs
 
     # Every output checked before the (possibly long) run, none an input or another output.
-    check_outputs(
-        [args.out, args.gif, args.png],
-        [args.maze, args.mask, args.checkpoint],
-        {args.out: "--out", args.gif: "--gif", args.png: "--png"},
-    )
+    check_outputs({"--out": args.out, "--gif": args.gif, "--png": args.png}, [args.maze, args.mask, args.checkpoint])
     if args.gif or args.png:
         from bamax.viz.render import options_from_args
 

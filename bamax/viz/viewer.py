@@ -161,7 +161,7 @@ def main(args: argparse.Namespace) -> int:
         raise BamaxError(f"--fps must be between 1 and 60, got {args.fps}")
     from bamax.core.files import check_outputs
 
-    (out,) = check_outputs([args.out], [args.episode], {args.out: "--out"})
+    (out,) = check_outputs({"--out": args.out}, [args.episode])
     record = write_view(args.episode, out, args.fps)
     method = _CONTROL.sub("?", str(record["method"]))  # the file's text never drives the terminal
     print(f"wrote {out} ({method}, {record['steps']} steps, {record['agents']} agents)")
