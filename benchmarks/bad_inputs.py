@@ -2,6 +2,7 @@
 
     python benchmarks/bad_inputs.py            # prints the markdown table
     python benchmarks/bad_inputs.py --check    # also exit 1 unless every case is clean
+    python benchmarks/bad_inputs.py --match "class 2"   # only the cases so labelled
 
 Each case runs ``bamax ...`` in a subprocess inside a scratch folder holding the crafted
 files (:func:`make_files`), and must end with exit status 2, exactly one stderr line
@@ -592,12 +593,14 @@ def run_case(argv: list[str], folder: Path) -> tuple[int, str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="exit 1 unless every case is clean")
+    parser.add_argument("--match", metavar="TEXT", help="run only the cases whose label contains TEXT")
     args = parser.parse_args(argv)
+    cases = [(what, case) for what, case in CASES if args.match is None or args.match in what]
     rows, bad = [], 0
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         make_files(folder)
-        for what, case in CASES:
+        for what, case in cases:
             before = fingerprint(folder)
             code, stderr = run_case(case, folder)
             problem = verdict(code, stderr, before, fingerprint(folder), folder)
@@ -609,7 +612,7 @@ def main(argv=None) -> int:
     print("| bad input | command | exit | stderr | verdict |")
     print("|---|---|---:|---|---|")
     print("\n".join(rows))
-    print(f"\n{len(CASES)} cases, {bad} not handled as promised")
+    print(f"\n{len(cases)} cases, {bad} not handled as promised")
     return 1 if (args.check and bad) else 0
 
 

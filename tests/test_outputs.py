@@ -30,6 +30,9 @@ def digests(folder: Path) -> dict[str, str]:
     return out
 
 
+SMALL = ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--workers", "1", "--no-plots"]
+
+
 def run(argv, capsys) -> tuple[int, str]:
     capsys.readouterr()
     code = main([str(a) for a in argv])
@@ -130,10 +133,24 @@ def test_commands_check_every_output_before_writing_any(tmp_path, capsys, monkey
     assert digests(tmp_path) == before
 
 
+def test_sweep_and_training_folders_are_checked_before_the_run(tmp_path, capsys):
+    study = ["generalise", "--methods", "dfs", "--family", "paper", "--shape", "rect", "--mazes", "1"]
+    for name, argv in (
+        ("results.jsonl", study),
+        ("rank_heatmap.png", study),
+        ("config.json", ["train", "--recipe", "paper", "--size", "4", "--episodes", "2"]),
+        ("best.safetensors", ["train", "--set", "rounds=1"]),
+        ("table.md", [*SMALL, "--report-only"]),
+    ):
+        folder = tmp_path / name.replace(".", "-")
+        folder.mkdir()
+        os.mkfifo(folder / name)
+        code, err = run([*argv, "--out", folder], capsys)
+        assert one_error(code, err) and "FIFO" in err, (argv, err)
+        assert os.listdir(folder) == [name]
+
+
 # -- no record lost ---------------------------------------------------------------------
-SMALL = ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "2", "--workers", "1", "--no-plots"]
-
-
 def test_a_saved_partial_is_never_overwritten(tmp_path):
     partial = tmp_path / benchmark.PARTIAL
     contents = []
@@ -245,3 +262,26 @@ def test_resume_keys_on_the_masks_cells_not_its_file_name(tmp_path, capsys):
     code, err = run([*MASKED, "--mask", plan, "--out", out, "--resume"], capsys)
     assert one_error(code, err) and "without a hash" in err, err
     assert digests(out) == before
+
+
+def test_a_failing_resume_keeps_every_saved_byte(finished, tmp_path, capsys, monkeypatch):
+    """The partial keeps its bytes (a half-written tail is cut, records are only appended) and
+    results.jsonl is not touched; every record read is still there for the next --resume."""
+    out = tmp_path / "r"
+    out.mkdir()
+    lines = (finished / "results.jsonl").read_text().splitlines(keepends=True)
+    (out / "results.jsonl").write_text(lines[0])
+    (out / benchmark.PARTIAL).write_text(lines[1] + lines[1][:20])  # a killed writer's tail
+    results_before = (out / "results.jsonl").read_bytes()
+
+    def crash(unit):
+        raise BamaxError("a unit failed")
+
+    monkeypatch.setattr(benchmark, "run_unit", crash)
+    code, err = run([*SMALL, "--out", out, "--resume", "--sizes", "5"], capsys)
+    assert code == 2 and "a unit failed" in err
+    assert (out / "results.jsonl").read_bytes() == results_before
+    assert (out / benchmark.PARTIAL).read_text() == lines[1]
+    monkeypatch.undo()
+    assert main([*SMALL, "--out", str(out), "--resume"]) == 0
+    assert (out / "results.jsonl").read_text() == "".join(lines)  # both records kept, none rerun

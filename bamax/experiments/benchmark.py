@@ -22,15 +22,24 @@ Files in ``--out DIR``:
     the run in progress: each finished unit's records are appended and flushed, so a
     killed run loses at most the units in flight. A successful run merges it into
     ``results.jsonl`` (atomically) and deletes it. Without ``--resume`` an existing
-    ``results.jsonl`` is therefore never touched until the new run has succeeded.
+    ``results.jsonl`` is therefore never touched until the new run has succeeded, and an
+    unfinished run's partial file is first set aside under the first free name of
+    ``results.jsonl.partial.old``, ``.old.2``, ... (never over a saved one;
+    :func:`set_aside_partial`).
 ``summary.json``, ``table.md``, ``coverage_g{d}.png``
     rebuilt from ``results.jsonl`` alone by :mod:`.report` and :mod:`.plots`.
 
 ``--resume`` reads ``results.jsonl`` and ``results.jsonl.partial``, drops a
 half-written last line, skips every episode already there and keeps all records it
-read (so it also extends an earlier sweep with new methods or sizes). Episodes of a
-learned method carry ``policy``, a fingerprint of their checkpoint: resuming with a
-different checkpoint is refused rather than mixing two policies under one name.
+read (so it also extends an earlier sweep with new methods or sizes). It keys on content,
+not file names: episodes of a learned method carry ``policy``, a fingerprint of their
+checkpoint's weights and config; episodes of a custom shape carry ``mask_sha256``, a hash
+of the mask's cells; with ``max_steps`` these are every option that changes a record
+besides its key. Resuming with a different checkpoint, mask or cap is refused rather
+than mixing two under one name (so are custom-shape records without ``mask_sha256``,
+from bamax 0.2: their mask cannot be checked). Every record read is checked field by
+field (:func:`record_problem`); a bad one is an error naming its file and line, and
+``--merge`` writes only after everything it read was checked and summarised.
 
 Sweeps: ``--agents 1 2 4 8 16`` runs every team size, ``--family paper,perfect`` and
 ``--shape rect,ring`` every family and shape (all combinations, on the same maze seeds).
@@ -571,8 +580,7 @@ def run_sweep(args) -> list[dict]:
         note(f"resuming: {len(done)} episodes already recorded, {episodes} to run")
 
     new = []
-    # The partial file restarts from what was read, so a broken last line is gone for good.
-    write_results(partial_path, kept if args.resume else [])
+    prepare_partial(partial_path, args.resume)
     from tqdm import tqdm
 
     pool = None if ray else start_pool(min(workers, len(units)))
@@ -632,6 +640,30 @@ def set_aside_partial(partial_path: Path) -> Path | None:
         raise BamaxError(f"{partial_path.parent} holds 9999 saved partial files; remove some")
     note(f"an unfinished run's records were moved to {saved.name} (use --resume to continue a run)")
     return saved
+
+
+def prepare_partial(partial_path: Path, resume: bool) -> None:
+    """Ready the partial file for this run's records without rewriting a saved one.
+
+    Without ``--resume`` it starts empty (:func:`set_aside_partial` kept the old one). With
+    ``--resume`` its records stay byte for byte and new ones are appended: only a
+    half-written last line (a killed writer's, which :func:`read_results` dropped) is cut,
+    so the next record starts on a line of its own. ``results.jsonl`` is not copied in:
+    the end of the run merges it with the partial's records, and a failed run leaves both.
+    """
+    if not resume or not partial_path.exists():
+        write_results(partial_path, [])
+        return
+    data = partial_path.read_bytes()
+    end = data.rfind(b"\n") + 1  # the tail after the last newline is a half-written line
+    last = data[: max(end - 1, 0)].rfind(b"\n") + 1
+    line = data[last:end].decode(errors="replace")
+    if line.strip() and _parse_record(line) is None:
+        end = last  # a broken last line that did end with a newline
+    if end != len(data):
+        with open(partial_path, "r+b") as handle:
+            handle.truncate(end)
+            os.fsync(handle.fileno())
 
 
 def _ray(args):
