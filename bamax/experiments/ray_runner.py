@@ -52,12 +52,12 @@ def connect(address: str | None, verbose: bool = False):
     Python or C++) goes to a log file instead of the terminal. A failure is one
     :class:`BamaxError` naming that file.
     """
+    probe(address)  # before the import: importing Ray takes seconds, a wrong address takes none
     try:
         import ray
     except ImportError:
         raise BamaxError("--ray needs Ray: pip install 'bamax[ray]'") from None
     if not ray.is_initialized():
-        probe(address)
         where = address or "a local instance"
         with _quiet(verbose) as quiet:
             error, hung = _init_with_timeout(ray, address)
