@@ -65,6 +65,8 @@ def connect(address: str | None, verbose: bool = False):
         if error:
             seen = f" (Ray's log: {quiet.log})" if quiet.log else ""
             raise BamaxError(f"cannot connect to Ray at {where}: {error}{seen}")
+        if quiet.log:
+            os.unlink(quiet.log)  # connected: what Ray said while it did is not worth keeping
     return ray
 
 
