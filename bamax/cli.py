@@ -78,8 +78,11 @@ def _add_maze(sub) -> None:
 
 
 def run_maze(args: argparse.Namespace) -> int:
+    from bamax.core.files import check_outputs
     from bamax.maze.families import make_generator
 
+    # Both outputs are checked before either is written (and neither may be the --mask).
+    check_outputs({"--out": args.out, "--png": args.png}, [args.mask])
     family, shape, mask = maze_kind_from_args(args)
     rows, cols = mask.shape if mask is not None else shape_from_args(args)
     maze = make_generator(family, rows, cols, shape, mask)(args.seed)
@@ -197,6 +200,7 @@ def _add_benchmark(sub) -> None:
         help="run the work as Ray tasks: on a local Ray instance, or on the cluster at ADDRESS "
         "(auto, ray://HEAD:10001); needs pip install 'bamax[ray]'",
     )
+    add_verbose_argument(p)
 
 
 # -- generalise -------------------------------------------------------------------------
@@ -265,6 +269,14 @@ def _add_train_seeds(sub) -> None:
         metavar="ADDRESS",
         help="run each seed as a Ray task: on a local Ray instance, or on the cluster at ADDRESS; "
         "needs pip install 'bamax[ray]' and an OUT every node can write",
+    )
+    add_verbose_argument(p)
+
+
+def add_verbose_argument(parser: argparse.ArgumentParser) -> None:
+    """``--verbose``: let Ray's own log lines through to the terminal (kept in a log file otherwise)."""
+    parser.add_argument(
+        "--verbose", action="store_true", help="with --ray: show Ray's own log lines (default: kept in a log file)"
     )
 
 
