@@ -134,9 +134,13 @@ def _blob(rows: int, cols: int, seed: int) -> np.ndarray:
 
 
 # -- validation and files -------------------------------------------------------------------
-def check_mask(mask: np.ndarray, what: str = "mask") -> np.ndarray:
-    """A valid shape mask (bool, read-only copy) or a :class:`MazeError` saying why not."""
-    mask = np.array(mask, dtype=bool)
+def check_mask(mask: object, what: str = "mask") -> np.ndarray:
+    """A valid shape mask (bool, read-only copy) or a :class:`MazeError` saying why not.
+
+    Only bool or integer 0/1 arrays are masks: ``np.array(["0", "1"], bool)`` would make
+    every non-empty string a cell, and a float or object array is a caller's mistake.
+    """
+    mask = _as_bool_grid(mask, what)
     if mask.ndim != 2 or 0 in mask.shape:
         raise MazeError(f"{what} must be a non-empty 2-D grid of cells")
     count = int(mask.sum())
@@ -149,6 +153,21 @@ def check_mask(mask: np.ndarray, what: str = "mask") -> np.ndarray:
         raise MazeError(f"{what} is disconnected: its cells form {parts} separate parts (hex adjacency)")
     mask.setflags(write=False)
     return mask
+
+
+def _as_bool_grid(mask: object, what: str) -> np.ndarray:
+    """``mask`` as a bool array if it is bool or integer 0/1, else a :class:`MazeError`."""
+    try:
+        array = np.asarray(mask)
+    except (TypeError, ValueError):  # ragged nested lists
+        raise MazeError(f"{what} must be a 2-D grid of 0/1 or bool values") from None
+    if array.dtype == bool:
+        return np.array(array, dtype=bool)
+    if not np.issubdtype(array.dtype, np.integer):
+        raise MazeError(f"{what} must hold bool or 0/1 integer values, got dtype {array.dtype}")
+    if array.size and not np.isin(array, (0, 1)).all():
+        raise MazeError(f"{what} must hold only 0 and 1")
+    return array.astype(bool)
 
 
 def mask_components(mask: np.ndarray) -> int:
@@ -175,33 +194,43 @@ def mask_components(mask: np.ndarray) -> int:
 
 def load_mask_file(path: str | Path) -> np.ndarray:
     """A custom shape from a file: ``.png`` (pixels brighter than half are cells, one pixel
-    per cell) or text (one line per row, ``#``/``1`` a cell, ``.``/``0`` none)."""
-    path = Path(path)
-    if not path.is_file():
-        raise MazeError(f"cannot read mask file {path}: no such file")
-    mask = _read_png_mask(path) if path.suffix.lower() == ".png" else _read_text_mask(path)
+    per cell) or text (one line per row, ``#``/``1`` a cell, ``.``/``0`` none).
 
-    if max(mask.shape) > MAX_SIDE:
-        raise MazeError(
-            f"mask file {path} is {mask.shape[0]}x{mask.shape[1]} cells (one pixel or character "
-            f"per cell); at most {MAX_SIDE}x{MAX_SIDE} are allowed"
-        )
+    The file is untrusted (:mod:`bamax.core.untrusted`): a folder, a FIFO or a file over
+    :data:`~bamax.core.untrusted.MAX_MASK_BYTES` is refused before it is read, and an
+    image's size is checked from its header before a pixel is decoded."""
+    from bamax.core.untrusted import MAX_MASK_BYTES, check_readable, read_bytes
+
+    path = check_readable(path, "mask file")
+    data = read_bytes(path, "mask file", MAX_MASK_BYTES)
+    mask = _read_png_mask(path, data) if path.suffix.lower() == ".png" else _read_text_mask(path, data)
+    _check_mask_side(path, mask.shape)
     return check_mask(mask, f"mask file {path}")
 
 
-def _read_text_mask(path: Path) -> np.ndarray:
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MazeError(f"cannot read mask file {path}: {getattr(exc, 'strerror', None) or 'not text'}") from None
+def _check_mask_side(path: Path, shape: tuple[int, ...]) -> None:
+    if max(shape) > MAX_SIDE:
+        raise MazeError(
+            f"mask file {path} is {shape[0]}x{shape[1]} cells (one pixel or character "
+            f"per cell); at most {MAX_SIDE}x{MAX_SIDE} are allowed"
+        )
+
+
+def _read_text_mask(path: Path, data: bytes) -> np.ndarray:
+    """Text rows of ``#``/``1`` and ``.``/``0``; a UTF-8 byte-order mark is dropped."""
+    from bamax.core.untrusted import decode_text
+
+    text = decode_text(data, f"mask file {path}")
     lines = [line.strip() for line in text.splitlines()]
     while lines and not lines[-1]:
         lines.pop()
     if not lines:
         raise MazeError(f"mask file {path} is empty: it has no cells")
+    _check_mask_side(path, (len(lines), max(len(line) for line in lines)))
     widths = {len(line) for line in lines}
     if len(widths) != 1:
-        raise MazeError(f"mask file {path}: every row must have the same length (got {sorted(widths)})")
+        shown = sorted(widths)[:6]
+        raise MazeError(f"mask file {path}: every row must have the same length (got {shown})")
     values = {"#": True, "1": True, ".": False, "0": False}
     for r, line in enumerate(lines):
         bad = next((ch for ch in line if ch not in values), None)
@@ -210,18 +239,54 @@ def _read_text_mask(path: Path) -> np.ndarray:
     return np.array([[values[ch] for ch in line] for line in lines], dtype=bool)
 
 
-def _read_png_mask(path: Path) -> np.ndarray:
-    import imageio.v3 as iio
+def _read_png_mask(path: Path, data: bytes) -> np.ndarray:
+    """One frame of a PNG, its size read from the header before any pixel is decoded.
 
+    Pillow's own decompression-bomb limit is lowered for this read only (to a few times
+    the largest mask) and its warning is raised as an error, so a huge or animated image
+    costs neither memory nor a line on the terminal.
+    """
+    import io
+    import warnings
+
+    from PIL import Image
+
+    limit = 4 * MAX_SIDE * MAX_SIDE
+    saved = Image.MAX_IMAGE_PIXELS
     try:
-        image = np.asarray(iio.imread(path, plugin="pillow"))
-    except Exception:  # noqa: BLE001 - any decoder error is a bad file
+        Image.MAX_IMAGE_PIXELS = limit
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data), formats=["PNG"]) as image:
+                width, height = image.size
+                _check_mask_side(path, (height, width))
+                if getattr(image, "n_frames", 1) != 1:
+                    raise MazeError(f"mask file {path} is an animated image ({image.n_frames} frames); give one frame")
+                if image.mode.startswith("I"):  # 16-bit grey
+                    image = image.convert("I")
+                elif image.mode not in _PLAIN_MODES:  # palette and the rest: as colours
+                    image = image.convert("RGBA")
+                mode, pixels = image.mode, np.asarray(image)
+    except MazeError:
+        raise
+    except Exception:  # noqa: BLE001 - any decoder error (or a bomb) is a bad file
         raise MazeError(f"mask file {path} is not a readable PNG image") from None
+    finally:
+        Image.MAX_IMAGE_PIXELS = saved
+    return _bright(path, pixels, mode)
+
+
+#: Pillow modes whose pixels are read as they are (others are converted first).
+_PLAIN_MODES = ("1", "L", "LA", "RGB", "RGBA")
+
+
+def _bright(path: Path, image: np.ndarray, mode: str) -> np.ndarray:
+    """Pixels brighter than half of their mode's range (colour: the mean of R, G, B)."""
     if image.ndim == 3:
         image = image[..., :3].mean(-1) if image.shape[-1] >= 3 else image[..., 0]
     if image.ndim != 2:
         raise MazeError(f"mask file {path} is not a 2-D image")
-    top = 65535 if image.dtype == np.uint16 else (1 if image.dtype == bool else 255)
+    top = 1 if mode == "1" else (65535 if mode.startswith("I") else 255)
     return image.astype(np.float64) > top / 2
 
 

@@ -27,7 +27,7 @@ from scipy.sparse.csgraph import connected_components
 
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import NUM_DIRECTIONS, neighbour_table, opposite
-from bamax.maze.shapes import RECT, check_mask, check_shape
+from bamax.maze.shapes import CUSTOM, RECT, SHAPES, check_mask, check_shape, shape_mask
 
 MAZE_FORMAT = "bamax-maze/2"
 #: Formats the reader accepts (a ``/1`` file is family ``paper``, shape ``rect``).
@@ -37,12 +37,19 @@ PAPER = "paper"
 #: Stream tag of the starts of a seed (the maze draws from its own, ``generator._MAZE_STREAM``).
 _STARTS_STREAM = 1
 ALL_WALLS = (1 << NUM_DIRECTIONS) - 1
+#: The families a maze file may name: :data:`bamax.maze.families.FAMILIES`, restated here
+#: because the reader sits below the generators (a test holds the two equal).
+FAMILY_NAMES = ("paper", "perfect", "braid", "rooms", "open")
+#: Largest seed: seeds feed numpy's int64 arrays (``vector_env``'s ``maze_seeds``).
+MAX_SEED = 2**63 - 1
 
 
 def check_seed(seed: int) -> int:
-    """Seeds are non-negative integers (they feed ``numpy.random.SeedSequence``)."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise MazeError(f"seed must be a non-negative integer, got {seed!r}")
+    """Seeds are integers ``0..2**63 - 1`` (they feed ``numpy.random.SeedSequence`` and int64 arrays)."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise MazeError(f"seed must be a non-negative integer, got {repr(seed)[:60]}")
+    if seed > MAX_SEED:
+        raise MazeError(f"seed must be at most 2**63 - 1, got {seed}")
     return int(seed)
 
 
@@ -142,14 +149,20 @@ class Maze:
 
     @classmethod
     def from_dict(cls, data: object) -> Maze:
-        """Build and validate a maze from parsed JSON; any broken rule is a :class:`MazeError`."""
+        """Build and validate a maze from parsed JSON; any broken rule is a :class:`MazeError`.
+
+        Every field's type is checked before it is used, the ``family`` must be one the
+        package knows (:data:`FAMILY_NAMES`) and the ``shape`` label must describe the mask
+        (:func:`check_shape_label`): a file cannot make a report print a label its cells deny.
+        """
         if not isinstance(data, dict):
             raise MazeError("maze file must hold a JSON object")
         missing = [key for key in ("format", "rows", "cols", "walls") if key not in data]
         if missing:
             raise MazeError(f"maze file lacks key(s): {', '.join(missing)}")
-        if data["format"] not in READ_FORMATS:
-            raise MazeError(f"maze format must be one of {', '.join(map(repr, READ_FORMATS))}, got {data['format']!r}")
+        if not isinstance(data["format"], str) or data["format"] not in READ_FORMATS:
+            shown = repr(data["format"])[:60]
+            raise MazeError(f"maze format must be one of {', '.join(map(repr, READ_FORMATS))}, got {shown}")
         rows, cols = data["rows"], data["cols"]
         check_shape(rows, cols)
         seed = data.get("seed")
@@ -162,29 +175,45 @@ class Maze:
             if lacking:
                 raise MazeError(f"a {MAZE_FORMAT} file needs key(s): {', '.join(lacking)}")
             family, shape = _name(data["family"], "family"), _name(data["shape"], "shape")
+            if family not in FAMILY_NAMES:
+                raise MazeError(f"unknown maze family {family!r}; choose from: {', '.join(FAMILY_NAMES)}")
             mask = check_mask(_int_grid(data["mask"], rows, cols, "mask", 1).astype(bool), "maze mask")
+            check_shape_label(shape, mask, 0 if seed is None else seed)
         validate_walls(array, mask, min_open=family == PAPER)
         return cls(rows, cols, array, seed, family, shape, mask)
 
     @classmethod
     def load(cls, path: str | Path) -> Maze:
-        try:
-            text = Path(path).read_text()
-        except OSError as exc:
-            raise MazeError(f"cannot read maze file {path}: {exc.strerror or exc}") from None
-        except UnicodeDecodeError:
-            raise MazeError(f"maze file {path} is not text (not UTF-8 JSON)") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise MazeError(f"maze file {path} is not valid JSON: {exc.msg} (line {exc.lineno})") from None
-        return cls.from_dict(data)
+        """Read and validate a maze file (untrusted: :mod:`bamax.core.untrusted` reads it)."""
+        from bamax.core.untrusted import MAX_MAZE_BYTES, read_json
+
+        return cls.from_dict(read_json(path, "maze file", MAX_MAZE_BYTES))
 
 
 def _name(value: object, what: str) -> str:
-    if not isinstance(value, str) or not value:
-        raise MazeError(f"maze {what} must be a non-empty string, got {value!r}")
+    if not isinstance(value, str) or not value or len(value) > 40:
+        raise MazeError(f"maze {what} must be a name (a string of 1 to 40 characters), got {repr(value)[:60]}")
     return value
+
+
+def check_shape_label(shape: str, mask: np.ndarray, seed: int) -> None:
+    """A maze file's ``shape`` must be what its mask is: a built-in shape's label only on
+    that shape's cells (``blob``: the blob of the file's seed), ``custom`` on any mask."""
+    if shape == CUSTOM:
+        return
+    if shape not in SHAPES:
+        raise MazeError(f"unknown maze shape {shape!r}; choose from: {', '.join(SHAPES)}, {CUSTOM}")
+    rows, cols = mask.shape
+    try:
+        expected = shape_mask(shape, rows, cols, seed)
+    except MazeError:
+        raise MazeError(f"maze shape {shape!r} does not fit a {rows}x{cols} grid") from None
+    if not np.array_equal(expected, mask):
+        differ = int((expected != mask).sum())
+        raise MazeError(
+            f"maze shape {shape!r} contradicts the mask: {differ} cell(s) differ from the {shape} shape "
+            f"of a {rows}x{cols} grid (label a custom mask 'custom')"
+        )
 
 
 def _int_grid(value: object, rows: int, cols: int, what: str, top: int) -> np.ndarray:
@@ -196,7 +225,8 @@ def _int_grid(value: object, rows: int, cols: int, what: str, top: int) -> np.nd
             raise MazeError(f"{what} row {r} must be a list of {cols} integers")
         for c, item in enumerate(row):
             if isinstance(item, bool) or not isinstance(item, int):
-                raise MazeError(f"{what.rstrip('s')} value at ({r}, {c}) must be an integer, got {item!r}")
+                shown = repr(item)[:60]
+                raise MazeError(f"{what.rstrip('s')} value at ({r}, {c}) must be an integer, got {shown}")
             if not 0 <= item <= top:
                 raise MazeError(f"{what.rstrip('s')} value at ({r}, {c}) must be 0..{top}, got {item}")
     return np.array(value, dtype=np.uint8).reshape(rows, cols)
