@@ -47,7 +47,6 @@ on a local instance or a cluster instead (:mod:`.ray_runner`); the files are the
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import os
 import sys
@@ -156,34 +155,87 @@ def run_unit(unit: Unit) -> list[dict]:
 
 # -- reading results --------------------------------------------------------------------
 def read_results(path: Path, note=None) -> list[dict]:
-    """Records of a ``results.jsonl``; a broken *last* line (a killed writer) is dropped."""
+    """Records of a ``results.jsonl``; a broken *last* line (a killed writer) is dropped.
+
+    The file is untrusted (:mod:`bamax.core.untrusted`): size-limited, every line's JSON
+    depth and numbers checked before parsing, every field's type and range checked
+    (:func:`check_record`) before a record reaches the report.
+    """
+    from bamax.core.untrusted import MAX_RESULTS_BYTES, read_text
+
     if not path.exists():
         return []
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BamaxError(f"cannot read {path}: {getattr(exc, 'strerror', None) or exc}") from None
+    lines = read_text(path, "results file", MAX_RESULTS_BYTES).splitlines()
     numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
     records = []
     for position, (number, line) in enumerate(numbered):
-        record = _parse_record(line)
+        record = _parse_record(line, f"{path} line {number}")
         if record is None:
             if position == len(numbered) - 1:
                 if note:
                     note(f"{path}: dropping a half-written last line ({number})")
                 break
             raise BamaxError(f"{path} line {number} is not a benchmark record; fix or remove the file")
-        records.append(record)
+        records.append(check_record(record, f"{path} line {number}"))
     return records
 
 
-def _parse_record(line: str) -> dict | None:
+def _parse_record(line: str, where: str) -> dict | None:
+    """The line's JSON object, or None if it is no JSON or lacks a required field."""
+    from bamax.core.untrusted import UntrustedFileError, parse_json
+
     try:
-        record = json.loads(line)
-    except json.JSONDecodeError:
-        return None
+        record = parse_json(line, where)
+    except UntrustedFileError as exc:
+        if "is not valid JSON" in str(exc):
+            return None
+        raise
     if not isinstance(record, dict) or any(f not in record for f in report.REQUIRED_FIELDS):
         return None
+    return record
+
+
+#: Optional record fields that are non-negative integers.
+_COUNT_FIELDS = ("backtrack_moves", "collisions", "stalls", "unreachable_cells", "known_by_all_steps")
+
+
+def check_record(record: dict, where: str) -> dict:
+    """``record`` if every field the report reads has its type and range, else a BamaxError
+    naming the line and the field (a record of ``"steps": "many"`` never reaches a mean)."""
+    from bamax.core.untrusted import MAX_INT, field_bool, field_int, field_list, field_number, field_str
+    from bamax.maze.shapes import MAX_SIDE
+    from bamax.maze.types import FAMILY_NAMES, MAX_SEED
+
+    def at(name: str) -> str:
+        return f"{where}: field {name!r}"
+
+    field_str(record["method"], at("method"), 100)
+    rows = field_int(record["rows"], at("rows"), 1, MAX_SIDE)
+    cols = field_int(record["cols"], at("cols"), 1, MAX_SIDE)
+    field_int(record["maze_seed"], at("maze_seed"), 0, MAX_SEED)
+    field_int(record["run_seed"], at("run_seed"), 0, MAX_SEED)
+    field_int(record["agents"], at("agents"), 1, rows * cols)
+    if record.get("family", "paper") not in FAMILY_NAMES:
+        raise BamaxError(f"{at('family')} must be one of {', '.join(FAMILY_NAMES)}, got {record.get('family')!r:.60}")
+    field_str(record.get("shape", "rect"), at("shape"), 40)
+    steps = field_int(record["steps"], at("steps"), 0, MAX_INT)
+    field_bool(record["completed"], at("completed"))
+    for name in ("backtracks", "lower_bound") + tuple(f for f in _COUNT_FIELDS if record.get(f) is not None):
+        field_int(record[name], at(name), 0, MAX_INT)
+    coverage = field_list(record["coverage"], at("coverage"), steps + 1)
+    if not all(type(v) is int for v in coverage) or (
+        coverage and not 0 <= min(coverage) <= max(coverage) <= rows * cols
+    ):
+        raise BamaxError(f"{at('coverage')} must list cell counts 0..{rows * cols}")
+    if "max_steps" in record:
+        field_int(record["max_steps"], at("max_steps"), 1, MAX_INT)
+    if "cells" in record:
+        field_int(record["cells"], at("cells"), 2, rows * cols)
+    if "wall_s" in record:
+        field_number(record["wall_s"], at("wall_s"), 0.0)
+    for name in ("policy", "mask_file", "end_reason"):
+        if record.get(name) is not None:
+            field_str(record[name], at(name), 4096)
     return record
 
 

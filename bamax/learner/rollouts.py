@@ -101,29 +101,35 @@ class RolloutConfig:
         return [(f, s) for f in families for s in shapes]
 
     def check(self) -> None:
+        """Every field's type and range, checked before anything is written (docs/errors.md)."""
+        from bamax.learner.config import check_number, check_numbers
         from bamax.maze.families import make_generator
         from bamax.maze.shapes import check_shape
         from bamax.maze.types import check_agents
 
+        check_number("size", self.size, 1, 200, True)
         check_shape(self.size, self.size)
+        for name in ("agents", "family", "shape"):
+            if not isinstance(getattr(self, name), str) or not getattr(self, name).strip():
+                raise BamaxError(f"{name} must name at least one value, got {getattr(self, name)!r}")
+        ranges = {  # field: (low, high, integer[, low excluded])
+            "seed": (0, 2**63 - 1, True),
+            "rounds": (1, 10_000, True),
+            "mazes_per_round": (1, 1_000_000, True),
+            "record_prob": (0.0, 1.0, False, True),
+            "epochs": (1, 10_000, True),
+            "batch_size": (1, 65_536, True),
+            "learning_rate": (0.0, 1.0, False, True),
+            "hidden": (1, 4096, True),
+            "rollout_batch": (1, 1_000_000, True),
+            "eval_mazes": (1, 100_000, True),
+            "threads": (1, 256, True),
+        }
+        check_numbers(self, ranges)
         for family, shape in self.maze_kinds:
             cells = int(make_generator(family, self.size, self.size, shape).mask_of(0).sum())
             for k in self.team_sizes:
                 check_agents(k, cells)
-        for name in (
-            "rounds",
-            "mazes_per_round",
-            "epochs",
-            "batch_size",
-            "hidden",
-            "rollout_batch",
-            "eval_mazes",
-            "threads",
-        ):
-            if getattr(self, name) < 1:
-                raise BamaxError(f"{name} must be positive, got {getattr(self, name)}")
-        if not 0 < self.record_prob <= 1:
-            raise BamaxError(f"record_prob must be in (0, 1], got {self.record_prob}")
 
 
 # -- policies used while training ---------------------------------------------------------

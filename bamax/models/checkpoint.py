@@ -26,10 +26,20 @@ import torch
 
 from bamax.core.errors import CheckpointError
 from bamax.core.files import atomic_write_bytes, atomic_write_text
+from bamax.core.untrusted import (
+    MAX_CHECKPOINT_BYTES,
+    MAX_CONFIG_BYTES,
+    UntrustedFileError,
+    parse_json,
+    read_bytes,
+    read_json,
+)
 from bamax.models.paper_network import BamaxQNetwork, architecture
 
 POLICY_FORMAT = "bamax-policy/1"
 MAX_HEADER_BYTES = 10_000_000
+#: A safetensors header is an object of objects of lists (depth 3); the architecture, 2.
+HEADER_DEPTH = 8
 
 
 def config_path(weights: str | Path) -> Path:
@@ -56,12 +66,12 @@ def save_policy(path: str | Path, net, config: dict | None = None) -> Path:
 def read_safetensors(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
     """Tensors and header metadata of a safetensors file; any defect is a CheckpointError."""
     path = Path(path)
+    if not path.exists() and not path.is_symlink():
+        raise CheckpointError(f"checkpoint {path} does not exist")
     try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise CheckpointError(f"checkpoint {path} does not exist") from None
-    except OSError as exc:
-        raise CheckpointError(f"cannot read checkpoint {path}: {exc.strerror}") from None
+        data = read_bytes(path, "checkpoint", MAX_CHECKPOINT_BYTES)
+    except UntrustedFileError as exc:
+        raise CheckpointError(str(exc)) from None
     metadata = _header_metadata(path, data)
     from safetensors.torch import load
 
@@ -79,14 +89,14 @@ def _header_metadata(path: Path, data: bytes) -> dict[str, str]:
     if length > min(MAX_HEADER_BYTES, len(data) - 8):
         raise CheckpointError(f"checkpoint {path} is not a safetensors file (bad header length) or is truncated")
     try:
-        header = json.loads(data[8 : 8 + length].decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
+        header = parse_json(data[8 : 8 + length], "header", max_depth=HEADER_DEPTH)
+    except UntrustedFileError:
         raise CheckpointError(f"checkpoint {path} is not a safetensors file (unreadable header)") from None
     if not isinstance(header, dict):
         raise CheckpointError(f"checkpoint {path} is not a safetensors file (header is not an object)")
     metadata = header.get("__metadata__") or {}
-    if not isinstance(metadata, dict):
-        raise CheckpointError(f"checkpoint {path} has malformed metadata")
+    if not isinstance(metadata, dict) or not all(isinstance(v, str) for v in metadata.values()):
+        raise CheckpointError(f"checkpoint {path} has malformed metadata (not an object of strings)")
     return metadata
 
 
@@ -110,7 +120,11 @@ def _build(path: Path, arch_text: str) -> torch.nn.Module:
     from bamax.models import move_scorer
 
     try:
-        arch = json.loads(arch_text)
+        if not isinstance(arch_text, str):
+            raise ValueError("not a string")
+        arch = parse_json(arch_text, "architecture", max_depth=HEADER_DEPTH)
+        if not isinstance(arch, dict):
+            raise ValueError("not an object")
         if arch.get("name") == move_scorer.ARCHITECTURE:
             return move_scorer.build(arch)
         if arch.get("name") != "bamax-q":
@@ -123,7 +137,8 @@ def _build(path: Path, arch_text: str) -> torch.nn.Module:
             raise ValueError(f"local_size {local!r}")
         return BamaxQNetwork(image_size=size, local_size=local)
     except (ValueError, TypeError, KeyError, AttributeError) as exc:
-        raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({exc})") from None
+        shown = str(exc)[:100]
+        raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({shown})") from None
 
 
 def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Tensor]) -> None:
@@ -150,6 +165,9 @@ def _sidecar(path: Path) -> dict:
     if not sidecar.exists():
         return {}
     try:
-        return json.loads(sidecar.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        raise CheckpointError(f"policy config {sidecar} is unreadable (not JSON)") from None
+        config = read_json(sidecar, "policy config", MAX_CONFIG_BYTES)
+    except UntrustedFileError as exc:
+        raise CheckpointError(f"policy config {sidecar} is unreadable ({exc})") from None
+    if not isinstance(config, dict):
+        raise CheckpointError(f"policy config {sidecar} must hold a JSON object")
+    return config

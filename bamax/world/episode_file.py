@@ -24,6 +24,7 @@ import numpy as np
 
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text
+from bamax.core.untrusted import MAX_EPISODE_BYTES, read_json
 from bamax.maze.types import Maze, check_agents
 
 if TYPE_CHECKING:
@@ -86,13 +87,20 @@ def save_episode(record: dict, path: str | Path) -> None:
 
 
 def load_episode(path: str | Path) -> dict:
-    """Parse an episode file (not checked: call :func:`check_episode` for that)."""
-    try:
-        return json.loads(Path(path).read_text())
-    except OSError as exc:
-        raise BamaxError(f"cannot read episode file {path}: {exc.strerror or exc}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise BamaxError(f"episode file {path} is not valid JSON: {exc}") from None
+    """Parse an episode file, untrusted (:mod:`bamax.core.untrusted`: size, depth, numbers).
+
+    Its fields are not checked here: :func:`check_episode` checks every one of them.
+    """
+    record = read_json(path, "episode file", MAX_EPISODE_BYTES)
+    if not isinstance(record, dict):
+        raise EpisodeCheckError(["an episode must be a JSON object"])
+    return record
+
+
+def _shown(value: object) -> str:
+    """A value from the file for a message: its repr, cut short (a file may hold anything)."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 # -- the independent checker ------------------------------------------------------------
@@ -109,9 +117,9 @@ def check_episode(record: object, seeded_starts: bool = True) -> None:
     if missing:
         raise EpisodeCheckError([f"missing key(s): {', '.join(missing)}"])
     if record["format"] != EPISODE_FORMAT:
-        problems.append(f"format must be {EPISODE_FORMAT!r}, got {record['format']!r}")
-    if not isinstance(record["method"], str) or not record["method"]:
-        problems.append("method must be a non-empty string")
+        problems.append(f"format must be {EPISODE_FORMAT!r}, got {_shown(record['format'])}")
+    if not isinstance(record["method"], str) or not 0 < len(record["method"]) <= 100:
+        problems.append("method must be a string of 1 to 100 characters")
     try:
         maze = Maze.from_dict(record["maze"])
     except BamaxError as exc:
@@ -150,11 +158,11 @@ def _parse_cells(value: object, maze: Maze, k: int, what: str, problems: list[st
             and all(isinstance(x, int) and not isinstance(x, bool) for x in pair)
         )
         if not ok or not (0 <= pair[0] < maze.rows and 0 <= pair[1] < maze.cols):
-            problems.append(f"{what}: {pair!r} is not a cell of the {maze.rows}x{maze.cols} grid")
+            problems.append(f"{what}: {_shown(pair)} is not a cell of the {maze.rows}x{maze.cols} grid")
             return None
         assert maze.mask is not None  # a Maze always has its mask (Maze.__post_init__)
         if not maze.mask[pair[0], pair[1]]:
-            problems.append(f"{what}: {pair!r} is not a cell of the maze's shape ({maze.shape})")
+            problems.append(f"{what}: {_shown(pair)} is not a cell of the maze's shape ({maze.shape})")
             return None
         cells.append((pair[0], pair[1]))
     return cells
@@ -238,17 +246,17 @@ def _compare_metrics(record: dict, replay: dict, problems: list[str]) -> None:
         problems.append(f"metrics lack key(s): {', '.join(missing)}")
     for key in ("steps", "completed"):
         if not _same(record[key], replay[key]):
-            problems.append(f"{key} is {record[key]!r}, the replay gives {replay[key]!r}")
+            problems.append(f"{key} is {_shown(record[key])}, the replay gives {_shown(replay[key])}")
     for key, value in replay.items():
         if key not in metrics or _same(metrics[key], value):
             continue
         if key == "coverage":
             problems.append(f"metrics.coverage differs from the replay: {_first_difference(metrics[key], value)}")
         else:
-            problems.append(f"metrics.{key} is {metrics[key]!r}, the replay gives {value!r}")
+            problems.append(f"metrics.{key} is {_shown(metrics[key])}, the replay gives {_shown(value)}")
     collisions = metrics.get("collisions", 0)
     if isinstance(collisions, bool) or not isinstance(collisions, int) or collisions < 0:
-        problems.append(f"metrics.collisions must be a non-negative integer, got {collisions!r}")
+        problems.append(f"metrics.collisions must be a non-negative integer, got {_shown(collisions)}")
 
 
 def _same(recorded: object, replayed: object) -> bool:
@@ -268,7 +276,7 @@ def _first_difference(recorded: object, replayed: list) -> str:
     if len(recorded) != len(replayed):
         return f"{len(recorded)} entries, not {len(replayed)}"
     t = next(i for i, (a, b) in enumerate(zip(recorded, replayed)) if not _same(a, b))
-    return f"{recorded[t]!r} cells after step {t}, the replay gives {replayed[t]}"
+    return f"{_shown(recorded[t])} cells after step {t}, the replay gives {replayed[t]}"
 
 
 def positions_to_cells(positions: list, cols: int) -> np.ndarray:

@@ -42,9 +42,33 @@ import numpy as np
 
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_bytes, atomic_write_text, ensure_dir
-from bamax.learner.config import parse_overrides
+from bamax.learner.config import check_number, check_numbers, parse_overrides
 
 STATE_FORMAT = "bamax-train-state/1"
+#: ``field: (low, high, integer[, low excluded])`` of every numeric :class:`TrainConfig` field,
+#: checked before a run writes anything (docs/errors.md lists them).
+TRAIN_RANGES: dict[str, tuple] = {
+    "episodes": (1, 100_000_000, True),
+    "seed": (0, 2**63 - 1, True),
+    "reward_scale": (0.0, 1e6, False),
+    "image_size": (16, 256, True),
+    "num_envs": (1, 4096, True),
+    "buffer_size": (1, 10_000_000, True),
+    "batch_size": (1, 65_536, True),
+    "gamma": (0.0, 1.0, False, True),
+    "learning_rate": (0.0, 1.0, False, True),
+    "learning_starts": (0, 100_000_000, True),
+    "updates_per_step": (1, 1000, True),
+    "target_update_interval": (1, 1_000_000_000, True),
+    "eps_start": (0.0, 1.0, False),
+    "eps_end": (0.0, 1.0, False),
+    "exploration_fraction": (0.0, 1.0, False),
+    "max_grad_norm": (0.0, 1e6, False, True),
+    "eval_interval": (0, 100_000_000, True),
+    "eval_mazes": (1, 100_000, True),
+    "checkpoint_interval": (1, 100_000_000, True),
+    "threads": (1, 256, True),
+}
 
 
 @dataclass
@@ -105,20 +129,19 @@ class TrainConfig:
         from bamax.maze.shapes import check_shape
         from bamax.maze.types import check_agents
 
+        check_number("size", self.size, 1, 200, True)
         check_shape(self.size, self.size)
         check_agents(self.agents, self.size * self.size)
         if self.reward not in REWARDS:
             raise BamaxError(f"unknown reward {self.reward!r}; choose from: {', '.join(REWARDS)}")
         if self.mask not in ("unexplored", "open", "none"):
             raise BamaxError(f"unknown mask {self.mask!r}")
-        for name in ("size", "agents", "episodes", "num_envs", "buffer_size", "batch_size", "threads"):
-            if getattr(self, name) < 1:
-                raise BamaxError(f"{name} must be positive, got {getattr(self, name)}")
-        if not 0 < self.gamma <= 1:
-            raise BamaxError(f"gamma must be in (0, 1], got {self.gamma}")
+        check_numbers(self, TRAIN_RANGES)
+        if self.eps_start < self.eps_end:
+            raise BamaxError(f"eps_start ({self.eps_start}) must be at least eps_end ({self.eps_end})")
         if self.local_obs not in ("paper", "extended"):
             raise BamaxError(f"unknown local_obs {self.local_obs!r}; choose paper or extended")
-        if self.image_size < 16 or self.image_size % 2:
+        if self.image_size % 2:
             raise BamaxError(f"image_size must be an even number >= 16, got {self.image_size}")
 
     @property
@@ -356,13 +379,16 @@ def save_state(trainer: Trainer) -> None:
 def load_state(trainer: Trainer) -> None:
     """Restore the state ``save_state`` wrote last; a damaged state is a CheckpointError."""
     from bamax.core.errors import CheckpointError
+    from bamax.core.untrusted import MAX_CONFIG_BYTES, parse_json, read_json
     from bamax.models.checkpoint import read_safetensors
 
     state_dir = trainer.out / "state"
     try:
-        latest = json.loads((state_dir / "latest.json").read_text())
-        tag = latest["tag"]
-    except (OSError, ValueError, KeyError):
+        latest = read_json(state_dir / "latest.json", "training state", MAX_CONFIG_BYTES)
+        tag = latest["tag"]  # type: ignore[index]
+        if not isinstance(tag, (str, int)) or not str(tag).isalnum():
+            raise ValueError(tag)
+    except (BamaxError, TypeError, ValueError, KeyError):
         raise CheckpointError(f"no complete checkpoint to resume from in {state_dir}") from None
     tensors, meta = read_safetensors(state_dir / f"train-{tag}.safetensors")
     if meta.get("format") != STATE_FORMAT:
@@ -375,13 +401,18 @@ def load_state(trainer: Trainer) -> None:
             if name.startswith("opt."):
                 _, index, key = name.split(".", 2)
                 slots.setdefault(int(index), {})[key] = value
-        trainer.optimizer.load_state_dict({"state": slots, "param_groups": json.loads(meta["param_groups"])})
+        trainer.optimizer.load_state_dict(
+            {"state": slots, "param_groups": parse_json(meta["param_groups"], "optimizer state")}
+        )
         with np.load(state_dir / f"replay-{tag}.npz", allow_pickle=False) as replay:
             trainer.buffer.load_state_dict({k: replay[k] for k in replay.files})
-    except (RuntimeError, ValueError, KeyError, OSError) as exc:
-        raise CheckpointError(f"training state in {state_dir} does not fit this run ({exc})") from None
-    trainer.counters = Counters(**latest["counters"])
-    trainer.rng.bit_generator.state = latest["rng"]
+    except (RuntimeError, ValueError, KeyError, OSError, TypeError) as exc:
+        raise CheckpointError(f"training state in {state_dir} does not fit this run ({str(exc)[:200]})") from None
+    try:
+        trainer.counters = Counters(**latest["counters"])  # type: ignore[index]
+        trainer.rng.bit_generator.state = latest["rng"]  # type: ignore[index]
+    except (TypeError, ValueError, KeyError) as exc:
+        raise CheckpointError(f"training state in {state_dir} is damaged ({str(exc)[:100]})") from None
 
 
 # -- the command -------------------------------------------------------------------------
@@ -484,15 +515,26 @@ def config_from_args(args, size: int, seed: int) -> TrainConfig:
     return config
 
 
+def read_config(path: Path) -> TrainConfig:
+    """A run folder's ``config.json`` (untrusted: read by :mod:`bamax.core.untrusted`, every
+    field a known one; types and ranges are :meth:`TrainConfig.check`'s)."""
+    from bamax.core.untrusted import MAX_CONFIG_BYTES, read_json
+
+    data = read_json(path, "training config", MAX_CONFIG_BYTES)
+    names = {f.name for f in dataclasses.fields(TrainConfig)}
+    if not isinstance(data, dict) or not set(data) <= names:
+        raise BamaxError(f"cannot read {path}: not a training config of this version")
+    config = TrainConfig(**data)
+    config.check()
+    return config
+
+
 def main(args) -> int:
     """``bamax train --recipe paper``: flags -> :class:`TrainConfig` -> :func:`train` (or resume)."""
     out = Path(args.out)
     saved = out / "config.json"
     if args.resume and saved.exists():
-        try:
-            config = TrainConfig(**json.loads(saved.read_text()))
-        except (ValueError, TypeError) as exc:
-            raise BamaxError(f"cannot read {saved}: {exc}") from None
+        config = read_config(saved)
         _apply_flags(config, args)
     elif args.resume:
         raise BamaxError(f"nothing to resume in {out} (no config.json)")
