@@ -24,18 +24,42 @@ class _Parser(argparse.ArgumentParser):
         raise BamaxError(message)
 
 
-def positive_int(text: str) -> int:
-    value = _integer(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
+#: Every integer flag is at most this (seeds and counts live in int64 arrays).
+MAX_INT = 2**63 - 1
+#: Largest ``--max-steps``: 6x the default cap of the largest grid (4 x 200 x 200), and small
+#: enough that the per-step buffers of a 100-maze unit stay well under the memory of a laptop.
+MAX_STEPS = 1_000_000
+#: Largest ``--seed S`` of a sweep: its maze seeds ``30_000_000 + S * 100_000 + i`` stay in int64.
+MAX_SWEEP_SEED = 2**32 - 1
+#: Largest ``--agents``: the cells of the largest grid (200 x 200).
+MAX_AGENTS = 40_000
+#: Flags whose text names a file, a folder or a list: given, they must not be empty
+#: (``--out ""`` would write into the current folder, ``--methods ""`` run the defaults).
+NONEMPTY_FLAGS = (
+    "out", "png", "gif", "mask", "maze", "checkpoint", "methods", "family", "shape", "reward", "episode", "merge",
+)  # fmt: skip
 
 
-def nonnegative_int(text: str) -> int:
-    value = _integer(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
-    return value
+def int_in(low: int, high: int):
+    """An argparse type: an integer ``low..high``, range-checked before any use of its value."""
+
+    def parse(text: str) -> int:
+        digits = text.strip().lstrip("+-")
+        if len(digits) > 20 and digits.isdigit():  # beyond int64: no need to convert it
+            value = low - 1 if text.strip().startswith("-") else high + 1
+        else:
+            value = _integer(text)
+        if value < low:
+            kind = "positive" if low == 1 else "non-negative" if low == 0 else f">= {low}"
+            shown = text if len(text) <= 30 else f"a {len(text.strip())}-digit number"
+            raise argparse.ArgumentTypeError(f"must be a {kind} integer, got {shown!r}")
+        if value > high:
+            shown = text if len(text) <= 30 else f"a {len(text.strip())}-digit number"
+            raise argparse.ArgumentTypeError(f"must be at most {high}, got {shown!r}")
+        return value
+
+    parse.__name__ = "integer"  # what argparse names in "invalid integer value"
+    return parse
 
 
 def _integer(text: str) -> int:
@@ -43,6 +67,33 @@ def _integer(text: str) -> int:
         return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+
+
+positive_int = int_in(1, MAX_INT)
+nonnegative_int = int_in(0, MAX_INT)
+step_cap = int_in(1, MAX_STEPS)
+sweep_seed = int_in(0, MAX_SWEEP_SEED)
+agent_count = int_in(1, MAX_AGENTS)
+
+
+def fail_spec(text: str) -> str:
+    """``--fail AGENT@STEP``: both parts checked to be in range here (parsed by the command)."""
+    agent, sep, step = text.strip().partition("@")
+    if not sep or not agent.isdigit() or not step.isdigit():
+        return text  # the command's own message names the format
+    if len(agent) > 6 or int(agent) >= MAX_AGENTS or len(step) > 7 or int(step) > MAX_STEPS:
+        raise argparse.ArgumentTypeError(f"AGENT must be below {MAX_AGENTS} and STEP at most {MAX_STEPS}, got {text!r}")
+    return text
+
+
+def check_nonempty(args: argparse.Namespace) -> None:
+    """Refuse an empty file name or list (:data:`NONEMPTY_FLAGS`) instead of a silent default."""
+    for name in NONEMPTY_FLAGS:
+        value = getattr(args, name, None)
+        values = value if isinstance(value, list) else [value]
+        if any(isinstance(v, str) and not v.strip() for v in values):
+            flag = name if name == "episode" else "--" + name
+            raise BamaxError(f"{flag} is empty; give a non-empty value")
 
 
 def add_shape_arguments(parser: argparse.ArgumentParser, required: bool = True) -> None:
@@ -101,14 +152,15 @@ def _add_episode(sub) -> None:
     p.add_argument("--seed", type=nonnegative_int, help="maze seed (default 0)")
     p.add_argument("--maze", help="run on this maze file instead of a generated one")
     p.add_argument("--method", required=True, help="explorer name (see `bamax benchmark --help`)")
-    p.add_argument("--agents", type=positive_int, default=4, help="number of agents (default 4)")
+    p.add_argument("--agents", type=agent_count, default=4, help="number of agents (default 4)")
     p.add_argument("--run-seed", type=nonnegative_int, default=0, help="tie-break seed (default 0)")
-    p.add_argument("--max-steps", type=positive_int, help="step cap (default 4 * cells)")
+    p.add_argument("--max-steps", type=step_cap, help=f"step cap (default 4 * cells, at most {MAX_STEPS})")
     p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
     p.add_argument(
         "--fail",
         action="append",
         default=[],
+        type=fail_spec,
         metavar="AGENT@STEP",
         help="agent AGENT fails at step STEP and stays as an obstacle (repeatable)",
     )
@@ -148,17 +200,17 @@ def _add_view(sub) -> None:
 def add_sweep_arguments(parser: argparse.ArgumentParser, out: str) -> None:
     """What every sweep of episodes takes: seeds, output folder, workers, checkpoint, resume."""
     parser.add_argument(
-        "--seed", type=nonnegative_int, help="derive maze seeds from S (default: the documented evaluation set)"
+        "--seed", type=sweep_seed, help="derive maze seeds from S (default: the documented evaluation set)"
     )
     parser.add_argument("--out", default=out, help=f"output folder (default {out}/)")
-    parser.add_argument("--workers", type=positive_int, help="worker processes (default: CPU cores)")
+    parser.add_argument("--workers", type=int_in(1, 1024), help="worker processes (default: CPU cores)")
     parser.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
     parser.add_argument("--resume", action="store_true", help="skip episodes already in the folder's results.jsonl")
     parser.add_argument(
         "--max-steps",
-        type=positive_int,
+        type=step_cap,
         metavar="N",
-        help="cap every episode at N steps (default 4 * rows * cols, SPEC section 3)",
+        help=f"cap every episode at N steps (default 4 * rows * cols, SPEC section 3; at most {MAX_STEPS})",
     )
 
 
@@ -166,10 +218,10 @@ def _add_benchmark(sub) -> None:
     p = sub.add_parser("benchmark", help="run methods x sizes x mazes; write results, table and plots")
     p.add_argument("--methods", help="comma-separated method names (default: all available)")
     p.add_argument("--sizes", type=positive_int, nargs="+", help="square grid sizes (default 10 20 40 60)")
-    p.add_argument("--mazes", type=positive_int, default=100, help="mazes per size (default 100)")
+    p.add_argument("--mazes", type=int_in(1, 100_000), default=100, help="mazes per size (default 100)")
     p.add_argument(
         "--agents",
-        type=positive_int,
+        type=agent_count,
         nargs="+",
         default=[4],
         help="agents per maze; several values sweep the team size (default 4)",
@@ -205,9 +257,9 @@ def _add_generalise(sub) -> None:
     p.add_argument("--methods", help="comma-separated method names (default: every default benchmark method)")
     p.add_argument("--family", help="comma-separated families (default: all)")
     p.add_argument("--shape", help="comma-separated shapes (default: all built-in)")
-    p.add_argument("--agents", type=positive_int, nargs="+", default=[1, 4, 16], help="team sizes (default 1 4 16)")
+    p.add_argument("--agents", type=agent_count, nargs="+", default=[1, 4, 16], help="team sizes (default 1 4 16)")
     p.add_argument("--size", type=positive_int, default=20, help="square grid G_D (default 20)")
-    p.add_argument("--mazes", type=positive_int, default=20, help="mazes per cell (default 20)")
+    p.add_argument("--mazes", type=int_in(1, 100_000), default=20, help="mazes per cell (default 20)")
     add_sweep_arguments(p, "generalisation")
 
 
@@ -221,14 +273,14 @@ def _add_train(sub) -> None:
         help="bamax: the move scorer, counterfactual rollouts (default); paper: the paper's DQN",
     )
     p.add_argument("--size", type=positive_int, default=10, help="training grid G_D (default 10)")
-    p.add_argument("--episodes", type=positive_int, help="training episodes (paper recipe)")
+    p.add_argument("--episodes", type=int_in(1, 100_000_000), help="training episodes (paper recipe)")
     p.add_argument("--seed", type=nonnegative_int, default=1, help="training seed (default 1)")
     p.add_argument("--out", required=True, help="run folder (checkpoints, config, TensorBoard logs)")
     p.add_argument(
         "--resume", action="store_true", help="continue from the run folder's last checkpoint (paper recipe)"
     )
     p.add_argument("--reward", help="reward function of the paper recipe: paper (default), pocket or team")
-    p.add_argument("--agents", type=positive_int, help="agents per maze")
+    p.add_argument("--agents", type=agent_count, help="agents per maze")
     p.add_argument("--family", help="maze families to train on, comma-separated (bamax recipe; default paper)")
     p.add_argument("--shape", help="maze shapes to train on, comma-separated (bamax recipe; default rect)")
     p.add_argument(
@@ -246,9 +298,9 @@ def _add_train_seeds(sub) -> None:
     p.add_argument("--recipe", choices=("bamax", "paper"), default="bamax", help="as bamax train --recipe")
     p.add_argument("--out", required=True, help="folder of the runs (OUT/seed-S each)")
     p.add_argument("--size", type=positive_int, help="training grid G_D (bamax train's default)")
-    p.add_argument("--episodes", type=positive_int, help="training episodes")
+    p.add_argument("--episodes", type=int_in(1, 100_000_000), help="training episodes")
     p.add_argument("--reward", help="reward function (see bamax train --help)")
-    p.add_argument("--agents", type=positive_int, help="agents per maze")
+    p.add_argument("--agents", type=agent_count, help="agents per maze")
     p.add_argument(
         "--set",
         action="append",
@@ -293,6 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         if args.command is None:
             raise BamaxError("give a command: " + ", ".join(_COMMANDS))
+        check_nonempty(args)
         module, function = _COMMANDS[args.command][1].split(":")
         return int(getattr(import_module(module), function)(args) or 0)
     except BamaxError as exc:
