@@ -12,6 +12,7 @@ import sys
 from importlib import import_module
 
 from bamax.core.errors import BamaxError
+from bamax.core.untrusted import MAX_STEPS as UNTRUSTED_MAX_STEPS
 from bamax.maze.flags import maze_kind_from_args, shape_from_args
 
 EXIT_BAD_INPUT = 2
@@ -26,9 +27,8 @@ class _Parser(argparse.ArgumentParser):
 
 #: Every integer flag is at most this (seeds and counts live in int64 arrays).
 MAX_INT = 2**63 - 1
-#: Largest ``--max-steps``: 6x the default cap of the largest grid (4 x 200 x 200), and small
-#: enough that the per-step buffers of a 100-maze unit stay well under the memory of a laptop.
-MAX_STEPS = 1_000_000
+#: Largest ``--max-steps`` (:data:`bamax.core.untrusted.MAX_STEPS`, the Python API's limit too).
+MAX_STEPS = UNTRUSTED_MAX_STEPS
 #: Largest ``--seed S`` of a sweep: its maze seeds ``30_000_000 + S * 100_000 + i`` stay in int64.
 MAX_SWEEP_SEED = 2**32 - 1
 #: Largest ``--agents``: the cells of the largest grid (200 x 200).

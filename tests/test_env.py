@@ -109,11 +109,14 @@ def test_observations_lie_in_their_spaces_and_show_only_explored_walls():
         obs = env.step(_random_actions(env, obs, rng))[0]
 
 
-def test_invalid_actions_are_collisions_not_exceptions():
+def test_invalid_moves_are_collisions_and_non_integers_are_errors():
     env = bamax.parallel_env(6, 6, num_agents=2)
     obs, _ = env.reset(seed=0)
+    for bad in ("E", 2.0, None, [1], True, np.array([1, 2])):
+        with pytest.raises(bamax.BamaxError, match="an action must be an integer"):
+            env.step({"agent_0": bad})
     wall = int(np.flatnonzero(obs["agent_0"]["action_mask"] == 0)[0])
-    for bad in (wall, 7, -1, "E", 2.0, None, [1]):
+    for bad in (wall, 7, -1, np.uint8(200)):
         before = env.world.collisions[0].copy()
         obs, rewards, term, trunc, infos = env.step({"agent_0": bad})
         assert infos["agent_0"]["collided"] and not infos["agent_0"]["moved"], bad

@@ -36,6 +36,9 @@ MAX_JSON_DEPTH = 64
 MAX_INT_DIGITS = 20
 #: Largest integer any field may hold (seeds, counts): the int64 range numpy works in.
 MAX_INT = 2**63 - 1
+#: Largest step cap (``--max-steps``, ``max_steps=``): 6x the default cap of the largest grid
+#: (4 x 200 x 200), small enough that the per-step buffers of a 100-maze unit fit in memory.
+MAX_STEPS = 1_000_000
 #: Size limits per kind of file (bytes); generous for real files, small next to memory.
 MAX_MAZE_BYTES = 8 * 2**20  # a 200x200 maze file is ~0.4 MB
 MAX_EPISODE_BYTES = 256 * 2**20  # 160 000 steps x 16 agents at G200 fits

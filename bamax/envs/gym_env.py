@@ -39,7 +39,7 @@ from gymnasium import spaces
 from bamax.core.errors import BamaxError
 from bamax.core.rng import method_keys
 from bamax.envs import observations as views
-from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED, as_direction, step_cap
+from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED, as_direction, check_env_seed, step_cap
 from bamax.maze.families import generate_maze
 from bamax.maze.shapes import check_shape
 from bamax.maze.types import Maze, check_agents, start_cells
@@ -94,8 +94,9 @@ class ExploreEnv(gymnasium.Env):
 
     # -- the episode -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        seed = None if seed is None else check_env_seed(seed)  # before gymnasium sees it
         super().reset(seed=seed)
-        maze_seed = int(seed) if seed is not None else int(self.np_random.integers(0, MAX_DRAWN_SEED))
+        maze_seed = seed if seed is not None else int(self.np_random.integers(0, MAX_DRAWN_SEED))
         self.maze_seed = maze_seed
         self.maze = generate_maze(self.rows, self.cols, maze_seed)
         starts = start_cells(self.rows, self.cols, maze_seed, self.num_agents)
@@ -113,7 +114,7 @@ class ExploreEnv(gymnasium.Env):
         if self.world.done[0]:
             raise BamaxError("the episode is over; call reset()")
         actions = self._team_actions()
-        direction = as_direction(action)
+        direction = as_direction(action)  # not an integer: BamaxError; outside 0..5: None
         valid = direction is not None
         actions[0, LEARNER] = direction if valid else -1
         info = self.world.step(actions)

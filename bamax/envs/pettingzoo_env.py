@@ -20,8 +20,10 @@ Agents                ``agent_0 .. agent_{k-1}``; all act every step, in index o
                       two want the same free cell, the lower index gets it
 Action space          ``Discrete(6)``: the six sides ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE``.
                       An agent missing from the action dict stays put (no collision).
-                      A move through a wall or into an occupied cell, and any action outside
-                      ``0..5``, is a **collision**: the agent stays; never an exception
+                      A move through a wall or into an occupied cell, and any integer outside
+                      ``0..5``, is a **collision**: the agent stays. An action that is no
+                      integer (``None``, a string, a float) or ``actions`` that are no dict
+                      raise :class:`~bamax.core.errors.BamaxError`
 Observation space     by ``obs_type`` (all built once: ``observation_space(a)`` is the same
                       object every call); see :mod:`bamax.envs.observations` for every field:
 
@@ -67,6 +69,7 @@ deterministically from the last ``reset(seed=S)``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, cast
 
 import numpy as np
@@ -76,9 +79,10 @@ from pettingzoo import ParallelEnv
 
 from bamax.core.errors import BamaxError
 from bamax.core.seeds import TRAINING_END
+from bamax.core.untrusted import MAX_STEPS
 from bamax.envs import observations as views
 from bamax.maze.shapes import check_shape
-from bamax.maze.types import Maze, check_agents
+from bamax.maze.types import MAX_SEED, Maze, check_agents
 from bamax.viz.render import RENDER_MODES, Display
 from bamax.world.lockstep import STAY, World
 
@@ -153,8 +157,9 @@ class BamaxParallelEnv(ParallelEnv):
     # -- the episode -----------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None:
-            self._np_random, self._np_random_seed = seeding.np_random(int(seed))
-            maze_seed = int(seed)
+            seed = check_env_seed(seed)
+            self._np_random, self._np_random_seed = seeding.np_random(seed)
+            maze_seed = seed
         else:
             maze_seed = int(self._np_random.integers(0, MAX_DRAWN_SEED))
         self.maze_seed = maze_seed
@@ -194,13 +199,15 @@ class BamaxParallelEnv(ParallelEnv):
 
     def _parse_actions(self, actions: dict) -> tuple[np.ndarray, np.ndarray]:
         """``(k,)`` world actions (STAY for absent agents) and ``(k,)`` invalid-action flags."""
+        if not isinstance(actions, Mapping):
+            raise BamaxError(f"actions must be a dict {{agent: action}}, got {type(actions).__name__}")
         chosen = np.full(self._k, STAY, dtype=np.int64)
         invalid = np.zeros(self._k, dtype=bool)
         for agent, action in actions.items():
             i = self._index.get(agent)
             if i is None or agent not in self.agents:
                 continue  # actions for unknown or finished agents are ignored
-            value = as_direction(action)
+            value = as_direction(action, agent)
             if value is None:
                 invalid[i] = True
             else:
@@ -263,10 +270,24 @@ def step_cap(max_steps: int | None, max_cycles: int | None) -> int | None:
     for name, value in (("max_steps", max_steps), ("max_cycles", max_cycles)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
             raise BamaxError(f"{name} must be a positive integer, got {value!r}")
+        if value is not None and value > MAX_STEPS:
+            raise BamaxError(f"{name} must be at most {MAX_STEPS}, got {value}")
     if max_steps is not None and max_cycles is not None and max_steps != max_cycles:
         raise BamaxError(f"max_cycles is another name for max_steps; got both ({max_cycles} and {max_steps})")
     value = max_steps if max_steps is not None else max_cycles
     return None if value is None else int(value)
+
+
+def check_env_seed(seed: object, count: int = 1) -> int:
+    """A ``reset(seed=...)`` value: an integer (any numpy integer too) with ``seed + count - 1``
+    in ``0..2**63 - 1``; a bool, float, string or negative number is a :class:`BamaxError`,
+    never truncated (``1.5``) or passed on to gymnasium's own error."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise BamaxError(f"seed must be an integer, got {type(seed).__name__} {repr(seed)[:40]}")
+    if not 0 <= int(seed) <= MAX_SEED - (count - 1):
+        top = "2**63 - 1" if count == 1 else f"2**63 - {count} (seed + num_envs - 1 is a seed too)"
+        raise BamaxError(f"seed must be between 0 and {top}, got {seed}")
+    return int(seed)
 
 
 def parallel_env(rows: int = 10, cols: int = 10, **kwargs) -> BamaxParallelEnv:
@@ -281,13 +302,22 @@ def env(rows: int = 10, cols: int = 10, **kwargs):
     return parallel_to_aec(parallel_env(rows, cols, **kwargs))
 
 
-def as_direction(action) -> int | None:
-    """An action as a direction 0..5, or ``None`` if it is not one (an invalid action)."""
-    try:
-        array = np.asarray(action)
-    except Exception:  # noqa: BLE001 - anything unparseable is simply an invalid action
-        return None
-    if array.shape != () or not np.issubdtype(array.dtype, np.integer):
-        return None
-    value = int(array)
+def as_direction(action, agent: str = "action") -> int | None:
+    """An action as a direction 0..5, or ``None`` for an integer outside ``0..5`` (an invalid
+    move: a collision, as SPEC section 3 counts a move into a wall).
+
+    Anything that is not one integer (``None``, a string, a float, a bool, a list) is a
+    caller's mistake, not a move: a :class:`BamaxError`. Every numpy integer dtype is an
+    integer (``uint8`` and ``uint16`` actions included).
+    """
+    if isinstance(action, (bool, np.bool_)) or action is None:
+        raise BamaxError(f"{agent}: an action must be an integer 0..5, got {action!r}")
+    if isinstance(action, (int, np.integer)):
+        value = int(action)
+    else:
+        array = action if isinstance(action, np.ndarray) else None
+        if array is None or array.shape != () or not np.issubdtype(array.dtype, np.integer):
+            shown = f"{type(action).__name__} {repr(action)[:40]}"
+            raise BamaxError(f"{agent}: an action must be an integer 0..5, got {shown}")
+        value = int(array)
     return value if 0 <= value <= 5 else None

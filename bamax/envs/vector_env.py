@@ -66,7 +66,7 @@ from gymnasium.vector.utils import batch_space
 
 from bamax.core.errors import BamaxError
 from bamax.envs import observations as views
-from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED
+from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED, check_env_seed
 from bamax.maze.generator import MazeGenerator
 from bamax.maze.shapes import check_shape
 from bamax.maze.types import check_agents, start_cells
@@ -157,10 +157,11 @@ class BamaxVectorEnv(VectorEnv):
         seeds: list[int | None]
         if seed is None:
             seeds = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + e for e in range(self.num_envs)]
+        elif isinstance(seed, (int, np.integer, bool, np.bool_, float, str, bytes)):
+            first = check_env_seed(seed, self.num_envs)
+            seeds = [first + e for e in range(self.num_envs)]
         else:
-            seeds = [None if s is None else int(s) for s in seed]
+            seeds = [None if s is None else check_env_seed(s) for s in _seed_list(seed)]
             if len(seeds) != self.num_envs:
                 raise BamaxError(f"reset needs {self.num_envs} seeds, got {len(seeds)}")
         maze_seeds = []
@@ -178,12 +179,7 @@ class BamaxVectorEnv(VectorEnv):
     def step(self, actions):
         if self.world is None:
             raise BamaxError("call reset() before step()")
-        actions = np.asarray(actions)
-        if actions.shape != (self.num_envs, self.num_agents) or not np.issubdtype(actions.dtype, np.integer):
-            raise BamaxError(
-                f"actions must be an integer array of shape {(self.num_envs, self.num_agents)}, "
-                f"got {actions.dtype} {actions.shape}"
-            )
+        actions = as_action_array(actions, (self.num_envs, self.num_agents))
         restarting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         if restarting is not None and restarting.any():
             self._restart(np.flatnonzero(restarting))
@@ -261,3 +257,32 @@ class BamaxVectorEnv(VectorEnv):
             views.observations(self.obs_type, self.world, self.world.mazes[e], agents, e) for e in range(self.num_envs)
         ]
         return {key: np.stack([np.stack([obs[key] for obs in env]) for env in per_env]) for key in per_env[0][0]}
+
+
+def _seed_list(seed: object) -> list:
+    """``reset(seed=[...])``: a list, tuple or 1-D array of seeds (each checked by the caller)."""
+    if isinstance(seed, np.ndarray) and seed.ndim == 1:
+        return seed.tolist()
+    if not isinstance(seed, (list, tuple)):
+        raise BamaxError(f"seed must be an integer or a list of them, got {type(seed).__name__}")
+    return list(seed)
+
+
+def as_action_array(actions: object, shape: tuple[int, int]) -> np.ndarray:
+    """``(E, k)`` int64 actions from any integer array (``uint8``, ``uint16``, ... too).
+
+    A ragged list, ``None``, floats, bools or the wrong shape are a :class:`BamaxError`; a
+    value outside ``0..5`` stays an invalid move (a collision). Values too large for int64
+    (``uint64`` above ``2**63 - 1``) are invalid moves too, not an ``OverflowError``.
+    """
+    try:
+        array = np.asarray(actions)
+    except (TypeError, ValueError):
+        raise BamaxError(
+            f"actions must be an integer array of shape {shape}, got a ragged {type(actions).__name__}"
+        ) from None
+    if array.shape != shape or not np.issubdtype(array.dtype, np.integer):
+        raise BamaxError(f"actions must be an integer array of shape {shape}, got {array.dtype} {array.shape}")
+    if array.dtype == np.uint64:
+        return np.where(array > 5, 6, array).astype(np.int64)
+    return array.astype(np.int64)
