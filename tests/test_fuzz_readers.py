@@ -25,8 +25,8 @@ from bamax.maze import Maze, generate_maze, load_mask_file
 from bamax.world.episode_file import check_episode, episode_record, load_episode
 
 FUZZ = settings(
-    max_examples=80,
-    deadline=5000,  # ms: a shared CI machine; the reader's first call may load numba caches
+    max_examples=120,
+    deadline=30_000,  # ms per example: generous, so a loaded CI machine does not make it flaky
     derandomize=True,
     database=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
@@ -92,7 +92,7 @@ def mutated(draw, valid: dict) -> bytes:
         keys = list(node) if isinstance(node, dict) else list(range(len(node)))
         key = draw(st.sampled_from(keys))
         child = node[key]
-        if isinstance(child, (dict, list)) and child and draw(st.booleans()):
+        if isinstance(child, (dict, list)) and child and draw(st.integers(0, 3)) > 0:  # mostly go deeper
             node = child
             continue
         if draw(st.integers(0, 9)) == 0 and isinstance(node, dict):
