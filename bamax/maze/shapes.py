@@ -269,7 +269,12 @@ def _read_png_mask(path: Path, data: bytes) -> np.ndarray:
                 mode, pixels = image.mode, np.asarray(image)
     except MazeError:
         raise
-    except Exception:  # noqa: BLE001 - any decoder error (or a bomb) is a bad file
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise MazeError(
+            f"mask file {path} is an image of more than {limit} pixels (from its header); "
+            f"a mask has at most {MAX_SIDE}x{MAX_SIDE}, one pixel per cell"
+        ) from None
+    except Exception:  # noqa: BLE001 - any decoder error is a bad file
         raise MazeError(f"mask file {path} is not a readable PNG image") from None
     finally:
         Image.MAX_IMAGE_PIXELS = saved
