@@ -84,6 +84,7 @@ def make_files(folder: Path) -> None:
     (f / "results" / "results.jsonl").write_text('{"kept": true}\n')
     (f / "afile").write_text("a file, not a folder\n")
     (f / "adir").mkdir()
+    _hostile_reads(f)
 
 
 def _mask_files(f: Path) -> None:
@@ -100,6 +101,41 @@ def _mask_files(f: Path) -> None:
     data = generate_maze(8, 8, 1, "open", "lshape").to_dict()
     data["walls"][0][3] &= ~1  # the E side of the L's top row faces the missing quadrant
     (f / "contradict.json").write_text(json.dumps(data))
+
+
+def _hostile_reads(f: Path) -> None:
+    """Issue 20, classes 5 and 8: hostile JSON and numbers in every kind of file read, maze
+    labels that lie, and images that are not one small frame."""
+    from bamax.maze import generate_maze
+
+    deep, huge = "[" * 100_000, "9" * 5000
+    (f / "deep.json").write_text(deep)
+    (f / "hugeint.json").write_text(json.dumps({**_maze(), "seed": "HUGE"}).replace('"HUGE"', huge))
+    (f / "nan.json").write_text(json.dumps({**_maze(), "seed": "NAN"}).replace('"NAN"', "NaN"))
+    (f / "family.json").write_text(json.dumps({**generate_maze(4, 4, 1).to_dict(), "family": "spiral"}))
+    (f / "label.json").write_text(json.dumps({**generate_maze(6, 6, 1, shape="lshape").to_dict(), "shape": "rect"}))
+    record = {
+        "method": "dfs", "rows": 3, "cols": 3, "maze_seed": 1, "agents": 2, "run_seed": 0, "steps": 3,
+        "completed": True, "backtracks": 0, "coverage": [2, 4, 6, 9], "lower_bound": 3,
+    }  # fmt: skip
+    for name, line in (
+        ("res-deep", deep),
+        ("res-type", json.dumps({**record, "steps": "many"})),
+        ("res-huge", json.dumps({**record, "maze_seed": "HUGE"}).replace('"HUGE"', huge)),
+    ):
+        (f / name).mkdir()
+        (f / name / "results.jsonl").write_text(json.dumps(record) + "\n" + line + "\n" + json.dumps(record) + "\n")
+    _images(f)
+
+
+def _images(f: Path) -> None:
+    """A two-frame APNG and a 5000 x 5000 PNG (tiny on disk, 25 MB decoded)."""
+    import numpy as np
+    from PIL import Image
+
+    frame = Image.fromarray(np.full((3, 4), 255, dtype=np.uint8))
+    frame.save(f / "anim.png", format="PNG", save_all=True, append_images=[frame])
+    Image.fromarray(np.zeros((5000, 5000), dtype=np.uint8)).save(f / "huge.png", format="PNG")
 
 
 def _disconnected() -> dict:
@@ -417,7 +453,94 @@ CASES: list[tuple[str, list[str]]] = [
         "train-seeds: more agents than cells",
         ["train-seeds", "--seeds", "1", "--size", "2", "--agents", "9", "--out", "seeds"],
     ),
+    # -- issue 20, the reading half: classes 5 (hostile JSON and numbers), 6 (training values),
+    # 8 (images as masks); class 7 (the Python API) is API_CASES below.
+    ("5: maze file 100 000 brackets deep", ["episode", "--maze", "deep.json", "--method", "dfs"]),
+    ("5: maze file with a 5 000-digit integer", ["episode", "--maze", "hugeint.json", "--method", "dfs"]),
+    ("5: maze file with NaN", ["episode", "--maze", "nan.json", "--method", "dfs"]),
+    ("5: maze file of an unknown family", ["episode", "--maze", "family.json", "--method", "dfs"]),
+    ("5: maze file whose shape label contradicts its mask", ["episode", "--maze", "label.json", "--method", "dfs"]),
+    ("5: episode file 100 000 brackets deep", ["view", "deep.json", "--out", "v.html"]),
+    ("5: episode file with a 5 000-digit integer", ["view", "hugeint.json", "--out", "v.html"]),
+    ("5: results 100 000 brackets deep", ["benchmark", "--report-only", "--out", "res-deep"]),
+    ("5: results record of the wrong type", ["benchmark", "--report-only", "--out", "res-type"]),
+    ("5: results record with a 5 000-digit integer", ["benchmark", "--report-only", "--out", "res-huge"]),
+    ("5: merge of a record of the wrong type", ["benchmark", "--merge", "res-type", "--out", "results"]),
+    ("5: --max-steps 2**63", ["episode", "--size", "5", "--method", "dfs", "--max-steps", "9223372036854775808"]),
+    ("5: benchmark --max-steps 2**31", ["benchmark", "--methods", "dfs", "--max-steps", "2147483648", "--out", "r5"]),
+    ("5: --seed 2**63", ["maze", "--size", "4", "--seed", "9223372036854775808", "--out", "keep.json"]),
+    ("5: benchmark --seed 2**32", ["benchmark", "--methods", "dfs", "--seed", "4294967296", "--out", "r5"]),
+    ("5: --agents of 5 000 digits", ["episode", "--size", "5", "--method", "dfs", "--agents", "9" * 5000]),
+    ("5: --fail at step 2**64", ["episode", "--size", "5", "--method", "dfs", "--fail", "0@18446744073709551616"]),
+    ("5: empty --methods", ["benchmark", "--methods", "", "--out", "r5"]),
+    ("5: empty --family", ["benchmark", "--methods", "dfs", "--family", "", "--out", "r5"]),
+    ("5: empty --shape", ["benchmark", "--methods", "dfs", "--shape", "", "--out", "r5"]),
+    ("5: empty --out (maze)", ["maze", "--size", "4", "--out", ""]),
+    ("5: empty --out (benchmark)", ["benchmark", "--methods", "dfs", "--sizes", "4", "--mazes", "1", "--out", ""]),
+    ("5: empty --mask", ["maze", "--mask", "", "--out", "keep.json"]),
+    ("5: empty episode file name", ["view", "", "--out", "v.html"]),
+    ("6: bamax recipe learning_rate=inf", ["train", "--set", "learning_rate=inf", "--out", "r6"]),
+    ("6: paper recipe learning_rate=inf", ["train", "--recipe", "paper", "--set", "learning_rate=inf", "--out", "r6"]),
+    ("6: learning_rate=-1", ["train", "--recipe", "paper", "--set", "learning_rate=-1", "--out", "r6"]),
+    ("6: target_update_interval=0", ["train", "--recipe", "paper", "--set", "target_update_interval=0", "--out", "r6"]),
+    ("6: seed=-1", ["train", "--recipe", "paper", "--set", "seed=-1", "--out", "r6"]),
+    ("6: updates_per_step=-1", ["train", "--recipe", "paper", "--set", "updates_per_step=-1", "--out", "r6"]),
+    ("6: eps_start=5", ["train", "--recipe", "paper", "--set", "eps_start=5", "--out", "r6"]),
+    ("6: eps_start below eps_end", ["train", "--recipe", "paper", "--set", "eps_start=0.01", "--out", "r6"]),
+    ("6: gamma=nan", ["train", "--recipe", "paper", "--set", "gamma=nan", "--out", "r6"]),
+    ("6: bamax recipe hidden=0", ["train", "--set", "hidden=0", "--out", "r6"]),
+    ("8: mask a two-frame APNG", ["maze", "--mask", "anim.png", "--out", "keep.json"]),
+    ("8: mask a 5000x5000 PNG", ["maze", "--mask", "huge.png", "--out", "keep.json"]),
+    ("8: mask a folder", ["maze", "--mask", "adir", "--out", "keep.json"]),
 ]
+
+
+#: Issue 20, class 7: the Python API. Each must raise BamaxError (``python benchmarks/bad_inputs.py``
+#: runs them in-process after the commands; tests/test_bad_input.py too).
+API_CASES = [
+    ("7: parallel_env reset(seed=-1)", "bamax.parallel_env(5, 5).reset(seed=-1)"),
+    ("7: parallel_env reset(seed='a')", "bamax.parallel_env(5, 5).reset(seed='a')"),
+    ("7: parallel_env reset(seed=1.5)", "bamax.parallel_env(5, 5).reset(seed=1.5)"),
+    ("7: parallel_env reset(seed=True)", "bamax.parallel_env(5, 5).reset(seed=True)"),
+    ("7: parallel_env step([0, 1])", "e = bamax.parallel_env(5, 5, num_agents=2); e.reset(seed=0); e.step([0, 1])"),
+    ("7: parallel_env step(None)", "e = bamax.parallel_env(5, 5, num_agents=2); e.reset(seed=0); e.step(None)"),
+    ("7: parallel_env action None", "e = bamax.parallel_env(5, 5); e.reset(seed=0); e.step({'agent_0': None})"),
+    ("7: parallel_env action 'E'", "e = bamax.parallel_env(5, 5); e.reset(seed=0); e.step({'agent_0': 'E'})"),
+    ("7: mask of strings", "bamax.parallel_env(5, 5, mask=np.array([['1'] * 5] * 5))"),
+    ("7: mask of floats", "bamax.parallel_env(5, 5, mask=np.ones((5, 5)))"),
+    ("7: vector_env reset(seed=2**63)", "bamax.vector_env(2, 5, 5).reset(seed=2**63)"),
+    ("7: vector_env reset(seed=[0, 'x'])", "bamax.vector_env(2, 5, 5).reset(seed=[0, 'x'])"),
+    (
+        "7: vector_env ragged actions",
+        "v = bamax.vector_env(2, 5, 5, num_agents=2); v.reset(seed=0); v.step([[0, 1], [2]])",
+    ),
+    (
+        "7: vector_env float actions",
+        "v = bamax.vector_env(2, 5, 5, num_agents=2); v.reset(seed=0); v.step(np.zeros((2, 2)))",
+    ),
+    ("7: gym env reset(seed=-1)", "gymnasium.make('bamax/Explore-v0', size=5).unwrapped.reset(seed=-1)"),
+    (
+        "7: gym env step(None)",
+        "g = gymnasium.make('bamax/Explore-v0', size=5).unwrapped; g.reset(seed=0); g.step(None)",
+    ),
+    ("7: max_steps=2**40", "bamax.parallel_env(5, 5, max_steps=2**40)"),
+]
+
+
+def run_api_case(code: str) -> str:
+    """'' if ``code`` raised BamaxError, else what happened instead."""
+    import gymnasium
+    import numpy as np
+
+    import bamax
+
+    try:
+        exec(code, {"bamax": bamax, "np": np, "gymnasium": gymnasium})  # noqa: S102 - our own cases
+    except bamax.BamaxError as exc:
+        return f"ok: {exc}"
+    except Exception as exc:  # noqa: BLE001 - the verdict names it
+        return f"{type(exc).__name__}: {exc}"
+    return "no error"
 
 
 def fingerprint(folder: Path) -> dict[str, str]:
@@ -475,7 +598,18 @@ def main(argv=None) -> int:
     print("| bad input | command | exit | stderr | verdict |")
     print("|---|---|---:|---|---|")
     print("\n".join(rows))
-    print(f"\n{len(CASES)} cases, {bad} not handled as promised")
+    api_rows = []
+    for what, code in API_CASES:
+        outcome = run_api_case(code)
+        bad += not outcome.startswith("ok: ")
+        message = outcome.removeprefix("ok: ")
+        verdict_text = "ok" if outcome.startswith("ok: ") else "not a BamaxError"
+        api_rows.append(f"| {what} | `{code}` | `{message.replace('|', '/')}` | {verdict_text} |")
+    print("\nThe Python API (each must raise `BamaxError`):\n")
+    print("| bad input | code | BamaxError | verdict |")
+    print("|---|---|---|---|")
+    print("\n".join(api_rows))
+    print(f"\n{len(CASES) + len(API_CASES)} cases, {bad} not handled as promised")
     return 1 if (args.check and bad) else 0
 
 

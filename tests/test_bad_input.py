@@ -149,3 +149,8 @@ def test_console_script_prints_no_traceback(tmp_path):
         env=env,
     )
     assert proc.returncode == 2 and proc.stderr.startswith("error: ") and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("what,code", bad_inputs.API_CASES, ids=[c[0] for c in bad_inputs.API_CASES])
+def test_python_api_rejects_bad_input_with_bamax_error(what, code):
+    assert bad_inputs.run_api_case(code).startswith("ok: "), bad_inputs.run_api_case(code)

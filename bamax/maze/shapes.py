@@ -257,11 +257,13 @@ def _read_png_mask(path: Path, data: bytes) -> np.ndarray:
         Image.MAX_IMAGE_PIXELS = limit
         with warnings.catch_warnings():
             warnings.simplefilter("error", Image.DecompressionBombWarning)
-            with Image.open(io.BytesIO(data), formats=["PNG"]) as image:
-                width, height = image.size
+            with Image.open(io.BytesIO(data), formats=["PNG"]) as opened:
+                width, height = opened.size
                 _check_mask_side(path, (height, width))
-                if getattr(image, "n_frames", 1) != 1:
-                    raise MazeError(f"mask file {path} is an animated image ({image.n_frames} frames); give one frame")
+                frames = getattr(opened, "n_frames", 1)
+                if frames != 1:
+                    raise MazeError(f"mask file {path} is an animated image ({frames} frames); give one frame")
+                image: Image.Image = opened
                 if image.mode.startswith("I"):  # 16-bit grey
                     image = image.convert("I")
                 elif image.mode not in _PLAIN_MODES:  # palette and the rest: as colours
