@@ -92,7 +92,7 @@ def check_nonempty(args: argparse.Namespace) -> None:
         value = getattr(args, name, None)
         values = value if isinstance(value, list) else [value]
         if any(isinstance(v, str) and not v.strip() for v in values):
-            flag = name if name == "episode" else "--" + name
+            flag = "the episode file name" if name == "episode" else "--" + name
             raise BamaxError(f"{flag} is empty; give a non-empty value")
 
 

@@ -570,6 +570,13 @@ def verdict(code: int, stderr: str, before: dict, after: dict, folder: Path) -> 
     return "; ".join(problems)
 
 
+def _shown_arg(arg: str) -> str:
+    """An argument as the table shows it: ``""`` for an empty one, a long one cut short."""
+    if not arg:
+        return '""'
+    return arg if len(arg) <= 40 else f"{arg[:8]}...({len(arg)} characters)"
+
+
 def run_case(argv: list[str], folder: Path) -> tuple[int, str]:
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     proc = subprocess.run(
@@ -593,7 +600,7 @@ def main(argv=None) -> int:
             bad += bool(problem)
             message = stderr.strip().splitlines()[-1] if stderr.strip() else "(nothing on stderr)"
             message = message.replace(str(folder) + os.sep, "")  # the scratch folder varies
-            command = "bamax " + " ".join(case)
+            command = "bamax " + " ".join(_shown_arg(arg) for arg in case)
             rows.append(f"| {what} | `{command}` | {code} | `{message.replace('|', '/')}` | {problem or 'ok'} |")
     print("| bad input | command | exit | stderr | verdict |")
     print("|---|---|---:|---|---|")
