@@ -7,10 +7,10 @@ checks, in this order and before any parser sees the data:
 1. **the path**: it exists and is a regular file (a folder is "is a folder", not "no such
    file"); its size is at most the reader's limit (a 10 GB file is refused, not read);
 2. **the text**: UTF-8, a leading byte-order mark dropped (editors on Windows add one);
-3. **the JSON**: bracket nesting at most :data:`MAX_JSON_DEPTH` deep (scanned *before*
-   :func:`json.loads`, which would recurse and raise ``RecursionError`` on 100 000
-   ``[``), integer literals of at most :data:`MAX_INT_DIGITS` digits (a 5 000-digit
-   integer would make ``int()`` raise, and no field needs more than 64 bits), no
+3. **the JSON**: bracket nesting at most :data:`MAX_JSON_DEPTH` deep and number literals
+   of at most :data:`MAX_INT_DIGITS` digits, both found by one scan *before*
+   :func:`json.loads` (which would recurse and raise ``RecursionError`` on 100 000 ``[``;
+   a 5 000-digit integer would make ``int()`` raise, and no field needs 64 bits), no
    ``NaN``/``Infinity``/overflowing floats (not JSON, and never a valid value here);
 4. **the fields**: :func:`field_int`, :func:`field_str`, ... check a parsed value's type
    and range before the caller uses it, so a wrong type is a message, not a
@@ -107,29 +107,35 @@ def read_text(path: str | Path, what: str, limit: int) -> str:
 
 # -- JSON ---------------------------------------------------------------------------------
 def json_depth(data: bytes) -> int:
-    """Deepest ``[``/``{`` nesting of JSON bytes, not counting brackets inside strings.
+    """Deepest ``[``/``{`` nesting of JSON bytes, not counting brackets inside strings."""
+    return _scan(data)[0]
+
+
+def _scan(data: bytes) -> tuple[int, int]:
+    """``(deepest nesting, longest run of digits)`` outside string literals.
 
     Linear and recursion-free, so it is safe on any input: string literals are removed by
-    one regular expression, then the running count of the remaining brackets is a cumsum.
+    one regular expression, the running count of the remaining brackets is a cumsum, and
+    the longest digit run is found without converting a number (a run of more than
+    :data:`MAX_INT_DIGITS` digits is refused before ``int()`` would raise on it).
     """
     import numpy as np
 
-    brackets = _STRING.sub(b"", data).translate(None, _NOT_BRACKETS)
+    outside = _STRING.sub(b"", data)
+    long_run = _LONG_DIGITS.search(outside)
+    digits = len(long_run.group()) if long_run else 0
+    brackets = outside.translate(None, _NOT_BRACKETS)
     if not brackets:
-        return 0
+        return 0, digits
     codes = np.frombuffer(brackets, dtype=np.uint8)
     steps = np.where((codes == 0x5B) | (codes == 0x7B), 1, -1).astype(np.int64)
-    return int(np.cumsum(steps).max())
+    return int(np.cumsum(steps).max()), digits
 
 
 #: Every byte but the four brackets (deleted before counting).
 _NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
-
-
-def _parse_int(text: str) -> int:
-    if len(text.lstrip("-")) > MAX_INT_DIGITS:
-        raise _Refused(f"an integer of {len(text.lstrip('-'))} digits (at most {MAX_INT_DIGITS} are allowed)")
-    return int(text)
+#: A run of digits longer than any 64-bit integer.
+_LONG_DIGITS = re.compile(rb"[0-9]{%d,}" % (MAX_INT_DIGITS + 1))
 
 
 def _parse_float(text: str) -> float:
@@ -152,12 +158,14 @@ class _Refused(Exception):
 def parse_json(data: bytes | str, what: str, max_depth: int = MAX_JSON_DEPTH) -> object:
     """Parse untrusted JSON after the depth scan, with integer and float literals checked."""
     raw = data.encode("utf-8", "surrogatepass") if isinstance(data, str) else data
-    depth = json_depth(raw)
+    depth, digits = _scan(raw)
     if depth > max_depth:
         raise UntrustedFileError(f"{what} nests brackets {depth} deep; at most {max_depth} are allowed")
+    if digits > MAX_INT_DIGITS:
+        raise UntrustedFileError(f"{what} holds a number of {digits} digits (at most {MAX_INT_DIGITS} are allowed)")
     text = decode_text(raw, what) if isinstance(data, bytes) else data.removeprefix(_BOM)
     try:
-        return json.loads(text, parse_int=_parse_int, parse_float=_parse_float, parse_constant=_parse_constant)
+        return json.loads(text, parse_float=_parse_float, parse_constant=_parse_constant)
     except json.JSONDecodeError as exc:
         raise UntrustedFileError(f"{what} is not valid JSON: {exc.msg} (line {exc.lineno})") from None
     except _Refused as exc:
