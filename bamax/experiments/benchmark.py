@@ -232,7 +232,7 @@ def check_record(record: dict, where: str) -> dict:
     if "cells" in record:
         field_int(record["cells"], at("cells"), 2, rows * cols)
     if "wall_s" in record:
-        field_number(record["wall_s"], at("wall_s"), 0.0)
+        field_number(record["wall_s"], at("wall_s"))  # timing only: any finite number
     for name in ("policy", "mask_file", "end_reason"):
         if record.get(name) is not None:
             field_str(record[name], at(name), 4096)
