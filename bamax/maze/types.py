@@ -178,8 +178,9 @@ class Maze:
             if family not in FAMILY_NAMES:
                 raise MazeError(f"unknown maze family {family!r}; choose from: {', '.join(FAMILY_NAMES)}")
             mask = check_mask(_int_grid(data["mask"], rows, cols, "mask", 1).astype(bool), "maze mask")
-            check_shape_label(shape, mask, 0 if seed is None else seed)
         validate_walls(array, mask, min_open=family == PAPER)
+        if mask is not None:  # the label last: a broken maze is named for what breaks it
+            check_shape_label(shape, mask, 0 if seed is None else seed)
         return cls(rows, cols, array, seed, family, shape, mask)
 
     @classmethod
