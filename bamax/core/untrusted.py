@@ -123,7 +123,7 @@ def _scan(data: bytes) -> tuple[int, int]:
 
     outside = _STRING.sub(b"", data)
     long_run = _LONG_DIGITS.search(outside)
-    digits = len(long_run.group()) if long_run else 0
+    digits = max((len(run) for run in _DIGITS.findall(outside)), default=0) if long_run else 0
     brackets = outside.translate(None, _NOT_BRACKETS)
     if not brackets:
         return 0, digits
@@ -134,8 +134,9 @@ def _scan(data: bytes) -> tuple[int, int]:
 
 #: Every byte but the four brackets (deleted before counting).
 _NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
-#: A run of digits longer than any 64-bit integer.
+#: A run of digits longer than any 64-bit integer (then every run is measured).
 _LONG_DIGITS = re.compile(rb"[0-9]{%d,}" % (MAX_INT_DIGITS + 1))
+_DIGITS = re.compile(rb"[0-9]+")
 
 
 def _parse_float(text: str) -> float:
@@ -155,16 +156,27 @@ class _Refused(Exception):
     """Raised inside the JSON hooks; turned into one UntrustedFileError by :func:`parse_json`."""
 
 
-def parse_json(data: bytes | str, what: str, max_depth: int = MAX_JSON_DEPTH) -> object:
-    """Parse untrusted JSON after the depth scan, with integer and float literals checked."""
+def parse_json(
+    data: bytes | str,
+    what: str,
+    max_depth: int = MAX_JSON_DEPTH,
+    max_digits: int = MAX_INT_DIGITS,
+    finite: bool = True,
+) -> object:
+    """Parse untrusted JSON after the depth and digit scan, with float literals checked.
+
+    ``max_digits`` and ``finite=False`` are only for a format that needs them: a training
+    state holds a 128-bit RNG state (39 digits) and ``Infinity`` (no best score yet)."""
     raw = data.encode("utf-8", "surrogatepass") if isinstance(data, str) else data
     depth, digits = _scan(raw)
     if depth > max_depth:
         raise UntrustedFileError(f"{what} nests brackets {depth} deep; at most {max_depth} are allowed")
-    if digits > MAX_INT_DIGITS:
-        raise UntrustedFileError(f"{what} holds a number of {digits} digits (at most {MAX_INT_DIGITS} are allowed)")
+    if digits > max_digits:
+        raise UntrustedFileError(f"{what} holds a number of {digits} digits (at most {max_digits} are allowed)")
     text = decode_text(raw, what) if isinstance(data, bytes) else data.removeprefix(_BOM)
     try:
+        if not finite:
+            return json.loads(text)
         return json.loads(text, parse_float=_parse_float, parse_constant=_parse_constant)
     except json.JSONDecodeError as exc:
         raise UntrustedFileError(f"{what} is not valid JSON: {exc.msg} (line {exc.lineno})") from None
@@ -174,10 +186,10 @@ def parse_json(data: bytes | str, what: str, max_depth: int = MAX_JSON_DEPTH) ->
         raise UntrustedFileError(f"{what} nests too deep") from None
 
 
-def read_json(path: str | Path, what: str, limit: int) -> object:
+def read_json(path: str | Path, what: str, limit: int, max_digits: int = MAX_INT_DIGITS, finite: bool = True) -> object:
     """A file's JSON value, through every check above (the value's fields are the caller's)."""
     data = read_bytes(path, what, limit)
-    return parse_json(data, f"{what} {path}")
+    return parse_json(data, f"{what} {path}", max_digits=max_digits, finite=finite)
 
 
 # -- fields -------------------------------------------------------------------------------

@@ -384,7 +384,7 @@ def load_state(trainer: Trainer) -> None:
 
     state_dir = trainer.out / "state"
     try:
-        latest = read_json(state_dir / "latest.json", "training state", MAX_CONFIG_BYTES)
+        latest = read_json(state_dir / "latest.json", "training state", MAX_CONFIG_BYTES, max_digits=40, finite=False)
         tag = latest["tag"]  # type: ignore[index]
         if not isinstance(tag, (str, int)) or not str(tag).isalnum():
             raise ValueError(tag)
