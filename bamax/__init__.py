@@ -97,7 +97,7 @@ class _RegisterOnGymnasiumImport:
             run(module)
             _register_gymnasium_env()
 
-        loader.exec_module = exec_module  # type: ignore[method-assign]
+        loader.exec_module = exec_module
         return spec
 
 

@@ -678,7 +678,7 @@ def prepare_partial(partial_path: Path, resume: bool) -> None:
     end = data.rfind(b"\n") + 1  # the tail after the last newline is a half-written line
     last = data[: max(end - 1, 0)].rfind(b"\n") + 1
     line = data[last:end].decode(errors="replace")
-    if line.strip() and _parse_record(line) is None:
+    if line.strip() and _parse_record(line, f"{partial_path}") is None:
         end = last  # a broken last line that did end with a newline
     if end != len(data):
         with open(partial_path, "r+b") as handle:

@@ -24,7 +24,7 @@ stores and what the compiled scorer reads.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -48,9 +48,9 @@ class ScorerParams:
     hidden: tuple[int, int]
     theta: np.ndarray
     """All weights, ``TENSOR_NAMES`` order, each tensor row-major."""
-    adam_m: np.ndarray = field(default=None)  # type: ignore[assignment]
+    adam_m: np.ndarray = None  # type: ignore[assignment]  # set in __post_init__
     """Adam's first moments (same layout as ``theta``)."""
-    adam_v: np.ndarray = field(default=None)  # type: ignore[assignment]
+    adam_v: np.ndarray = None  # type: ignore[assignment]  # set in __post_init__
     """Adam's second moments."""
     adam_t: int = 0
     """Adam steps taken."""
@@ -71,7 +71,7 @@ class ScorerParams:
     @classmethod
     def initial(cls, features: int, hidden: tuple[int, int], rng: np.random.Generator) -> ScorerParams:
         """``nn.Linear``'s default initialisation, drawn from ``rng``: weight, then bias, per layer."""
-        parts = []
+        parts: list[np.ndarray] = []
         for shape in tensor_shapes(features, hidden):
             fan_in = shape[1] if len(shape) == 2 else parts[-1].shape[1]
             bound = 1.0 / np.sqrt(fan_in)

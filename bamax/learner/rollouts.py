@@ -44,6 +44,7 @@ import numpy as np
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text, ensure_dir
 from bamax.features.moves import NUM_FEATURES
+from bamax.learner.fit import ScorerParams
 
 #: Stream tag of the network's initial weights (apart from the run's own ``default_rng(seed)``).
 INIT_STREAM = 1
@@ -281,8 +282,8 @@ STATE_FORMAT = "bamax-rollouts-state/1"
 class RunState:
     """Everything a run carries from one round to the next (saved after every round, for ``--resume``)."""
 
-    params: object
-    """The network's weights and Adam state (:class:`bamax.learner.fit.ScorerParams`)."""
+    params: ScorerParams
+    """The network's weights and Adam state."""
     rng: np.random.Generator
     """The one stream of mazes, decision sampling and minibatch orders."""
     replay: list = dataclasses.field(default_factory=list)
@@ -340,7 +341,6 @@ def save_state(out: Path, state: RunState) -> None:
 def load_state(out: Path, config: RolloutConfig) -> RunState:
     """The state :func:`save_state` wrote last; a missing or damaged one is a CheckpointError."""
     from bamax.core.errors import CheckpointError
-    from bamax.learner.fit import ScorerParams
 
     state_dir = out / "state"
     try:
@@ -375,7 +375,6 @@ def train(
     from tqdm import tqdm
 
     from bamax.core.seeds import training_seeds
-    from bamax.learner.fit import ScorerParams
     from bamax.models.checkpoint import save_policy
 
     config.check()
