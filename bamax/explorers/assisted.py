@@ -93,6 +93,7 @@ import numpy as np
 
 from bamax.core.rng import tie_keys
 from bamax.explorers import give_way
+from bamax.explorers.assigned_episodes import RANDOM_RULE, Recorder, Scorer, rule_scorer, run_assigned_episodes
 from bamax.explorers.base import Explorer
 from bamax.explorers.frontier_episodes import FIRST_UNEXPLORED, NO_PATH, POLICY_STREAM, run_frontier_episodes
 from bamax.search import astar, bfs
@@ -305,6 +306,10 @@ class AssistedExplorer(Explorer):
         self.convoy = ConvoyRule(stall_limit)
         if name is not None:
             self.name = name
+        #: Training hooks (claims only; :func:`bamax.explorers.learned.assigned_explorer`):
+        #: ``(B, 3)`` rows ``(step, agent, move)`` of forced moves, and a decision recorder.
+        self.override: np.ndarray | None = None
+        self.recorder: Recorder | None = None
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
@@ -322,7 +327,11 @@ class AssistedExplorer(Explorer):
         actions = np.full(deciding.shape, STAY, dtype=np.int64)
         if deciding.any() and self.claims:
             # claims need a policy with scores (checked in __init__)
-            actions, deciding = claimed_choices(world, cast(Any, self.policy).scores(world, deciding), deciding)
+            scores = _overridden(world, cast(Any, self.policy).scores(world, deciding), deciding, self.override)
+            before = deciding
+            actions, deciding = claimed_choices(world, scores, deciding)
+            if self.recorder is not None:
+                _record_decisions(world, before, actions, self.recorder)
         elif deciding.any():
             chosen = np.asarray(self.policy(world, deciding), dtype=np.int64).reshape(deciding.shape)
             actions = np.where(deciding, chosen, actions)
@@ -342,26 +351,67 @@ class AssistedExplorer(Explorer):
 
     @property
     def compiled_episodes(self) -> bool:  # type: ignore[override]  # read-only: computed from the configuration
-        """Whether :meth:`run_until` can play this configuration: a policy with a compiled
-        rule (``compiled_rule``), nearest assistance, no claims, the default patience and
-        stall limit (:mod:`bamax.explorers.frontier_episodes`)."""
-        return self._compiled_rule() is not None
+        """Whether :meth:`run_until` can play this configuration (default patience and stall
+        limit): a policy with a compiled rule (``compiled_rule``), nearest assistance and no
+        claims (:mod:`bamax.explorers.frontier_episodes`), or a policy with a compiled scorer
+        (``compiled_scorer``), claims and assigned assistance
+        (:mod:`bamax.explorers.assigned_episodes`)."""
+        return self._compiled_rule() is not None or self._compiled_scorer() is not None
+
+    def _default_limits(self) -> bool:
+        return self.patience == PATIENCE and self.convoy.stall_limit is None
 
     def _compiled_rule(self) -> int | None:
-        default = (
-            self.assistance is nearest_assistance
-            and not self.claims
-            and self.patience == PATIENCE
-            and self.convoy.stall_limit is None
-        )
+        default = self.assistance is nearest_assistance and not self.claims and self._default_limits()
         return getattr(self.policy, "compiled_rule", None) if default else None
+
+    def _compiled_scorer(self) -> Scorer | None:
+        default = self.assistance is assigned_assistance and self.claims and self._default_limits()
+        return getattr(self.policy, "compiled_scorer", None) if default else None
 
     def run_until(self, world: World, stop: int) -> None:
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
+        scorer = self._compiled_scorer()
+        if scorer is not None:
+            run_assigned_episodes(
+                world, stop, self.keys, scorer, self.jam, self.convoy, self.idle, self.patience, self.override,
+                self.recorder,
+            )  # fmt: skip
+            return
         rule = self._compiled_rule()
         if rule is None:
             raise TypeError(f"{self.name}: this configuration has no compiled episode (compiled_episodes)")
         run_frontier_episodes(world, stop, self.keys, rule, self.jam, self.convoy, self.idle, self.patience)
+
+
+def _overridden(world: World, scores: np.ndarray, deciding: np.ndarray, override: np.ndarray | None) -> np.ndarray:
+    """``scores`` with each maze's forced move (``override`` rows ``(step, agent, move)``) scored
+    +inf at its step when that agent is deciding (as the training loop's ``OverridePolicy``)."""
+    if override is None:
+        return scores
+    scores = np.array(scores, dtype=np.float64)
+    step, agent, move = override[:, 0], override[:, 1], override[:, 2]
+    rows = np.arange(world.num_mazes)
+    hit = (step == world.t) & (agent >= 0) & (move >= 0) & (move < 6)
+    hit[hit] &= deciding[rows[hit], agent[hit]]
+    scores[rows[hit], agent[hit], move[hit]] = np.inf
+    return scores
+
+
+def _record_decisions(world: World, deciding: np.ndarray, actions: np.ndarray, recorder: Recorder) -> None:
+    """Record the decisions with two or more open unexplored sides free of lower-index agents'
+    claims (``RecordingPolicy.record`` without its subsampling)."""
+    from bamax.features.moves import move_features
+
+    cells = world.nbr[world.pos]  # (B, k, 6)
+    chosen = np.where(actions >= 0, np.take_along_axis(cells, np.maximum(actions, 0)[..., None], -1)[..., 0], -1)
+    earlier = np.tril(np.ones((world.num_agents, world.num_agents), dtype=bool), -1)  # [i, j]: j < i
+    claimed = (cells[:, :, :, None] == chosen[:, None, None, :]) & earlier[None, :, None, :]
+    options = world.open_unexplored_sides() & ~claimed.any(-1)
+    which = deciding & (options.sum(-1) >= 2)
+    if which.any():
+        b, i = np.nonzero(which)
+        recorder.add(b, world.t, i, options[b, i], move_features(world, which))
 
 
 # -- policies --------------------------------------------------------------------------
@@ -371,6 +421,8 @@ class _SeededPolicy:
     #: The rule's number in compiled episodes (:mod:`bamax.explorers.frontier_episodes`);
     #: None: the policy runs in Python only. A subclass changing the rule must reset it.
     compiled_rule: int | None = None
+    #: The policy's ``scores`` in compiled episodes with claims (:mod:`bamax.explorers.assigned_episodes`).
+    compiled_scorer: Scorer | None = None
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         self.keys = keys
@@ -394,6 +446,8 @@ class first_unexplored_policy(_SeededPolicy):
     of ``tie_keys(keys, t, (k, 6))`` (the explorer's own stream, as before the rules)."""
 
     compiled_rule = FIRST_UNEXPLORED
+    #: ``random-assigned``'s scorer in compiled episodes (its ``scores``).
+    compiled_scorer = rule_scorer(RANDOM_RULE)
 
     def draws(self, world: World) -> np.ndarray:
         return tie_keys(self.keys, world.t, (world.num_agents, 6))

@@ -340,6 +340,46 @@ def _convoy_moves(
 
 # -- whole episodes ----------------------------------------------------------------------
 @njit(cache=True)
+def finish_step(
+    nbr, open_b, explored_b, pos_b, occupied_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
+    reachable_b, active_b, jammed_b, streak_b, idle_b, idle_turn_b, out_b, draws_b, yielded, moved_b,
+    new_cell_b, collided_b, blocked, n_failed, b, t, t0, goal, max_steps, stall_limit, stall, last_count,
+    path, path_len, failed_seen, convoy_steps, parent, queue, explored_count, explored_reachable,
+    reachable_count, done, completed, steps, end_reason, coverage, history, record,
+):  # fmt: skip
+    """The end of ``AssistedExplorer.act`` and its ``update`` for maze ``b``, shared by every
+    assisted explorer's compiled episode: give-way and convoy on the chosen moves ``out_b``,
+    the world's move loop to step ``t``, then jams, idle counts and the convoy's stall counter.
+    True if the maze ended."""
+    if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
+        _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
+    if stall[b] >= stall_limit:
+        _convoy_moves(
+            nbr, open_b, explored_b, pos_b, active_b, blocked, n_failed, b, path, path_len, failed_seen, parent, queue,
+            out_b,
+        )  # fmt: skip
+        convoy_steps[b] += 1
+    found, found_reachable = step_maze(
+        nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
+        reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b,
+    )  # fmt: skip
+    _count_jams(collided_b, streak_b, jammed_b)
+    for i in range(pos_b.shape[0]):
+        idle_b[i] = 0 if new_cell_b[i] else idle_b[i] + idle_turn_b[i]
+    ended = end_step(
+        b, t, t0, goal, max_steps, found, found_reachable, explored_count, explored_reachable, reachable_count,
+        done, completed, steps, end_reason, coverage, history, record, pos_b,
+    )  # fmt: skip
+    if explored_count[b] > last_count[b]:  # ConvoyRule.update
+        stall[b] = 0
+        path_len[b] = NO_PATH
+    else:
+        stall[b] += 1
+    last_count[b] = explored_count[b]
+    return ended
+
+
+@njit(cache=True)
 def frontier_episodes(
     state,
     t0,
@@ -505,74 +545,14 @@ def frontier_episodes(
                     out_b,
                     idle_turn_b,
                 )
-            if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
-                _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
-            if stall[b] >= stall_limit:
-                _convoy_moves(
-                    nbr,
-                    open_b,
-                    explored_b,
-                    pos_b,
-                    active_b,
-                    blocked,
-                    n_failed,
-                    b,
-                    path,
-                    path_len,
-                    failed_seen,
-                    parent,
-                    queue,
-                    out_b,
-                )
-                convoy_steps[b] += 1
             t += 1
-            found, found_reachable = step_maze(
-                nbr,
-                open_b,
-                pos_b,
-                occupied_b,
-                explored_b,
-                visited_b,
-                in_trip_b,
-                bt_moves_b,
-                bts_b,
-                collisions_b,
-                reachable_b,
-                out_b,
-                active_b,
-                moved_b,
-                new_cell_b,
-                collided_b,
-            )
-            _count_jams(collided_b, streak_b, jammed_b)
-            for i in range(k):
-                idle_b[i] = 0 if new_cell_b[i] else idle_b[i] + idle_turn_b[i]
-            ended = end_step(
-                b,
-                t,
-                t0,
-                goal,
-                max_steps,
-                found,
-                found_reachable,
-                explored_count,
-                explored_reachable,
-                reachable_count,
-                done,
-                completed,
-                steps,
-                end_reason,
-                coverage,
-                history,
-                record,
-                pos_b,
-            )
-            if explored_count[b] > last_count[b]:  # ConvoyRule.update
-                stall[b] = 0
-                path_len[b] = NO_PATH
-            else:
-                stall[b] += 1
-            last_count[b] = explored_count[b]
+            ended = finish_step(
+                nbr, open_b, explored_b, pos_b, occupied_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
+                reachable_b, active_b, jammed_b, streak_b, idle_b, idle_turn_b, out_b, draws_b, yielded, moved_b,
+                new_cell_b, collided_b, blocked, n_failed, b, t, t0, goal, max_steps, stall_limit, stall, last_count,
+                path, path_len, failed_seen, convoy_steps, parent, queue, explored_count, explored_reachable,
+                reachable_count, done, completed, steps, end_reason, coverage, history, record,
+            )  # fmt: skip
             if ended:
                 break
         for j in range(k):

@@ -42,8 +42,10 @@ from pathlib import Path
 
 import numpy as np
 
+from bamax.explorers.assigned_episodes import NETWORK, Recorder, Scorer
 from bamax.explorers.assisted import PATIENCE, AssistedExplorer
 from bamax.explorers.base import Explorer
+from bamax.models.move_weights import as_weights, move_scores
 from bamax.search.bfs import STAY, nearest_unexplored_step
 
 MASKS = ("unexplored", "open", "none")
@@ -87,6 +89,29 @@ def _read(path, shipped: bool = False):
     return _cached_policy(str(path.resolve()), path.stat().st_mtime)
 
 
+def load_move_weights(checkpoint=None):
+    """``(weights, config)`` of ``bamax``'s move scorer (default: the shipped one) as numpy
+    arrays, cached per file: no torch. A file of another architecture is a CheckpointError
+    that says which method it fits."""
+    from bamax.core.errors import CheckpointError
+    from bamax.models.checkpoint import architecture_name
+
+    path = Path(SHIPPED_MODEL if checkpoint is None else checkpoint)
+    if not path.exists():
+        raise CheckpointError(f"{'the shipped model' if checkpoint is None else 'checkpoint'} {path} does not exist")
+    found = architecture_name(path)
+    if found != "bamax-move-q":
+        raise CheckpointError(f"checkpoint {path} holds a {found} network (a bamax-paper policy), not bamax-move-q")
+    return _cached_weights(str(path.resolve()), path.stat().st_mtime)
+
+
+@lru_cache(maxsize=8)
+def _cached_weights(path: str, mtime: float):
+    from bamax.models.checkpoint import load_move_weights as load
+
+    return load(path)
+
+
 def network_architecture(network) -> str:
     """``bamax-move-q`` for ``bamax``'s move scorer, ``bamax-q`` for the paper's network."""
     return network.architecture()["name"] if hasattr(network, "architecture") else "bamax-q"
@@ -109,8 +134,9 @@ def checkpoint_for(method: str, checkpoint=None) -> Path | None:
     default, architecture = LEARNED[method]
     if checkpoint is None:
         return default
-    network, _ = _read(checkpoint)
-    return Path(checkpoint) if network_architecture(network) == architecture else default
+    from bamax.models.checkpoint import architecture_name
+
+    return Path(checkpoint) if architecture_name(checkpoint) == architecture else default
 
 
 def action_mask(world, mask: str) -> np.ndarray:
@@ -191,31 +217,68 @@ class NetworkPolicy:
 
 
 class MovePolicy:
-    """``bamax``'s move scorer as a policy: the best-scored open unexplored side of ``deciding`` agents."""
+    """``bamax``'s move scorer as a policy: the best-scored open unexplored side of ``deciding`` agents.
+
+    ``network``: :class:`~bamax.models.move_weights.MoveWeights` or a torch ``MoveQNetwork``
+    (training's; its parameters are read again at each ``reset``, so a network trained in
+    place plays its new weights). Scores are compiled (:func:`bamax.models.move_weights.move_scores`),
+    the very numbers the compiled episodes compute (``compiled_scorer``).
+    """
 
     def __init__(self, network):
         self.network = network
+        self.weights = as_weights(network)
 
     def reset(self, world, keys) -> None:
-        pass
+        self.weights = as_weights(self.network)
+
+    @property
+    def compiled_scorer(self) -> Scorer:
+        return Scorer(NETWORK, self.weights)
 
     def scores(self, world, deciding: np.ndarray) -> np.ndarray:
         """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere)."""
-        import torch
-
-        from bamax.features.moves import move_features
-
-        q = np.zeros(deciding.shape + (6,), dtype=np.float32)
-        if deciding.any():
-            views = move_features(world, deciding)
-            with torch.inference_mode():
-                q[deciding] = self.network(torch.from_numpy(views)).numpy()
-        return q
+        return move_scores(world, deciding, self.weights)
 
     def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
         allowed = world.open_unexplored_sides()
         best = np.where(allowed, self.scores(world, deciding), -np.inf).argmax(-1)
         return np.where(deciding & allowed.any(-1), best, STAY)
+
+
+#: The move scorers of the assigned explorers by name (:func:`assigned_explorer`).
+RULE_SCORERS = ("pocket", "pocket-one-step", "random")
+
+
+def assigned_explorer(scorer, override: np.ndarray | None = None, record: bool = False, **options) -> AssistedExplorer:
+    """The explorer of ``bamax`` / ``pocket-assigned`` / ``random-assigned`` with its training hooks.
+
+    ``scorer``: :class:`~bamax.models.move_weights.MoveWeights` or a torch ``MoveQNetwork``
+    (the network), ``"pocket"`` (round 0 of training), ``"pocket-one-step"`` or ``"random"``.
+    ``override`` ``(B, 3)`` int64 rows ``(step, agent, move)``, step -1 for none: at that step,
+    if that agent is deciding, it plays ``move`` (when no lower-index agent claimed that cell).
+    ``record``: keep every decision with two or more free open unexplored sides in
+    ``explorer.recorder`` (``explorer.recorder.records()`` after the episode). Compiled and
+    step-by-step play (failure steps, ``on_step``) apply both hooks alike.
+    Play it with :func:`bamax.runner.run_world` (or :func:`bamax.runner.play_assigned`).
+    """
+    from bamax.explorers.assisted import first_unexplored_policy
+    from bamax.explorers.pocket import pocket_policy
+
+    if isinstance(scorer, str):
+        if scorer not in RULE_SCORERS:
+            raise ValueError(f"unknown scorer {scorer!r}; choose from: network weights, {', '.join(RULE_SCORERS)}")
+        policy = first_unexplored_policy() if scorer == "random" else pocket_policy(lookahead=scorer == "pocket")
+    else:
+        policy = MovePolicy(scorer)
+    explorer = AssistedExplorer(policy, assistance="assigned", claims=True, name="bamax", **options)
+    if override is not None:
+        override = np.ascontiguousarray(override, dtype=np.int64)
+        if override.ndim != 2 or override.shape[1] != 3:
+            raise ValueError(f"override must be (B, 3) rows (step, agent, move), got shape {override.shape}")
+    explorer.override = override
+    explorer.recorder = Recorder() if record else None
+    return explorer
 
 
 def _policy_setup(checkpoint, network, mask, threads):
@@ -276,11 +339,8 @@ class BamaxExplorer(AssistedExplorer):
     ):
         self.config: dict = {}
         if network is None:
-            network, self.config = load_network(checkpoint, SHIPPED_MODEL, "bamax-move-q")
-        if threads is not None:
-            import torch
-
-            torch.set_num_threads(threads)
+            network, self.config = load_move_weights(checkpoint)
+        # (``threads``: kept for the command line; inference is compiled and single-threaded)
         super().__init__(
             MovePolicy(network), patience=patience, stall_limit=stall_limit, assistance="assigned", claims=True
         )

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bamax.explorers.assigned_episodes import POCKET_ONE_STEP, POCKET_RULE, Scorer, rule_scorer
 from bamax.explorers.assisted import AssistedExplorer, _SeededPolicy
 from bamax.explorers.frontier_episodes import POCKET, POCKET_LOOKAHEAD
 from bamax.features.moves import NOTHING_AHEAD, lookahead_values, pocket_counts
@@ -39,6 +40,11 @@ class pocket_policy(_SeededPolicy):
     @property
     def compiled_rule(self) -> int:  # type: ignore[override]  # read-only: follows lookahead
         return POCKET_LOOKAHEAD if self.lookahead else POCKET
+
+    @property
+    def compiled_scorer(self) -> Scorer:  # type: ignore[override]  # read-only: follows lookahead
+        """``pocket-assigned``'s scorer in compiled episodes (its ``scores``)."""
+        return rule_scorer(POCKET_RULE if self.lookahead else POCKET_ONE_STEP)
 
     def rank(self, world) -> np.ndarray:
         """``(B, k, 6)`` int: lower is better (pocket count, then look-ahead)."""

@@ -38,8 +38,10 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
 from bamax.maze.hexgrid import cube_coords
+from bamax.world.lockstep import step_kernel
 
 NUM_FEATURES = 10
 #: Radius of the neighbourhood counts around a move's cell.
@@ -87,50 +89,121 @@ def world_exists(world) -> np.ndarray:
 
 
 def move_features(world, which: np.ndarray) -> np.ndarray:
-    """``(n, 6, NUM_FEATURES)`` float32 for the agents ``which`` ``(B, k)``, row-major order."""
+    """``(n, 6, NUM_FEATURES)`` float32 for the agents ``which`` ``(B, k)``, row-major order.
 
-    b_idx, agent = np.nonzero(which)
-    k = world.num_agents
+    Compiled (:func:`agent_features`, the function the compiled episodes call), so that the
+    step-by-step and the compiled ``bamax`` read the very same numbers."""
+    which = np.ascontiguousarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
+    return _features_batch(*feature_tables(world), world.explored, world_exists(world), world.occupied, world.pos, which)
+
+
+def feature_tables(world) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(nbr, cube, patch, ring)``: the constant tables :func:`agent_features` reads."""
     cube = cube_coords(world.rows, world.cols).astype(np.int64)
-    here = world.pos[b_idx, agent]
-    target = world.nbr[here]  # (n, 6); -1 off grid
-    cells = np.where(target >= 0, target, here[:, None])
-    others = world.pos[b_idx]  # (n, k)
-    is_other = np.arange(k)[None, :] != agent[:, None]
+    return world.nbr, cube, patch_table(world.rows, world.cols), _ring(RADIUS).astype(np.int64)
 
-    def nearest_other(from_cells):  # (n, m) -> (n, m) hex distance to the nearest other agent
-        gap = np.abs(cube[from_cells][:, :, None, :] - cube[others][:, None, :, :]).max(-1)
-        return np.where(is_other[:, None, :], gap, 10**6).min(-1)
 
-    to_c = nearest_other(cells).astype(np.float32)
-    from_here = nearest_other(here[:, None])
-    rows = b_idx[:, None, None]
-    ring = _ring(RADIUS)
-    around = patch_table(world.rows, world.cols)[cells]  # (n, 6, P)
-    inside = around >= 0
-    safe = np.maximum(around, 0)
-    exists = inside & world_exists(world)[rows, safe]
-    unexplored = exists & ~world.explored[rows, safe]
-    occupant = np.zeros((world.num_mazes, world.num_cells), dtype=np.int64)  # agent index + 1
-    occupant[np.repeat(np.arange(world.num_mazes), k), world.pos.reshape(-1)] = np.tile(
-        np.arange(1, k + 1), world.num_mazes
-    )
-    who = np.where(exists, occupant[rows, safe] - 1, -1)
-    other = (who >= 0) & (who != agent[:, None, None])
-    first = (who >= 0) & (who < agent[:, None, None]) & (ring == 1)
-    columns = [
-        pocket_counts(world)[b_idx, agent] / 6.0,
-        lookahead_values(world)[b_idx, agent] / 6.0,
-        np.minimum(to_c / DISTANCE_SCALE, 1.0),
-        np.clip(to_c - from_here, -1, 1),
-        (other & (ring <= 2)).sum(-1),
-        other.sum(-1),
-        (unexplored & (ring <= 2)).sum(-1) / 18.0,
-        unexplored.sum(-1) / 36.0,
-        (exists & (ring <= 2)).sum(-1) / 18.0,
-        first.any(-1),
-    ]
-    return np.stack(columns, axis=-1).astype(np.float32)
+@step_kernel
+def _hex_distance(cube, a, b):
+    return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
+
+
+@step_kernel
+def _nearest_other(cube, pos_b, i, c):
+    """Hex distance from cell ``c`` to the nearest agent but ``i`` (10**6: there is none)."""
+    best = 10**6
+    for j in range(pos_b.shape[0]):
+        if j != i:
+            best = min(best, _hex_distance(cube, c, pos_b[j]))
+    return best
+
+
+@step_kernel
+def _unexplored_count(nbr, explored_b, exists_b, c):
+    """Existing unexplored cells around cell ``c``."""
+    count = 0
+    for e in range(6):
+        x = nbr[c, e]
+        if x >= 0 and exists_b[x] and not explored_b[x]:
+            count += 1
+    return count
+
+
+@step_kernel
+def _lookahead(nbr, explored_b, exists_b, c):
+    """:func:`lookahead_values` of the candidate cell ``c``."""
+    c_unexplored = 1 if exists_b[c] and not explored_b[c] else 0
+    ahead = NOTHING_AHEAD
+    for e in range(6):
+        x = nbr[c, e]
+        if x >= 0 and exists_b[x] and not explored_b[x]:
+            ahead = min(ahead, _unexplored_count(nbr, explored_b, exists_b, x) - c_unexplored)
+    return ahead
+
+
+@step_kernel
+def _agent_at(pos_b, cell):
+    """The agent standing on ``cell`` (-1: nobody)."""
+    for j in range(pos_b.shape[0]):
+        if pos_b[j] == cell:
+            return j
+    return -1
+
+
+@step_kernel
+def agent_features(nbr, cube, patch, ring, explored_b, exists_b, occupied_b, pos_b, i, out, row):
+    """The features of agent ``i``'s six moves (module table) into ``out[row]`` ``(6, F)`` float32.
+
+    The one implementation of the table: counts in integers, divisions in float64, one
+    rounding to float32 (what numpy's formula of each column gives)."""
+    here = pos_b[i]
+    from_here = _nearest_other(cube, pos_b, i, here)
+    for d in range(6):
+        target = nbr[here, d]
+        c = target if target >= 0 else here
+        to_c = _nearest_other(cube, pos_b, i, c)
+        pocket = _unexplored_count(nbr, explored_b, exists_b, c) if target >= 0 else 0
+        ahead = _lookahead(nbr, explored_b, exists_b, c) if target >= 0 else NOTHING_AHEAD
+        near2 = near3 = unexplored2 = unexplored3 = exist2 = first = 0
+        for p in range(patch.shape[1]):
+            x = patch[c, p]
+            if x < 0 or not exists_b[x]:
+                continue
+            inner = ring[p] <= 2
+            exist2 += inner
+            if not explored_b[x]:
+                unexplored3 += 1
+                unexplored2 += inner
+            elif occupied_b[x]:
+                who = _agent_at(pos_b, x)
+                if who >= 0 and who != i:
+                    near3 += 1
+                    near2 += inner
+                if 0 <= who < i and ring[p] == 1:
+                    first = 1
+        out[row, d, 0] = np.float32(pocket / 6.0)
+        out[row, d, 1] = np.float32(ahead / 6.0)
+        out[row, d, 2] = min(np.float32(np.float32(to_c) / np.float32(DISTANCE_SCALE)), np.float32(1.0))
+        out[row, d, 3] = np.float32(max(-1, min(1, to_c - from_here)))
+        out[row, d, 4] = np.float32(near2)
+        out[row, d, 5] = np.float32(near3)
+        out[row, d, 6] = np.float32(unexplored2 / 18.0)
+        out[row, d, 7] = np.float32(unexplored3 / 36.0)
+        out[row, d, 8] = np.float32(exist2 / 18.0)
+        out[row, d, 9] = np.float32(first)
+
+
+@njit(cache=True)
+def _features_batch(nbr, cube, patch, ring, explored, exists, occupied, pos, which):
+    b_count, k = which.shape
+    out = np.zeros((which.sum(), 6, NUM_FEATURES), dtype=np.float32)
+    row = 0
+    for b in range(b_count):
+        for i in range(k):
+            if which[b, i]:
+                agent_features(nbr, cube, patch, ring, explored[b], exists[b], occupied[b], pos[b], i, out, row)
+                row += 1
+    return out
 
 
 def _unexplored(world) -> np.ndarray:

@@ -21,12 +21,16 @@ from __future__ import annotations
 import json
 import struct
 from pathlib import Path
-
-import torch
+from typing import TYPE_CHECKING
 
 from bamax.core.errors import CheckpointError
 from bamax.core.files import atomic_write_bytes, atomic_write_text
-from bamax.models.paper_network import BamaxQNetwork, architecture
+
+if TYPE_CHECKING:  # torch is imported where a torch network is built or saved, never for inference
+    import numpy as np
+    import torch
+
+    from bamax.models.move_weights import MoveWeights
 
 POLICY_FORMAT = "bamax-policy/1"
 MAX_HEADER_BYTES = 10_000_000
@@ -44,6 +48,8 @@ def tensors_to_bytes(tensors: dict[str, torch.Tensor], metadata: dict[str, str])
 
 def save_policy(path: str | Path, net, config: dict | None = None) -> Path:
     """Write ``path`` (.safetensors) and its ``.json`` beside it; returns the weights path."""
+    from bamax.models.paper_network import architecture
+
     path = Path(path)
     arch = net.architecture() if hasattr(net, "architecture") else architecture(net)
     meta = {"format": POLICY_FORMAT, "architecture": json.dumps(arch, sort_keys=True)}
@@ -108,6 +114,7 @@ def load_policy(path: str | Path) -> tuple[torch.nn.Module, dict]:
 def _build(path: Path, arch_text: str) -> torch.nn.Module:
     """The paper's network (``bamax-q``) or ``bamax``'s move scorer (``bamax-move-q``)."""
     from bamax.models import move_scorer
+    from bamax.models.paper_network import BamaxQNetwork
 
     try:
         arch = json.loads(arch_text)
@@ -127,6 +134,8 @@ def _build(path: Path, arch_text: str) -> torch.nn.Module:
 
 
 def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Tensor]) -> None:
+    import torch
+
     expected = {k: v.shape for k, v in net.state_dict().items()}
     missing = sorted(set(expected) - set(tensors))
     extra = sorted(set(tensors) - set(expected))
@@ -143,6 +152,68 @@ def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Te
             )
         if not torch.isfinite(tensor).all():
             raise CheckpointError(f"checkpoint {path} holds non-finite weights in {name}")
+
+
+def read_numpy(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """:func:`read_safetensors` as numpy arrays (``safetensors.numpy``): no torch import."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise CheckpointError(f"checkpoint {path} does not exist") from None
+    except OSError as exc:
+        raise CheckpointError(f"cannot read checkpoint {path}: {exc.strerror}") from None
+    metadata = _header_metadata(path, data)
+    from safetensors.numpy import load
+
+    try:
+        arrays = load(data)
+    except Exception as exc:  # safetensors raises its own error types for bad bytes
+        raise CheckpointError(f"checkpoint {path} is corrupt or truncated ({exc})") from None
+    return arrays, metadata
+
+
+def load_move_weights(path: str | Path) -> tuple[MoveWeights, dict]:
+    """``bamax``'s move scorer at ``path`` as numpy arrays (inference without torch) and its
+    sidecar config: names, shapes, dtypes and finite values checked against the architecture
+    in the file's metadata; any defect is a :class:`~bamax.core.errors.CheckpointError`."""
+    from bamax.features.moves import NUM_FEATURES
+    from bamax.models.move_weights import check_architecture, check_weights
+
+    path = Path(path)
+    arrays, metadata = read_numpy(path)
+    if metadata.get("format") != POLICY_FORMAT:
+        raise CheckpointError(
+            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
+        )
+    try:
+        hidden = check_architecture(json.loads(metadata.get("architecture", "")), NUM_FEATURES)
+        weights = check_weights(arrays, NUM_FEATURES, hidden)
+    except (ValueError, TypeError) as exc:  # (json.JSONDecodeError is a ValueError)
+        raise CheckpointError(f"checkpoint {path} is not a usable bamax-move-q network ({exc})") from None
+    return weights, _sidecar(path)
+
+
+def architecture_name(path: str | Path) -> str:
+    """The ``name`` of the architecture a policy file declares (header only; no torch)."""
+    path = Path(path)
+    try:
+        metadata = _header_metadata(path, path.read_bytes())
+    except FileNotFoundError:
+        raise CheckpointError(f"checkpoint {path} does not exist") from None
+    except OSError as exc:
+        raise CheckpointError(f"cannot read checkpoint {path}: {exc.strerror}") from None
+    if metadata.get("format") != POLICY_FORMAT:
+        raise CheckpointError(
+            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
+        )
+    try:
+        name = json.loads(metadata.get("architecture", "")).get("name")
+    except (ValueError, AttributeError):
+        name = None
+    if name not in ("bamax-q", "bamax-move-q"):
+        raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({name!r})")
+    return str(name)
 
 
 def _sidecar(path: Path) -> dict:

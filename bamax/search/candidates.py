@@ -96,58 +96,78 @@ def assisted_candidates(nbr, open_sides, explored, pos, assisted, blocked, reser
 
 @njit(cache=True)
 def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalty, width, levels):
-    """The shared body of the two candidate kernels: per maze, each agent of ``which``
-    searches (``levels``: :func:`_bfs_levels`, else :func:`_bfs_distances` stopping after
-    as many frontier cells as there are agents), the frontier cells met form the columns
-    (in cell order) and ``cost`` is distance plus ``penalty`` for ``reserved`` cells.
-    A maze that meets more than ``width`` cells gets ``n_columns = -1``."""
+    """The shared body of the two candidate kernels: per maze, :func:`candidates_maze`."""
     b_count, k = pos.shape
     n = nbr.shape[0]
     cost = np.full((b_count, k, width), FAR, dtype=np.int64)
     columns = np.full((b_count, width), -1, dtype=np.int64)
     n_columns = np.zeros(b_count, dtype=np.int64)
-    dist = np.full((k, n), -1, dtype=np.int32)
-    queue = np.empty((k, n + 1), dtype=np.int64)  # (+1: _bfs_levels writes one past its tail)
-    reached = np.zeros(k, dtype=np.int64)  # queue length of each agent's search
-    flag = np.zeros(n, dtype=np.bool_)
+    scratch = candidates_scratch(n, k)
     for b in range(b_count):
-        agents = 0
-        for i in range(k):
-            agents += which[b, i]
-        if agents == 0:
-            continue
-        count = 0
-        for i in range(k):
-            reached[i] = 0
-            if not which[b, i]:
-                continue
-            if levels:
-                reached[i] = _bfs_levels(
-                    nbr, open_sides[b], explored[b], pos[b, i], blocked[b], reserved[b], dist[i], queue[i], agents
-                )
-            else:
-                reached[i] = _bfs_distances(
-                    nbr, open_sides[b], explored[b], pos[b, i], blocked[b], dist[i], queue[i], agents
-                )
-            count = _add_columns(explored[b], queue[i], reached[i], flag, columns[b], count, width)
-        if count > width:  # too many to hold: the caller does this maze in full
-            for i in range(k):
-                for q in range(reached[i]):
-                    flag[queue[i, q]] = False
-            n_columns[b] = -1
-        else:
-            columns[b, :count].sort()
-            n_columns[b] = count
-            for col in range(count):
-                c = columns[b, col]
-                flag[c] = False
-                for i in range(k):
-                    if dist[i, c] >= 0:
-                        cost[b, i, col] = dist[i, c] + penalty * reserved[b, c]
-        for i in range(k):  # reset the touched distances (keeps the reset O(visited))
-            for q in range(reached[i]):
-                dist[i, queue[i, q]] = -1
+        n_columns[b] = candidates_maze(
+            nbr, open_sides[b], explored[b], pos[b], which[b], blocked[b], reserved[b], penalty, width, levels,
+            cost[b], columns[b], *scratch,
+        )  # fmt: skip
     return cost, columns, n_columns
+
+
+@njit(cache=True)
+def candidates_scratch(n_cells, k):
+    """Room for :func:`candidates_maze`: ``dist``, ``queue``, ``reached``, ``flag``."""
+    return (
+        np.full((k, n_cells), -1, dtype=np.int32),
+        np.empty((k, n_cells + 1), dtype=np.int64),  # (+1: _bfs_levels writes one past its tail)
+        np.zeros(k, dtype=np.int64),  # queue length of each agent's search
+        np.zeros(n_cells, dtype=np.bool_),
+    )
+
+
+@njit(cache=True)
+def candidates_maze(
+    nbr, open_b, explored_b, pos_b, which_b, blocked_b, reserved_b, penalty, width, levels,
+    cost_b, columns_b, dist, queue, reached, flag,
+):  # fmt: skip
+    """One maze of the candidate kernels (compiled episodes call it directly): each agent of
+    ``which_b`` searches (``levels``: :func:`_bfs_levels`, else :func:`_bfs_distances` stopping
+    after as many frontier cells as there are agents), the frontier cells met form the columns
+    ``columns_b`` (in cell order) and ``cost_b[i, col]`` is distance plus ``penalty`` for
+    ``reserved_b`` cells (``FAR`` where ``i``'s search did not reach it). Returns the number of
+    columns: 0 without agents, -1 when more than ``width`` cells were met (``cost_b`` and
+    ``columns_b`` are then not written). The scratch (:func:`candidates_scratch`) is left clean."""
+    k = pos_b.shape[0]
+    agents = 0
+    for i in range(k):
+        agents += which_b[i]
+    if agents == 0:
+        return 0
+    count = 0
+    for i in range(k):
+        reached[i] = 0
+        if not which_b[i]:
+            continue
+        if levels:
+            reached[i] = _bfs_levels(
+                nbr, open_b, explored_b, pos_b[i], blocked_b, reserved_b, dist[i], queue[i], agents
+            )
+        else:
+            reached[i] = _bfs_distances(nbr, open_b, explored_b, pos_b[i], blocked_b, dist[i], queue[i], agents)
+        count = _add_columns(explored_b, queue[i], reached[i], flag, columns_b, count, width)
+    if count > width:  # too many to hold: the caller does this maze in full
+        for i in range(k):
+            for q in range(reached[i]):
+                flag[queue[i, q]] = False
+        count = -1
+    else:
+        columns_b[:count].sort()
+        for col in range(count):
+            c = columns_b[col]
+            flag[c] = False
+            for i in range(k):
+                cost_b[i, col] = dist[i, c] + penalty * reserved_b[c] if dist[i, c] >= 0 else FAR
+    for i in range(k):  # reset the touched distances (keeps the reset O(visited))
+        for q in range(reached[i]):
+            dist[i, queue[i, q]] = -1
+    return count
 
 
 @step_kernel
