@@ -4,8 +4,9 @@ For each grid size (default G10 and G60) the same mazes and start cells (default
 first 100 of the documented evaluation set, 4 agents) are generated once, untimed. Then,
 in this one process:
 
-- each method of ``bamax`` (the classical baselines, the frontier methods, and
-  ``pocket`` where this install has it) runs all mazes in one lockstep batch through
+- each method of ``bamax`` (the classical baselines, the frontier methods, ``pocket``,
+  ``pocket-assigned``, the learned ``bamax`` and ``bamax-paper``, where this install has
+  them) runs all mazes in one lockstep batch through
   :func:`bamax.runner.run_world` - building the world and every step timed, after a
   warm-up run on two small mazes (numba compilation / cache loading is not timed);
 - :func:`reference_collab_dfs`, a plain-Python collaborative DFS written for this
@@ -40,7 +41,19 @@ from bamax.maze.hexgrid import neighbour_table
 from bamax.runner import run_world
 from bamax.world import World
 
-METHODS = ["dfs", "bfs", "collab-dfs", "collab-bfs", "nearest-frontier", "minpos", "hungarian", "pocket"]
+METHODS = [
+    "dfs",
+    "bfs",
+    "collab-dfs",
+    "collab-bfs",
+    "nearest-frontier",
+    "minpos",
+    "hungarian",
+    "pocket",
+    "pocket-assigned",
+    "bamax",
+    "bamax-paper",
+]
 
 
 def reference_collab_dfs(maze: Maze, starts: list[int], seed: int) -> int:

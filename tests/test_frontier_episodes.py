@@ -9,7 +9,7 @@ from bamax.core.rng import method_keys
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import AssistedExplorer, adversarial_explorer, first_unexplored_policy
 from bamax.explorers.frontier import HungarianExplorer, MinPosExplorer, NearestFrontierExplorer
-from bamax.explorers.pocket import PocketExplorer
+from bamax.explorers.pocket import PocketExplorer, pocket_policy
 from bamax.runner import run_method, run_world
 from bamax.search import frontier, hungarian
 from bamax.search.astar import path_step
@@ -148,7 +148,7 @@ def test_hungarian_maze_step_after_step_gives_the_step_by_step_targets(fail_at):
         lambda: NearestFrontierExplorer(claims=True),
         lambda: adversarial_explorer("random"),
         lambda: AssistedExplorer(lambda world, deciding: np.zeros(deciding.shape, dtype=np.int64)),
-        lambda: make_explorer("pocket-assigned"),
+        lambda: AssistedExplorer(pocket_policy(), assistance="assigned", claims=True, patience=3),
     ],
 )
 def test_other_configurations_keep_the_python_path(make):
@@ -165,3 +165,5 @@ def test_the_compiled_configurations():
     assert make_explorer("minpos").compiled_episodes
     assert make_explorer("hungarian").compiled_episodes
     assert AssistedExplorer(first_unexplored_policy()).compiled_episodes
+    for name in ("bamax", "pocket-assigned", "random-assigned"):  # tests/test_assigned_episodes.py
+        assert make_explorer(name).compiled_episodes

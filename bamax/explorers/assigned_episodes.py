@@ -50,7 +50,7 @@ from bamax.features.moves import NUM_FEATURES, agent_features, feature_tables
 from bamax.models.move_weights import MoveWeights, move_q
 from bamax.search.astar import _astar_first_move, _direction, astar_scratch
 from bamax.search.bfs import _bfs_distances
-from bamax.search.candidates import candidates_maze, candidates_scratch
+from bamax.search.candidates import candidates_clear, candidates_maze, candidates_scratch
 from bamax.search.frontier import FAR
 from bamax.search.lsap import assign_into, assign_scratch
 from bamax.world.lockstep import maze_views, run_compiled, step_kernel
@@ -281,7 +281,7 @@ def _assigned_moves(
 ):  # fmt: skip
     """``assigned_assistance`` for maze ``b``'s agents that are active but not deciding
     (``still``): the matched frontier cells, then A*'s first move toward each."""
-    cost_b, columns_b, dist, queue, reached, flag = candidates
+    cost_b, columns_b, dist, queue, reached, flag, first = candidates
     matrix, col4row, lsap_scratch = lsap
     g, parent, path, heap_key, heap_cell = astar
     k = pos_b.shape[0]
@@ -300,8 +300,9 @@ def _assigned_moves(
     width = min(nbr.shape[0], 8 * k * k + 16)
     count = candidates_maze(
         nbr, open_b, explored_b, pos_b, assisted, blocked, reserved, RESERVED_COST, width, True, cost_b, columns_b,
-        dist, queue, reached, flag,
+        dist, queue, reached, flag, first, True,
     )  # fmt: skip
+    full = count < 0
     which = np.empty(k, dtype=np.int64)  # the assisted agents, in index order
     a = 0
     for i in range(k):
@@ -313,7 +314,8 @@ def _assigned_moves(
             for col in range(count):
                 matrix[a, col] = cost_b[which[a], col]
                 cells[col] = columns_b[col]
-    elif count < 0:
+    elif full:
+        candidates_clear(dist, queue, reached)
         count = _full_columns(
             nbr, open_b, explored_b, pos_b, which, agents, blocked, reserved, mark, cells, dist, queue, matrix
         )
@@ -323,6 +325,7 @@ def _assigned_moves(
                 if sides[i, d]:
                     reserved[nbr[pos_b[i], d]] = False
     if count == 0:
+        candidates_clear(dist, queue, reached)
         return
     assign_into(matrix[:agents, :count], col4row, lsap_scratch)
     for a in range(agents):
@@ -332,12 +335,15 @@ def _assigned_moves(
             for c in range(1, count):
                 col = c if matrix[a, c] < matrix[a, col] else col
         i, target = which[a], cells[col]
-        if _next_door(nbr, open_b, explored, b, pos_b[i], target, blocked, path, 0):  # A*'s path, no search
+        if not full and dist[i, target] > 0 and first[i, target] >= 0:  # every shortest path starts so: A*'s too
+            out_b[i] = first[i, target]
+        elif _next_door(nbr, open_b, explored, b, pos_b[i], target, blocked, path, 0):  # A*'s path, no search
             out_b[i] = _direction(nbr, pos_b[i], target)
         else:
             out_b[i] = _astar_first_move(
                 nbr, cube, open_b, explored, b, pos_b[i], target, blocked, g, parent, heap_key, heap_cell, path
             )
+    candidates_clear(dist, queue, reached)
 
 
 # -- whole episodes ----------------------------------------------------------------------
@@ -370,8 +376,8 @@ def assigned_episodes(
     features = np.zeros((1, 6, NUM_FEATURES), dtype=np.float32)
     h1, h2 = np.empty(w1.shape[0], dtype=np.float32), np.empty(w2.shape[0], dtype=np.float32)
     width = min(n, 8 * k * k + 16)
-    c_dist, c_queue, c_reached, c_flag = candidates_scratch(n, k)
-    candidates = (np.empty((k, width), np.int64), np.empty(width, np.int64), c_dist, c_queue, c_reached, c_flag)
+    c_dist, c_queue, c_reached, c_flag, c_first = candidates_scratch(n, k)
+    candidates = (np.empty((k, width), np.int64), np.empty(width, np.int64), c_dist, c_queue, c_reached, c_flag, c_first)
     lsap = (np.empty((k, max(n, width)), np.float64), np.empty(k, np.int64), assign_scratch(k, max(n, k)))
     g, a_parent, a_path, heap_key, heap_cell = astar_scratch(n)
     astar = (g, a_parent, a_path.reshape(1, n), heap_key, heap_cell)

@@ -24,6 +24,9 @@ from bamax.search.bfs import _bfs_distances
 from bamax.search.frontier import FAR
 from bamax.world.lockstep import step_kernel
 
+#: ``first`` of a cell whose shortest paths start with different moves (:func:`_bfs_levels`).
+MANY_FIRST_MOVES = -2
+
 if TYPE_CHECKING:
     from collections.abc import Callable
 
@@ -113,19 +116,20 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
 
 @njit(cache=True)
 def candidates_scratch(n_cells, k):
-    """Room for :func:`candidates_maze`: ``dist``, ``queue``, ``reached``, ``flag``."""
+    """Room for :func:`candidates_maze`: ``dist``, ``queue``, ``reached``, ``flag``, ``first``."""
     return (
         np.full((k, n_cells), -1, dtype=np.int32),
         np.empty((k, n_cells + 1), dtype=np.int64),  # (+1: _bfs_levels writes one past its tail)
         np.zeros(k, dtype=np.int64),  # queue length of each agent's search
         np.zeros(n_cells, dtype=np.bool_),
+        np.full((k, n_cells), MANY_FIRST_MOVES, dtype=np.int64),
     )
 
 
 @njit(cache=True)
 def candidates_maze(
     nbr, open_b, explored_b, pos_b, which_b, blocked_b, reserved_b, penalty, width, levels,
-    cost_b, columns_b, dist, queue, reached, flag,
+    cost_b, columns_b, dist, queue, reached, flag, first, keep=False,
 ):  # fmt: skip
     """One maze of the candidate kernels (compiled episodes call it directly): each agent of
     ``which_b`` searches (``levels``: :func:`_bfs_levels`, else :func:`_bfs_distances` stopping
@@ -133,7 +137,9 @@ def candidates_maze(
     ``columns_b`` (in cell order) and ``cost_b[i, col]`` is distance plus ``penalty`` for
     ``reserved_b`` cells (``FAR`` where ``i``'s search did not reach it). Returns the number of
     columns: 0 without agents, -1 when more than ``width`` cells were met (``cost_b`` and
-    ``columns_b`` are then not written). The scratch (:func:`candidates_scratch`) is left clean."""
+    ``columns_b`` are then not written). The scratch (:func:`candidates_scratch`) is left clean,
+    unless ``keep``: then ``dist`` and ``first`` (:func:`_bfs_levels`) of the searches stay for
+    the caller to read, until it calls :func:`candidates_clear`."""
     k = pos_b.shape[0]
     agents = 0
     for i in range(k):
@@ -147,7 +153,7 @@ def candidates_maze(
             continue
         if levels:
             reached[i] = _bfs_levels(
-                nbr, open_b, explored_b, pos_b[i], blocked_b, reserved_b, dist[i], queue[i], agents
+                nbr, open_b, explored_b, pos_b[i], blocked_b, reserved_b, dist[i], queue[i], agents, first[i]
             )
         else:
             reached[i] = _bfs_distances(nbr, open_b, explored_b, pos_b[i], blocked_b, dist[i], queue[i], agents)
@@ -164,10 +170,18 @@ def candidates_maze(
             flag[c] = False
             for i in range(k):
                 cost_b[i, col] = dist[i, c] + penalty * reserved_b[c] if dist[i, c] >= 0 else FAR
-    for i in range(k):  # reset the touched distances (keeps the reset O(visited))
+    if not keep:
+        candidates_clear(dist, queue, reached)
+    return count
+
+
+@step_kernel
+def candidates_clear(dist, queue, reached):
+    """Reset the distances :func:`candidates_maze` touched (keeps the reset O(visited))."""
+    for i in range(dist.shape[0]):
         for q in range(reached[i]):
             dist[i, queue[i, q]] = -1
-    return count
+        reached[i] = 0
 
 
 @step_kernel
@@ -185,11 +199,14 @@ def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
 
 
 @step_kernel
-def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, queue, wanted):
+def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, queue, wanted, first):
     """BFS from ``source`` until ``wanted`` unreserved frontier cells are met, to the end of that level.
 
     A cell's sides are pushed without a branch per side, in direction order (as
-    :func:`_advance`; ``queue`` has room for one more than the cells)."""
+    :func:`_advance`; ``queue`` has room for one more than the cells). ``first[c]`` of each
+    cell reached: the first move (direction from ``source``) that *every* shortest path to
+    ``c`` shares, or :data:`MANY_FIRST_MOVES` when shortest paths start differently - then
+    A* decides (its path is one of them)."""
     dist[source] = 0
     queue[0] = source
     head, tail, found, stop_level = 0, 1, 0, -1
@@ -201,18 +218,23 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
         if not explored_b[c]:
             continue
         dc = dist[c] + 1
-        first = tail
+        start = tail
         for d in range(6):
             m = nbr[c, d]
             um = max(m, 0)  # (off the grid, -1, reads and rewrites cell 0's distance unchanged)
             old = dist[um]
-            fresh = (m >= 0) & open_b[c, d] & (old < 0) & (not blocked_b[um])
+            edge = (m >= 0) & open_b[c, d] & (not blocked_b[um])
+            fresh = edge & (old < 0)
+            label = d if c == source else first[c]
+            if edge & (old == dc) & (first[um] != label):  # a second shortest way in, starting otherwise
+                first[um] = MANY_FIRST_MOVES
+            first[um] = label if fresh else first[um]
             dist[um] = dc if fresh else old
             queue[tail] = m
             tail += fresh
         if stop_level < 0:
             met = 0
-            for q in range(first, tail):
+            for q in range(start, tail):
                 met += (not explored_b[queue[q]]) & (not reserved_b[queue[q]])
             if found < wanted <= found + met:
                 stop_level = dc
