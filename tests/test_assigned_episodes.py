@@ -26,7 +26,7 @@ from bamax.features.moves import (
 )
 from bamax.maze.hexgrid import cube_coords
 from bamax.models.move_weights import move_scores, scores_numpy
-from bamax.runner import run_method, run_world
+from bamax.runner import run_world
 from bamax.world import World
 
 METHODS = ["bamax", "pocket-assigned", "random-assigned"]
@@ -261,8 +261,8 @@ def test_move_policy_of_a_torch_network_scores_as_its_weights():
 
 # -- the numpy checkpoint loader ------------------------------------------------------------
 def _rewrite(tmp_path, name, change):
-    from safetensors.numpy import load_file, save_file
     from safetensors import safe_open
+    from safetensors.numpy import load_file, save_file
 
     with safe_open(str(SHIPPED_MODEL), "np") as f:
         metadata = f.metadata()
@@ -298,7 +298,7 @@ def test_bad_move_scorer_files_are_checkpoint_errors(tmp_path, change, message):
 
 
 def test_the_numpy_weights_are_the_torch_weights():
-    torch = pytest.importorskip("torch")
+    pytest.importorskip("torch")
     from bamax.models.checkpoint import load_policy
 
     net, _ = load_policy(SHIPPED_MODEL)
@@ -318,7 +318,8 @@ def test_bamax_episodes_and_benchmarks_never_import_torch(tmp_path):
         "import sys\n"
         "from bamax.cli import main\n"
         f"main(['episode', '--method', 'bamax', '--size', '8', '--agents', '3', '--out', {str(tmp_path / 'e')!r}])\n"
-        f"main(['benchmark', '--methods', 'bamax,pocket-assigned', '--sizes', '6', '--mazes', '2', '--workers', '1', '--out', {str(tmp_path / 'b')!r}])\n"
+        "main(['benchmark', '--methods', 'bamax,pocket-assigned', '--sizes', '6', '--mazes', '2', '--workers', '1',"
+        f" '--out', {str(tmp_path / 'b')!r}])\n"
         "assert 'torch' not in sys.modules, 'torch was imported'\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

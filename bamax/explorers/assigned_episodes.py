@@ -245,7 +245,9 @@ def _claimed_turn(
 
 # -- rule 3: coordinated assistance --------------------------------------------------------
 @njit(cache=True)
-def _full_columns(nbr, open_b, explored_b, pos_b, assisted, agents, blocked, reserved, mark, cells, dist, queue, matrix):
+def _full_columns(
+    nbr, open_b, explored_b, pos_b, assisted, agents, blocked, reserved, mark, cells, dist, queue, matrix
+):
     """``_full_costs``: every frontier cell not blocked (cell order) into ``cells`` and the
     assisted agents' costs (distance, ``FAR`` unreached, plus the reserve penalty) into
     ``matrix``; returns the number of cells."""
@@ -371,13 +373,26 @@ def assigned_episodes(
     idle_turn_b, still, assisted = np.zeros(k, np.bool_), np.zeros(k, np.bool_), np.zeros(k, np.bool_)
     out_b = np.empty(k, dtype=np.int64)
     sides, free = np.zeros((k, 6), np.bool_), np.zeros(6, np.bool_)
-    blocked, claimed, reserved, mark = np.zeros(n, np.bool_), np.zeros(n, np.bool_), np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+    blocked, claimed, reserved, mark = (
+        np.zeros(n, np.bool_),
+        np.zeros(n, np.bool_),
+        np.zeros(n, np.bool_),
+        np.zeros(n, np.bool_),
+    )
     queue, parent, cells = np.empty(n, np.int64), np.full(n, -2, np.int64), np.empty(n, np.int64)
     features = np.zeros((1, 6, NUM_FEATURES), dtype=np.float32)
     h1, h2 = np.empty(w1.shape[0], dtype=np.float32), np.empty(w2.shape[0], dtype=np.float32)
     width = min(n, 8 * k * k + 16)
     c_dist, c_queue, c_reached, c_flag, c_first = candidates_scratch(n, k)
-    candidates = (np.empty((k, width), np.int64), np.empty(width, np.int64), c_dist, c_queue, c_reached, c_flag, c_first)
+    candidates = (
+        np.empty((k, width), np.int64),
+        np.empty(width, np.int64),
+        c_dist,
+        c_queue,
+        c_reached,
+        c_flag,
+        c_first,
+    )
     lsap = (np.empty((k, max(n, width)), np.float64), np.empty(k, np.int64), assign_scratch(k, max(n, k)))
     g, a_parent, a_path, heap_key, heap_cell = astar_scratch(n)
     astar = (g, a_parent, a_path.reshape(1, n), heap_key, heap_cell)

@@ -265,6 +265,7 @@ def assigned_explorer(scorer, override: np.ndarray | None = None, record: bool =
     from bamax.explorers.assisted import first_unexplored_policy
     from bamax.explorers.pocket import pocket_policy
 
+    policy: MovePolicy | first_unexplored_policy | pocket_policy
     if isinstance(scorer, str):
         if scorer not in RULE_SCORERS:
             raise ValueError(f"unknown scorer {scorer!r}; choose from: network weights, {', '.join(RULE_SCORERS)}")

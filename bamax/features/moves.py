@@ -94,7 +94,8 @@ def move_features(world, which: np.ndarray) -> np.ndarray:
     Compiled (:func:`agent_features`, the function the compiled episodes call), so that the
     step-by-step and the compiled ``bamax`` read the very same numbers."""
     which = np.ascontiguousarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
-    return _features_batch(*feature_tables(world), world.explored, world_exists(world), world.occupied, world.pos, which)
+    state = (world.explored, world_exists(world), world.occupied, world.pos)
+    return _features_batch(*feature_tables(world), *state, which)
 
 
 def feature_tables(world) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
