@@ -276,6 +276,46 @@ def _full_columns(
     return count
 
 
+@step_kernel
+def _stop_bounds(explored_b, assisted, agents, reserved, memory, memory_dist, memory_n, bounds):
+    """``bounds[i]``: an upper bound of the level at which assisted agent ``i``'s search meets
+    ``agents`` unreserved frontier cells (-1: none known). Its search of the last step met
+    ``memory[i, :memory_n[i]]`` (unreserved frontier cells, by distance ``memory_dist``); those
+    still unexplored and unreserved are at most one step farther now (an agent moves at most
+    one cell a step; the known graph only grows), so the ``agents``-th of them bounds it."""
+    for i in range(assisted.shape[0]):
+        bounds[i] = -1
+        if not assisted[i]:
+            continue
+        valid = 0
+        for e in range(memory_n[i]):
+            c = memory[i, e]
+            if not explored_b[c] and not reserved[c]:
+                valid += 1
+                if valid == agents:
+                    bounds[i] = memory_dist[i, e] + 1
+                    break
+
+
+@step_kernel
+def _remember(explored_b, assisted, reserved, dist, queue, reached, memory, memory_dist, memory_n):
+    """Keep the first unreserved frontier cells each assisted agent's search met (in queue
+    order, so by distance), for :func:`_stop_bounds` of the next step."""
+    k = assisted.shape[0]
+    for i in range(k):
+        memory_n[i] = 0
+        if not assisted[i]:
+            continue
+        for q in range(reached[i]):
+            c = queue[i, q]
+            if not explored_b[c] and not reserved[c]:
+                memory[i, memory_n[i]] = c
+                memory_dist[i, memory_n[i]] = dist[i, c]
+                memory_n[i] += 1
+                if memory_n[i] == k:
+                    break
+
+
 @njit(cache=True)
 def _assigned_moves(
     nbr, cube, open_b, explored, b, pos_b, active_b, still, sides, blocked, reserved, candidates, lsap, astar,
@@ -283,7 +323,9 @@ def _assigned_moves(
 ):  # fmt: skip
     """``assigned_assistance`` for maze ``b``'s agents that are active but not deciding
     (``still``): the matched frontier cells, then A*'s first move toward each."""
-    cost_b, columns_b, dist, queue, reached, flag, first = candidates
+    cost_b, columns_b, dist, queue, reached, flag, first, lower, bounds, memory, memory_dist, memory_n, which = (
+        candidates
+    )
     matrix, col4row, lsap_scratch = lsap
     g, parent, path, heap_key, heap_cell = astar
     k = pos_b.shape[0]
@@ -291,6 +333,8 @@ def _assigned_moves(
     for i in range(k):
         assisted[i] = active_b[i] and not still[i]
         agents += assisted[i]
+        if not assisted[i]:
+            memory_n[i] = 0  # (its last search no longer bounds anything)
     if agents == 0:
         return
     explored_b = explored[b]
@@ -299,14 +343,15 @@ def _assigned_moves(
             for d in range(6):
                 if sides[i, d]:
                     reserved[nbr[pos_b[i], d]] = True
+    _stop_bounds(explored_b, assisted, agents, reserved, memory, memory_dist, memory_n, bounds)
     width = min(nbr.shape[0], 8 * k * k + 16)
     count = candidates_maze(
         nbr, open_b, explored_b, pos_b, assisted, blocked, reserved, RESERVED_COST, width, True, cost_b, columns_b,
-        dist, queue, reached, flag, first, True,
+        dist, queue, reached, flag, first, lower, bounds, True,
     )  # fmt: skip
+    _remember(explored_b, assisted, reserved, dist, queue, reached, memory, memory_dist, memory_n)
     full = count < 0
-    which = np.empty(k, dtype=np.int64)  # the assisted agents, in index order
-    a = 0
+    a = 0  # which[:agents]: the assisted agents, in index order
     for i in range(k):
         if assisted[i]:
             which[a] = i
@@ -383,16 +428,14 @@ def assigned_episodes(
     features = np.zeros((1, 6, NUM_FEATURES), dtype=np.float32)
     h1, h2 = np.empty(w1.shape[0], dtype=np.float32), np.empty(w2.shape[0], dtype=np.float32)
     width = min(n, 8 * k * k + 16)
-    c_dist, c_queue, c_reached, c_flag, c_first = candidates_scratch(n, k)
+    c_dist, c_queue, c_reached, c_flag, c_first, lower, bounds = candidates_scratch(n, k)
+    memory, memory_dist, memory_n = np.zeros((k, k), np.int64), np.zeros((k, k), np.int64), np.zeros(k, np.int64)
     candidates = (
         np.empty((k, width), np.int64),
         np.empty(width, np.int64),
-        c_dist,
-        c_queue,
-        c_reached,
-        c_flag,
-        c_first,
-    )
+        c_dist, c_queue, c_reached, c_flag, c_first, lower, bounds, memory, memory_dist, memory_n,
+        np.empty(k, np.int64),
+    )  # fmt: skip
     lsap = (np.empty((k, max(n, width)), np.float64), np.empty(k, np.int64), assign_scratch(k, max(n, k)))
     g, a_parent, a_path, heap_key, heap_cell = astar_scratch(n)
     astar = (g, a_parent, a_path.reshape(1, n), heap_key, heap_cell)
@@ -405,6 +448,8 @@ def assigned_episodes(
         )
         failed_b, streak_b, idle_b, exists_b, key = failed[b], streak[b], idle[b], exists[b], mixed_keys[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
+        lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
+        memory_n[:] = 0
         n_failed = 0
         for j in range(k):  # failed agents' cells are walls for every search (nobody fails in here)
             if failed_b[j]:

@@ -116,20 +116,23 @@ def _candidates(nbr, open_sides, explored, pos, which, blocked, reserved, penalt
 
 @njit(cache=True)
 def candidates_scratch(n_cells, k):
-    """Room for :func:`candidates_maze`: ``dist``, ``queue``, ``reached``, ``flag``, ``first``."""
+    """Room for :func:`candidates_maze`: ``dist``, ``queue``, ``reached``, ``flag``, ``first``,
+    ``lower`` and ``bounds`` (no pruning)."""
     return (
         np.full((k, n_cells), -1, dtype=np.int32),
         np.empty((k, n_cells + 1), dtype=np.int64),  # (+1: _bfs_levels writes one past its tail)
         np.zeros(k, dtype=np.int64),  # queue length of each agent's search
         np.zeros(n_cells, dtype=np.bool_),
         np.full((k, n_cells), MANY_FIRST_MOVES, dtype=np.int64),
+        np.zeros(n_cells, dtype=np.int64),  # lower (read only with bounds)
+        np.full(k, -1, dtype=np.int64),  # bounds: none
     )
 
 
 @njit(cache=True)
 def candidates_maze(
     nbr, open_b, explored_b, pos_b, which_b, blocked_b, reserved_b, penalty, width, levels,
-    cost_b, columns_b, dist, queue, reached, flag, first, keep=False,
+    cost_b, columns_b, dist, queue, reached, flag, first, lower, bounds, keep=False,
 ):  # fmt: skip
     """One maze of the candidate kernels (compiled episodes call it directly): each agent of
     ``which_b`` searches (``levels``: :func:`_bfs_levels`, else :func:`_bfs_distances` stopping
@@ -139,7 +142,9 @@ def candidates_maze(
     columns: 0 without agents, -1 when more than ``width`` cells were met (``cost_b`` and
     ``columns_b`` are then not written). The scratch (:func:`candidates_scratch`) is left clean,
     unless ``keep``: then ``dist`` and ``first`` (:func:`_bfs_levels`) of the searches stay for
-    the caller to read, until it calls :func:`candidates_clear`."""
+    the caller to read, until it calls :func:`candidates_clear`. ``bounds[i] >= 0``: an upper
+    bound of agent ``i``'s stop level, its search pruned by ``lower`` (:func:`_bfs_levels`),
+    which each levels search then improves (:func:`learn_lower`)."""
     k = pos_b.shape[0]
     agents = 0
     for i in range(k):
@@ -153,8 +158,11 @@ def candidates_maze(
             continue
         if levels:
             reached[i] = _bfs_levels(
-                nbr, open_b, explored_b, pos_b[i], blocked_b, reserved_b, dist[i], queue[i], agents, first[i]
-            )
+                nbr, open_b, explored_b, pos_b[i], blocked_b, reserved_b, dist[i], queue[i], agents, first[i], lower,
+                bounds[i],
+            )  # fmt: skip
+            if keep:  # (compiled episodes: the bounds serve the next searches)
+                learn_lower(explored_b, dist[i], queue[i], reached[i], lower)
         else:
             reached[i] = _bfs_distances(nbr, open_b, explored_b, pos_b[i], blocked_b, dist[i], queue[i], agents)
         count = _add_columns(explored_b, queue[i], reached[i], flag, columns_b, count, width)
@@ -199,14 +207,23 @@ def _add_columns(explored_b, queue_i, reached_i, flag, columns_b, count, width):
 
 
 @step_kernel
-def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, queue, wanted, first):
+def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, queue, wanted, first, lower, bound):
     """BFS from ``source`` until ``wanted`` unreserved frontier cells are met, to the end of that level.
 
     A cell's sides are pushed without a branch per side, in direction order (as
     :func:`_advance`; ``queue`` has room for one more than the cells). ``first[c]`` of each
     cell reached: the first move (direction from ``source``) that *every* shortest path to
     ``c`` shares, or :data:`MANY_FIRST_MOVES` when shortest paths start differently - then
-    A* decides (its path is one of them)."""
+    A* decides (its path is one of them).
+
+    Pruning (compiled episodes; ``bound = -1``: none): given ``bound``, an upper bound of the
+    level the search stops at, and ``lower[x]``, a lower bound of cell ``x``'s distance to its
+    nearest unexplored cell, a cell reached at depth ``j`` with ``j + lower[x] > bound`` is on
+    no shortest path to an unexplored cell within ``bound`` and is not entered. Every
+    unexplored cell within ``bound`` keeps its distance and every shortest path to it, so
+    the levels, the cells met, their costs and first moves are unchanged (cells pruned
+    could be reached later by longer ways: only explored cells beyond the bound, which
+    nothing reads, may get a larger distance). :func:`learn_lower` keeps ``lower``."""
     dist[source] = 0
     queue[0] = source
     head, tail, found, stop_level = 0, 1, 0, -1
@@ -224,7 +241,7 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
             um = max(m, 0)  # (off the grid, -1, reads and rewrites cell 0's distance unchanged)
             old = dist[um]
             edge = (m >= 0) & open_b[c, d] & (not blocked_b[um])
-            fresh = edge & (old < 0)
+            fresh = edge & (old < 0) & ((bound < 0) | (dc + lower[um] <= bound))
             label = d if c == source else first[c]
             if edge & (old == dc) & (first[um] != label):  # a second shortest way in, starting otherwise
                 first[um] = MANY_FIRST_MOVES
@@ -240,3 +257,24 @@ def _bfs_levels(nbr, open_b, explored_b, source, blocked_b, reserved_b, dist, qu
                 stop_level = dc
             found += met
     return tail
+
+
+@step_kernel
+def learn_lower(explored_b, dist, queue, reached, lower):
+    """After a search of :func:`_bfs_levels` (``queue[:reached]``, distances ``dist``): every
+    explored cell ``x`` it reached at depth ``j`` is at least ``d0 - j`` from its nearest
+    unexplored cell, ``d0`` the source's (were it nearer, so would the source be; a recorded
+    depth is never less than the true one). Exploring cells never brings an unexplored cell
+    nearer, so the bounds hold for the rest of the episode (blocked cells unchanged)."""
+    d0 = -1
+    for q in range(reached):
+        c = queue[q]
+        if not explored_b[c]:
+            d0 = dist[c]  # the first unexplored cell queued is a nearest one (queue order = depth order)
+            break
+    if d0 < 0:
+        return  # none reached: nothing learnt (the search may have been cut short)
+    for q in range(reached):
+        c = queue[q]
+        if explored_b[c] and d0 - dist[c] > lower[c]:
+            lower[c] = d0 - dist[c]
