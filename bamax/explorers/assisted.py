@@ -77,11 +77,17 @@ else a wall), :func:`wall_policy` (always a wall, else toward an explored cell) 
 
 Compiled episodes: a policy with a ``compiled_rule`` (the first-unexplored rule, the
 pocket rule) in the default configuration (nearest assistance, no claims, default
-patience and stall limit) also plays whole episodes in one kernel call
-(:meth:`AssistedExplorer.run_until`, :mod:`bamax.explorers.frontier_episodes`), with the
-same results as ``act`` step by step (``tests/test_frontier_episodes.py``); every other
-configuration (the learned policies, the adversaries, claims, assigned assistance)
-runs step by step.
+patience and stall limit) plays whole episodes in one kernel call
+(:meth:`AssistedExplorer.run_until`, :mod:`bamax.explorers.frontier_episodes`); so does a
+policy with a ``compiled_scorer`` (``bamax``'s move scorer, the pocket rule, the seeded
+random preference) with claims and assigned assistance, default patience and stall limit
+(``bamax``, ``pocket-assigned``, ``random-assigned``:
+:mod:`bamax.explorers.assigned_episodes`). Both give the same results as ``act`` step by
+step (``tests/test_frontier_episodes.py``, ``tests/test_assigned_episodes.py``); every
+other configuration (the paper's network, the adversaries, other patience) runs step by
+step. The training hooks of the claimed explorers (``override``, ``recorder``: forced
+moves and recorded decisions, :func:`bamax.explorers.learned.assigned_explorer`) act the
+same on both paths.
 """
 
 from __future__ import annotations

@@ -29,10 +29,17 @@ full coverage certain for any weights. ``mask="open"`` restricts it to open side
 argmax over all six. Where the chosen mask allows nothing (no-backtrack variant with no
 unexplored neighbour), the open sides are used. docs/learner.md gives the measurements.
 
-Inference is one batched forward pass per step over every deciding agent of every maze
-(``torch.inference_mode``). For the paper's network the resized images are built per
-maze once (explored, unexplored, walls are shared by a maze's agents) plus cheap
-per-agent position images (:meth:`~bamax.models.paper_network.ImageReshape.point_images`).
+Inference. ``bamax`` needs no torch: its weights are read with ``safetensors.numpy``
+(:func:`load_move_weights`, checked against the file's architecture) and whole episodes
+run compiled (:mod:`bamax.explorers.assigned_episodes`); the step-by-step path
+(:class:`MovePolicy`, used by the environments' teammates, agent failures and the stress
+test) calls the same compiled features and scorer, so both paths agree exactly. A torch
+``MoveQNetwork`` (training) is accepted too and turned into arrays
+(:func:`bamax.models.move_weights.weights_from_network`). ``bamax-paper`` runs one batched
+torch forward pass per step over every deciding agent of every maze
+(``torch.inference_mode``); its resized images are built per maze once (explored,
+unexplored, walls are shared by a maze's agents) plus cheap per-agent position images
+(:meth:`~bamax.models.paper_network.ImageReshape.point_images`).
 """
 
 from __future__ import annotations
@@ -101,6 +108,7 @@ def load_move_weights(checkpoint=None):
         raise CheckpointError(f"{'the shipped model' if checkpoint is None else 'checkpoint'} {path} does not exist")
     found = architecture_name(path)
     if found != "bamax-move-q":
+        _read(path)  # a defect of the file itself is reported first (a paper network: read with torch)
         raise CheckpointError(f"checkpoint {path} holds a {found} network (a bamax-paper policy), not bamax-move-q")
     return _cached_weights(str(path.resolve()), path.stat().st_mtime)
 
@@ -136,7 +144,12 @@ def checkpoint_for(method: str, checkpoint=None) -> Path | None:
         return default
     from bamax.models.checkpoint import architecture_name
 
-    return Path(checkpoint) if architecture_name(checkpoint) == architecture else default
+    found = architecture_name(checkpoint)
+    if found == "bamax-move-q":
+        load_move_weights(checkpoint)  # the whole file checked, without torch
+    else:
+        _read(checkpoint)  # a paper network: checked by building it (torch)
+    return Path(checkpoint) if found == architecture else default
 
 
 def action_mask(world, mask: str) -> np.ndarray:
