@@ -95,3 +95,25 @@ def run_method(
     world = World.from_mazes(mazes, num_agents, **options)
     keys = method_keys(run_seed, np.asarray(maze_seeds), explorer.name)
     return run_world(world, explorer, keys)
+
+
+def play_assigned(
+    world: World,
+    keys: np.ndarray,
+    scorer,
+    override: np.ndarray | None = None,
+    record: bool = False,
+):
+    """Play ``world`` to its end with ``bamax``'s explorer and ``scorer``: the training loop's entry.
+
+    ``scorer``: network weights (:class:`~bamax.models.move_weights.MoveWeights` or a torch
+    ``MoveQNetwork``), ``"pocket"`` or ``"random"``; ``override`` ``(B, 3)`` rows
+    ``(step, agent, move)`` (step -1: none); ``record``: also return every decision with two
+    or more free open unexplored sides (:class:`~bamax.explorers.assigned_episodes.Records`).
+    Whole episodes run compiled (agent failures step by step). Returns ``(world, records or None)``.
+    """
+    from bamax.explorers.learned import assigned_explorer
+
+    explorer = assigned_explorer(scorer, override=override, record=record)
+    run_world(world, explorer, keys)
+    return world, (explorer.recorder.records() if explorer.recorder is not None else None)

@@ -406,3 +406,17 @@ def test_override_plays_the_forced_move():
     b = stepwise(old, 9, 8, 4)
     assert_same_worlds(a, b)
     assert any(a.positions(m) != plain.positions(m) for m in range(len(SEEDS)))
+
+
+def test_play_assigned_is_the_training_entry_point():
+    from bamax.runner import play_assigned
+
+    keys = method_keys(0, np.array(SEEDS), "bamax")
+    world, records = play_assigned(World.from_seeds(9, 8, SEEDS, 4, record=True), keys, "pocket", record=True)
+    explorer = assigned_explorer("pocket", record=True)
+    same = compiled(explorer, 9, 8, 4)
+    assert_same_worlds(world, same)
+    for x, y in zip(records, explorer.recorder.records()):
+        np.testing.assert_array_equal(x, y)
+    world, nothing = play_assigned(World.from_seeds(9, 8, SEEDS, 4), keys, load_move_weights()[0])
+    assert nothing is None and world.done.all()
