@@ -47,7 +47,7 @@ from bamax.core.rng import splitmix64, tie_draw
 from bamax.explorers.classical import _agents_now, _draws_into, _next_door
 from bamax.explorers.frontier_episodes import POLICY_STREAM, _pocket_rank, finish_step
 from bamax.features.moves import NUM_FEATURES, agent_features, feature_tables
-from bamax.models.move_weights import MoveWeights, move_q
+from bamax.models.move_weights import MoveWeights, kernel_weights, move_q
 from bamax.search.astar import _astar_first_move, _direction, astar_scratch
 from bamax.search.bfs import _bfs_distances
 from bamax.search.candidates import candidates_clear, candidates_maze, candidates_scratch
@@ -127,7 +127,7 @@ def run_assigned_episodes(world, stop, keys, scorer: Scorer, jam, convoy, idle, 
         assigned_episodes,
         splitmix64(keys),
         scorer.kind,
-        *scorer.weights,
+        *kernel_weights(scorer.weights),
         world.exists,
         cube,
         patch,
@@ -186,12 +186,12 @@ def _record(meta, options, features, count, b, t, i, free, scratch):
 @njit(cache=True)
 def _claimed_turn(
     kind, weights, tables, nbr, open_b, explored_b, exists_b, occupied_b, pos_b, active_b, idle_b, patience,
-    key, t, b, draws_b, override_b, recorder, sides, free, claimed, still, features, h1, h2, out_b, idle_turn_b,
+    key, t, b, draws_b, override_b, recorder, sides, free, claimed, still, features, acc, h1, h2, out_b, idle_turn_b,
 ):  # fmt: skip
     """Rule 1 with claims (``claimed_choices``) for maze ``b``: ``out_b`` and ``still`` (deciding
     after the claims) of every agent, ``sides[i]`` its open unexplored sides; records the
     decisions with two or more free sides when ``recorder[0]``."""
-    w1, b1, w2, b2, w3, b3 = weights
+    w1t, b1, w2t, b2, w3, b3 = weights
     cube, patch, ring = tables
     k = pos_b.shape[0]
     for i in range(k):
@@ -230,7 +230,7 @@ def _claimed_turn(
                 if not free[d]:
                     continue
                 if kind == NETWORK:
-                    score = np.float64(move_q(features[0, d], w1, b1, w2, b2, w3, b3, h1, h2))
+                    score = np.float64(move_q(features[0, d], w1t, b1, w2t, b2, w3, b3, acc, h1, h2))
                 else:
                     score = _rule_score(kind, nbr, explored_b, exists_b, here, d, key, t, k, i, draws_b)
                 if best < 0 or score > top:
@@ -426,7 +426,8 @@ def assigned_episodes(
     )
     queue, parent, cells = np.empty(n, np.int64), np.full(n, -2, np.int64), np.empty(n, np.int64)
     features = np.zeros((1, 6, NUM_FEATURES), dtype=np.float32)
-    h1, h2 = np.empty(w1.shape[0], dtype=np.float32), np.empty(w2.shape[0], dtype=np.float32)
+    h1, h2 = np.empty(w1.shape[1], dtype=np.float32), np.empty(w2.shape[1], dtype=np.float32)
+    acc = np.empty(max(w1.shape[1], w2.shape[1]), dtype=np.float64)
     width = min(n, 8 * k * k + 16)
     c_dist, c_queue, c_reached, c_flag, c_first, lower, bounds = candidates_scratch(n, k)
     memory, memory_dist, memory_n = np.zeros((k, k), np.int64), np.zeros((k, k), np.int64), np.zeros(k, np.int64)
@@ -460,8 +461,8 @@ def assigned_episodes(
             _draws_into(key, t, draws_b)
             _claimed_turn(
                 kind, weights, tables, nbr, open_b, explored_b, exists_b, occupied_b, pos_b, active_b, idle_b,
-                patience, key, t, b, draws_b, override[b], recorder, sides, free, claimed, still, features, h1, h2,
-                out_b, idle_turn_b,
+                patience, key, t, b, draws_b, override[b], recorder, sides, free, claimed, still, features, acc, h1,
+                h2, out_b, idle_turn_b,
             )  # fmt: skip
             _assigned_moves(
                 nbr, cube, open_b, explored, b, pos_b, active_b, still, sides, blocked, reserved, candidates, lsap,

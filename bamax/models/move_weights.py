@@ -12,8 +12,8 @@ of one move, compiled, shared by the compiled episodes
 (:class:`bamax.explorers.learned.MovePolicy`): both paths score a move with the very same
 arithmetic.
 
-Arithmetic: every dot product is summed in float64 in index order and rounded to float32
-once per layer (bias added before rounding, ReLU after), so the result does not depend on a
+Arithmetic: every dot product is summed in float64 in index order, bias first, and rounded
+to float32 once per layer (ReLU after), so the result does not depend on a
 BLAS library's summation order. torch's float32 forward can differ in the last bit of a
 score; the decisions this changes are counted in docs/learner.md (inference section).
 """
@@ -95,22 +95,38 @@ def as_weights(network) -> MoveWeights:
     return network if isinstance(network, MoveWeights) else weights_from_network(network)
 
 
+def kernel_weights(weights: MoveWeights) -> tuple[np.ndarray, ...]:
+    """The arrays :func:`move_q` takes: the two hidden layers' matrices transposed (``in x out``,
+    so that the inner loop runs over contiguous outputs), the rest as they are."""
+    w1, b1, w2, b2, w3, b3 = weights
+    return (np.ascontiguousarray(w1.T), b1, np.ascontiguousarray(w2.T), b2, w3, b3)
+
+
 @step_kernel
-def move_q(x, w1, b1, w2, b2, w3, b3, h1, h2):
-    """Q of one move from its features ``x`` ``(F,)`` float32 (``h1``, ``h2``: scratch of the
-    hidden widths); returns a float32. Sums in float64, one rounding per layer."""
-    for j in range(w1.shape[0]):
-        s = np.float64(b1[j])
-        for f in range(w1.shape[1]):
-            s += np.float64(w1[j, f]) * np.float64(x[f])
-        h1[j] = np.float32(s) if s > 0.0 else np.float32(0.0)
-    for j in range(w2.shape[0]):
-        s = np.float64(b2[j])
-        for f in range(w2.shape[1]):
-            s += np.float64(w2[j, f]) * np.float64(h1[f])
-        h2[j] = np.float32(s) if s > 0.0 else np.float32(0.0)
+def move_q(x, w1t, b1, w2t, b2, w3, b3, acc, h1, h2):
+    """Q of one move from its features ``x`` ``(F,)`` float32, weights of :func:`kernel_weights`
+    (``acc`` float64 and ``h1``, ``h2`` float32: scratch of the hidden widths); returns a
+    float32. Each output sums ``bias + w[j, 0] x[0] + w[j, 1] x[1] + ...`` in float64 in that
+    order and is rounded once (the loop over outputs innermost only lets it vectorise)."""
+    n1, n2 = w1t.shape[1], w2t.shape[1]
+    for j in range(n1):
+        acc[j] = np.float64(b1[j])
+    for f in range(w1t.shape[0]):
+        xf = np.float64(x[f])
+        for j in range(n1):
+            acc[j] += np.float64(w1t[f, j]) * xf
+    for j in range(n1):
+        h1[j] = np.float32(acc[j]) if acc[j] > 0.0 else np.float32(0.0)
+    for j in range(n2):
+        acc[j] = np.float64(b2[j])
+    for f in range(n1):
+        hf = np.float64(h1[f])
+        for j in range(n2):
+            acc[j] += np.float64(w2t[f, j]) * hf
+    for j in range(n2):
+        h2[j] = np.float32(acc[j]) if acc[j] > 0.0 else np.float32(0.0)
     s = np.float64(b3[0])
-    for f in range(w3.shape[1]):
+    for f in range(n2):
         s += np.float64(w3[0, f]) * np.float64(h2[f])
     return np.float32(s)
 
@@ -125,21 +141,22 @@ def scores_numpy(features: np.ndarray, weights: MoveWeights) -> np.ndarray:
 
 
 @njit(cache=True)
-def score_agents(nbr, cube, patch, ring, explored, exists, occupied, pos, which, w1, b1, w2, b2, w3, b3):
+def score_agents(nbr, cube, patch, ring, explored, exists, occupied, pos, which, w1t, b1, w2t, b2, w3, b3):
     """``(B, k, 6)`` float32: Q of the six moves of each agent of ``which`` (0 elsewhere), from
     :func:`bamax.features.moves.agent_features` and :func:`move_q` - what the compiled episodes
     compute for the same agent in the same state."""
     b_count, k = which.shape
     q = np.zeros((b_count, k, 6), dtype=np.float32)
-    features = np.empty((1, 6, w1.shape[1]), dtype=np.float32)
-    h1, h2 = np.empty(w1.shape[0], dtype=np.float32), np.empty(w2.shape[0], dtype=np.float32)
+    features = np.empty((1, 6, w1t.shape[0]), dtype=np.float32)
+    h1, h2 = np.empty(w1t.shape[1], dtype=np.float32), np.empty(w2t.shape[1], dtype=np.float32)
+    acc = np.empty(max(w1t.shape[1], w2t.shape[1]), dtype=np.float64)
     for b in range(b_count):
         for i in range(k):
             if not which[b, i]:
                 continue
             agent_features(nbr, cube, patch, ring, explored[b], exists[b], occupied[b], pos[b], i, features, 0)
             for d in range(6):
-                q[b, i, d] = move_q(features[0, d], w1, b1, w2, b2, w3, b3, h1, h2)
+                q[b, i, d] = move_q(features[0, d], w1t, b1, w2t, b2, w3, b3, acc, h1, h2)
     return q
 
 
@@ -147,4 +164,5 @@ def move_scores(world, which: np.ndarray, weights: MoveWeights) -> np.ndarray:
     """``(B, k, 6)`` float32 Q of every move of the agents ``which`` (0 elsewhere), compiled."""
     which = np.ascontiguousarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
     tables = feature_tables(world)
-    return score_agents(*tables, world.explored, world_exists(world), world.occupied, world.pos, which, *weights)
+    state = (world.explored, world_exists(world), world.occupied, world.pos)
+    return score_agents(*tables, *state, which, *kernel_weights(weights))
