@@ -426,7 +426,7 @@ def assigned_episodes(
     )
     queue, parent, cells = np.empty(n, np.int64), np.full(n, -2, np.int64), np.empty(n, np.int64)
     features = np.zeros((1, 6, NUM_FEATURES), dtype=np.float32)
-    h1, h2 = np.empty(w1.shape[1], dtype=np.float32), np.empty(w2.shape[1], dtype=np.float32)
+    h1, h2 = np.empty(w1.shape[1], dtype=np.float64), np.empty(w2.shape[1], dtype=np.float64)
     acc = np.empty(max(w1.shape[1], w2.shape[1]), dtype=np.float64)
     width = min(n, 8 * k * k + 16)
     c_dist, c_queue, c_reached, c_flag, c_first, lower, bounds = candidates_scratch(n, k)

@@ -96,38 +96,39 @@ def as_weights(network) -> MoveWeights:
 
 
 def kernel_weights(weights: MoveWeights) -> tuple[np.ndarray, ...]:
-    """The arrays :func:`move_q` takes: the two hidden layers' matrices transposed (``in x out``,
-    so that the inner loop runs over contiguous outputs), the rest as they are."""
-    w1, b1, w2, b2, w3, b3 = weights
-    return (np.ascontiguousarray(w1.T), b1, np.ascontiguousarray(w2.T), b2, w3, b3)
+    """The arrays :func:`move_q` takes: float64 copies (exact: every float32 is a float64),
+    the two hidden layers' matrices transposed (``in x out``, so that the inner loop runs
+    over contiguous outputs)."""
+    w1, b1, w2, b2, w3, b3 = (np.asarray(w, dtype=np.float64) for w in weights)
+    return (np.ascontiguousarray(w1.T), b1, np.ascontiguousarray(w2.T), b2, np.ascontiguousarray(w3), b3)
 
 
 @step_kernel
 def move_q(x, w1t, b1, w2t, b2, w3, b3, acc, h1, h2):
     """Q of one move from its features ``x`` ``(F,)`` float32, weights of :func:`kernel_weights`
-    (``acc`` float64 and ``h1``, ``h2`` float32: scratch of the hidden widths); returns a
-    float32. Each output sums ``bias + w[j, 0] x[0] + w[j, 1] x[1] + ...`` in float64 in that
-    order and is rounded once (the loop over outputs innermost only lets it vectorise)."""
+    (``acc``, ``h1``, ``h2``: float64 scratch of the hidden widths); returns a float32. Each
+    output sums ``bias + w[j, 0] x[0] + w[j, 1] x[1] + ...`` in float64 in that order and is
+    rounded to float32 once (the loop over outputs innermost only lets it vectorise)."""
     n1, n2 = w1t.shape[1], w2t.shape[1]
     for j in range(n1):
-        acc[j] = np.float64(b1[j])
+        acc[j] = b1[j]
     for f in range(w1t.shape[0]):
         xf = np.float64(x[f])
         for j in range(n1):
-            acc[j] += np.float64(w1t[f, j]) * xf
+            acc[j] += w1t[f, j] * xf
     for j in range(n1):
-        h1[j] = np.float32(acc[j]) if acc[j] > 0.0 else np.float32(0.0)
+        h1[j] = np.float64(np.float32(acc[j])) if acc[j] > 0.0 else 0.0
     for j in range(n2):
-        acc[j] = np.float64(b2[j])
+        acc[j] = b2[j]
     for f in range(n1):
-        hf = np.float64(h1[f])
+        hf = h1[f]
         for j in range(n2):
-            acc[j] += np.float64(w2t[f, j]) * hf
+            acc[j] += w2t[f, j] * hf
     for j in range(n2):
-        h2[j] = np.float32(acc[j]) if acc[j] > 0.0 else np.float32(0.0)
-    s = np.float64(b3[0])
+        h2[j] = np.float64(np.float32(acc[j])) if acc[j] > 0.0 else 0.0
+    s = b3[0]
     for f in range(n2):
-        s += np.float64(w3[0, f]) * np.float64(h2[f])
+        s += w3[0, f] * h2[f]
     return np.float32(s)
 
 
@@ -148,7 +149,7 @@ def score_agents(nbr, cube, patch, ring, explored, exists, occupied, pos, which,
     b_count, k = which.shape
     q = np.zeros((b_count, k, 6), dtype=np.float32)
     features = np.empty((1, 6, w1t.shape[0]), dtype=np.float32)
-    h1, h2 = np.empty(w1t.shape[1], dtype=np.float32), np.empty(w2t.shape[1], dtype=np.float32)
+    h1, h2 = np.empty(w1t.shape[1], dtype=np.float64), np.empty(w2t.shape[1], dtype=np.float64)
     acc = np.empty(max(w1t.shape[1], w2t.shape[1]), dtype=np.float64)
     for b in range(b_count):
         for i in range(k):
