@@ -398,7 +398,7 @@ def _overridden(world: World, scores: np.ndarray, deciding: np.ndarray, override
     scores = np.array(scores, dtype=np.float64)
     step, agent, move = override[:, 0], override[:, 1], override[:, 2]
     rows = np.arange(world.num_mazes)
-    hit = (step == world.t) & (agent >= 0) & (move >= 0) & (move < 6)
+    hit = (step == world.t) & (agent >= 0) & (agent < world.num_agents) & (move >= 0) & (move < 6)
     hit[hit] &= deciding[rows[hit], agent[hit]]
     scores[rows[hit], agent[hit], move[hit]] = np.inf
     return scores
