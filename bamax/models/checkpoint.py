@@ -21,9 +21,9 @@ from __future__ import annotations
 import json
 import struct
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from bamax.core.errors import CheckpointError
 from bamax.core.files import atomic_write_bytes, atomic_write_text
@@ -35,7 +35,11 @@ from bamax.core.untrusted import (
     read_bytes,
     read_json,
 )
-from bamax.models.paper_network import BamaxQNetwork, architecture
+
+if TYPE_CHECKING:  # torch is imported where a torch network is built or saved, never for inference
+    import torch
+
+    from bamax.models.move_weights import MoveWeights
 
 POLICY_FORMAT = "bamax-policy/1"
 MAX_HEADER_BYTES = 10_000_000
@@ -60,6 +64,8 @@ def tensors_to_bytes(tensors: dict, metadata: dict[str, str]) -> bytes:
 
 def save_policy(path: str | Path, net, config: dict | None = None) -> Path:
     """Write ``path`` (.safetensors) and its ``.json`` beside it; returns the weights path."""
+    from bamax.models.paper_network import architecture
+
     path = Path(path)
     arch = net.architecture() if hasattr(net, "architecture") else architecture(net)
     meta = {"format": POLICY_FORMAT, "architecture": json.dumps(arch, sort_keys=True)}
@@ -73,12 +79,7 @@ def save_policy(path: str | Path, net, config: dict | None = None) -> Path:
 def read_safetensors(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
     """Tensors and header metadata of a safetensors file; any defect is a CheckpointError."""
     path = Path(path)
-    if not path.exists() and not path.is_symlink():
-        raise CheckpointError(f"checkpoint {path} does not exist")
-    try:
-        data = read_bytes(path, "checkpoint", MAX_CHECKPOINT_BYTES)
-    except UntrustedFileError as exc:
-        raise CheckpointError(str(exc)) from None
+    data = _checkpoint_bytes(path)
     metadata = _header_metadata(path, data)
     from safetensors.torch import load
 
@@ -87,6 +88,26 @@ def read_safetensors(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[st
     except Exception as exc:  # safetensors raises its own error types for bad bytes
         raise CheckpointError(f"checkpoint {path} is corrupt or truncated ({exc})") from None
     return tensors, metadata
+
+
+def _checkpoint_bytes(path: Path) -> bytes:
+    """The file's bytes through the untrusted-file reader (size limit, regular file only)."""
+    if not path.exists() and not path.is_symlink():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    try:
+        return read_bytes(path, "checkpoint", MAX_CHECKPOINT_BYTES)
+    except UntrustedFileError as exc:
+        raise CheckpointError(str(exc)) from None
+
+
+def _architecture_dict(arch_text: object) -> dict:
+    """The metadata's architecture (a JSON object in a string), parsed with the untrusted reader's limits."""
+    if not isinstance(arch_text, str):
+        raise ValueError("not a string")
+    arch = parse_json(arch_text, "architecture", max_depth=HEADER_DEPTH)
+    if not isinstance(arch, dict):
+        raise ValueError("not an object")
+    return arch
 
 
 def _header_metadata(path: Path, data: bytes) -> dict[str, str]:
@@ -125,13 +146,10 @@ def load_policy(path: str | Path) -> tuple[torch.nn.Module, dict]:
 def _build(path: Path, arch_text: str) -> torch.nn.Module:
     """The paper's network (``bamax-q``) or ``bamax``'s move scorer (``bamax-move-q``)."""
     from bamax.models import move_scorer
+    from bamax.models.paper_network import BamaxQNetwork
 
     try:
-        if not isinstance(arch_text, str):
-            raise ValueError("not a string")
-        arch = parse_json(arch_text, "architecture", max_depth=HEADER_DEPTH)
-        if not isinstance(arch, dict):
-            raise ValueError("not an object")
+        arch = _architecture_dict(arch_text)
         if arch.get("name") == move_scorer.ARCHITECTURE:
             return move_scorer.build(arch)
         if arch.get("name") != "bamax-q":
@@ -149,6 +167,8 @@ def _build(path: Path, arch_text: str) -> torch.nn.Module:
 
 
 def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Tensor]) -> None:
+    import torch
+
     expected = {k: v.shape for k, v in net.state_dict().items()}
     missing = sorted(set(expected) - set(tensors))
     extra = sorted(set(tensors) - set(expected))
@@ -165,6 +185,58 @@ def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Te
             )
         if not torch.isfinite(tensor).all():
             raise CheckpointError(f"checkpoint {path} holds non-finite weights in {name}")
+
+
+def read_numpy(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """:func:`read_safetensors` as numpy arrays (``safetensors.numpy``): no torch import."""
+    path = Path(path)
+    data = _checkpoint_bytes(path)
+    metadata = _header_metadata(path, data)
+    from safetensors.numpy import load
+
+    try:
+        arrays = load(data)
+    except Exception as exc:  # safetensors raises its own error types for bad bytes
+        raise CheckpointError(f"checkpoint {path} is corrupt or truncated ({exc})") from None
+    return arrays, metadata
+
+
+def load_move_weights(path: str | Path) -> tuple[MoveWeights, dict]:
+    """``bamax``'s move scorer at ``path`` as numpy arrays (inference without torch) and its
+    sidecar config: names, shapes, dtypes and finite values checked against the architecture
+    in the file's metadata; any defect is a :class:`~bamax.core.errors.CheckpointError`."""
+    from bamax.features.moves import NUM_FEATURES
+    from bamax.models.move_weights import check_architecture, check_weights
+
+    path = Path(path)
+    arrays, metadata = read_numpy(path)
+    if metadata.get("format") != POLICY_FORMAT:
+        raise CheckpointError(
+            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
+        )
+    try:
+        hidden = check_architecture(_architecture_dict(metadata.get("architecture", "")), NUM_FEATURES)
+        weights = check_weights(arrays, NUM_FEATURES, hidden)
+    except (ValueError, TypeError, UntrustedFileError) as exc:
+        raise CheckpointError(f"checkpoint {path} is not a usable bamax-move-q network ({exc})") from None
+    return weights, _sidecar(path)
+
+
+def architecture_name(path: str | Path) -> str:
+    """The ``name`` of the architecture a policy file declares (header only; no torch)."""
+    path = Path(path)
+    metadata = _header_metadata(path, _checkpoint_bytes(path))
+    if metadata.get("format") != POLICY_FORMAT:
+        raise CheckpointError(
+            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
+        )
+    try:
+        name = _architecture_dict(metadata.get("architecture", "")).get("name")
+    except (ValueError, UntrustedFileError):
+        name = None
+    if name not in ("bamax-q", "bamax-move-q"):
+        raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({name!r})")
+    return str(name)
 
 
 def _sidecar(path: Path) -> dict:
