@@ -8,7 +8,7 @@ import torch
 
 from bamax.cli import main
 from bamax.core.seeds import training_seeds
-from bamax.learner.rollouts import OverridePolicy, RolloutConfig, centred_targets, play, rollouts, train
+from bamax.learner.rollouts import RolloutConfig, centred_targets, play, rollouts, train
 from bamax.models.checkpoint import load_policy
 
 
@@ -49,22 +49,6 @@ def test_a_rollout_of_the_move_the_policy_takes_replays_the_played_episode():
     # at least one allowed move per decision reproduces the played episode's length
     played = world.steps[b]
     assert ((lengths == played[:, None]) & options).any(1).all()
-
-
-def test_override_policy_forces_exactly_one_move():
-    class Flat:
-        def reset(self, world, keys):
-            pass
-
-        def scores(self, world, deciding):
-            return np.zeros(deciding.shape + (6,))
-
-    from bamax.world import World
-
-    world = World.from_seeds(5, 5, [1, 2], 2)
-    policy = OverridePolicy(Flat(), np.array([0, 5]), np.array([1, 0]), np.array([3, 2]))
-    scores = policy.scores(world, np.ones((2, 2), dtype=bool))
-    assert scores[0, 1, 3] == np.inf and np.isfinite(scores[1]).all() and np.isfinite(scores[0, 0]).all()
 
 
 def test_training_is_deterministic_and_writes_a_loadable_policy(tmp_path):

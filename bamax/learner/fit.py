@@ -29,15 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from bamax.models.move_weights import TENSOR_NAMES, MoveWeights, check_weights, weight_shapes
+
 #: Adam's hyperparameters (torch's defaults, which the recipe always used).
 BETA1, BETA2, EPS = 0.9, 0.999, 1e-8
-#: Tensor names of the move scorer, in the flat vector's order (``nn.Sequential`` indices).
-TENSOR_NAMES = ("body.0.weight", "body.0.bias", "body.2.weight", "body.2.bias", "body.4.weight", "body.4.bias")
 
 
 def tensor_shapes(features: int, hidden: tuple[int, int]) -> list[tuple[int, ...]]:
-    h1, h2 = hidden
-    return [(h1, features), (h1,), (h2, h1), (h2,), (1, h2), (1,)]
+    """Each tensor's shape, in the flat vector's order (:data:`~bamax.models.move_weights.TENSOR_NAMES`)."""
+    return list(weight_shapes(features, hidden).values())
 
 
 @dataclass
@@ -86,6 +86,10 @@ class ScorerParams:
             out[name] = self.theta[start : start + size].reshape(shape).astype(dtype)
             start += size
         return out
+
+    def weights(self) -> MoveWeights:
+        """The float32 weights the compiled scorer plays (and a checkpoint stores)."""
+        return check_weights(self.tensors(), self.features, self.hidden)
 
     def architecture(self) -> dict:
         """The checkpoint's architecture dict (that of :class:`~bamax.models.move_scorer.MoveQNetwork`)."""

@@ -10,24 +10,29 @@ centralized training has anyway:
 1. **Play** ``mazes_per_round`` G10 training mazes per team size (4 and 2 agents by
    default) in lockstep with the current policy
    (round 0: the ``pocket`` rule; later rounds: the network), all agents sharing one
-   policy, with ``bamax``'s own backtrack assistance (:func:`~bamax.explorers.assisted.
-   assigned_assistance`). Record, with probability ``record_prob``, the decisions where
-   an agent has two or more open unexplored sides: the move features and the mask.
+   policy, with ``bamax``'s own coordinated backtrack assistance, whole episodes in one
+   kernel call (:func:`bamax.runner.play_assigned`). Record, with probability
+   ``record_prob``, the decisions where an agent has two or more open unexplored sides free
+   of lower-index agents' claims: the move features and the mask.
 2. **Counterfactual rollouts**: for each recorded decision and each allowed move ``a``,
    replay that maze from the start with the same policy and tie-break streams, except
    that at that step that agent takes ``a``; the team's episode length ``T_a`` is the
-   outcome. All rollouts of a round run as one lockstep world. Because everything but
+   outcome. The rollouts of a round run as lockstep worlds of ``rollout_batch`` episodes,
+   compiled, the forced move being the kernel's override. Because everything but
    ``a`` is held fixed (common random numbers), ``T_a - mean(T)`` is the move's own
    effect on the team: a *difference reward* (per-agent credit) with no reward shaping.
 3. **Fit** the shared Q-network on the shared replay of every round so far: the
    centred Q of the allowed moves regresses onto ``-(T_a - mean(T))`` (mean squared
-   error, Adam). Its greedy policy is the improved policy of the next round.
+   error, Adam; float64 in a fixed order, :mod:`bamax.learner.fit`). Its greedy policy
+   (float32 weights) is the improved policy of the next round.
 4. **Validate** on the 100 G10 validation mazes; ``best.safetensors`` is the best round.
 
 TensorBoard tags: ``charts/episode_steps_k{K}`` (the playing policy's mean steps, K agents),
 ``charts/decisions`` (replay size), ``charts/rollouts``, ``losses/q_loss``,
-``eval/steps``. Deterministic: numpy from one ``Generator``, torch seeded, one thread,
-deterministic algorithms -- the same command gives the same weights bit for bit.
+``eval/steps``. Deterministic on any CPU: numpy from one ``Generator``, compiled integer
+logic for play and rollouts, the fixed-order float arithmetic of :mod:`bamax.learner.fit` and
+of the compiled scorer -- the same command gives the same weights bit for bit. After every
+round the run's state is saved (``out/state``), and ``--resume`` continues from it.
 """
 
 from __future__ import annotations
@@ -84,8 +89,6 @@ class RolloutConfig:
     """Rollout episodes stepped in one lockstep world (memory bound)."""
     eval_mazes: int = 100
     """Validation mazes per evaluation."""
-    threads: int = 1
-    """torch intra-op threads."""
 
     @property
     def team_sizes(self) -> list[int]:
@@ -128,7 +131,6 @@ class RolloutConfig:
             "hidden": (1, 4096, True),
             "rollout_batch": (1, 1_000_000, True),
             "eval_mazes": (1, 100_000, True),
-            "threads": (1, 256, True),
         }
         check_numbers(self, ranges)
         for family, shape in self.maze_kinds:
@@ -137,110 +139,58 @@ class RolloutConfig:
                 check_agents(k, cells)
 
 
-# -- policies used while training ---------------------------------------------------------
-class RecordingPolicy:
-    """Wraps a policy; records sampled multi-choice decisions ``(maze, step, agent)`` and views."""
-
-    def __init__(self, policy, rng: np.random.Generator, prob: float):
-        self.policy, self.rng, self.prob = policy, rng, prob
-        self.records: list[tuple[np.ndarray, ...]] = []
-
-    def reset(self, world, keys) -> None:
-        self.policy.reset(world, keys)
-
-    def scores(self, world, deciding):
-        scores = self.policy.scores(world, deciding)
-        self.record(world, deciding, scores)
-        return scores
-
-    def record(self, world, deciding, scores) -> None:
-        from bamax.explorers.assisted import claimed_choices
-        from bamax.features.moves import move_features
-
-        # the moves an agent really has: open unexplored sides no earlier agent claims this step
-        actions, _ = claimed_choices(world, scores, deciding)
-        cells = world.nbr[world.pos]  # (B, k, 6)
-        chosen_cell = np.where(
-            actions >= 0, np.take_along_axis(cells, np.maximum(actions, 0)[..., None], -1)[..., 0], -1
-        )
-        earlier = np.tril(np.ones((world.num_agents, world.num_agents), dtype=bool), -1)  # [i, j]: j < i
-        claimed = (cells[:, :, :, None] == chosen_cell[:, None, None, :]) & earlier[None, :, None, :]
-        options = world.open_unexplored_sides() & ~claimed.any(-1)
-        chosen = deciding & (options.sum(-1) >= 2)
-        chosen &= self.rng.random(chosen.shape) < self.prob
-        if chosen.any():
-            b, i = np.nonzero(chosen)
-            self.records.append((b, np.full(b.size, world.t), i, options[b, i], move_features(world, chosen)))
-
-
-class OverridePolicy:
-    """The policy, except that in world row ``r`` at step ``step[r]`` agent ``agent[r]`` plays ``move[r]``."""
-
-    def __init__(self, policy, step: np.ndarray, agent: np.ndarray, move: np.ndarray):
-        self.policy, self.step, self.agent, self.move = policy, step, agent, move
-
-    def reset(self, world, keys) -> None:
-        self.policy.reset(world, keys)
-
-    def scores(self, world, deciding):
-        scores = np.array(self.policy.scores(world, deciding), dtype=np.float64)
-        rows = np.arange(world.num_mazes)
-        hit = (self.step == world.t) & deciding[rows, self.agent]
-        scores[rows[hit], self.agent[hit], self.move[hit]] = np.inf
-        return scores
-
-
-def _explorer(policy):
-    from bamax.explorers.assisted import AssistedExplorer
-
-    return AssistedExplorer(policy, assistance="assigned", claims=True, name="bamax")
-
-
-def _policy(net):
-    from bamax.explorers.learned import MovePolicy
-    from bamax.explorers.pocket import pocket_policy
-
-    return pocket_policy() if net is None else MovePolicy(net)
-
-
 # -- one round ----------------------------------------------------------------------------
+def _scorer(params: ScorerParams | None):
+    """What plays: the pocket rule (round 0, ``None``) or the network's float32 weights."""
+    return "pocket" if params is None else params.weights()
+
+
 def play(
     config: RolloutConfig,
-    net,
+    params: ScorerParams | None,
     seeds: np.ndarray,
     agents: int,
     rng: np.random.Generator,
     family: str = "paper",
     shape: str = "rect",
 ):
-    """Step 1: play ``seeds`` with ``agents`` agents and the current policy; returns (world, keys, records)."""
+    """Step 1: play ``seeds`` with ``agents`` agents and the current policy; returns (world, keys, records).
+
+    ``records`` ``(maze, step, agent, options, views)``: each decision with two or more open
+    unexplored sides free of lower-index agents' claims, kept with probability ``record_prob``.
+    """
     from bamax.core.rng import method_keys
-    from bamax.runner import run_world
+    from bamax.runner import play_assigned
     from bamax.world.lockstep import World
 
     world = World.from_seeds(config.size, config.size, seeds.tolist(), agents, family, shape)
     keys = method_keys(config.seed, seeds, "bamax")
-    recorder = RecordingPolicy(_policy(net), rng, config.record_prob)
-    run_world(world, _explorer(recorder), keys)
-    fields = [np.concatenate(f) for f in zip(*recorder.records)] if recorder.records else None
-    return world, keys, fields
+    world, found = play_assigned(world, keys, _scorer(params), record=True)
+    keep = rng.random(len(found.maze)) < config.record_prob
+    if not keep.any():
+        return world, keys, None
+    return world, keys, tuple(field[keep] for field in found)
 
 
-def rollouts(config: RolloutConfig, net, world, keys, records) -> np.ndarray:
-    """Step 2: ``(n, 6)`` team episode length after each allowed move of each decision (0 elsewhere)."""
-    from bamax.runner import run_world
+def rollouts(config: RolloutConfig, params: ScorerParams | None, world, keys, records) -> np.ndarray:
+    """Step 2: ``(n, 6)`` team episode length after each allowed move of each decision (0 elsewhere).
+
+    Each rollout replays its decision's maze from the start with the same policy and tie-break
+    streams, except that at that step that agent plays that move (the kernel's override).
+    """
+    from bamax.runner import play_assigned
     from bamax.world.lockstep import World
 
     b, step, agent, options, _ = records
     d_index, move = np.nonzero(options)
     lengths = np.zeros(options.shape, dtype=np.float64)
+    scorer = _scorer(params)
     for start in range(0, d_index.size, config.rollout_batch):
         part = slice(start, start + config.rollout_batch)
         dec, mv = d_index[part], move[part]
-        mazes = [world.mazes[j] for j in b[dec]]
-        copy = World(mazes, world.starts[b[dec]])
-        policy = OverridePolicy(_policy(net), step[dec], agent[dec], mv)
-        run_world(copy, _explorer(policy), keys[b[dec]])
+        copy = World([world.mazes[j] for j in b[dec]], world.starts[b[dec]])
+        override = np.stack([step[dec], agent[dec], mv], axis=1)
+        play_assigned(copy, keys[b[dec]], scorer, override=override)
         lengths[dec, mv] = copy.steps
     return lengths
 
@@ -263,12 +213,13 @@ def centred_targets(lengths: np.ndarray, options: np.ndarray) -> np.ndarray:
     return np.where(options, mean - lengths, 0.0)
 
 
-def validate(config: RolloutConfig, net) -> float:
+def validate(config: RolloutConfig, params: ScorerParams) -> float:
     """Mean steps of the greedy policy on the validation mazes, first team size (step 4)."""
     from bamax.core.seeds import validation_seeds
+    from bamax.explorers.learned import assigned_explorer
     from bamax.runner import run_method
 
-    explorer = _explorer(_policy(net))
+    explorer = assigned_explorer(params.weights())
     agents = config.team_sizes[0]
     world = run_method(explorer, config.size, config.size, validation_seeds(config.eval_mazes), agents)
     return float(world.steps.mean())
@@ -296,17 +247,6 @@ class RunState:
     recent_losses: list = dataclasses.field(default_factory=list)
     """The last (at most 100) losses, for the TensorBoard means."""
     wall_seconds: float = 0.0
-
-
-def _network(params):
-    """The playing network of ``params`` (float32 weights, as a checkpoint holds them)."""
-    import torch
-
-    from bamax.models.move_scorer import MoveQNetwork
-
-    net = MoveQNetwork(params.hidden, params.features)
-    net.load_state_dict({k: torch.from_numpy(v) for k, v in params.tensors().items()})
-    return net.eval()
 
 
 def save_state(out: Path, state: RunState) -> None:
@@ -400,7 +340,7 @@ def train(
 
     bar = tqdm(total=config.rounds, initial=state.rounds_done, unit="round", disable=not progress, dynamic_ncols=True)
     for round_index in range(state.rounds_done, config.rounds if stop_after is None else stop_after):
-        playing = None if round_index == 0 else _network(params)
+        playing = None if round_index == 0 else params
         for (family, shape), agents in itertools.product(config.maze_kinds, config.team_sizes):
             seeds = training_seeds(rng, config.mazes_per_round)
             world, keys, records = play(config, playing, seeds, agents, rng, family, shape)
@@ -415,7 +355,7 @@ def train(
         state.replay = [(views, options, targets)]
         writer.add_scalar("charts/decisions", len(views), round_index)
         log_losses(fit(params, views, options, targets, config, rng))
-        steps = validate(config, _network(params))
+        steps = validate(config, params)
         state.evals.append([round_index, steps])
         writer.add_scalar("eval/steps", steps, round_index)
         if steps < state.best:
