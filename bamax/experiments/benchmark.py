@@ -604,6 +604,7 @@ def run_sweep(args) -> list[dict]:
     from tqdm import tqdm
 
     pool = None if ray else start_pool(min(workers, len(units)))
+    _import_in_background("scipy.stats")  # the report's bootstrap: imported while the episodes run
     with (
         open(partial_path, "a") as partial,
         tqdm(total=episodes, unit="episode", file=sys.stderr, desc="benchmark") as bar,
@@ -684,6 +685,14 @@ def prepare_partial(partial_path: Path, resume: bool) -> None:
         with open(partial_path, "r+b") as handle:
             handle.truncate(end)
             os.fsync(handle.fileno())
+
+
+def _import_in_background(module: str) -> None:
+    """Import ``module`` on a thread (after the pool has forked): the parent only waits meanwhile."""
+    import importlib
+    import threading
+
+    threading.Thread(target=importlib.import_module, args=(module,), daemon=True).start()
 
 
 def _ray(args):

@@ -22,17 +22,16 @@ method and every episode. Since ``N_r <= N - r - 1`` whenever ``N_r > 0``, the b
 at most ``N - 1``, below any step cap of ``4 N``: a capped episode never reports fewer
 steps than its bound either.
 
-Distances are a breadth-first search from a virtual source joined to every start
-(``scipy.sparse.csgraph``), for all mazes of a :class:`~bamax.world.World` at once (one
-block-diagonal graph). On a shape (SPEC section 9) only existing cells count: ``N_r`` and
-``max d`` are taken over them, missing cells have no distance.
+Distances are one compiled breadth-first search per maze from all its starts at once,
+for all mazes of a :class:`~bamax.world.World` in one call. On a shape (SPEC section 9)
+only existing cells count: ``N_r`` and ``max d`` are taken over them, missing cells have
+no distance.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
+from numba import njit
 
 from bamax.maze.hexgrid import neighbour_table
 from bamax.maze.types import Maze
@@ -45,26 +44,40 @@ def start_distances(
 
     ``open_sides`` is ``(B, N, 6)`` bool (the true maze), ``nbr`` the ``(N, 6)``
     neighbour table, ``starts`` ``(B, k)`` flat start cells, ``exists`` ``(B, N)`` the
-    shape (default: every cell).
+    shape (default: every cell). One breadth-first search per maze from all its starts
+    at once (compiled; ``tests/test_lower_bound.py`` checks it against networkx).
     """
     b, n, _ = open_sides.shape
-    starts = np.asarray(starts, dtype=np.int64).reshape(b, -1)
-    maze_base = (np.arange(b, dtype=np.int64) * n)[:, None, None]
-    cells = np.broadcast_to(np.arange(n, dtype=np.int64)[None, :, None], open_sides.shape)
-    edge = open_sides & (nbr[None] >= 0)
-    src = (maze_base + cells)[edge]
-    dst = (maze_base + nbr[None].astype(np.int64))[edge]
-    source = b * n  # the virtual source, one step before every start
-    start_nodes = (np.arange(b, dtype=np.int64)[:, None] * n + starts).reshape(-1)
-    src = np.concatenate([src, np.full(start_nodes.size, source)])
-    dst = np.concatenate([dst, start_nodes])
-    graph = csr_matrix((np.ones(src.size, dtype=np.float64), (src, dst)), shape=(b * n + 1,) * 2)
-    dist = shortest_path(graph, directed=True, unweighted=True, indices=source)
-    dist = dist[:-1].reshape(b, n) - 1
+    starts = np.ascontiguousarray(np.asarray(starts, dtype=np.int64).reshape(b, -1))
     exists = np.ones((b, n), dtype=bool) if exists is None else np.asarray(exists, dtype=bool).reshape(b, n)
-    if not np.isfinite(dist[exists]).all():
+    dist = _multi_source_bfs(np.ascontiguousarray(open_sides), np.ascontiguousarray(nbr, dtype=np.int64), starts)
+    if (dist[exists] < 0).any():
         raise ValueError("a cell is unreachable from every start: the maze is not connected")
-    return np.where(exists, dist, -1).astype(np.int64)
+    return np.where(exists, dist, -1)
+
+
+@njit(cache=True)
+def _multi_source_bfs(open_sides, nbr, starts):
+    b_count, n = open_sides.shape[0], open_sides.shape[1]
+    dist = np.full((b_count, n), -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    for b in range(b_count):
+        head, tail = 0, 0
+        for cell in starts[b]:
+            if dist[b, cell] < 0:
+                dist[b, cell] = 0
+                queue[tail] = cell
+                tail += 1
+        while head < tail:
+            cell = queue[head]
+            head += 1
+            for d in range(6):
+                other = nbr[cell, d]
+                if other >= 0 and open_sides[b, cell, d] and dist[b, other] < 0:
+                    dist[b, other] = dist[b, cell] + 1
+                    queue[tail] = other
+                    tail += 1
+    return dist
 
 
 def layered_bound(distances: np.ndarray, num_agents: int) -> int:

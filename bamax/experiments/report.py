@@ -27,7 +27,6 @@ from collections import defaultdict
 from typing import cast
 
 import numpy as np
-from scipy.stats import bootstrap
 
 SUMMARY_FORMAT = "bamax-summary/1"
 #: Fields that identify an episode; a benchmark never holds two records with one key.
@@ -177,6 +176,8 @@ def mean_ci(values, label: str) -> dict:
 
 
 def _bootstrap(x: np.ndarray, label: str) -> tuple[float, float]:
+    from scipy.stats import bootstrap  # a second's import: benchmark.run_sweep starts it while episodes run
+
     for method in ("BCa", "percentile"):  # BCa can be undefined on near-constant samples
         with np.errstate(all="ignore"):
             ci = bootstrap(

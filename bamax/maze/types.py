@@ -22,8 +22,6 @@ from pathlib import Path
 from typing import cast
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import NUM_DIRECTIONS, neighbour_table, opposite
@@ -316,6 +314,9 @@ def validate_walls(walls: np.ndarray, mask: np.ndarray | None = None, min_open: 
 
 def _component_count(is_open: np.ndarray, nbr: np.ndarray, exists: np.ndarray | None = None) -> int:
     """Connected parts of the existing cells through open sides."""
+    from scipy.sparse import coo_matrix  # only when a maze is checked: no scipy at start-up
+    from scipy.sparse.csgraph import connected_components
+
     cells, dirs = np.nonzero(is_open & (nbr >= 0))
     n = len(nbr)
     graph = coo_matrix((np.ones(len(cells)), (cells, nbr[cells, dirs])), shape=(n, n))
