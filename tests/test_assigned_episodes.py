@@ -365,9 +365,10 @@ def test_the_scorer_argument_plays_the_named_methods():
 def test_recording_equals_the_training_loops_recording_policy():
     """Recording with probability 1 in ``RecordingPolicy`` records the very same decisions."""
     pytest.importorskip("torch")
+    from rollout_oracle import RecordingPolicy
+
     from bamax.explorers.assisted import AssistedExplorer
     from bamax.explorers.pocket import pocket_policy
-    from bamax.learner.rollouts import RecordingPolicy
 
     recording = RecordingPolicy(pocket_policy(), np.random.default_rng(0), 1.0)
     old = AssistedExplorer(recording, assistance="assigned", claims=True, name="bamax")
@@ -385,9 +386,10 @@ def test_override_plays_the_forced_move():
     """At the override's step the agent (deciding, the side free) plays that move: the step-by-step
     play of the training loop's ``OverridePolicy`` gives the same episodes."""
     pytest.importorskip("torch")
+    from rollout_oracle import OverridePolicy
+
     from bamax.explorers.assisted import AssistedExplorer
     from bamax.explorers.pocket import pocket_policy
-    from bamax.learner.rollouts import OverridePolicy
 
     recording = assigned_explorer("pocket", record=True)
     plain = compiled(recording, 9, 8, 4)

@@ -41,7 +41,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from numba.typed import List
 
 from bamax.core.rng import splitmix64, tie_draw
 from bamax.explorers.classical import _agents_now, _draws_into, _next_door
@@ -89,17 +88,33 @@ class Records(NamedTuple):
 
 
 class Recorder:
-    """Growable buffers the kernel writes decisions into (typed lists of one array each, so that
-    the kernel can replace a full buffer by a larger one)."""
+    """Buffers the kernel writes decisions into, grown in Python between segments of play.
+
+    (Plain arrays, not numba typed lists: building a typed list compiles code on every start of
+    the process, about two seconds, whether anything is recorded or not.)
+    """
 
     def __init__(self, capacity: int = 1024):
-        self.meta = List([np.zeros((capacity, 3), dtype=np.int64)])
-        self.options = List([np.zeros((capacity, 6), dtype=np.bool_)])
-        self.features = List([np.zeros((capacity, 6, NUM_FEATURES), dtype=np.float32)])
+        self.meta = np.zeros((capacity, 3), dtype=np.int64)
+        self.options = np.zeros((capacity, 6), dtype=np.bool_)
+        self.features = np.zeros((capacity, 6, NUM_FEATURES), dtype=np.float32)
         self.count = np.zeros(1, dtype=np.int64)
+
+    def reserve(self, rows: int) -> None:
+        """Room for ``rows`` more decisions (the buffers at least double when they grow)."""
+        n, capacity = int(self.count[0]), len(self.meta)
+        if n + rows <= capacity:
+            return
+        size = max(2 * capacity, n + rows)
+        for name in ("meta", "options", "features"):
+            old = getattr(self, name)
+            grown = np.zeros((size,) + old.shape[1:], dtype=old.dtype)
+            grown[:n] = old[:n]
+            setattr(self, name, grown)
 
     def add(self, maze, step: int, agent, options, features) -> None:
         """Append decisions recorded by the step-by-step path (``act`` at a failure step)."""
+        self.reserve(len(maze))
         for row in range(len(maze)):
             _record(
                 self.meta, self.options, self.features, self.count, maze[row], step, agent[row], options[row],
@@ -109,18 +124,39 @@ class Recorder:
     def records(self) -> Records:
         """Everything recorded so far, ordered by (step, maze, agent)."""
         n = int(self.count[0])
-        meta, options, features = self.meta[0][:n], self.options[0][:n], self.features[0][:n]
+        meta, options, features = self.meta[:n], self.options[:n], self.features[:n]
         order = np.lexsort((meta[:, 2], meta[:, 0], meta[:, 1]))
         return Records(meta[order, 0], meta[order, 1], meta[order, 2], options[order], features[order])
 
 
+#: Decisions a recording segment of play may add at most (a maze records one per agent and step).
+RECORD_ROWS_PER_SEGMENT = 1 << 16
+
+
 def run_assigned_episodes(world, stop, keys, scorer: Scorer, jam, convoy, idle, patience, override=None, recorder=None):
-    """``run_until`` of the assigned explorers: play every maze to its end or step ``stop``."""
-    nbr, cube, patch, ring = feature_tables(world)
+    """``run_until`` of the assigned explorers: play every maze to its end or step ``stop``.
+
+    With a ``recorder`` the episodes are played in segments of a few steps, the buffers grown
+    before each to hold every decision it can record (pausing changes no move: the kernel's
+    state between steps lives in the arrays passed in).
+    """
+    tables = feature_tables(world)
     if override is None:
         override = np.tile(np.array(NO_OVERRIDE, dtype=np.int64), (world.num_mazes, 1))
-    active = recorder is not None
-    recorder = recorder if active else Recorder(1)
+    override = np.ascontiguousarray(override, dtype=np.int64)
+    if recorder is None:
+        _run_segment(world, stop, keys, scorer, jam, convoy, idle, patience, override, tables, Recorder(0), False)
+        return
+    per_step = world.num_mazes * world.num_agents
+    chunk = max(1, RECORD_ROWS_PER_SEGMENT // per_step)
+    while world.t < stop and not world.done.all():
+        segment_stop = min(stop, world.t + chunk)
+        recorder.reserve(per_step * (segment_stop - world.t))
+        _run_segment(world, segment_stop, keys, scorer, jam, convoy, idle, patience, override, tables, recorder, True)
+
+
+def _run_segment(world, stop, keys, scorer, jam, convoy, idle, patience, override, tables, recorder, active):
+    nbr, cube, patch, ring = tables
     run_compiled(
         world,
         stop,
@@ -142,7 +178,7 @@ def run_assigned_episodes(world, stop, keys, scorer: Scorer, jam, convoy, idle, 
         convoy.path_len,
         convoy.failed_seen,
         convoy.maze_convoy_steps,
-        np.ascontiguousarray(override, dtype=np.int64),
+        override,
         active,
         recorder.meta,
         recorder.options,
@@ -165,21 +201,11 @@ def _rule_score(kind, nbr, explored_b, exists_b, here, d, key, t, k, i, draws_b)
 
 @njit(cache=True)
 def _record(meta, options, features, count, b, t, i, free, scratch):
-    """Append one decision to the recorder's buffers (doubling them when full)."""
+    """Append one decision to the recorder's buffers (room reserved by ``Recorder.reserve``)."""
     n = count[0]
-    if n == meta[0].shape[0]:
-        grown_meta = np.zeros((2 * n, 3), dtype=np.int64)
-        grown_meta[:n] = meta[0]
-        meta[0] = grown_meta
-        grown_options = np.zeros((2 * n, 6), dtype=np.bool_)
-        grown_options[:n] = options[0]
-        options[0] = grown_options
-        grown_features = np.zeros((2 * n, 6, scratch.shape[2]), dtype=np.float32)
-        grown_features[:n] = features[0]
-        features[0] = grown_features
-    meta[0][n, 0], meta[0][n, 1], meta[0][n, 2] = b, t, i
-    options[0][n, :] = free
-    features[0][n, :, :] = scratch[0]
+    meta[n, 0], meta[n, 1], meta[n, 2] = b, t, i
+    options[n, :] = free
+    features[n, :, :] = scratch[0]
     count[0] = n + 1
 
 
