@@ -15,6 +15,7 @@ from bamax.maze import make_generator, pcg, start_cells
 from bamax.maze.families import RoomsGenerator
 from bamax.maze.generator import walls_from_open
 from bamax.maze.shapes import SHAPES, shape_fits
+from bamax.maze.types import MAX_SEED
 
 # Seeds of one, two and four 32-bit words, and around the word boundaries.
 ODD_SEEDS = (0, 1, 2**31, 2**32 - 1, 2**32, 2**40 + 5, 2**63 - 1, 2**64 + 3, 2**100 + 7)
@@ -96,7 +97,7 @@ def test_room_layout_bit_for_bit():
 def test_start_cells_bit_for_bit():
     mask = np.zeros((6, 7), dtype=bool)
     mask[1:5, 1:6] = True
-    for seed in (*range(30), *ODD_SEEDS):
+    for seed in (*range(30), *(s for s in ODD_SEEDS if s <= MAX_SEED)):  # seeds of a maze: at most 2**63 - 1
         assert start_cells(6, 7, seed, 5).tolist() == reference_starts(6, 7, seed, 5).tolist()
         assert start_cells(6, 7, seed, 5, mask).tolist() == reference_starts(6, 7, seed, 5, mask).tolist()
 

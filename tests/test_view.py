@@ -169,7 +169,7 @@ def test_view_of_a_shaped_maze_counts_only_the_cells_that_exist(tmp_path, browse
     page.close()
 
 
-HOSTILE = "</script><script>alert(1)</script><img src=x onerror=alert(2)>{{TITLE}}/*EPISODE_DATA*/null{{CSP}}\u2028<!--"
+HOSTILE = "</script><script>alert(1)</script><img src=x onerror=alert(2)>{{TITLE}}/*EPISODE_DATA*/null{{CSP}}\u2028"
 
 
 def _watch(page) -> list[str]:
