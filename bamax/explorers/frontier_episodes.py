@@ -33,7 +33,7 @@ from numba import njit
 from bamax.core.rng import splitmix64, tie_draw
 from bamax.explorers.classical import _agents_now, _count_jams, _draws_into, _next_door
 from bamax.explorers.give_way import _anyone_blocked, _give_way
-from bamax.features.moves import NOTHING_AHEAD
+from bamax.features.moves import NOTHING_AHEAD, _unexplored_count
 from bamax.maze.hexgrid import cube_coords
 from bamax.search.astar import _astar_first_move, _direction, astar_scratch
 from bamax.search.bfs import _nearest_path, _nearest_unexplored
@@ -91,29 +91,18 @@ def _first_unexplored_choice(draws_b, i, sides):
 
 
 @step_kernel
-def _unexplored_around(nbr, explored_b, exists_b, c):
-    """Existing unexplored cells around cell ``c`` (``pocket._count_around``)."""
-    count = 0
-    for e in range(6):
-        x = nbr[c, e]
-        if x >= 0 and exists_b[x] and not explored_b[x]:
-            count += 1
-    return count
-
-
-@step_kernel
 def _pocket_rank(nbr, explored_b, exists_b, c, lookahead):
     """``pocket_policy.rank`` of the unexplored candidate cell ``c``: its pocket count times
     ``NOTHING_AHEAD + 1``, plus (``lookahead``) the fewest unexplored cells around any
     unexplored neighbour of ``c``, ``c`` not counted (``NOTHING_AHEAD`` when there is none)."""
-    rank = _unexplored_around(nbr, explored_b, exists_b, c) * (NOTHING_AHEAD + 1)
+    rank = _unexplored_count(nbr, explored_b, exists_b, c) * (NOTHING_AHEAD + 1)
     if not lookahead:
         return rank
     ahead = NOTHING_AHEAD
     for e in range(6):
         x = nbr[c, e]
         if x >= 0 and exists_b[x] and not explored_b[x]:
-            ahead = min(ahead, _unexplored_around(nbr, explored_b, exists_b, x) - 1)
+            ahead = min(ahead, _unexplored_count(nbr, explored_b, exists_b, x) - 1)
     return rank + ahead
 
 

@@ -78,11 +78,15 @@ def save_policy(path: str | Path, net, config: dict | None = None) -> Path:
 
 def read_safetensors(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, str]]:
     """Tensors and header metadata of a safetensors file; any defect is a CheckpointError."""
-    path = Path(path)
-    data = _checkpoint_bytes(path)
-    metadata = _header_metadata(path, data)
     from safetensors.torch import load
 
+    return _read_tensors(Path(path), load)
+
+
+def _read_tensors(path: Path, load):
+    """``(load(bytes), metadata)`` of a checkpoint file; any defect is a CheckpointError."""
+    data = _checkpoint_bytes(path)
+    metadata = _header_metadata(path, data)
     try:
         tensors = load(data)
     except Exception as exc:  # safetensors raises its own error types for bad bytes
@@ -189,16 +193,9 @@ def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Te
 
 def read_numpy(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """:func:`read_safetensors` as numpy arrays (``safetensors.numpy``): no torch import."""
-    path = Path(path)
-    data = _checkpoint_bytes(path)
-    metadata = _header_metadata(path, data)
     from safetensors.numpy import load
 
-    try:
-        arrays = load(data)
-    except Exception as exc:  # safetensors raises its own error types for bad bytes
-        raise CheckpointError(f"checkpoint {path} is corrupt or truncated ({exc})") from None
-    return arrays, metadata
+    return _read_tensors(Path(path), load)
 
 
 def load_move_weights(path: str | Path) -> tuple[MoveWeights, dict]:
