@@ -16,7 +16,8 @@ Then :func:`bamax.vector_env` (``--vector-envs`` G``--vector-size`` envs, same a
 stepped ``--vector-steps`` times with random *masked* actions (a random open side per
 agent, drawn from the returned ``action_mask``, as an RL user's untrained policy would):
 the timing covers drawing the actions, ``step`` (observations, rewards, auto-resets with
-their maze generation) - everything after ``reset``; the time in auto-resets, and in the
+their maze generation) - everything after ``reset`` (one untimed step first loads the
+compiled kernels); the time in auto-resets, and in the
 maze generation within them, is reported too.
 """
 
@@ -84,7 +85,9 @@ def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[
     env._restart = timed_restart
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
-    generating[0] = 0.0
+    env.step(np.zeros((num_envs, agents), dtype=np.int64))  # load the kernels (not the throughput)
+    obs, _ = env.reset(seed=0)
+    generating[0] = restarting[0] = 0.0
     ended = 0
     began = time.perf_counter()
     for _ in range(steps):
