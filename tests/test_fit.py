@@ -3,8 +3,9 @@
 import numpy as np
 import torch
 
-from bamax.learner.fit import TENSOR_NAMES, ScorerParams, fit_epoch
+from bamax.learner.fit import ScorerParams, fit_epoch
 from bamax.models.move_scorer import MoveQNetwork
+from bamax.models.move_weights import TENSOR_NAMES
 
 
 def _problem(n=700, seed=0):

@@ -101,16 +101,32 @@ def load_move_weights(checkpoint=None):
     arrays, cached per file: no torch. A file of another architecture is a CheckpointError
     that says which method it fits."""
     from bamax.core.errors import CheckpointError
-    from bamax.models.checkpoint import architecture_name
 
     path = Path(SHIPPED_MODEL if checkpoint is None else checkpoint)
     if not path.exists():
         raise CheckpointError(f"{'the shipped model' if checkpoint is None else 'checkpoint'} {path} does not exist")
-    found = architecture_name(path)
+    found = _architecture_name(path)
     if found != "bamax-move-q":
         _read(path)  # a defect of the file itself is reported first (a paper network: read with torch)
         raise CheckpointError(f"checkpoint {path} holds a {found} network (a bamax-paper policy), not bamax-move-q")
     return _cached_weights(str(path.resolve()), path.stat().st_mtime)
+
+
+def _architecture_name(path) -> str:
+    """The architecture a policy file declares, read once per file and change time."""
+    path = Path(path)
+    if not path.exists():
+        from bamax.models.checkpoint import architecture_name
+
+        return architecture_name(path)  # its CheckpointError names the missing file
+    return _cached_architecture(str(path.resolve()), path.stat().st_mtime)
+
+
+@lru_cache(maxsize=8)
+def _cached_architecture(path: str, mtime: float) -> str:
+    from bamax.models.checkpoint import architecture_name
+
+    return architecture_name(path)
 
 
 @lru_cache(maxsize=8)
@@ -142,9 +158,7 @@ def checkpoint_for(method: str, checkpoint=None) -> Path | None:
     default, architecture = LEARNED[method]
     if checkpoint is None:
         return default
-    from bamax.models.checkpoint import architecture_name
-
-    found = architecture_name(checkpoint)
+    found = _architecture_name(checkpoint)
     if found == "bamax-move-q":
         load_move_weights(checkpoint)  # the whole file checked, without torch
     else:

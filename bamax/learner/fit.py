@@ -29,15 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bamax.models.move_weights import TENSOR_NAMES, MoveWeights, check_weights, weight_shapes
+from bamax.models.move_weights import MoveWeights, check_weights, weight_shapes
 
 #: Adam's hyperparameters (torch's defaults, which the recipe always used).
 BETA1, BETA2, EPS = 0.9, 0.999, 1e-8
-
-
-def tensor_shapes(features: int, hidden: tuple[int, int]) -> list[tuple[int, ...]]:
-    """Each tensor's shape, in the flat vector's order (:data:`~bamax.models.move_weights.TENSOR_NAMES`)."""
-    return list(weight_shapes(features, hidden).values())
 
 
 @dataclass
@@ -47,7 +42,7 @@ class ScorerParams:
     features: int
     hidden: tuple[int, int]
     theta: np.ndarray
-    """All weights, ``TENSOR_NAMES`` order, each tensor row-major."""
+    """All weights, in :data:`bamax.models.move_weights.TENSOR_NAMES` order, each tensor row-major."""
     adam_m: np.ndarray = None  # type: ignore[assignment]  # set in __post_init__
     """Adam's first moments (same layout as ``theta``)."""
     adam_v: np.ndarray = None  # type: ignore[assignment]  # set in __post_init__
@@ -60,7 +55,7 @@ class ScorerParams:
     def __post_init__(self) -> None:
         self.hidden = (int(self.hidden[0]), int(self.hidden[1]))
         self.theta = np.ascontiguousarray(self.theta, dtype=np.float64)
-        size = sum(int(np.prod(s)) for s in tensor_shapes(self.features, self.hidden))
+        size = sum(int(np.prod(s)) for s in weight_shapes(self.features, self.hidden).values())
         if self.theta.shape != (size,):
             raise ValueError(f"theta has {self.theta.shape}, expected ({size},)")
         if self.adam_m is None:
@@ -72,7 +67,7 @@ class ScorerParams:
     def initial(cls, features: int, hidden: tuple[int, int], rng: np.random.Generator) -> ScorerParams:
         """``nn.Linear``'s default initialisation, drawn from ``rng``: weight, then bias, per layer."""
         parts: list[np.ndarray] = []
-        for shape in tensor_shapes(features, hidden):
+        for shape in weight_shapes(features, hidden).values():
             fan_in = shape[1] if len(shape) == 2 else parts[-1].shape[1]
             bound = 1.0 / np.sqrt(fan_in)
             parts.append(rng.uniform(-bound, bound, size=shape))
@@ -81,7 +76,7 @@ class ScorerParams:
     def tensors(self, dtype=np.float32) -> dict[str, np.ndarray]:
         """``{name: array}`` in ``nn.Linear`` layout (float32: what checkpoints and the scorer use)."""
         out, start = {}, 0
-        for name, shape in zip(TENSOR_NAMES, tensor_shapes(self.features, self.hidden)):
+        for name, shape in weight_shapes(self.features, self.hidden).items():
             size = int(np.prod(shape))
             out[name] = self.theta[start : start + size].reshape(shape).astype(dtype)
             start += size
