@@ -196,8 +196,20 @@ def numpy_move_features(world, which: np.ndarray) -> np.ndarray:
         unexplored.sum(-1) / 36.0,
         (exists & (ring <= 2)).sum(-1) / 18.0,
         first.any(-1),
+        np.full(cells.shape, 1.0 / k),
+        np.where(target >= 0, known_closed(world, b_idx, cells), 0) / 6.0,
+        np.repeat(world.open_sides[b_idx, here].sum(-1)[:, None] / 6.0, 6, axis=1),
     ]
     return np.stack(columns, axis=-1).astype(np.float32)
+
+
+def known_closed(world, b_idx, cells):
+    """Sides of each cell known closed: off grid, a hole, or a wall of an explored neighbour."""
+    across = world.nbr[cells]  # (n, 6, 6)
+    rows = b_idx[:, None, None]
+    safe = np.maximum(across, 0)
+    wall = world.explored[rows, safe] & ~world.open_sides[rows, cells[..., None], np.arange(6)]
+    return ((across < 0) | ~world_exists(world)[rows, safe] | wall).sum(-1)
 
 
 def _mid_episode_worlds():

@@ -8,7 +8,15 @@ import torch
 
 from bamax.cli import main
 from bamax.core.seeds import training_seeds
-from bamax.learner.rollouts import RolloutConfig, centred_targets, play, rollouts, train
+from bamax.learner.rollouts import (
+    RolloutConfig,
+    centred_targets,
+    play,
+    rollouts,
+    train,
+    validate,
+    validation_steps,
+)
 from bamax.models.checkpoint import load_policy
 
 
@@ -34,6 +42,27 @@ def test_centred_targets_rank_shorter_episodes_higher():
     y = centred_targets(lengths, options)
     assert np.allclose(y[0, :2], [1.0, -1.0]) and np.allclose(y[1, :3], [-1.0, -1.0, 2.0])
     assert (y[~options] == 0).all()
+
+
+def test_relative_targets_are_percent_of_the_played_episode():
+    lengths = np.array([[10.0, 12.0, 0, 0, 0, 0], [7.0, 7.0, 4.0, 0, 0, 0]])
+    options = np.array([[1, 1, 0, 0, 0, 0], [1, 1, 1, 0, 0, 0]], dtype=bool)
+    y = centred_targets(lengths, options, np.array([0.5, 0.25]))
+    assert np.allclose(y[0, :2], [2.0, -2.0]) and np.allclose(y[1, :3], [-4.0, -4.0, 8.0])
+
+
+def test_a_mixed_recipe_trains_on_every_size_kind_and_team_and_validates_against_the_rule(tmp_path):
+    config = tiny(
+        sizes="6,7", family="paper,open", agents="2,1", validation="mix", validation_agents="1,3",
+        target_scale="relative", features=13, rounds=1,
+    )  # fmt: skip
+    summary = train(config, tmp_path / "mix", progress=False)
+    assert summary["decisions"] > 0 and len(summary["evals"]) == 1
+    baseline = {"steps": validation_steps(config, None, config.maze_kinds, [1, 3])}
+    assert baseline["steps"].shape == (4,) and (baseline["steps"] > 0).all()
+    assert validate(config, None, baseline) == 1.0  # the rule against itself
+    net, sidecar = load_policy(tmp_path / "mix" / "best.safetensors")
+    assert net.features == 13 and sidecar["config"]["sizes"] == "6,7"
 
 
 def test_a_rollout_of_the_move_the_policy_takes_replays_the_played_episode():
@@ -71,9 +100,13 @@ def test_training_is_deterministic_and_writes_a_loadable_policy(tmp_path):
     [
         (["--episodes", "10"], "--episodes belongs to the paper recipe"),
         (["--set", "record_prob=2"], "record_prob must be in (0, 1]"),
-        (["--set", "agents=4,x"], "team sizes"),
+        (["--set", "agents=4,x"], "agents must be integers"),
         (["--set", "agents=200"], "agent count"),
         (["--set", "nonsense=1"], "--set expects FIELD=VALUE"),
+        (["--set", "features=14"], "features must be"),
+        (["--set", "sizes=10,x"], "sizes must be integers"),
+        (["--set", "validation=seed7"], "validation must be one of paper, mix"),
+        (["--set", "target_scale=log"], "target_scale must be one of steps, relative"),
     ],
 )
 def test_bad_training_options_exit_2_with_one_error_line(tmp_path, capsys, argv, message):

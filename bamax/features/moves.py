@@ -20,10 +20,16 @@ index  feature of the move to cell ``c``
 7      unexplored cells within hex distance 3 of ``c``, / 36
 8      cells that exist within hex distance 2 of ``c``, / 18 (edges and holes)
 9      a lower-index agent (which moves first this step) stands next to ``c``
+10     1 / team size (1 for a lone agent): what the other-agent columns mean
+11     sides of ``c`` known to be closed (walls seen from explored cells, grid edges, holes), / 6
+12     open sides of the agent's own cell, / 6 (how walled the maze is around it)
 =====  =========================================================================
 
+A network reads the first ``F`` columns (its checkpoint's ``features``): the 0.3 model
+reads the first 10, so appending columns never changes an older model's moves.
+
 Only the known state is read: which cells are explored, where the agents are, which
-cells exist. Counts of "unexplored" never include cells outside the maze's shape.
+cells exist, the sides of explored cells. Counts of "unexplored" never include cells outside the maze's shape.
 Nothing global (the share explored, the grid size) is included: such features let a
 policy fitted on G10 tell G10 apart and lose at G40 (measured, docs/learner.md).
 
@@ -43,7 +49,9 @@ from numba import njit
 from bamax.maze.hexgrid import cube_coords
 from bamax.world.lockstep import step_kernel
 
-NUM_FEATURES = 10
+NUM_FEATURES = 13
+#: The columns of the 0.3 release's model (the first ``LEGACY_FEATURES`` of the table).
+LEGACY_FEATURES = 10
 #: Radius of the neighbourhood counts around a move's cell.
 RADIUS = 3
 #: Distances to other agents are divided by this and capped at 1.
@@ -94,8 +102,13 @@ def move_features(world, which: np.ndarray) -> np.ndarray:
     Compiled (:func:`agent_features`, the function the compiled episodes call), so that the
     step-by-step and the compiled ``bamax`` read the very same numbers."""
     which = np.ascontiguousarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
-    state = (world.explored, world_exists(world), world.occupied, world.pos)
-    return _features_batch(*feature_tables(world), *state, which)
+    return _features_batch(*feature_tables(world), *feature_state(world), which)
+
+
+def feature_state(world) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(explored, exists, open_sides, occupied, pos)``: the per-maze state :func:`agent_features` reads
+    (of ``open_sides`` only the rows of explored cells, which the agents know)."""
+    return world.explored, world_exists(world), world.open_sides, world.occupied, world.pos
 
 
 def feature_tables(world) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -152,13 +165,16 @@ def _agent_at(pos_b, cell):
 
 
 @step_kernel
-def agent_features(nbr, cube, patch, ring, explored_b, exists_b, occupied_b, pos_b, i, out, row):
+def agent_features(nbr, cube, patch, ring, explored_b, exists_b, open_b, occupied_b, pos_b, i, out, row):
     """The features of agent ``i``'s six moves (module table) into ``out[row]`` ``(6, F)`` float32.
 
     The one implementation of the table: counts in integers, divisions in float64, one
     rounding to float32 (what numpy's formula of each column gives)."""
     here = pos_b[i]
     from_here = _nearest_other(cube, pos_b, i, here)
+    own_open = 0
+    for d in range(6):
+        own_open += open_b[here, d]
     for d in range(6):
         target = nbr[here, d]
         c = target if target >= 0 else here
@@ -192,17 +208,34 @@ def agent_features(nbr, cube, patch, ring, explored_b, exists_b, occupied_b, pos
         out[row, d, 7] = np.float32(unexplored3 / 36.0)
         out[row, d, 8] = np.float32(exist2 / 18.0)
         out[row, d, 9] = np.float32(first)
+        out[row, d, 10] = np.float32(1.0 / pos_b.shape[0])
+        out[row, d, 11] = np.float32(_known_closed(nbr, explored_b, exists_b, open_b, c) / 6.0) if target >= 0 else 0
+        out[row, d, 12] = np.float32(own_open / 6.0)
+
+
+@step_kernel
+def _known_closed(nbr, explored_b, exists_b, open_b, c):
+    """Sides of cell ``c`` known to be closed: facing off the grid or a hole, or a wall of an
+    explored neighbour (whose sides its visitor saw)."""
+    count = 0
+    for e in range(6):
+        x = nbr[c, e]
+        if x < 0 or not exists_b[x] or (explored_b[x] and not open_b[c, e]):
+            count += 1
+    return count
 
 
 @njit(cache=True)
-def _features_batch(nbr, cube, patch, ring, explored, exists, occupied, pos, which):
+def _features_batch(nbr, cube, patch, ring, explored, exists, open_sides, occupied, pos, which):
     b_count, k = which.shape
     out = np.zeros((which.sum(), 6, NUM_FEATURES), dtype=np.float32)
     row = 0
     for b in range(b_count):
         for i in range(k):
             if which[b, i]:
-                agent_features(nbr, cube, patch, ring, explored[b], exists[b], occupied[b], pos[b], i, out, row)
+                agent_features(
+                    nbr, cube, patch, ring, explored[b], exists[b], open_sides[b], occupied[b], pos[b], i, out, row
+                )
                 row += 1
     return out
 

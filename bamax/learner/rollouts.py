@@ -58,7 +58,10 @@ INIT_STREAM = 1
 @dataclass
 class RolloutConfig:
     size: int = 10
-    """Training grid G_D (trained on G10 only, like the paper)."""
+    """Validation grid G_D, and the training grid unless ``sizes`` names others."""
+    sizes: str = ""
+    """Training grid sizes, comma-separated (empty: ``size`` alone); every round plays
+    ``mazes_per_round`` mazes of each size, family, shape and team size."""
     agents: str = "4,2"
     """Team sizes trained on, each on its own G10 mazes every round. A pair of agents on G10
     has as many cells per agent as four agents on G14: the pocket rule's value, which four
@@ -85,6 +88,18 @@ class RolloutConfig:
     """Adam learning rate."""
     hidden: int = 32
     """Width of the network's two hidden layers."""
+    features: int = NUM_FEATURES
+    """Input columns of the network: the first ``features`` of :mod:`bamax.features.moves`'s table
+    (10: the 0.3 release's inputs)."""
+    target_scale: str = "steps"
+    """``steps``: targets in steps of the team's episode; ``relative``: divided by the played
+    episode's length (percent), so that every maze kind and team size weighs alike in the fit."""
+    validation: str = "paper"
+    """``paper``: mean steps on ``paper`` mazes with the first team size; ``mix``: the mean over every
+    trained family x shape and every ``validation_agents`` team size of the steps relative to the
+    pocket rule's (``pocket-assigned``) on the same mazes (below 1: better than the rule)."""
+    validation_agents: str = "1,4,16"
+    """Team sizes of the ``mix`` validation."""
     rollout_batch: int = 2000
     """Rollout episodes stepped in one lockstep world (memory bound)."""
     eval_mazes: int = 100
@@ -92,11 +107,15 @@ class RolloutConfig:
 
     @property
     def team_sizes(self) -> list[int]:
-        try:
-            sizes = [int(part) for part in str(self.agents).split(",")]
-        except ValueError:
-            raise BamaxError(f"agents must be team sizes separated by commas, got {self.agents!r}") from None
-        return sizes
+        return _integers("agents", self.agents)
+
+    @property
+    def validation_team_sizes(self) -> list[int]:
+        return _integers("validation_agents", self.validation_agents)
+
+    @property
+    def training_sizes(self) -> list[int]:
+        return _integers("sizes", self.sizes) if str(self.sizes).strip() else [self.size]
 
     @property
     def maze_kinds(self) -> list[tuple[str, str]]:
@@ -129,14 +148,30 @@ class RolloutConfig:
             "batch_size": (1, 65_536, True),
             "learning_rate": (0.0, 1.0, False, True),
             "hidden": (1, 4096, True),
+            "features": (1, NUM_FEATURES, True),
             "rollout_batch": (1, 1_000_000, True),
             "eval_mazes": (1, 100_000, True),
         }
         check_numbers(self, ranges)
-        for family, shape in self.maze_kinds:
-            cells = int(make_generator(family, self.size, self.size, shape).mask_of(0).sum())
-            for k in self.team_sizes:
+        for name, allowed in (("target_scale", ("steps", "relative")), ("validation", ("paper", "mix"))):
+            if getattr(self, name) not in allowed:
+                raise BamaxError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
+        for size in self.training_sizes:
+            check_number("sizes", size, 1, 200, True)
+        for size, (family, shape) in itertools.product(self.training_sizes + [self.size], self.maze_kinds):
+            cells = int(make_generator(family, size, size, shape).mask_of(0).sum())
+            validating = self.validation_team_sizes if self.validation == "mix" else []
+            for k in self.team_sizes + validating:
                 check_agents(k, cells)
+
+
+def _integers(name: str, text: str) -> list[int]:
+    """The comma-separated integers of a ``RolloutConfig`` field."""
+    try:
+        values = [int(part) for part in str(text).split(",")]
+    except ValueError:
+        raise BamaxError(f"{name} must be integers separated by commas, got {text!r}") from None
+    return values
 
 
 # -- one round ----------------------------------------------------------------------------
@@ -153,8 +188,10 @@ def play(
     rng: np.random.Generator,
     family: str = "paper",
     shape: str = "rect",
+    size: int | None = None,
 ):
-    """Step 1: play ``seeds`` with ``agents`` agents and the current policy; returns (world, keys, records).
+    """Step 1: play ``seeds`` (grid ``size``, default ``config.size``) with ``agents`` agents and the
+    current policy; returns (world, keys, records).
 
     ``records`` ``(maze, step, agent, options, views)``: each decision with two or more open
     unexplored sides free of lower-index agents' claims, kept with probability ``record_prob``.
@@ -163,7 +200,8 @@ def play(
     from bamax.runner import play_assigned
     from bamax.world.lockstep import World
 
-    world = World.from_seeds(config.size, config.size, seeds.tolist(), agents, family, shape)
+    size = config.size if size is None else size
+    world = World.from_seeds(size, size, seeds.tolist(), agents, family, shape)
     keys = method_keys(config.seed, seeds, "bamax")
     world, found = play_assigned(world, keys, _scorer(params), record=True)
     keep = rng.random(len(found.maze)) < config.record_prob
@@ -207,22 +245,40 @@ def fit(params, views, options, targets, config: RolloutConfig, rng) -> np.ndarr
     return np.concatenate(losses)
 
 
-def centred_targets(lengths: np.ndarray, options: np.ndarray) -> np.ndarray:
-    """``-(T_a - mean_a T)`` over each decision's allowed moves, 0 elsewhere."""
+def centred_targets(lengths: np.ndarray, options: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """``-(T_a - mean_a T)`` over each decision's allowed moves, 0 elsewhere; divided by ``scale``
+    ``(n,)`` when given (``target_scale="relative"``: 100 / the played episode's length)."""
     mean = (lengths * options).sum(1, keepdims=True) / options.sum(1, keepdims=True)
-    return np.where(options, mean - lengths, 0.0)
+    targets = np.where(options, mean - lengths, 0.0)
+    return targets if scale is None else targets / scale[:, None]
 
 
-def validate(config: RolloutConfig, params: ScorerParams) -> float:
-    """Mean steps of the greedy policy on the validation mazes, first team size (step 4)."""
+def validate(config: RolloutConfig, params: ScorerParams | None, baseline: dict | None = None) -> float:
+    """Step 4, the checkpoint choice (lower is better): ``validation="paper"``, the mean steps on the
+    ``paper`` validation mazes with the first team size; ``"mix"``, the mean over every trained
+    family x shape and ``validation_agents`` team size of mean steps / the pocket rule's
+    (``baseline``, :func:`validation_steps` of ``None``)."""
+    if config.validation == "paper":
+        return float(validation_steps(config, params, [("paper", "rect")], config.team_sizes[:1])[0])
+    steps = validation_steps(config, params, config.maze_kinds, config.validation_team_sizes)
+    assert baseline is not None
+    return float(np.mean(steps / baseline["steps"]))
+
+
+def validation_steps(config: RolloutConfig, params: ScorerParams | None, kinds, team_sizes) -> np.ndarray:
+    """Mean steps of the greedy policy (``None``: the pocket rule) on the validation mazes of each
+    ``kinds`` x ``team_sizes`` cell, at grid ``size``."""
     from bamax.core.seeds import validation_seeds
     from bamax.explorers.learned import assigned_explorer
     from bamax.runner import run_method
 
-    explorer = assigned_explorer(params.weights())
-    agents = config.team_sizes[0]
-    world = run_method(explorer, config.size, config.size, validation_seeds(config.eval_mazes), agents)
-    return float(world.steps.mean())
+    means = []
+    for (family, shape), agents in itertools.product(kinds, team_sizes):
+        explorer = assigned_explorer(_scorer(params))
+        seeds = validation_seeds(config.eval_mazes)
+        world = run_method(explorer, config.size, config.size, seeds, agents, family=family, shape=shape)
+        means.append(float(world.steps.mean()))
+    return np.array(means)
 
 
 # -- the command --------------------------------------------------------------------------
@@ -291,7 +347,7 @@ def load_state(out: Path, config: RolloutConfig) -> RunState:
             arrays = {k: saved[k] for k in saved.files}
         adam_t, *powers = latest["adam"]
         params = ScorerParams(
-            NUM_FEATURES, (config.hidden, config.hidden), arrays["theta"], arrays["adam_m"], arrays["adam_v"]
+            config.features, (config.hidden, config.hidden), arrays["theta"], arrays["adam_m"], arrays["adam_v"]
         )
         params.adam_t, params.adam_powers = int(adam_t), (float(powers[0]), float(powers[1]))
         rng = np.random.default_rng()
@@ -325,7 +381,7 @@ def train(
         atomic_write_text(out / "config.json", json.dumps(dataclasses.asdict(config), indent=2) + "\n")
         rng = np.random.default_rng(config.seed)
         init = np.random.default_rng([config.seed, INIT_STREAM])
-        state = RunState(ScorerParams.initial(NUM_FEATURES, (config.hidden, config.hidden), init), rng)
+        state = RunState(ScorerParams.initial(config.features, (config.hidden, config.hidden), init), rng)
     rng, params = state.rng, state.params
     writer = SummaryWriter(str(out / "tb"))
     start = time.perf_counter() - state.wall_seconds
@@ -339,23 +395,29 @@ def train(
                 writer.add_scalar("losses/q_loss", float(np.mean(state.recent_losses)), state.updates)
 
     bar = tqdm(total=config.rounds, initial=state.rounds_done, unit="round", disable=not progress, dynamic_ncols=True)
+    baseline = None
+    if config.validation == "mix":  # the pocket rule's steps on the validation cells: computed, not saved
+        baseline = {"steps": validation_steps(config, None, config.maze_kinds, config.validation_team_sizes)}
+    combos = list(itertools.product(config.training_sizes, config.maze_kinds, config.team_sizes))
     for round_index in range(state.rounds_done, config.rounds if stop_after is None else stop_after):
         playing = None if round_index == 0 else params
-        for (family, shape), agents in itertools.product(config.maze_kinds, config.team_sizes):
+        for size, (family, shape), agents in combos:
             seeds = training_seeds(rng, config.mazes_per_round)
-            world, keys, records = play(config, playing, seeds, agents, rng, family, shape)
+            world, keys, records = play(config, playing, seeds, agents, rng, family, shape, size)
             tag = f"k{agents}" if (family, shape) == ("paper", "rect") else f"{family}_{shape}_k{agents}"
+            tag = tag if len(config.training_sizes) == 1 else f"g{size}_{tag}"
             writer.add_scalar(f"charts/episode_steps_{tag}", float(world.steps.mean()), round_index)
             if records is not None:
                 lengths = rollouts(config, playing, world, keys, records)
                 state.rollouts += int(records[3].sum())
-                state.replay.append((records[4], records[3], centred_targets(lengths, records[3])))
+                scale = world.steps[records[0]] / 100.0 if config.target_scale == "relative" else None
+                state.replay.append((records[4], records[3], centred_targets(lengths, records[3], scale)))
         writer.add_scalar("charts/rollouts", state.rollouts, round_index)
         views, options, targets = (np.concatenate(f) for f in zip(*state.replay))
         state.replay = [(views, options, targets)]
         writer.add_scalar("charts/decisions", len(views), round_index)
         log_losses(fit(params, views, options, targets, config, rng))
-        steps = validate(config, params)
+        steps = validate(config, params, baseline)
         state.evals.append([round_index, steps])
         writer.add_scalar("eval/steps", steps, round_index)
         if steps < state.best:

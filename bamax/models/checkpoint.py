@@ -202,7 +202,6 @@ def load_move_weights(path: str | Path) -> tuple[MoveWeights, dict]:
     """``bamax``'s move scorer at ``path`` as numpy arrays (inference without torch) and its
     sidecar config: names, shapes, dtypes and finite values checked against the architecture
     in the file's metadata; any defect is a :class:`~bamax.core.errors.CheckpointError`."""
-    from bamax.features.moves import NUM_FEATURES
     from bamax.models.move_weights import check_architecture, check_weights
 
     path = Path(path)
@@ -212,8 +211,8 @@ def load_move_weights(path: str | Path) -> tuple[MoveWeights, dict]:
             f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
         )
     try:
-        hidden = check_architecture(_architecture_dict(metadata.get("architecture", "")), NUM_FEATURES)
-        weights = check_weights(arrays, NUM_FEATURES, hidden)
+        features, hidden = check_architecture(_architecture_dict(metadata.get("architecture", "")))
+        weights = check_weights(arrays, features, hidden)
     except (ValueError, TypeError, UntrustedFileError) as exc:
         raise CheckpointError(f"checkpoint {path} is not a usable bamax-move-q network ({exc})") from None
     return weights, _sidecar(path)

@@ -3,7 +3,7 @@
 =====================  ==============================================  ============
 input                  layers                                          out
 =====================  ==============================================  ============
-move features (6, 10)  :func:`bamax.features.moves.move_features`  10 per move
+move features (6, F)   :func:`bamax.features.moves.move_features`  F per move
 per move, shared       Dense ``hidden[0]``, ReLU                       32
 weights                Dense ``hidden[1]``, ReLU                       32
                        Dense 1, linear: Q of that move                 1
@@ -27,7 +27,7 @@ ARCHITECTURE = "bamax-move-q"
 
 
 class MoveQNetwork(nn.Module):
-    """``(n, 6, F)`` move features -> ``(n, 6)`` Q-values."""
+    """``(n, 6, F')`` move features -> ``(n, 6)`` Q-values, from the first ``features`` columns."""
 
     def __init__(self, hidden: tuple[int, int] = (32, 32), features: int = NUM_FEATURES):
         super().__init__()
@@ -41,7 +41,7 @@ class MoveQNetwork(nn.Module):
         )
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
-        return self.body(features).squeeze(-1)
+        return self.body(features[..., : self.features]).squeeze(-1)
 
     def architecture(self) -> dict:
         """What a checkpoint must say to rebuild this network (checked on load)."""
@@ -50,11 +50,7 @@ class MoveQNetwork(nn.Module):
 
 def build(arch: dict) -> MoveQNetwork:
     """The network an architecture dict describes (``ValueError`` if it is not one)."""
-    hidden, features = arch["hidden"], arch["features"]
-    if features != NUM_FEATURES:
-        raise ValueError(f"features {features!r} (this version computes {NUM_FEATURES})")
-    if not (
-        isinstance(hidden, list) and len(hidden) == 2 and all(isinstance(h, int) and 1 <= h <= 4096 for h in hidden)
-    ):
-        raise ValueError(f"hidden {hidden!r}")
-    return MoveQNetwork(tuple(hidden))
+    from bamax.models.move_weights import check_architecture
+
+    features, hidden = check_architecture(arch)
+    return MoveQNetwork(hidden, features)

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bamax.features.moves import agent_features, feature_tables, world_exists
+from bamax.features.moves import NUM_FEATURES, agent_features, feature_state, feature_tables
 from bamax.world.lockstep import step_kernel
 
 ARCHITECTURE = "bamax-move-q"
@@ -52,18 +52,20 @@ def weight_shapes(features: int, hidden: tuple[int, int]) -> dict[str, tuple[int
     return dict(zip(TENSOR_NAMES, shapes))
 
 
-def check_architecture(arch: object, features: int) -> tuple[int, int]:
-    """The hidden widths of a ``bamax-move-q`` architecture dict (``ValueError`` if it is not one)."""
+def check_architecture(arch: object) -> tuple[int, tuple[int, int]]:
+    """``(features, hidden widths)`` of a ``bamax-move-q`` architecture dict (``ValueError`` if it is
+    not one). A network reads the first ``features`` columns of the feature table, so any count
+    from 1 to :data:`~bamax.features.moves.NUM_FEATURES` is playable."""
     if not isinstance(arch, dict) or arch.get("name") != ARCHITECTURE:
         raise ValueError(f"architecture {arch.get('name') if isinstance(arch, dict) else arch!r}")
     hidden, found = arch.get("hidden"), arch.get("features")
-    if found != features:
-        raise ValueError(f"features {found!r} (this version computes {features})")
+    if not (isinstance(found, int) and not isinstance(found, bool) and 1 <= found <= NUM_FEATURES):
+        raise ValueError(f"features {found!r} (this version computes 1 to {NUM_FEATURES})")
     if not (
         isinstance(hidden, list) and len(hidden) == 2 and all(isinstance(h, int) and 1 <= h <= 4096 for h in hidden)
     ):
         raise ValueError(f"hidden {hidden!r}")
-    return hidden[0], hidden[1]
+    return found, (hidden[0], hidden[1])
 
 
 def check_weights(arrays: dict[str, np.ndarray], features: int, hidden: tuple[int, int]) -> MoveWeights:
@@ -133,29 +135,32 @@ def move_q(x, w1t, b1, w2t, b2, w3, b3, acc, h1, h2):
 
 
 def scores_numpy(features: np.ndarray, weights: MoveWeights) -> np.ndarray:
-    """``(..., 6)`` Q of move features ``(..., 6, F)`` with numpy (a check of :func:`move_q`,
+    """``(..., 6)`` Q of move features ``(..., 6, F')`` with numpy, from their first ``F`` columns
+    (the weights' inputs; a check of :func:`move_q`,
     within float32 rounding; the explorers use the compiled one)."""
-    x = features.astype(np.float64)
+    x = features[..., : weights.w1.shape[1]].astype(np.float64)
     h = np.maximum(x @ weights.w1.T.astype(np.float64) + weights.b1, 0).astype(np.float32).astype(np.float64)
     h = np.maximum(h @ weights.w2.T.astype(np.float64) + weights.b2, 0).astype(np.float32).astype(np.float64)
     return (h @ weights.w3.T.astype(np.float64) + weights.b3)[..., 0].astype(np.float32)
 
 
 @njit(cache=True)
-def score_agents(nbr, cube, patch, ring, explored, exists, occupied, pos, which, w1t, b1, w2t, b2, w3, b3):
+def score_agents(nbr, cube, patch, ring, explored, exists, open_sides, occupied, pos, which, w1t, b1, w2t, b2, w3, b3):
     """``(B, k, 6)`` float32: Q of the six moves of each agent of ``which`` (0 elsewhere), from
     :func:`bamax.features.moves.agent_features` and :func:`move_q` - what the compiled episodes
     compute for the same agent in the same state."""
     b_count, k = which.shape
     q = np.zeros((b_count, k, 6), dtype=np.float32)
-    features = np.empty((1, 6, w1t.shape[0]), dtype=np.float32)
+    features = np.empty((1, 6, NUM_FEATURES), dtype=np.float32)
     h1, h2 = np.empty(w1t.shape[1], dtype=np.float64), np.empty(w2t.shape[1], dtype=np.float64)
     acc = np.empty(max(w1t.shape[1], w2t.shape[1]), dtype=np.float64)
     for b in range(b_count):
         for i in range(k):
             if not which[b, i]:
                 continue
-            agent_features(nbr, cube, patch, ring, explored[b], exists[b], occupied[b], pos[b], i, features, 0)
+            agent_features(
+                nbr, cube, patch, ring, explored[b], exists[b], open_sides[b], occupied[b], pos[b], i, features, 0
+            )
             for d in range(6):
                 q[b, i, d] = move_q(features[0, d], w1t, b1, w2t, b2, w3, b3, acc, h1, h2)
     return q
@@ -164,6 +169,4 @@ def score_agents(nbr, cube, patch, ring, explored, exists, occupied, pos, which,
 def move_scores(world, which: np.ndarray, weights: MoveWeights) -> np.ndarray:
     """``(B, k, 6)`` float32 Q of every move of the agents ``which`` (0 elsewhere), compiled."""
     which = np.ascontiguousarray(which, dtype=bool).reshape(world.num_mazes, world.num_agents)
-    tables = feature_tables(world)
-    state = (world.explored, world_exists(world), world.occupied, world.pos)
-    return score_agents(*tables, *state, which, *kernel_weights(weights))
+    return score_agents(*feature_tables(world), *feature_state(world), which, *kernel_weights(weights))
