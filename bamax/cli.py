@@ -276,7 +276,9 @@ def _add_train(sub) -> None:
         default="bamax",
         help="bamax: the move scorer, counterfactual rollouts (default); paper: the paper's DQN",
     )
-    p.add_argument("--size", type=positive_int, default=10, help="training grid G_D (default 10)")
+    p.add_argument(
+        "--size", type=positive_int, help="training grid G_D (default: the recipe's, 12 for bamax, 10 for paper)"
+    )
     p.add_argument("--episodes", type=int_in(1, 100_000_000), help="training episodes (paper recipe)")
     p.add_argument("--seed", type=nonnegative_int, default=1, help="training seed (default 1)")
     p.add_argument("--out", required=True, help="run folder (checkpoints, config, TensorBoard logs)")
@@ -287,8 +289,8 @@ def _add_train(sub) -> None:
     )
     p.add_argument("--reward", help="reward function of the paper recipe: paper (default), pocket or team")
     p.add_argument("--agents", type=agent_count, help="agents per maze")
-    p.add_argument("--family", help="maze families to train on, comma-separated (bamax recipe; default paper)")
-    p.add_argument("--shape", help="maze shapes to train on, comma-separated (bamax recipe; default rect)")
+    p.add_argument("--family", help="maze families to train on, comma-separated (bamax recipe; default all)")
+    p.add_argument("--shape", help="maze shapes to train on, comma-separated (bamax recipe; default all built-in)")
     p.add_argument(
         "--set",
         action="append",

@@ -80,6 +80,19 @@ def test_a_rollout_of_the_move_the_policy_takes_replays_the_played_episode():
     assert ((lengths == played[:, None]) & options).any(1).all()
 
 
+def test_rollouts_on_threads_give_the_lengths_of_one_thread(monkeypatch):
+    config = tiny(agents="3", mazes_per_round=12, rollout_batch=7)
+    rng = np.random.default_rng(3)
+    world, keys, records = play(config, None, training_seeds(rng, config.mazes_per_round), 3, rng)
+    monkeypatch.setenv("BAMAX_THREADS", "1")
+    one = rollouts(config, None, world, keys, records)
+    monkeypatch.setenv("BAMAX_THREADS", "3")
+    three = rollouts(config, None, world, keys, records)
+    assert records[3].sum() > 3 * 7  # several batches
+    np.testing.assert_array_equal(one, three)
+    assert (one[records[3]] > 0).all() and (one[~records[3]] == 0).all()
+
+
 def test_training_is_deterministic_and_writes_a_loadable_policy(tmp_path):
     first = train(tiny(), tmp_path / "a", progress=False)
     second = train(tiny(), tmp_path / "b", progress=False)

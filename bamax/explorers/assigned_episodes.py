@@ -420,7 +420,7 @@ def _assigned_moves(
 
 
 # -- whole episodes ----------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # rollouts play batches on several threads (learner/rollouts.py)
 def assigned_episodes(
     state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, kind, w1, b1, w2, b2, w3, b3,
     exists, cube, patch, ring, patience, stall_limit, streak, idle, stall, last_count, path, path_len,

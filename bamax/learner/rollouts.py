@@ -41,6 +41,7 @@ import dataclasses
 import itertools
 import json
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,27 +58,25 @@ INIT_STREAM = 1
 
 @dataclass
 class RolloutConfig:
-    size: int = 10
+    size: int = 12
     """Validation grid G_D, and the training grid unless ``sizes`` names others."""
     sizes: str = ""
     """Training grid sizes, comma-separated (empty: ``size`` alone); every round plays
     ``mazes_per_round`` mazes of each size, family, shape and team size."""
-    agents: str = "4,2"
-    """Team sizes trained on, each on its own G10 mazes every round. A pair of agents on G10
-    has as many cells per agent as four agents on G14: the pocket rule's value, which four
-    agents on G10 barely show, is visible there (docs/learner.md)."""
-    family: str = "paper"
+    agents: str = "1,2,4,8,16"
+    """Team sizes trained on, each on its own mazes every round. Fewer agents per cell show
+    the pocket rule's value (four agents on G10 barely do), more show the spreading (docs/learner.md)."""
+    family: str = "paper,perfect,braid,rooms,open"
     """Maze families trained on, comma-separated (:mod:`bamax.maze.families`); every round plays
-    ``mazes_per_round`` mazes of each family, shape and team size. Validation stays on
-    ``paper`` mazes."""
-    shape: str = "rect"
+    ``mazes_per_round`` mazes of each family, shape and team size."""
+    shape: str = "rect,hexagon,ring,lshape,blob"
     """Maze shapes trained on, comma-separated (:mod:`bamax.maze.shapes`)."""
     seed: int = 1
     """Seed of everything: network init, training maze seeds, decision sampling, minibatches."""
-    rounds: int = 2
+    rounds: int = 3
     """Policy-iteration rounds (play, rollouts, fit)."""
-    mazes_per_round: int = 1500
-    """Training mazes played per round and team size."""
+    mazes_per_round: int = 96
+    """Training mazes played per round, size, family, shape and team size (96 x 125 = 12 000)."""
     record_prob: float = 0.25
     """Probability that a decision with two or more allowed moves is recorded for rollouts."""
     epochs: int = 12
@@ -94,7 +93,7 @@ class RolloutConfig:
     target_scale: str = "steps"
     """``steps``: targets in steps of the team's episode; ``relative``: divided by the played
     episode's length (percent), so that every maze kind and team size weighs alike in the fit."""
-    validation: str = "paper"
+    validation: str = "mix"
     """``paper``: mean steps on ``paper`` mazes with the first team size; ``mix``: the mean over every
     trained family x shape and every ``validation_agents`` team size of the steps relative to the
     pocket rule's (``pocket-assigned``) on the same mazes (below 1: better than the rule)."""
@@ -102,8 +101,8 @@ class RolloutConfig:
     """Team sizes of the ``mix`` validation."""
     rollout_batch: int = 2000
     """Rollout episodes stepped in one lockstep world (memory bound)."""
-    eval_mazes: int = 100
-    """Validation mazes per evaluation."""
+    eval_mazes: int = 8
+    """Validation mazes per evaluation and validation cell (``paper``: in all)."""
 
     @property
     def team_sizes(self) -> list[int]:
@@ -223,14 +222,32 @@ def rollouts(config: RolloutConfig, params: ScorerParams | None, world, keys, re
     d_index, move = np.nonzero(options)
     lengths = np.zeros(options.shape, dtype=np.float64)
     scorer = _scorer(params)
-    for start in range(0, d_index.size, config.rollout_batch):
-        part = slice(start, start + config.rollout_batch)
+    threads = rollout_threads()
+    # one batch per thread at least, each at most rollout_batch episodes
+    batch = max(1, min(config.rollout_batch, -(-d_index.size // threads)))
+
+    def play_batch(part: slice) -> np.ndarray:
         dec, mv = d_index[part], move[part]
         copy = World([world.mazes[j] for j in b[dec]], world.starts[b[dec]])
         override = np.stack([step[dec], agent[dec], mv], axis=1)
         play_assigned(copy, keys[b[dec]], scorer, override=override)
-        lengths[dec, mv] = copy.steps
+        return copy.steps
+
+    parts = [slice(start, start + batch) for start in range(0, d_index.size, batch)]
+    # every episode is played alone (no state shared between batches), so threads change no length
+    with ThreadPoolExecutor(threads) as pool:
+        for part, steps in zip(parts, pool.map(play_batch, parts)):
+            lengths[d_index[part], move[part]] = steps
     return lengths
+
+
+def rollout_threads() -> int:
+    """Threads that play rollout batches at once: the machine's cores (``BAMAX_THREADS`` overrides);
+    the compiled episodes release the GIL. The result is the same for any number."""
+    import os
+
+    value = os.environ.get("BAMAX_THREADS", "")
+    return max(1, int(value)) if value.isdigit() else max(1, len(os.sched_getaffinity(0)))
 
 
 def fit(params, views, options, targets, config: RolloutConfig, rng) -> np.ndarray:
@@ -484,7 +501,8 @@ def resumed_config(args) -> RolloutConfig:
 def main(args) -> int:
     """``bamax train`` (recipe ``bamax``): flags -> :class:`RolloutConfig` -> :func:`train` (or resume)."""
     # bad input fails before anything is written
-    config = resumed_config(args) if args.resume else config_from_args(args, args.size, args.seed)
+    size = RolloutConfig.size if args.size is None else args.size
+    config = resumed_config(args) if args.resume else config_from_args(args, size, args.seed)
     summary = train(config, args.out, resume=args.resume)
     print(
         f"trained {config.rounds} rounds in {summary['wall_seconds']:.0f} s ({summary['decisions']} decisions, "

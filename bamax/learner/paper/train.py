@@ -539,7 +539,7 @@ def main(args) -> int:
     elif args.resume:
         raise BamaxError(f"nothing to resume in {out} (no config.json)")
     else:
-        config = config_from_args(args, args.size, args.seed)
+        config = config_from_args(args, 10 if args.size is None else args.size, args.seed)
     config.check()  # bad input fails here, before the progress bar or any file under OUT
     trainer = train(config, out, resume=args.resume)
     c = trainer.counters
