@@ -26,7 +26,7 @@ from bamax.features.moves import (
 )
 from bamax.maze.hexgrid import cube_coords
 from bamax.models.move_weights import move_scores, scores_numpy
-from bamax.runner import run_world
+from bamax.runner import run_method, run_world
 from bamax.world import World
 
 METHODS = ["bamax", "pocket-assigned", "random-assigned"]
@@ -434,3 +434,23 @@ def test_play_assigned_is_the_training_entry_point():
         np.testing.assert_array_equal(x, y)
     world, nothing = play_assigned(World.from_seeds(9, 8, SEEDS, 4), keys, load_move_weights()[0])
     assert nothing is None and world.done.all()
+
+
+def test_a_network_reads_only_its_own_feature_columns(tmp_path):
+    """A 10-input network (the 0.3 release's inputs) loads and scores from the first 10 columns
+    only: columns appended later never change an older model's moves."""
+    from bamax.features.moves import LEGACY_FEATURES, NUM_FEATURES
+    from bamax.learner.fit import ScorerParams
+    from bamax.models.checkpoint import save_policy
+
+    params = ScorerParams.initial(LEGACY_FEATURES, (8, 8), np.random.default_rng(5))
+    path = save_policy(tmp_path / "legacy.safetensors", params, {"recipe": "bamax"})
+    weights, _ = load_move_weights(path)
+    assert weights.w1.shape == (8, LEGACY_FEATURES)
+    features = np.random.default_rng(6).random((20, 6, NUM_FEATURES)).astype(np.float32)
+    changed = features.copy()
+    changed[..., LEGACY_FEATURES:] = 7.0
+    np.testing.assert_array_equal(scores_numpy(features, weights), scores_numpy(changed, weights))
+    assert run_method(assigned_explorer(weights), 8, 8, range(4), 3).completed.all()
+    wide = ScorerParams.initial(NUM_FEATURES, (8, 8), np.random.default_rng(5))
+    assert not np.array_equal(scores_numpy(features, wide.weights()), scores_numpy(changed, wide.weights()))

@@ -255,7 +255,7 @@ def test_mask_reader_gives_a_valid_mask_or_a_bamax_error(tmp_path_factory, item)
 
 
 # -- checkpoints -----------------------------------------------------------------------------
-SHIPPED = Path(bamax.__file__).parent / "models" / "bamax_g10.safetensors"
+SHIPPED = Path(bamax.__file__).parent / "models" / "bamax_g12.safetensors"
 
 
 @st.composite

@@ -135,7 +135,8 @@ def test_the_shipped_model_records_its_recipe():
 
     sidecar = json.loads(SHIPPED_MODEL.with_suffix(".json").read_text())
     assert sidecar["architecture"]["name"] == "bamax-move-q"
-    assert sidecar["config"]["recipe"] == "bamax" and sidecar["config"]["size"] == 10
+    assert sidecar["config"]["recipe"] == "bamax" and sidecar["config"]["size"] == 12
+    assert sidecar["architecture"]["features"] == sidecar["config"]["features"] == 13
 
 
 def _tensors(path):

@@ -58,7 +58,7 @@ from bamax.search.bfs import STAY, nearest_unexplored_step
 MASKS = ("unexplored", "open", "none")
 MODELS = Path(__file__).resolve().parent.parent / "models"
 #: ``bamax``'s shipped move scorer and ``bamax-paper``'s shipped network (both trained on G10).
-SHIPPED_MODEL = MODELS / "bamax_g10.safetensors"
+SHIPPED_MODEL = MODELS / "bamax_g12.safetensors"
 PAPER_MODEL = MODELS / "bamax_paper_g10.safetensors"
 
 
@@ -351,7 +351,7 @@ class BamaxPaperExplorer(AssistedExplorer):
 class BamaxExplorer(AssistedExplorer):
     """``bamax``: the move scorer explores, coordinated backtrack assistance gets agents unstuck.
 
-    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g10.safetensors``),
+    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g12.safetensors``),
     ``network=`` uses an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
     """
 

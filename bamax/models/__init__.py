@@ -7,6 +7,6 @@
 - :mod:`~bamax.models.checkpoint`: ``bamax-policy/1`` files - safetensors weights and a JSON
   sidecar, read as untrusted input (SPEC section 7).
 
-``bamax_g10.safetensors`` (``bamax``) and ``bamax_paper_g10.safetensors`` (``bamax-paper``) are
+``bamax_g12.safetensors`` (``bamax``) and ``bamax_paper_g10.safetensors`` (``bamax-paper``) are
 the shipped models. Training lives above the explorers, in :mod:`bamax.learner`.
 """
