@@ -6,10 +6,17 @@ maze's stream depends only on its own key, so an episode run alone
 (``bamax episode``) makes exactly the choices it made inside a 100-maze benchmark
 batch. A maze's key is derived from ``(run seed, maze seed, method)`` as SPEC section
 5 asks.
+
+Unreliable moves (SPEC section 10, ``stall P``) draw from their own keys,
+:func:`stall_keys` of ``(run seed, maze seed)``: no method in them, so every method meets
+the same stalls on the same maze, and no tie-break stream changes. Whether agent ``i``
+stalls at step ``t`` is :func:`stall_draws` ``< P``: a pure function of the key, ``t``, ``k``
+and ``i``, computed alike by ``World.step`` and by every compiled episode.
 """
 
 from __future__ import annotations
 
+import math
 import zlib
 
 import numpy as np
@@ -28,6 +35,31 @@ def method_keys(run_seed: int, maze_seeds: np.ndarray, method: str) -> np.ndarra
         for s in np.asarray(maze_seeds).reshape(-1)
     ]
     return np.array(keys, dtype=np.uint64)
+
+
+#: Tag of the stall keys' seed sequence (``zlib.crc32(b"stall")``): a stream apart from every method's.
+STALL_TAG = zlib.crc32(b"stall")
+
+
+def stall_keys(run_seed: int, maze_seeds: np.ndarray) -> np.ndarray:
+    """``(B,)`` uint64 keys of the stall draws, one per maze, from ``(run seed, maze seed)``."""
+    keys = [
+        np.random.SeedSequence([int(run_seed), int(s), STALL_TAG]).generate_state(1, np.uint64)[0]
+        for s in np.asarray(maze_seeds).reshape(-1)
+    ]
+    return np.array(keys, dtype=np.uint64)
+
+
+def stall_cut(probability: float) -> np.uint64:
+    """The threshold of :func:`stall_draws`: a 53-bit draw ``u`` stalls when ``u < cut``,
+    ``cut = ceil(P * 2**53)``, i.e. when ``u / 2**53 < P`` (P = 0: never)."""
+    return np.uint64(math.ceil(float(probability) * 2.0**53))
+
+
+def stall_draws(keys: np.ndarray, step: int, num_agents: int) -> np.ndarray:
+    """``(B, k)`` 53-bit uniform draws of step ``step``: agent ``i`` stalls when its draw is
+    below :func:`stall_cut` (``tie_keys(keys, step, (k,)) >> 11``, as ``stall_draw`` computes)."""
+    return tie_keys(keys, step, (num_agents,)) >> np.uint64(11)
 
 
 def splitmix64(x: np.ndarray) -> np.ndarray:

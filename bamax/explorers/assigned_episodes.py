@@ -432,7 +432,7 @@ def assigned_episodes(
     :func:`bamax.explorers.frontier_episodes.frontier_episodes`."""
     (
         nbr, open_sides, pos, occupied, explored, _, _, _, _, _, explored_count, _, explored_reachable,
-        reachable_count, done, completed, steps, end_reason, failed,
+        reachable_count, done, completed, steps, end_reason, failed, _,
     ) = state  # fmt: skip
     b_count, k = pos.shape
     n = nbr.shape[0]
@@ -470,9 +470,10 @@ def assigned_episodes(
     for b in range(b_count):
         if done[b]:
             continue
-        open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
-            maze_views(state, b)
-        )
+        (
+            open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b,
+            stall_b,
+        ) = maze_views(state, b)  # fmt: skip
         failed_b, streak_b, idle_b, exists_b, key = failed[b], streak[b], idle[b], exists[b], mixed_keys[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
@@ -500,7 +501,7 @@ def assigned_episodes(
                 reachable_b, active_b, jammed_b, streak_b, idle_b, idle_turn_b, out_b, draws_b, yielded, moved_b,
                 new_cell_b, collided_b, blocked, n_failed, b, t, t0, goal, max_steps, stall_limit, stall, last_count,
                 path, path_len, failed_seen, convoy_steps, parent, queue, explored_count, explored_reachable,
-                reachable_count, done, completed, steps, end_reason, coverage, history, record,
+                reachable_count, done, completed, steps, end_reason, coverage, history, record, stall_b,
             )  # fmt: skip
             if ended:
                 break

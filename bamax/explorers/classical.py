@@ -329,6 +329,7 @@ def _dfs_episodes(
         steps,
         end_reason,
         failed,
+        _,
     ) = state
     b_count, k = pos.shape
     draws_b = np.empty((k, 6), dtype=np.uint64)
@@ -341,9 +342,19 @@ def _dfs_episodes(
     for b in range(b_count):
         if done[b]:
             continue
-        open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
-            maze_views(state, b)
-        )
+        (
+            open_b,
+            pos_b,
+            occupied_b,
+            explored_b,
+            visited_b,
+            in_trip_b,
+            bt_moves_b,
+            bts_b,
+            collisions_b,
+            reachable_b,
+            stall_b,
+        ) = maze_views(state, b)
         failed_b, streak_b = failed[b], streak[b]
         stack_b, depth_b, kind_b, finished_b, key = stack[b], depth[b], kind[b], finished[b], mixed_keys[b]
         low_b, stale_b = low[b], stale[b]
@@ -397,6 +408,8 @@ def _dfs_episodes(
                 moved_b,
                 new_cell_b,
                 collided_b,
+                stall_b,
+                t,
             )
             _count_jams(collided_b, streak_b, jammed_b)
             if end_step(
@@ -804,6 +817,7 @@ def _bfs_episodes(
         steps,
         end_reason,
         failed,
+        _,
     ) = state
     b_count, k = pos.shape
     g, parent, heap_key, heap_cell, blocked, order, yielded = _bfs_scratch(nbr.shape[0], k)
@@ -815,9 +829,19 @@ def _bfs_episodes(
     for b in range(b_count):
         if done[b]:
             continue
-        open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
-            maze_views(state, b)
-        )
+        (
+            open_b,
+            pos_b,
+            occupied_b,
+            explored_b,
+            visited_b,
+            in_trip_b,
+            bt_moves_b,
+            bts_b,
+            collisions_b,
+            reachable_b,
+            stall_b,
+        ) = maze_views(state, b)
         failed_b, streak_b, fresh_b, expanded_b, queue_b = failed[b], streak[b], fresh[b], expanded[b], queue[b]
         head_b, tail_b, enqueued_b, path_b, leg_b = head[b], tail[b], enqueued[b], path[b], leg[b]
         key = mixed_keys[b]
@@ -876,6 +900,8 @@ def _bfs_episodes(
                 moved_b,
                 new_cell_b,
                 collided_b,
+                stall_b,
+                t,
             )
             for i in range(k):  # the explorer's update: collaborative discovery, jams
                 fresh_b[i] |= new_cell_b[i]

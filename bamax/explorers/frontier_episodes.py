@@ -334,12 +334,13 @@ def finish_step(
     reachable_b, active_b, jammed_b, streak_b, idle_b, idle_turn_b, out_b, draws_b, yielded, moved_b,
     new_cell_b, collided_b, blocked, n_failed, b, t, t0, goal, max_steps, stall_limit, stall, last_count,
     path, path_len, failed_seen, convoy_steps, parent, queue, explored_count, explored_reachable,
-    reachable_count, done, completed, steps, end_reason, coverage, history, record,
+    reachable_count, done, completed, steps, end_reason, coverage, history, record, stall_b,
 ):  # fmt: skip
     """The end of ``AssistedExplorer.act`` and its ``update`` for maze ``b``, shared by every
     assisted explorer's compiled episode: give-way and convoy on the chosen moves ``out_b``,
-    the world's move loop to step ``t``, then jams, idle counts and the convoy's stall counter.
-    True if the maze ended."""
+    the world's move loop to step ``t`` (with the maze's stall draws, ``stall_b``: a stalled
+    move is no collision, so it ends a jam streak), then jams, idle counts and the convoy's
+    stall counter (steps without a new cell: no relation to ``stall_b``). True if the maze ended."""
     if _anyone_blocked(nbr, occupied_b, pos_b, active_b, out_b):  # else the give-way rule changes nothing
         _give_way(nbr, open_b, occupied_b, pos_b, active_b, out_b, draws_b, yielded, jammed_b)
     if stall[b] >= stall_limit:
@@ -350,7 +351,7 @@ def finish_step(
         convoy_steps[b] += 1
     found, found_reachable = step_maze(
         nbr, open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b,
-        reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b,
+        reachable_b, out_b, active_b, moved_b, new_cell_b, collided_b, stall_b, t,
     )  # fmt: skip
     _count_jams(collided_b, streak_b, jammed_b)
     for i in range(pos_b.shape[0]):
@@ -419,6 +420,7 @@ def frontier_episodes(
         steps,
         end_reason,
         failed,
+        _,
     ) = state
     b_count, k = pos.shape
     n = nbr.shape[0]
@@ -442,9 +444,19 @@ def frontier_episodes(
     for b in range(b_count):
         if done[b]:
             continue
-        open_b, pos_b, occupied_b, explored_b, visited_b, in_trip_b, bt_moves_b, bts_b, collisions_b, reachable_b = (
-            maze_views(state, b)
-        )
+        (
+            open_b,
+            pos_b,
+            occupied_b,
+            explored_b,
+            visited_b,
+            in_trip_b,
+            bt_moves_b,
+            bts_b,
+            collisions_b,
+            reachable_b,
+            stall_b,
+        ) = maze_views(state, b)
         failed_b, streak_b, idle_b, exists_b, key = failed[b], streak[b], idle[b], exists[b], mixed_keys[b]
         _agents_now(failed_b, streak_b, active_b, jammed_b)
         lower[:] = 0  # what the searches learn holds while the failed agents stay as they are
@@ -540,7 +552,7 @@ def frontier_episodes(
                 reachable_b, active_b, jammed_b, streak_b, idle_b, idle_turn_b, out_b, draws_b, yielded, moved_b,
                 new_cell_b, collided_b, blocked, n_failed, b, t, t0, goal, max_steps, stall_limit, stall, last_count,
                 path, path_len, failed_seen, convoy_steps, parent, queue, explored_count, explored_reachable,
-                reachable_count, done, completed, steps, end_reason, coverage, history, record,
+                reachable_count, done, completed, steps, end_reason, coverage, history, record, stall_b,
             )  # fmt: skip
             if ended:
                 break

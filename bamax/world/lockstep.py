@@ -38,6 +38,18 @@ and the episode ends as soon as every reachable cell is explored. Each maze reco
 it ended (``end_reason``): ``complete`` (every cell explored; ``completed`` is true),
 ``unreachable`` (every cell the survivors can reach is explored, the rest is cut off by
 failed agents; ``completed`` is false) or ``cap`` (``max_steps`` reached first).
+
+**Unreliable moves** (SPEC section 10). With ``stall=P`` each chosen move is, with
+probability ``P``, not executed: at agent ``i``'s turn in step ``t`` (in index order, just
+before it would move) the draw ``stall_draw`` decides; a stalled agent stays on its cell
+(still occupied for the agents after it), which counts in ``stalls``, not in
+``collisions``. The draw is a pure function of the maze's stall key
+(:func:`bamax.core.rng.stall_keys` of ``(run seed, maze seed)``), ``t``, ``k`` and ``i``, so
+``World.step`` and every compiled episode make the same draws and no tie-break stream
+changes. Only a chosen move (a direction of an active agent) can stall; ``P = 0`` draws
+nothing (today's world, bit for bit). The per-maze row ``stall_rows[b]`` (uint64) holds the
+threshold (:func:`bamax.core.rng.stall_cut`), the mixed key and each agent's stall count:
+one array that the move loop takes, whatever the path.
 """
 
 from __future__ import annotations
@@ -50,6 +62,7 @@ import numpy as np
 from numba import njit
 
 from bamax.core.errors import BamaxError
+from bamax.core.rng import splitmix64, stall_cut, stall_keys, tie_draw
 from bamax.maze.hexgrid import neighbour_table, to_rowcol
 from bamax.maze.types import Maze, check_agents
 
@@ -59,6 +72,22 @@ STAY = -1
 step_kernel = njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # _nrt is valid at runtime, not in the stubs
 NEVER = np.iinfo(np.int64).max
 END_REASONS = ("running", "complete", "unreachable", "cap")
+#: Columns of ``World.stall_rows``: the threshold, the mixed key, then one count per agent.
+STALL_CUT, STALL_KEY, STALL_COUNTS = 0, 1, 2
+#: ``comm_range`` as records and episode files spell the default, unlimited range (SPEC section 10).
+UNLIMITED_RANGE = "inf"
+
+
+def check_stall(probability: object) -> float:
+    """``stall P`` as a float, or a :class:`BamaxError`: a real number with ``0 <= P < 1``."""
+    if isinstance(probability, (bool, np.bool_)) or not isinstance(probability, (int, float, np.integer, np.floating)):
+        raise BamaxError(
+            f"stall must be a number 0 <= P < 1, got {type(probability).__name__} {repr(probability)[:40]}"
+        )
+    value = float(probability)
+    if not 0.0 <= value < 1.0:  # also refuses nan
+        raise BamaxError(f"stall must be a probability 0 <= P < 1, got {repr(probability)[:40]}")
+    return value
 
 
 @dataclass
@@ -68,6 +97,7 @@ class StepInfo:
     moved: np.ndarray
     collided: np.ndarray
     new_cell: np.ndarray  # moved into a cell nobody had explored
+    stalled: np.ndarray | None = None  # chose a move that was not executed (``stall``); None: none can
 
 
 class World:
@@ -80,6 +110,8 @@ class World:
         max_steps: int | None = None,
         record: bool = False,
         fail_at: np.ndarray | None = None,
+        stall: float = 0.0,
+        stall_keys: np.ndarray | None = None,
     ):
         if not mazes:
             raise BamaxError("a world needs at least one maze")
@@ -132,8 +164,27 @@ class World:
         self._in_trip = np.zeros((b, k), dtype=bool)
         self.coverage = CoverageRows(self.explored_count.copy())
         self.history = [self.pos.copy()] if record else None
+        self._start_stalls(stall, stall_keys)
         self._apply_failures()
         self._finish_if_complete()
+
+    def _start_stalls(self, stall: float, keys: np.ndarray | None) -> None:
+        """``stall_rows``: threshold, mixed key and zero counts; ``keys`` default to
+        ``stall_keys(0, maze seeds)`` (run seed 0: what ``bamax episode`` uses by default)."""
+        self.stall = check_stall(stall)
+        if keys is None:
+            keys = stall_keys(0, np.array([m.start_seed for m in self.mazes], dtype=np.int64))
+        keys = np.asarray(keys, dtype=np.uint64).reshape(-1)
+        if keys.shape != (self.num_mazes,):
+            raise BamaxError(f"stall_keys must hold one key per maze ({self.num_mazes}), got {keys.size}")
+        self.stall_rows = np.zeros((self.num_mazes, STALL_COUNTS + self.num_agents), dtype=np.uint64)
+        self.stall_rows[:, STALL_CUT] = stall_cut(self.stall)
+        self.stall_rows[:, STALL_KEY] = splitmix64(keys)
+
+    @property
+    def stalls(self) -> np.ndarray:
+        """``(B, k)`` int64: each agent's moves not executed so far (SPEC section 10)."""
+        return self.stall_rows[:, STALL_COUNTS:].astype(np.int64)
 
     # -- construction helpers ----------------------------------------------------------
     @classmethod
@@ -204,6 +255,7 @@ class World:
             acting &= ~self.failed
         moved = np.zeros((self.num_mazes, self.num_agents), dtype=bool)
         new_cell = np.zeros_like(moved)
+        stalled = np.zeros_like(moved)
         _move_agents_batch(
             self.nbr,
             self.open_sides,
@@ -217,15 +269,18 @@ class World:
             self.backtracks,
             moved,
             new_cell,
+            self.stall_rows,
+            self.t,
+            stalled,
         )
-        collided = acting & ~moved
+        collided = acting & ~moved & ~stalled
         self.collisions += collided
         self.explored_count += new_cell.sum(1)
         self.coverage.append(self.explored_count.copy())
         if self.history is not None:
             self.history.append(self.pos.copy())
         self._finish_if_complete()
-        return StepInfo(moved, collided, new_cell)
+        return StepInfo(moved, collided, new_cell, stalled)
 
     def _finish_if_complete(self) -> None:
         running = ~self.done
@@ -289,6 +344,7 @@ class World:
             "backtracks": int(self.backtracks[maze].sum()),
             "backtrack_moves": int(self.backtrack_moves[maze].sum()),
             "collisions": int(self.collisions[maze].sum()),
+            "stalls": int(self.stall_rows[maze, STALL_COUNTS:].sum()),
             "coverage": self.coverage.of_maze(maze, steps + 1),
             "end_reason": END_REASONS[self.end_reason[maze]],
             "unreachable_cells": int(self.cell_counts[maze] - self.reachable_count[maze]),
@@ -377,19 +433,25 @@ def move_agents(
     backtracks_b,
     moved_b,
     new_cell_b,
+    stall_b,
+    t,
+    stalled_b,
 ):
     """One maze's agents act in index order (SPEC section 3); ``actions_b`` -1 = does not act.
 
     A move succeeds when the side is open and the target cell is free at that moment.
     A backtrack trip is a maximal run of an agent's moves into explored cells.
-    Returns how many new cells were explored. Shared by :meth:`World.step` and the
-    whole-episode kernels of the classical explorers, so both follow one rule.
+    Returns how many new cells were explored. :meth:`World.step`'s loop; the compiled
+    episodes' ``step_maze`` follows the same rule, stall draws included (``stalled``).
     """
     found = 0
-    for i in range(pos_b.shape[0]):
+    k = pos_b.shape[0]
+    for i in range(k):
+        d = actions_b[i]
+        stalled_b[i] = d >= 0 and is_stalled(stall_b, t, k, i)
         found += _move_agent(
             i,
-            actions_b[i],
+            -1 if stalled_b[i] else d,
             nbr,
             open_b,
             pos_b,
@@ -403,6 +465,19 @@ def move_agents(
             new_cell_b,
         )
     return found
+
+
+@step_kernel
+def is_stalled(stall_b, t, k, i):
+    """Whether agent ``i``'s chosen move of step ``t`` is not executed (``stall``; counted in
+    ``stall_b``). Called only for a chosen move, at the agent's turn: ``P = 0`` draws nothing."""
+    cut = stall_b[STALL_CUT]
+    if cut == 0:
+        return False
+    if (tie_draw(stall_b[STALL_KEY], t, k, i) >> np.uint64(11)) >= cut:
+        return False
+    stall_b[STALL_COUNTS + i] += np.uint64(1)
+    return True
 
 
 @step_kernel
@@ -455,8 +530,9 @@ def _move_agent(
 
 @njit(cache=True)
 def _move_agents_batch(
-    nbr, open_sides, actions, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, moved, new_cell
-):
+    nbr, open_sides, actions, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, moved, new_cell,
+    stall_rows, t, stalled_rows,
+):  # fmt: skip
     for b in range(pos.shape[0]):
         move_agents(
             nbr,
@@ -471,6 +547,9 @@ def _move_agents_batch(
             backtracks[b],
             moved[b],
             new_cell[b],
+            stall_rows[b],
+            t,
+            stalled_rows[b],
         )
 
 
@@ -501,6 +580,7 @@ def _kernel_state(world: World, explored_reachable: np.ndarray) -> tuple:
         world.steps,
         world.end_reason,
         world.failed,
+        world.stall_rows,
     )
 
 
@@ -571,6 +651,7 @@ def maze_views(state, b):
         steps,
         end_reason,
         failed,
+        stall_rows,
     ) = state
     return (
         open_sides[b],
@@ -583,6 +664,7 @@ def maze_views(state, b):
         backtracks[b],
         collisions[b],
         reachable[b],
+        stall_rows[b],
     )
 
 
@@ -604,15 +686,21 @@ def step_maze(
     moved_b,
     new_cell_b,
     collided_b,
+    stall_b,
+    t,
 ):
-    """One step of one maze, as :meth:`World.step`: returns ``(new cells, new reachable cells)``.
+    """Step ``t`` of one maze, as :meth:`World.step`: returns ``(new cells, new reachable cells)``.
 
     ``actions_b`` of agents not ``active_b`` are ignored; fills ``moved_b``, ``new_cell_b``
-    and ``collided_b``.
+    and ``collided_b``; ``actions_b`` is left holding the moves executed (-1 for a stall).
+    ``stall_b``: the maze's row of ``World.stall_rows`` (the stall draws, counted there).
     """
     found, found_reachable = 0, 0
-    for i in range(actions_b.shape[0]):  # one pass: agent i's move sees the moves of agents 0..i-1
+    k = actions_b.shape[0]
+    for i in range(k):  # one pass: agent i's move sees the moves of agents 0..i-1
         d = actions_b[i] if active_b[i] else -1
+        if d >= 0 and is_stalled(stall_b, t, k, i):
+            d = -1  # not executed: it stays, no collision
         actions_b[i] = d
         fresh = _move_agent(
             i,
