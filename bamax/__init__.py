@@ -29,9 +29,11 @@ def parallel_env(
     family="paper",
     shape="rect",
     mask=None,
+    stall=0.0,
 ):
     """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.envs.pettingzoo_env` for agents, spaces, rewards) on mazes
-    of ``family`` and ``shape`` (or a custom ``mask``: a cell grid, 1 = the cell exists)."""
+    of ``family`` and ``shape`` (or a custom ``mask``: a cell grid, 1 = the cell exists); ``stall``: the
+    probability that a chosen move is not executed (SPEC section 10)."""
     from bamax.envs.pettingzoo_env import BamaxParallelEnv
 
     return BamaxParallelEnv(
@@ -45,16 +47,25 @@ def parallel_env(
         family=family,
         shape=shape,
         mask=mask,
+        stall=stall,
     )
 
 
 def vector_env(
-    num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step", copy=True, obs_type="dict"
+    num_envs,
+    rows,
+    cols,
+    num_agents=4,
+    max_steps=None,
+    autoreset_mode="next_step",
+    copy=True,
+    obs_type="dict",
+    stall=0.0,
 ):
     """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.envs.vector_env`)."""
     from bamax.envs.vector_env import BamaxVectorEnv
 
-    return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy, obs_type)
+    return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy, obs_type, stall)
 
 
 def aec_env(rows, cols, **kwargs):

@@ -76,6 +76,23 @@ sweep_seed = int_in(0, MAX_SWEEP_SEED)
 agent_count = int_in(1, MAX_AGENTS)
 
 
+def stall_probability(text: str) -> float:
+    """``--stall P``: a probability ``0 <= P < 1`` that a chosen move is not executed (SPEC section 10)."""
+    from bamax.core.conditions import check_stall
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number 0 <= P < 1, got {text[:40]!r}") from None
+    try:
+        return check_stall(value)
+    except BamaxError:
+        raise argparse.ArgumentTypeError(f"must be a probability 0 <= P < 1, got {text[:40]!r}") from None
+
+
+STALL_HELP = "each chosen move is, with probability P, not executed that step (default 0; SPEC section 10)"
+
+
 def fail_spec(text: str) -> str:
     """``--fail AGENT@STEP``: both parts checked to be in range here (parsed by the command)."""
     agent, sep, step = text.strip().partition("@")
@@ -156,7 +173,8 @@ def _add_episode(sub) -> None:
     p.add_argument("--maze", help="run on this maze file instead of a generated one")
     p.add_argument("--method", required=True, help="explorer name (see `bamax benchmark --help`)")
     p.add_argument("--agents", type=agent_count, default=4, help="number of agents (default 4)")
-    p.add_argument("--run-seed", type=nonnegative_int, default=0, help="tie-break seed (default 0)")
+    p.add_argument("--stall", type=stall_probability, default=0.0, metavar="P", help=STALL_HELP)
+    p.add_argument("--run-seed", type=nonnegative_int, default=0, help="tie-break and stall seed (default 0)")
     p.add_argument("--max-steps", type=step_cap, help=f"step cap (default 4 * cells, at most {MAX_STEPS})")
     p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
     p.add_argument(
@@ -229,6 +247,7 @@ def _add_benchmark(sub) -> None:
         default=[4],
         help="agents per maze; several values sweep the team size (default 4)",
     )
+    p.add_argument("--stall", type=stall_probability, default=0.0, metavar="P", help=STALL_HELP)
     add_maze_kind_arguments(p, several=True)
     add_sweep_arguments(p, "results")
     p.add_argument("--no-plots", action="store_true", help="skip the coverage plots")
@@ -262,6 +281,7 @@ def _add_generalise(sub) -> None:
     p.add_argument("--family", help="comma-separated families (default: all)")
     p.add_argument("--shape", help="comma-separated shapes (default: all built-in)")
     p.add_argument("--agents", type=agent_count, nargs="+", default=[1, 4, 16], help="team sizes (default 1 4 16)")
+    p.add_argument("--stall", type=stall_probability, default=0.0, metavar="P", help=STALL_HELP)
     p.add_argument("--size", type=positive_int, default=20, help="square grid G_D (default 20)")
     p.add_argument("--mazes", type=int_in(1, 100_000), default=20, help="mazes per cell (default 20)")
     add_sweep_arguments(p, "generalisation")

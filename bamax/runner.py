@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from bamax.core.rng import method_keys
+from bamax.core.rng import method_keys, stall_keys
 from bamax.explorers import make_explorer
 from bamax.explorers.base import Explorer
 from bamax.maze.families import generate_maze
@@ -78,22 +78,28 @@ def run_method(
     family: str = "paper",
     shape: str = "rect",
     mask: np.ndarray | None = None,
+    stall: float = 0.0,
     **explorer_options,
 ) -> World:
     """One batch: ``method`` on the mazes (and starts) of ``maze_seeds``, all in lockstep.
 
     ``fail_at`` ``(B, k)``: the step at which each agent fails (see :class:`World`).
     ``family``, ``shape`` (or a custom ``mask``) choose the generated mazes (SPEC section 9).
+    ``stall``: the probability that a chosen move is not executed (SPEC section 10); its draws
+    come from ``(run_seed, maze seed)``, the same for every method.
     """
     explorer = make_explorer(method, **explorer_options) if isinstance(method, str) else method
-    options = dict(record=record, max_steps=max_steps, fail_at=fail_at)
+    seeds = np.asarray(maze_seeds)
+    options = dict(
+        record=record, max_steps=max_steps, fail_at=fail_at, stall=stall, stall_keys=stall_keys(run_seed, seeds)
+    )
     if mazes is None:
         if mask is None:
             mazes = [_maze(rows, cols, int(s), family, shape) for s in maze_seeds]
         else:  # a custom shape: not cached (an array is no cache key)
             mazes = [generate_maze(rows, cols, int(s), family=family, shape=shape, mask=mask) for s in maze_seeds]
     world = World.from_mazes(mazes, num_agents, **options)
-    keys = method_keys(run_seed, np.asarray(maze_seeds), explorer.name)
+    keys = method_keys(run_seed, seeds, explorer.name)
     return run_world(world, explorer, keys)
 
 

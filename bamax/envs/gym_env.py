@@ -36,6 +36,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from bamax.core.conditions import check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.rng import method_keys
 from bamax.envs import observations as views
@@ -71,10 +72,12 @@ class ExploreEnv(gymnasium.Env):
         max_steps: int | None = None,
         render_mode: str | None = None,
         team_reward: bool = False,
+        stall: float = 0.0,
     ):
         self.rows, self.cols = _grid(size, rows, cols)
         self.num_agents = check_agents(num_agents, self.rows * self.cols)
         self.max_steps = step_cap(max_steps, None)
+        self.stall = check_stall(stall)
         self.obs_type = views.check_obs_type(obs_type)
         self._display = Display(render_mode, f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
         self.render_mode = render_mode
@@ -100,7 +103,7 @@ class ExploreEnv(gymnasium.Env):
         self.maze_seed = maze_seed
         self.maze = generate_maze(self.rows, self.cols, maze_seed)
         starts = start_cells(self.rows, self.cols, maze_seed, self.num_agents)
-        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True)
+        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True, stall=self.stall)
         if self.num_agents > 1:
             from bamax.explorers import make_explorer
 

@@ -1,7 +1,7 @@
 """A PettingZoo ``ParallelEnv`` over one bamax hexagonal maze.
 
 ``bamax.parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None,
-obs_type="dict", max_cycles=None, family="paper", shape="rect", mask=None)`` builds it
+obs_type="dict", max_cycles=None, family="paper", shape="rect", mask=None, stall=0.0)`` builds it
 (:func:`env` gives the AEC form). It wraps
 a single :class:`~bamax.world.World`, so its step rule, coverage and metrics are
 exactly those of ``bamax benchmark``.
@@ -23,7 +23,9 @@ Action space          ``Discrete(6)``: the six sides ``0 E, 1 NE, 2 NW, 3 W, 4 S
                       A move through a wall or into an occupied cell, and any integer outside
                       ``0..5``, is a **collision**: the agent stays. An action that is no
                       integer (``None``, a string, a float) or ``actions`` that are no dict
-                      raise :class:`~bamax.core.errors.BamaxError`
+                      raise :class:`~bamax.core.errors.BamaxError`. With ``stall=P``
+                      (SPEC section 10) each chosen move is, with probability ``P`` drawn
+                      from the maze seed, not executed: the agent stays, no collision
 Observation space     by ``obs_type`` (all built once: ``observation_space(a)`` is the same
                       object every call); see :mod:`bamax.envs.observations` for every field:
 
@@ -49,8 +51,8 @@ Rewards               per agent per step: ``+1`` if its move explored a new cell
 Termination           every agent terminates at the step after which every cell is explored
 Truncation            every agent is truncated when ``max_steps`` (alias ``max_cycles``,
                       default ``4 * rows * cols``) steps pass without full coverage
-Infos                 ``{"moved": bool, "collided": bool, "new_cell": bool}`` per agent after a
-                      step; ``{}`` after reset
+Infos                 ``{"moved": bool, "collided": bool, "new_cell": bool, "stalled": bool}``
+                      per agent after a step; ``{}`` after reset
 Render                ``"rgb_array"``: ``render()`` returns an ``(H, W, 3)`` uint8 picture
                       (:mod:`bamax.viz.render`: legend, step and coverage counter, seen walls).
                       ``"human"``: the same picture in a matplotlib window; where no window
@@ -77,6 +79,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
+from bamax.core.conditions import check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.seeds import TRAINING_END
 from bamax.core.untrusted import MAX_STEPS
@@ -112,6 +115,7 @@ class BamaxParallelEnv(ParallelEnv):
         family: str = "paper",
         shape: str = "rect",
         mask=None,
+        stall: float = 0.0,
     ):
         from bamax.maze.families import make_generator
 
@@ -120,6 +124,7 @@ class BamaxParallelEnv(ParallelEnv):
         self._generator = make_generator(family, self.rows, self.cols, shape, mask)
         self._k = check_agents(num_agents, int(self._generator.mask_of(0).sum()))
         self.max_steps = step_cap(max_steps, max_cycles)
+        self.stall = check_stall(stall)
         self._display = Display(render_mode, f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
         self.render_mode = render_mode
         self.obs_type = views.check_obs_type(obs_type)
@@ -165,7 +170,7 @@ class BamaxParallelEnv(ParallelEnv):
         self.maze_seed = maze_seed
         self.maze = self._generator(maze_seed)
         starts = self.maze.starts(self._k)
-        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True)
+        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True, stall=self.stall)
         self.agents = list(self.possible_agents)
         return self._observations(), {agent: {} for agent in self.agents}
 
@@ -179,13 +184,19 @@ class BamaxParallelEnv(ParallelEnv):
         # Invalid actions were turned into STAY for the world; count them as collisions.
         self.world.collisions[0] += invalid
         moved, collided, new_cell = info.moved[0], info.collided[0] | invalid, info.new_cell[0]
+        stalled = info.stalled[0] if info.stalled is not None else np.zeros_like(moved)
         observations = self._observations()
         rewards = {a: float(new_cell[i]) - float(collided[i]) for a, i in self._live()}
         completed, done = bool(self.world.completed[0]), bool(self.world.done[0])
         terminations = {a: completed for a, _ in self._live()}
         truncations = {a: done and not completed for a, _ in self._live()}
         infos = {
-            a: {"moved": bool(moved[i]), "collided": bool(collided[i]), "new_cell": bool(new_cell[i])}
+            a: {
+                "moved": bool(moved[i]),
+                "collided": bool(collided[i]),
+                "new_cell": bool(new_cell[i]),
+                "stalled": bool(stalled[i]),
+            }
             for a, i in self._live()
         }
         if done:

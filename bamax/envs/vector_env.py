@@ -1,7 +1,7 @@
 """A batched multi-agent env for RL users: ``num_envs`` mazes stepped in lockstep, arrays in and out.
 
 ``bamax.vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step",
-copy=True, obs_type="dict")`` builds it (``copy=False``: ``explored`` is the live map, changed
+copy=True, obs_type="dict", stall=0.0)`` builds it (``copy=False``: ``explored`` is the live map, changed
 by the next ``step``). One :class:`~bamax.world.World` holds every env's maze (``B = num_envs``), so one
 ``step`` call moves all agents of all envs through the world's compiled move loop - the
 same step rule, rewards, termination and seeding as :func:`bamax.parallel_env`, without a
@@ -14,7 +14,9 @@ Envs / agents         ``num_envs`` mazes (``E``) with ``num_agents`` (``k``) age
                       is ``agent_i`` of :func:`bamax.parallel_env`
 Actions               ``(E, k)`` ints, ``0 E, 1 NE, 2 NW, 3 W, 4 SW, 5 SE`` (``action_space``:
                       ``MultiDiscrete``). A value outside ``0..5`` is an invalid action: the agent
-                      stays and it counts as a collision (as in ``parallel_env``)
+                      stays and it counts as a collision (as in ``parallel_env``). With
+                      ``stall=P`` each chosen move is, with probability ``P``, not executed (the
+                      draws of ``parallel_env`` on the same maze seed; no collision)
 Observations          ``obs_type="dict"`` (default): a dict of arrays, one entry per env (the
                       map is shared by its agents):
 
@@ -64,13 +66,15 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from bamax.core.conditions import check_stall
 from bamax.core.errors import BamaxError
+from bamax.core.rng import splitmix64, stall_keys
 from bamax.envs import observations as views
 from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED, check_env_seed
 from bamax.maze.generator import MazeGenerator
 from bamax.maze.shapes import check_shape
 from bamax.maze.types import check_agents, start_cells
-from bamax.world.lockstep import NEVER, STAY, World
+from bamax.world.lockstep import NEVER, STALL_KEY, STAY, World
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
 
@@ -97,6 +101,7 @@ PER_MAZE_FIELDS = (
     "_in_trip",
     "exists",
     "cell_counts",
+    "stall_rows",
 )
 
 
@@ -115,6 +120,7 @@ class BamaxVectorEnv(VectorEnv):
         autoreset_mode: str = "next_step",
         copy: bool = True,
         obs_type: str = "dict",
+        stall: float = 0.0,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise BamaxError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -129,6 +135,7 @@ class BamaxVectorEnv(VectorEnv):
         if autoreset_mode not in _MODES:
             raise BamaxError(f"autoreset_mode must be one of {', '.join(_MODES)}, got {autoreset_mode!r}")
         self.autoreset_mode = _MODES[autoreset_mode]
+        self.stall = check_stall(stall)
         self.metadata = {"autoreset_mode": self.autoreset_mode}
         self.copy = copy
         self._generator = MazeGenerator(self.rows, self.cols)
@@ -212,10 +219,10 @@ class BamaxVectorEnv(VectorEnv):
     def _new_world(self, mazes, maze_seeds) -> World:
         starts = np.stack([start_cells(self.rows, self.cols, s, self.num_agents) for s in maze_seeds])
         # The env truncates by its own per-env step count: the shared world never caps.
-        world = World(mazes, starts, max_steps=NEVER)
+        world = World(mazes, starts, max_steps=NEVER, stall=self.stall)
         # A fresh one-maze world: what every per-maze row holds at an episode's start that
-        # does not depend on the maze's walls or starts (all mazes are rect, of one size).
-        self._template = World(mazes[:1], starts[:1], max_steps=NEVER)
+        # does not depend on the maze's walls, starts or seed (all mazes are rect, of one size).
+        self._template = World(mazes[:1], starts[:1], max_steps=NEVER, stall=self.stall)
         return world
 
     def _restart(self, envs: np.ndarray) -> None:
@@ -234,6 +241,7 @@ class BamaxVectorEnv(VectorEnv):
         for name in PER_MAZE_FIELDS:
             getattr(world, name)[envs] = getattr(self._template, name)[0]
         world.open_sides[envs] = np.stack([m.open_sides for m in mazes])
+        world.stall_rows[envs, STALL_KEY] = splitmix64(stall_keys(0, np.array(seeds, dtype=np.int64)))
         world.starts[envs] = starts
         world.pos[envs] = starts
         slots = envs[:, None]

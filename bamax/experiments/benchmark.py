@@ -65,6 +65,7 @@ from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from bamax.core.conditions import UNLIMITED_RANGE, check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text, check_output_folder, ensure_dir
 from bamax.core.seeds import evaluation_seeds
@@ -125,6 +126,7 @@ class Unit:
     shape: str = "rect"
     mask: MaskSource | None = field(default=None, hash=False, compare=False)
     max_steps: int | None = None  # None: SPEC's 4 * rows * cols
+    stall: float = 0.0  # SPEC section 10: the probability that a chosen move is not executed
 
     @property
     def cost(self) -> float:
@@ -149,6 +151,7 @@ def run_unit(unit: Unit) -> list[dict]:
         shape=unit.shape,
         max_steps=unit.max_steps,
         mask=None if unit.mask is None else unit.mask.mask,
+        stall=unit.stall,
         **unit.options,
     )
     wall = (time.perf_counter() - start) / len(unit.maze_seeds)
@@ -166,6 +169,8 @@ def run_unit(unit: Unit) -> list[dict]:
             "run_seed": unit.run_seed,
             "family": unit.family,
             "shape": unit.shape,
+            "comm_range": UNLIMITED_RANGE,
+            "stall": unit.stall,
         }
         if unit.mask is not None:
             record.update(mask_file=unit.mask.path, cells=unit.mask.cells, mask_sha256=unit.mask.digest)
@@ -243,6 +248,7 @@ def check_record(record: dict, where: str) -> dict:
     if record.get("family", "paper") not in FAMILY_NAMES:
         raise BamaxError(f"{at('family')} must be one of {', '.join(FAMILY_NAMES)}, got {record.get('family')!r:.60}")
     field_str(record.get("shape", "rect"), at("shape"), 40)
+    _check_condition(record, at)
     steps = field_int(record["steps"], at("steps"), 0, MAX_INT)
     field_bool(record["completed"], at("completed"))
     for name in ("backtracks", "lower_bound") + tuple(f for f in _COUNT_FIELDS if record.get(f) is not None):
@@ -262,6 +268,23 @@ def check_record(record: dict, where: str) -> dict:
         if record.get(name) is not None:
             field_str(record[name], at(name), 4096)
     return record
+
+
+def _check_condition(record: dict, at) -> None:
+    """SPEC section 10's fields: ``stall`` a number ``0 <= P < 1``, ``comm_range`` ``"inf"``
+    or a non-negative integer (absent: the defaults, as in records older than the conditions)."""
+    from bamax.core.untrusted import MAX_INT, UntrustedFileError, field_int
+
+    stall = record.get("stall", 0.0)
+    if isinstance(stall, bool) or not isinstance(stall, (int, float)) or not 0 <= stall < 1:
+        raise UntrustedFileError(f"{at('stall')} must be a number 0 <= P < 1, got {repr(stall)[:60]}")
+    comm_range = record.get("comm_range", UNLIMITED_RANGE)
+    if comm_range != UNLIMITED_RANGE:
+        if isinstance(comm_range, str):
+            raise UntrustedFileError(
+                f"{at('comm_range')} must be {UNLIMITED_RANGE!r} or an integer, got {comm_range!r:.60}"
+            )
+        field_int(comm_range, at("comm_range"), 0, MAX_INT)
 
 
 def merge_records(*sources: list[dict]) -> list[dict]:
@@ -325,6 +348,20 @@ def check_same_cap(records: list[dict], max_steps: int | None) -> None:
             raise BamaxError(
                 f"the results in this folder were capped at {record['max_steps']} steps ({record['method']}, "
                 f"G{record['rows']}), this run caps at {wanted}; use a new --out or the same --max-steps"
+            )
+
+
+def check_same_condition(records: list[dict], stall: float) -> None:
+    """Refuse to resume when recorded episodes ran under another condition (``--stall``): one
+    folder holds one condition, as one cap (its records would not resume this run's anyway,
+    ``stall`` being part of an episode's key, and its report would mix the two)."""
+    for record in records:
+        comm_range, recorded = report.condition(record)
+        if recorded != stall or comm_range != UNLIMITED_RANGE:
+            raise BamaxError(
+                f"the results in this folder ran with stall {recorded} and comm_range {comm_range} "
+                f"({record['method']}, G{record['rows']}), this run with stall {stall} and comm_range "
+                f"{UNLIMITED_RANGE}; use a new --out or the same --stall"
             )
 
 
@@ -477,14 +514,14 @@ def choose_agents(agents, kinds: list[MazeKind]) -> list[int]:
 
 
 def plan_units(
-    methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None, max_steps=None
+    methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None, max_steps=None, stall=0.0
 ) -> list[Unit]:
     """Units for every (method, maze kind, team size) episode not in ``done``, longest first."""
     units = []
     for method in methods:
         for kind in kinds:
             for agents in agent_counts:
-                key = (method, kind.rows, kind.cols, agents, run_seed, kind.family, kind.shape)
+                key = (method, kind.rows, kind.cols, agents, run_seed, kind.family, kind.shape, UNLIMITED_RANGE, stall)
                 todo = [s for s in seeds if report.make_key(*key[:3], s, *key[3:]) not in done]
                 if not todo:
                     continue
@@ -505,6 +542,7 @@ def plan_units(
                             kind.shape,
                             kind.mask,
                             max_steps,
+                            stall,
                         )
                     )
     return sorted(units, key=lambda u: -u.cost)
@@ -587,6 +625,8 @@ def run_sweep(args) -> list[dict]:
     max_steps = getattr(args, "max_steps", None)
     check_same_cap(kept, max_steps)
     check_same_masks(kept, kinds)
+    stall = check_stall(getattr(args, "stall", None) or 0.0)
+    check_same_condition(kept, stall)
     ray = _ray(args)  # connect (or fail) before anything is written
     out = ensure_dir(args.out)
     if not args.resume:
@@ -594,7 +634,9 @@ def run_sweep(args) -> list[dict]:
     done = {report.episode_key(r) for r in kept}
     workers = args.workers or (ray_runner.cluster_cpus(ray) if ray else os.cpu_count() or 1)
     options = {m: explorer_options(m, args) for m in methods}
-    units = plan_units(methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies, max_steps)
+    units = plan_units(
+        methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies, max_steps, stall
+    )
     episodes = sum(len(u.maze_seeds) for u in units)
     if done:
         note(f"resuming: {len(done)} episodes already recorded, {episodes} to run")
@@ -719,6 +761,7 @@ def build_report(records: list[dict]) -> tuple[dict, str]:
     """The summary and table of ``records``, computed before anything is written."""
     if not records:
         raise BamaxError("no benchmark records to report")
+    report.check_one_condition(records)
     summary = report.summarize(records)
     return summary, report.to_markdown(summary)
 

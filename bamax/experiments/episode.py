@@ -61,13 +61,14 @@ def run_episode(
     run_seed: int = 0,
     max_steps: int | None = None,
     failures: dict[int, list[int]] | None = None,
+    stall: float = 0.0,
     **explorer_options,
 ):
     """Run ``method`` on one maze exactly as the benchmark does; the recording world.
 
     Starts and tie-break keys come from the maze's seed (0 for a seedless maze file),
-    so a benchmark episode ``(rows, cols, maze_seed, k, method, run_seed)`` is rebuilt
-    exactly: tie streams are per maze, so running it alone changes nothing.
+    so a benchmark episode ``(rows, cols, maze_seed, k, method, run_seed, stall)`` is rebuilt
+    exactly: tie and stall streams are per maze, so running it alone changes nothing.
     """
     from bamax.runner import run_method
 
@@ -83,6 +84,7 @@ def run_episode(
         max_steps=max_steps,
         mazes=[maze],
         fail_at=failure_schedule(failures or {}, num_agents),
+        stall=stall,
         **explorer_options,
     )
 
@@ -116,8 +118,9 @@ def main(args: argparse.Namespace) -> int:
 
     if args.checkpoint is not None and args.method not in LEARNED:
         raise BamaxError(f"--checkpoint is for learned methods ({', '.join(LEARNED)}), not {args.method}")
-    world = run_episode(maze, args.method, args.agents, args.run_seed, args.max_steps, failures, **options)
-    record = episode_record(world, 0, args.method)
+    stall = getattr(args, "stall", 0.0)
+    world = run_episode(maze, args.method, args.agents, args.run_seed, args.max_steps, failures, stall, **options)
+    record = episode_record(world, 0, args.method, run_seed=args.run_seed)
     if failures:
         record["metrics"]["failures"] = sorted([a, s] for s, agents in failures.items() for a in agents)
     written = _write_outputs(record, maze, args)
@@ -129,6 +132,7 @@ def main(args: argparse.Namespace) -> int:
         f"{args.method} on {maze.rows}x{maze.cols} {maze.family} {maze.shape} maze (seed {maze.start_seed}), "
         f"{args.agents} agents: {state}; coverage {m['coverage'][-1]}/{maze.cell_count}, collisions {m['collisions']}, "
         f"backtracks {m['backtracks']}, backtrack moves {m['backtrack_moves']}"
+        + (f", stalls {m['stalls']} (stall {stall})" if stall else "")
         + (f"; wrote {', '.join(written)}" if written else "")
     )
     return 0

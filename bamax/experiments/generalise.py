@@ -103,6 +103,7 @@ def rank_table(records) -> dict:
 
 
 def summarise(records) -> dict:
+    report.check_one_condition(records)  # (run_sweep's resume check holds it for its own runs)
     cells = _cells(records)
     ranks = rank_table(records)
     return {
@@ -226,6 +227,7 @@ def main(args) -> int:
         shape=args.shape or ",".join(SHAPES),
         mask=None,
         max_steps=args.max_steps,
+        stall=getattr(args, "stall", None),
     )
     records = run_sweep(sweep)
     out = ensure_dir(args.out)

@@ -30,9 +30,9 @@ import numpy as np
 
 SUMMARY_FORMAT = "bamax-summary/1"
 #: Fields that identify an episode; a benchmark never holds two records with one key.
-KEY_FIELDS = ("method", "rows", "cols", "maze_seed", "agents", "run_seed", "family", "shape")
-#: Values of key fields that records written before shapes existed lack.
-KEY_DEFAULTS = {"family": "paper", "shape": "rect"}
+KEY_FIELDS = ("method", "rows", "cols", "maze_seed", "agents", "run_seed", "family", "shape", "comm_range", "stall")
+#: Values of key fields that records written before shapes (or section 10's conditions) existed lack.
+KEY_DEFAULTS = {"family": "paper", "shape": "rect", "comm_range": "inf", "stall": 0.0}
 #: Fields that differ between two runs of the same command (excluded from determinism).
 TIMING_FIELDS = ("wall_s",)
 REQUIRED_FIELDS = tuple(f for f in KEY_FIELDS if f not in KEY_DEFAULTS) + (
@@ -84,9 +84,11 @@ def episode_key(record: dict) -> tuple:
     return tuple(record.get(f, KEY_DEFAULTS.get(f)) for f in KEY_FIELDS)
 
 
-def make_key(method, rows, cols, maze_seed, agents, run_seed, family="paper", shape="rect") -> tuple:
+def make_key(
+    method, rows, cols, maze_seed, agents, run_seed, family="paper", shape="rect", comm_range="inf", stall=0.0
+) -> tuple:
     """The :func:`episode_key` of the episode these fields name."""
-    return (method, rows, cols, maze_seed, agents, run_seed, family, shape)
+    return (method, rows, cols, maze_seed, agents, run_seed, family, shape, comm_range, stall)
 
 
 def maze_kind(record: dict) -> tuple[str, str]:
@@ -141,8 +143,26 @@ def sort_records(records) -> list[dict]:
             method_rank(r["method"]),
             r["maze_seed"],
             r["run_seed"],
+            r.get("stall", 0.0),
         ),
     )
+
+
+def condition(record: dict) -> tuple:
+    """``(comm_range, stall)`` of a record (SPEC section 10; the defaults for older records)."""
+    return record.get("comm_range", KEY_DEFAULTS["comm_range"]), record.get("stall", KEY_DEFAULTS["stall"])
+
+
+def check_one_condition(records) -> tuple:
+    """The one condition all ``records`` share; records of several are refused (a mean over
+    two stall probabilities is no result: report each folder on its own)."""
+    from bamax.core.errors import BamaxError
+
+    found = sorted({condition(r) for r in records}, key=repr)
+    if len(found) > 1:
+        shown = ", ".join(f"comm_range {c} stall {p}" for c, p in found[:4])
+        raise BamaxError(f"the records hold episodes of {len(found)} conditions ({shown}); report each on its own")
+    return found[0] if found else (KEY_DEFAULTS["comm_range"], KEY_DEFAULTS["stall"])
 
 
 def record_line(record: dict) -> str:

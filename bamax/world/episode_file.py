@@ -8,10 +8,17 @@ the positions under the step rule of SPEC section 3 and recounts the metrics tha
 positions determine. It shares no step logic with :mod:`bamax.world.lockstep`, so a bug
 there shows up as a disagreement here.
 
-What the replay can and cannot see: a collision and a deliberate stay both leave an
-agent where it was, so ``collisions`` is only checked to be a non-negative integer;
-everything else in the record (coverage curve, ``steps``, ``completed``,
-``backtrack_moves``, ``backtracks``) is recomputed and compared.
+The file also carries SPEC section 10's conditions, ``comm_range`` (``"inf"``) and
+``stall`` (P), and the ``run_seed`` of the tie-break and stall draws, so that
+``bamax episode --maze FILE --method M --agents K --run-seed S --stall P`` (with the maze
+file written from ``maze``) plays it again, move for move. Files without them (bamax 0.3
+and older) hold the defaults.
+
+What the replay can and cannot see: a collision, a stall and a deliberate stay all leave an
+agent where it was, so ``collisions`` and ``stalls`` are only checked to be non-negative
+integers (and ``stalls`` to be 0 when ``stall`` is 0); everything else in the record
+(coverage curve, ``steps``, ``completed``, ``backtrack_moves``, ``backtracks``) is
+recomputed and compared.
 """
 
 from __future__ import annotations
@@ -22,10 +29,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bamax.core.conditions import UNLIMITED_RANGE
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text
 from bamax.core.untrusted import MAX_EPISODE_BYTES, read_json
-from bamax.maze.types import Maze, check_agents
+from bamax.maze.types import MAX_SEED, Maze, check_agents
 
 if TYPE_CHECKING:
     from bamax.world.lockstep import World
@@ -33,6 +41,8 @@ if TYPE_CHECKING:
 EPISODE_FORMAT = "bamax-episode/1"
 METRIC_KEYS = ("steps", "completed", "backtracks", "backtrack_moves", "collisions", "coverage")
 RECORD_KEYS = ("format", "maze", "method", "agents", "starts", "positions", "steps", "completed", "metrics")
+#: Optional keys (SPEC section 10 and the draws' seed), written after the required ones.
+CONDITION_KEYS = ("run_seed", "comm_range", "stall")
 #: How many problems a failed check lists before saying "and N more".
 _MAX_LISTED = 12
 
@@ -56,8 +66,9 @@ class EpisodeCheckError(BamaxError):
 
 
 # -- the record -------------------------------------------------------------------------
-def episode_record(world: World, b: int, method: str) -> dict:
-    """SPEC section 6's object for maze ``b`` of a finished world built with ``record=True``."""
+def episode_record(world: World, b: int, method: str, run_seed: int = 0) -> dict:
+    """SPEC section 6's object for maze ``b`` of a finished world built with ``record=True``
+    (``run_seed``: the seed its tie-break and stall draws came from)."""
     metrics = world.metrics(b)
     cols = world.cols
     return {
@@ -70,12 +81,15 @@ def episode_record(world: World, b: int, method: str) -> dict:
         "steps": metrics["steps"],
         "completed": metrics["completed"],
         "metrics": metrics,
+        "run_seed": int(run_seed),
+        "comm_range": UNLIMITED_RANGE,
+        "stall": float(world.stall),
     }
 
 
 def episode_to_json(record: dict) -> str:
     """Compact JSON with one line per step, so long episodes stay readable and diffable."""
-    head = {key: record[key] for key in RECORD_KEYS if key != "positions"}
+    head = {key: record[key] for key in RECORD_KEYS + CONDITION_KEYS if key != "positions" and key in record}
     steps = ",\n  ".join(json.dumps(step, separators=(",", ":")) for step in record["positions"])
     body = json.dumps(head)[:-1]
     return body + ',\n "positions": [\n  ' + steps + "\n ]\n}\n"
@@ -141,6 +155,7 @@ def check_episode(record: object, seeded_starts: bool = True) -> None:
             problems.append(f"starts {starts} are not the seeded starts {expected} of maze seed {maze.start_seed}")
     replay = _replay(maze, positions, problems)
     _compare_metrics(record, replay, problems)
+    _check_conditions(record, problems)
     if problems:
         raise EpisodeCheckError(problems)
 
@@ -257,6 +272,25 @@ def _compare_metrics(record: dict, replay: dict, problems: list[str]) -> None:
     collisions = metrics.get("collisions", 0)
     if isinstance(collisions, bool) or not isinstance(collisions, int) or collisions < 0:
         problems.append(f"metrics.collisions must be a non-negative integer, got {_shown(collisions)}")
+
+
+def _check_conditions(record: dict, problems: list[str]) -> None:
+    """The optional ``run_seed``, ``comm_range`` and ``stall``, and ``metrics.stalls`` against ``stall``."""
+    run_seed = record.get("run_seed", 0)
+    if isinstance(run_seed, bool) or not isinstance(run_seed, int) or not 0 <= run_seed <= MAX_SEED:
+        problems.append(f"run_seed must be an integer 0..{MAX_SEED}, got {_shown(run_seed)}")
+    if record.get("comm_range", UNLIMITED_RANGE) != UNLIMITED_RANGE:
+        problems.append(f"comm_range must be {UNLIMITED_RANGE!r}, got {_shown(record.get('comm_range'))}")
+    stall = record.get("stall", 0.0)
+    if isinstance(stall, bool) or not isinstance(stall, (int, float)) or not 0 <= stall < 1:
+        problems.append(f"stall must be a number 0 <= P < 1, got {_shown(stall)}")
+        stall = None
+    metrics = record.get("metrics")
+    stalls = metrics.get("stalls", 0) if isinstance(metrics, dict) else 0
+    if isinstance(stalls, bool) or not isinstance(stalls, int) or stalls < 0:
+        problems.append(f"metrics.stalls must be a non-negative integer, got {_shown(stalls)}")
+    elif stall == 0 and stalls:
+        problems.append(f"metrics.stalls is {stalls}, but with stall 0 no move stalls")
 
 
 def _same(recorded: object, replayed: object) -> bool:

@@ -61,6 +61,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from bamax.core.conditions import check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.rng import splitmix64, stall_cut, stall_keys, tie_draw
 from bamax.maze.hexgrid import neighbour_table, to_rowcol
@@ -74,20 +75,6 @@ NEVER = np.iinfo(np.int64).max
 END_REASONS = ("running", "complete", "unreachable", "cap")
 #: Columns of ``World.stall_rows``: the threshold, the mixed key, then one count per agent.
 STALL_CUT, STALL_KEY, STALL_COUNTS = 0, 1, 2
-#: ``comm_range`` as records and episode files spell the default, unlimited range (SPEC section 10).
-UNLIMITED_RANGE = "inf"
-
-
-def check_stall(probability: object) -> float:
-    """``stall P`` as a float, or a :class:`BamaxError`: a real number with ``0 <= P < 1``."""
-    if isinstance(probability, (bool, np.bool_)) or not isinstance(probability, (int, float, np.integer, np.floating)):
-        raise BamaxError(
-            f"stall must be a number 0 <= P < 1, got {type(probability).__name__} {repr(probability)[:40]}"
-        )
-    value = float(probability)
-    if not 0.0 <= value < 1.0:  # also refuses nan
-        raise BamaxError(f"stall must be a probability 0 <= P < 1, got {repr(probability)[:40]}")
-    return value
 
 
 @dataclass
