@@ -32,7 +32,9 @@ def _problems(record, **kwargs):
 
 def test_record_follows_spec(complete_record):
     r = complete_record
-    assert list(r) == ["format", "maze", "method", "agents", "starts", "positions", "steps", "completed", "metrics"]
+    spec = ["format", "maze", "method", "agents", "starts", "positions", "steps", "completed", "metrics"]
+    assert list(r) == spec + ["run_seed", "comm_range", "stall"]  # SPEC section 6, then section 10's conditions
+    assert (r["run_seed"], r["comm_range"], r["stall"], r["metrics"]["stalls"]) == (0, "inf", 0.0, 0)
     assert r["format"] == "bamax-episode/1" and r["method"] == "random" and r["agents"] == 4
     assert r["positions"][0] == r["starts"]
     assert len(r["positions"]) == r["steps"] + 1 == r["metrics"]["steps"] + 1

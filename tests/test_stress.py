@@ -41,7 +41,9 @@ def cases(draw):
     k = draw(st.integers(1, min(8, cell_count(shape, rows, cols))))
     method = draw(st.sampled_from(METHODS))
     seeds = tuple(draw(st.lists(st.integers(0, 2**31 - 1), min_size=1, max_size=4)))
-    return stress.Case(rows, cols, k, method, seeds, draw(st.booleans()), draw(st.integers(0, 10**6)), family, shape)
+    failures, fail_seed = draw(st.booleans()), draw(st.integers(0, 10**6))
+    stall = draw(st.sampled_from([0.0, 0.0, 0.1, 0.3, 0.5]))  # SPEC section 10's unreliable moves
+    return stress.Case(rows, cols, k, method, seeds, failures, fail_seed, family, shape, stall)
 
 
 @settings(max_examples=120, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

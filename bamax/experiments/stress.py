@@ -19,10 +19,17 @@ adversarial policies and the untrained network (:data:`ADVERSARIES`), whose ever
 new cell may cost ``patience`` wasted turns plus the walk back (docs/guarantees.md);
 ``cells`` for ``bamax-no-backtrack``, which loops by design (its episodes are only
 replay-checked, and a long cap would only burn network inference).
+
+Unreliable moves (SPEC section 10): two thirds of the case groups draw a stall
+probability ``P`` in ``[0.05, 0.5]`` (its own stream: the grids, mazes and failures are
+those of the same seed without stalls), the rest run with ``P = 0``. A stall leaves a move
+undone, so an episode takes about ``1 / (1 - P)`` times its steps: the caps above are
+scaled by that factor (the guarantee is still "before the cap, every reachable cell").
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 from typing import Any
@@ -62,6 +69,7 @@ class Case:
     fail_seed: int
     family: str = "paper"
     shape: str = "rect"
+    stall: float = 0.0
 
     @property
     def cells(self) -> int:
@@ -71,8 +79,10 @@ class Case:
     @property
     def cap(self) -> int:
         if self.method == "bamax-no-backtrack":  # loops by design; replay-checked only
-            return self.rows * self.cols
-        return (10 if self.method in ADVERSARIES else 4) * self.rows * self.cols
+            base = self.rows * self.cols
+        else:
+            base = (10 if self.method in ADVERSARIES else 4) * self.rows * self.cols
+        return math.ceil(base / (1.0 - self.stall))
 
 
 def available(methods) -> list[str]:
@@ -161,6 +171,7 @@ def run_case(case: Case) -> dict:
         fail_at=failure_schedule(case),
         family=case.family,
         shape=case.shape,
+        stall=case.stall,
     )
     guaranteed = case.method in GUARANTEED
     result: dict[str, Any] = {
@@ -170,11 +181,15 @@ def run_case(case: Case) -> dict:
         "unreachable": 0,
         "capped": 0,
         "failed_agents": int(world.failed.sum()),
+        "stalled": int(case.stall > 0) * len(case.seeds),
+        "stalls": int(world.stalls.sum()),
         "problems": [],
         "seconds": 0.0,
     }
     for b, seed in enumerate(case.seeds):
-        where = f"{case.method} {case.family} {case.shape} {case.rows}x{case.cols} k={case.agents} seed={seed}"
+        where = f"{case.method} {case.family} {case.shape} {case.rows}x{case.cols} k={case.agents} seed={seed}" + (
+            f" stall={case.stall}" if case.stall else ""
+        )
         metrics = world.metrics(b)
         result["episodes"] += 1
         result[{"complete": "complete", "unreachable": "unreachable"}.get(metrics["end_reason"], "capped")] += 1
@@ -193,10 +208,11 @@ def run_case(case: Case) -> dict:
     return result
 
 
-def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6) -> list[Case]:
+def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6, stalls: bool = True) -> list[Case]:
     """``count`` episodes' worth of cases: random grids 1x2..60x60 (square and not), a
     random family and a random shape that fits the grid (``rect`` half the time),
-    k = 1..min(8, cells), every method on the same mazes and failure draws."""
+    k = 1..min(8, cells), every method on the same mazes, failure and stall draws
+    (``stalls``: :func:`random_stall`; else none)."""
     rng = np.random.default_rng(seed)
     cases: list[Case] = []
     group = 0
@@ -206,10 +222,18 @@ def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6) 
         k = int(rng.integers(1, min(8, cell_count(shape, rows, cols)) + 1))
         seeds = tuple(int(s) for s in rng.integers(0, 2**31, batch))
         failures = bool(rng.random() < 0.6)
+        stall = random_stall(seed, group) if stalls else 0.0
         for method in methods:
-            cases.append(Case(rows, cols, k, method, seeds, failures, seed * 100_003 + group, family, shape))
+            cases.append(Case(rows, cols, k, method, seeds, failures, seed * 100_003 + group, family, shape, stall))
         group += 1
     return cases
+
+
+def random_stall(seed: int, group: int) -> float:
+    """A case group's stall probability: 0 a third of the time, else uniform in ``[0.05, 0.5]``
+    (two decimals), from its own stream so that the other draws do not change."""
+    rng = np.random.default_rng([seed, group, 10])
+    return 0.0 if rng.random() < 1 / 3 else round(float(rng.uniform(0.05, 0.5)), 2)
 
 
 def random_kind(rng: np.random.Generator, rows: int, cols: int) -> tuple[str, str]:
@@ -248,11 +272,13 @@ def summarise(results: list[dict]) -> dict:
                 "unreachable": 0,
                 "capped": 0,
                 "failed_agents": 0,
+                "stalled": 0,
+                "stalls": 0,
                 "failures": 0,
                 "seconds": 0.0,
             },
         )
-        for key in ("episodes", "complete", "unreachable", "capped", "failed_agents", "seconds"):
+        for key in ("episodes", "complete", "unreachable", "capped", "failed_agents", "stalled", "stalls", "seconds"):
             row[key] += r[key]
         row["failures"] += len(r["problems"])
     problems = [p for r in results for p in r["problems"]]
