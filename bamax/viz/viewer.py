@@ -86,7 +86,9 @@ def page_data(record: dict) -> dict:
         "trip": trips.tolist(),
         "coverage": [int(c) for c in record["metrics"]["coverage"]],
         "completed": bool(record["completed"]),
-        "metrics": {key: record["metrics"][key] for key in ("steps", "backtracks", "backtrack_moves", "collisions")},
+        "metrics": {key: record["metrics"][key] for key in ("steps", "backtracks", "backtrack_moves", "collisions")}
+        | {"stalls": int(record["metrics"].get("stalls", 0))},
+        "stall": float(record.get("stall", 0.0)),  # SPEC section 10 (checked by check_episode: a number)
     }
 
 
