@@ -191,6 +191,9 @@ def test_benchmark_records_round_trip_and_resume_keys(tmp_path, capsys):
     assert len(records) == 6
     assert {(r["stall"], r["comm_range"]) for r in records} == {(0.1, "inf")}
     assert all(r["stalls"] >= 0 for r in records) and sum(r["stalls"] for r in records) > 0
+    assert "stall = 0.1" in (tmp_path / "table.md").read_text()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["stall"] == 0.1 and all("stalls" in g for g in summary["groups"])
     one = records[0]
     again = run_method(one["method"], 6, 6, [one["maze_seed"]], 2, stall=0.1).metrics(0)
     assert again["steps"] == one["steps"] and again["stalls"] == one["stalls"]
@@ -225,6 +228,8 @@ def test_a_report_of_two_conditions_is_refused():
     records += benchmark.run_unit(benchmark.Unit("dfs", 5, 5, 2, 0, (1, 2), stall=0.2))
     merged = benchmark.merge_records(records)  # both kept: their keys differ
     assert len(merged) == 4
+    plain, _ = benchmark.build_report([r for r in merged if r["stall"] == 0])
+    assert "stall" not in plain and all("stalls" not in g for g in plain["groups"])  # P = 0: the summary as before
     with pytest.raises(BamaxError, match="2 conditions"):
         benchmark.build_report(merged)
 

@@ -258,6 +258,7 @@ def summarize_group(method: str, rows: int, cols: int, agents: int, recs: list[d
         "lower_bound": _round(np.mean([r["lower_bound"] for r in recs])),
         "backtrack_moves": _round(np.mean([r.get("backtrack_moves", 0) for r in recs])),
         "collisions": _round(np.mean([r.get("collisions", 0) for r in recs])),
+        **({"stalls": _round(np.mean([r.get("stalls", 0) for r in recs]))} if _stalled(recs) else {}),
         "paper": {m: _paper_value(method, rows, cols, agents, m) if paper else None for m in ("steps", "backtracks")},
     }
 
@@ -309,7 +310,7 @@ def summarize(records) -> dict:
             result = paired_comparison(method, reference, recs, theirs)
             if result is not None:
                 paired.append(result)
-    return {
+    summary = {
         "format": SUMMARY_FORMAT,
         "episodes": len(records),
         "confidence_level": CONFIDENCE,
@@ -317,6 +318,14 @@ def summarize(records) -> dict:
         "groups": summary_groups,
         "paired": paired,
     }
+    if _stalled(records):  # (absent at P = 0: the summary of the paper's world is what it was)
+        summary["stall"] = condition(records[0])[1]
+    return summary
+
+
+def _stalled(records) -> bool:
+    """Whether the records ran with unreliable moves (``stall`` > 0, SPEC section 10)."""
+    return any(r.get("stall", 0) for r in records)
 
 
 def summary_json(summary: dict) -> str:
@@ -465,6 +474,9 @@ def to_markdown(summary: dict) -> str:
     """``table.md``: the paper's Table 1 layout per team size (and family and shape, when
     the records hold several), then the extra tables."""
     lines = ["# bamax benchmark", "", f"{summary['episodes']} episodes.", ""]
+    if summary.get("stall"):
+        lines[2:3] = [f"{summary['episodes']} episodes with unreliable moves: each chosen move is not executed with "
+                      f"probability stall = {summary['stall']} (SPEC section 10; docs/conditions.md)."]  # fmt: skip
     sections = defaultdict(list)
     for g in summary["groups"]:
         sections[(g["agents"],) + maze_kind(g)].append(g)
