@@ -41,7 +41,7 @@ failed agents; ``completed`` is false) or ``cap`` (``max_steps`` reached first).
 
 **Unreliable moves** (SPEC section 10). With ``stall=P`` each chosen move is, with
 probability ``P``, not executed: at agent ``i``'s turn in step ``t`` (in index order, just
-before it would move) the draw ``stall_draw`` decides; a stalled agent stays on its cell
+before it would move) the draw of ``is_stalled`` decides; a stalled agent stays on its cell
 (still occupied for the agents after it), which counts in ``stalls``, not in
 ``collisions``. The draw is a pure function of the maze's stall key
 (:func:`bamax.core.rng.stall_keys` of ``(run seed, maze seed)``), ``t``, ``k`` and ``i``, so
@@ -429,7 +429,7 @@ def move_agents(
     A move succeeds when the side is open and the target cell is free at that moment.
     A backtrack trip is a maximal run of an agent's moves into explored cells.
     Returns how many new cells were explored. :meth:`World.step`'s loop; the compiled
-    episodes' ``step_maze`` follows the same rule, stall draws included (``stalled``).
+    episodes' ``step_maze`` follows the same rule, stall draws included (``is_stalled``).
     """
     found = 0
     k = pos_b.shape[0]
