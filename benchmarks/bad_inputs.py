@@ -287,6 +287,7 @@ CASES: list[tuple[str, list[str]]] = [
     ("more agents than cells", ["episode", "--size", "3", "--method", "nearest-frontier", "--agents", "10"]),
     ("non-integer agents", ["episode", "--size", "5", "--method", "nearest-frontier", "--agents", "two"]),
     ("--max-steps 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--max-steps", "0"]),
+    ("--stall 1", ["episode", "--size", "5", "--method", "nearest-frontier", "--stall", "1"]),
     ("--fail not AGENT@STEP", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "zero@one"]),
     ("--fail agent out of range", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "4@3"]),
     ("--fail at step 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "0@0"]),
@@ -361,6 +362,8 @@ CASES: list[tuple[str, list[str]]] = [
     ),
     ("benchmark: 0 workers", ["benchmark", "--workers", "0", "--out", "results"]),
     ("benchmark: --max-steps 0", ["benchmark", "--methods", "dfs", "--max-steps", "0", "--out", "results"]),
+    ("benchmark: negative --stall", ["benchmark", "--methods", "dfs", "--stall", "-0.1", "--out", "results"]),
+    ("generalise: non-number --stall", ["generalise", "--methods", "dfs", "--stall", "abc", "--out", "results"]),
     (
         "generalise: non-integer --max-steps",
         ["generalise", "--methods", "dfs", "--max-steps", "many", "--out", "results"],
