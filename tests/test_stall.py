@@ -264,3 +264,18 @@ def test_vector_env_restart_gives_the_new_maze_its_own_stall_key():
     world = venv.world
     fresh = World([world.mazes[e] for e in envs], world.starts[envs], stall=0.3)
     np.testing.assert_array_equal(world.stall_rows[envs], fresh.stall_rows)
+
+
+def test_gym_env_stalls_every_agent():
+    import gymnasium
+
+    env = gymnasium.make("bamax/Explore-v0", size=6, num_agents=3, stall=0.5)
+    env.reset(seed=2)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(int(env.unwrapped.action_masks().argmax()))
+        done = terminated or truncated
+    world = env.unwrapped.world
+    assert world.completed[0] and (world.stalls[0] > 0).all()
+    with pytest.raises(BamaxError, match="stall"):
+        gymnasium.make("bamax/Explore-v0", size=6, stall=1.0)

@@ -22,6 +22,9 @@ Rewards               ``+1`` when the learner's move explores a new cell, ``-1``
                       explores, ``-1`` per learner collision)
 Termination           every cell explored
 Truncation            ``max_steps`` (default ``4 * rows * cols``) steps without full coverage
+Unreliable moves      ``stall=P`` (SPEC section 10): each chosen move of any agent is, with
+                      probability ``P`` drawn from the maze seed, not executed (no collision,
+                      reward 0 for the learner's stalled move)
 ====================  =========================================================================
 
 ``reset(seed=S)`` puts the env on the maze and starts of ``S`` (as ``bamax.parallel_env``);
