@@ -1,6 +1,6 @@
 """Stress test of the coverage guarantee: >= 10 000 random episodes, every method.
 
-    python benchmarks/stress.py [--episodes 10000] [--workers 2] [--seed 0] [--no-stall]
+    python benchmarks/stress.py [--episodes 10000] [--workers 2] [--seed 0] [--no-stall] [--methods M,...]
 
 Grids 1x2..60x60 (square and rectangular) of every maze family and shape, k = 1..8, random agent failures,
 random stall probabilities (SPEC section 10; two thirds of the cases, P in 0.05..0.5; ``--no-stall``: none), every
@@ -39,9 +39,16 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--batch", type=int, default=6, help="mazes per case (one lockstep World)")
     parser.add_argument("--no-stall", action="store_true", help="no unreliable moves (the cases of bamax 0.3)")
+    parser.add_argument("--methods", help="comma-separated subset of the methods (default: every one)")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     methods = stress.available(stress.GUARANTEED + stress.BEST_EFFORT)
+    if args.methods:
+        wanted = [m.strip() for m in args.methods.split(",") if m.strip()]
+        unknown = sorted(set(wanted) - set(methods))
+        if unknown or not wanted:
+            parser.error(f"--methods: not stress-tested here: {', '.join(unknown) or 'none named'}")
+        methods = [m for m in methods if m in wanted]
     skipped = sorted(set(stress.GUARANTEED + stress.BEST_EFFORT) - set(methods))
     cases = stress.random_cases(args.episodes, methods, seed=args.seed, batch=args.batch, stalls=not args.no_stall)
     cases.sort(key=lambda c: -c.cells * c.cap)  # biggest first: the pool ends evenly
