@@ -43,13 +43,13 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     start = time.perf_counter()
     methods = stress.available(stress.GUARANTEED + stress.BEST_EFFORT)
+    skipped = sorted(set(stress.GUARANTEED + stress.BEST_EFFORT) - set(methods))
     if args.methods:
         wanted = [m.strip() for m in args.methods.split(",") if m.strip()]
         unknown = sorted(set(wanted) - set(methods))
         if unknown or not wanted:
             parser.error(f"--methods: not stress-tested here: {', '.join(unknown) or 'none named'}")
         methods = [m for m in methods if m in wanted]
-    skipped = sorted(set(stress.GUARANTEED + stress.BEST_EFFORT) - set(methods))
     cases = stress.random_cases(args.episodes, methods, seed=args.seed, batch=args.batch, stalls=not args.no_stall)
     cases.sort(key=lambda c: -c.cells * c.cap)  # biggest first: the pool ends evenly
     ctx = mp.get_context("spawn")
