@@ -7,8 +7,9 @@ on a per-step reward did not learn even the pocket rule in 6 k updates
 (docs/learner.md). Here each Q target is measured directly, with the simulator that
 centralized training has anyway:
 
-1. **Play** ``mazes_per_round`` G10 training mazes per team size (4 and 2 agents by
-   default) in lockstep with the current policy
+1. **Play** ``mazes_per_round`` training mazes of every size x family x shape x team size
+   (by default G12, every family and built-in shape, teams of 1, 2, 4, 8, 16) in lockstep
+   with the current policy
    (round 0: the ``pocket`` rule; later rounds: the network), all agents sharing one
    policy, with ``bamax``'s own coordinated backtrack assistance, whole episodes in one
    kernel call (:func:`bamax.runner.play_assigned`). Record, with probability
@@ -25,7 +26,8 @@ centralized training has anyway:
    centred Q of the allowed moves regresses onto ``-(T_a - mean(T))`` (mean squared
    error, Adam; float64 in a fixed order, :mod:`bamax.learner.fit`). Its greedy policy
    (float32 weights) is the improved policy of the next round.
-4. **Validate** on the 100 G10 validation mazes; ``best.safetensors`` is the best round.
+4. **Validate** on the validation mazes (``validation``: by default the steps relative to the
+   pocket rule's on every trained kind with teams of 1, 4, 16); ``best.safetensors`` is the best round.
 
 TensorBoard tags: ``charts/episode_steps_k{K}`` (the playing policy's mean steps, K agents),
 ``charts/decisions`` (replay size), ``charts/rollouts``, ``losses/q_loss``,
