@@ -10,7 +10,7 @@ from bamax.models.move_weights import TENSOR_NAMES
 
 def _problem(n=700, seed=0):
     rng = np.random.default_rng(seed)
-    views = rng.random((n, 6, 10)).astype(np.float32)
+    views = rng.random((n, 6, 13)).astype(np.float32)  # 13 columns, the network reads the first 10
     options = rng.random((n, 6)) < 0.5
     options[:, :2] = True
     targets = np.where(options, rng.normal(size=(n, 6)), 0.0)
@@ -20,7 +20,7 @@ def _problem(n=700, seed=0):
 def test_fit_epochs_follow_torch_adam_on_the_centred_loss():
     views, options, targets = _problem()
     params = ScorerParams.initial(10, (32, 32), np.random.default_rng(1))
-    net = MoveQNetwork((32, 32)).double()
+    net = MoveQNetwork((32, 32), features=10).double()
     net.load_state_dict({k: torch.from_numpy(v) for k, v in params.tensors(np.float64).items()})
     optimizer = torch.optim.Adam(net.parameters(), lr=1e-3)
     x, m, y = torch.from_numpy(views).double(), torch.from_numpy(options.astype(float)), torch.from_numpy(targets)
