@@ -399,7 +399,7 @@ def test_the_shipped_models_load_by_default_and_complete_mazes():
     for path, cls in ((SHIPPED_MODEL, BamaxExplorer), (PAPER_MODEL, BamaxPaperExplorer)):
         assert path.exists() and path.with_suffix(".json").exists()
         explorer = cls()
-        assert explorer.config["config"]["size"] == 10
+        assert explorer.config["config"]["size"] == (12 if cls is BamaxExplorer else 10)  # the recipes' grids
         world = run_method(explorer, 12, 9, [20_000_000, 20_000_001, 20_000_002], 4)
         assert world.completed.all()
     paper = BamaxPaperExplorer().config["config"]

@@ -31,6 +31,9 @@ def tiny(**overrides) -> RolloutConfig:
         epochs=2,
         batch_size=32,
         eval_mazes=4,
+        family="paper",
+        shape="rect",
+        validation="paper",
     )
     base.update(overrides)
     return RolloutConfig(**base)
@@ -53,7 +56,7 @@ def test_relative_targets_are_percent_of_the_played_episode():
 
 def test_a_mixed_recipe_trains_on_every_size_kind_and_team_and_validates_against_the_rule(tmp_path):
     config = tiny(
-        sizes="6,7", family="paper,open", agents="2,1", validation="mix", validation_agents="1,3",
+        sizes="6,7", family="paper,open", shape="rect", agents="2,1", validation="mix", validation_agents="1,3",
         target_scale="relative", features=13, rounds=1,
     )  # fmt: skip
     summary = train(config, tmp_path / "mix", progress=False)
@@ -173,7 +176,7 @@ def test_kill_9_then_resume_gives_the_tensors_of_an_uninterrupted_run(tmp_path):
 
     flags = ["--size", "6", "--seed", "2"]
     sets = ["agents=3,2", "rounds=5", "mazes_per_round=12", "record_prob=0.5", "epochs=2", "batch_size=32"]
-    sets.append("eval_mazes=4")
+    sets += ["eval_mazes=4", "family=paper", "shape=rect", "validation=paper"]
     argv = ["train", *flags, *(x for s in sets for x in ("--set", s))]
     killed = tmp_path / "killed"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
