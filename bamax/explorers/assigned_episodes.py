@@ -238,11 +238,11 @@ def _claimed_turn(
         forced = override_b[0] == t and override_b[1] == i and 0 <= move < 6 and free[move]
         scored = False
         if n_free >= 2 and (recorder[0] or kind == NETWORK) and not forced:
-            agent_features(nbr, cube, patch, ring, explored_b, exists_b, occupied_b, pos_b, i, features, 0)
+            agent_features(nbr, cube, patch, ring, explored_b, exists_b, open_b, occupied_b, pos_b, i, features, 0)
             scored = True
         if n_free >= 2 and recorder[0]:
             if not scored:
-                agent_features(nbr, cube, patch, ring, explored_b, exists_b, occupied_b, pos_b, i, features, 0)
+                agent_features(nbr, cube, patch, ring, explored_b, exists_b, open_b, occupied_b, pos_b, i, features, 0)
             _record(recorder[1], recorder[2], recorder[3], recorder[4], b, t, i, free, features)
         best = -1
         if forced:
@@ -420,7 +420,7 @@ def _assigned_moves(
 
 
 # -- whole episodes ----------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # rollouts play batches on several threads (learner/rollouts.py)
 def assigned_episodes(
     state, t0, stop, goal, max_steps, coverage, history, record, mixed_keys, kind, w1, b1, w2, b2, w3, b3,
     exists, cube, patch, ring, patience, stall_limit, streak, idle, stall, last_count, path, path_len,
