@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from bamax.core.rng import method_keys, stall_keys
-from bamax.explorers import make_explorer
+from bamax.explorers import check_comm_range_method, make_explorer
 from bamax.explorers.base import Explorer
 from bamax.maze.families import generate_maze
 from bamax.maze.types import Maze
@@ -35,10 +35,13 @@ def run_world(
     Explorers with a compiled episode (``compiled_episodes``: the classical baselines,
     nearest-frontier, pocket, minpos, hungarian) play many steps per ``run_until`` call; only the steps at
     which an agent fails go through ``World.step`` here (failures recompute what
-    survivors can reach). Results are the same either way.
+    survivors can reach). Results are the same either way. With a finite communication
+    range (``world.shared_map`` false) every step goes through ``World.step``, which merges
+    the agents' maps at its end; the compiled episodes know the shared map only.
     """
+    check_comm_range_method(explorer, world.comm_range)
     explorer.reset(world, keys)
-    compiled = on_step is None and getattr(explorer, "compiled_episodes", False)
+    compiled = on_step is None and getattr(explorer, "compiled_episodes", False) and world.shared_map
     while not world.done.all():
         stop = _next_failure(world) - 1
         if compiled and stop > world.t:
@@ -79,6 +82,7 @@ def run_method(
     shape: str = "rect",
     mask: np.ndarray | None = None,
     stall: float = 0.0,
+    comm_range: int | str = "inf",
     **explorer_options,
 ) -> World:
     """One batch: ``method`` on the mazes (and starts) of ``maze_seeds``, all in lockstep.
@@ -86,12 +90,18 @@ def run_method(
     ``fail_at`` ``(B, k)``: the step at which each agent fails (see :class:`World`).
     ``family``, ``shape`` (or a custom ``mask``) choose the generated mazes (SPEC section 9).
     ``stall``: the probability that a chosen move is not executed (SPEC section 10); its draws
-    come from ``(run_seed, maze seed)``, the same for every method.
+    come from ``(run_seed, maze seed)``, the same for every method. ``comm_range``: the
+    agents' communication range (SPEC section 10; ``"inf"``: the shared map).
     """
     explorer = make_explorer(method, **explorer_options) if isinstance(method, str) else method
     seeds = np.asarray(maze_seeds)
     options = dict(
-        record=record, max_steps=max_steps, fail_at=fail_at, stall=stall, stall_keys=stall_keys(run_seed, seeds)
+        record=record,
+        max_steps=max_steps,
+        fail_at=fail_at,
+        stall=stall,
+        stall_keys=stall_keys(run_seed, seeds),
+        comm_range=comm_range,
     )
     if mazes is None:
         if mask is None:

@@ -27,3 +27,26 @@ def check_stall(probability: object) -> float:
     if not 0.0 <= value < 1.0:  # also refuses nan
         raise BamaxError(f"stall must be a probability 0 <= P < 1, got {repr(probability)[:40]}")
     return value
+
+
+def check_comm_range(value: object) -> int | str:
+    """``comm_range R`` as :data:`UNLIMITED_RANGE` or an ``int >= 0``, or a :class:`BamaxError`.
+
+    Accepted spellings: ``"inf"`` / ``float("inf")`` (the paper's shared map), an integer
+    (numpy integers too) or a string of decimal digits (the command line's ``--comm-range``).
+    ``True`` is no range; ``2.0`` is refused (a hex distance is a whole number of cells).
+    """
+    if isinstance(value, str):
+        text = value.strip()
+        if text == UNLIMITED_RANGE:
+            return UNLIMITED_RANGE
+        if not (text.isascii() and text.isdigit()) or len(text) > 9:
+            raise BamaxError(f"comm_range must be an integer >= 0 or inf, got {value[:40]!r}")
+        return int(text)
+    if isinstance(value, float) and value == float("inf"):
+        return UNLIMITED_RANGE
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise BamaxError(f"comm_range must be an integer >= 0 or inf, got {type(value).__name__} {repr(value)[:40]}")
+    if int(value) < 0:
+        raise BamaxError(f"comm_range must be an integer >= 0 or inf, got {int(value)}")
+    return int(value)

@@ -58,4 +58,25 @@ def make_explorer(name: str, **options) -> Explorer:
     return cls(**options)
 
 
-__all__ = ["Explorer", "make_explorer", "available_methods"]
+def check_comm_range_method(method: str | Explorer, comm_range: object) -> None:
+    """Refuse a finite ``comm_range`` for a method that does not yet decide from each agent's
+    own map (``Explorer.own_maps``): it would silently read the shared map."""
+    from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range
+
+    if check_comm_range(comm_range) == UNLIMITED_RANGE:
+        return
+    if isinstance(method, str):
+        if method not in _REGISTRY:
+            raise BamaxError(f"unknown method {method!r}; choose from: {', '.join(available_methods())}")
+        ready, name = getattr(_load(method), "own_maps", False), method
+    else:
+        ready, name = method.own_maps, method.name
+    if not ready:
+        allowed = ", ".join(m for m in available_methods() if getattr(_load(m), "own_maps", False))
+        raise BamaxError(
+            f"method {name!r} does not support a finite --comm-range yet (it decides from the shared map); "
+            f"methods that do: {allowed}"
+        )
+
+
+__all__ = ["Explorer", "make_explorer", "available_methods", "check_comm_range_method"]

@@ -442,6 +442,7 @@ class _DFSBase(Explorer):
 
     private = True
     compiled_episodes = True
+    own_maps = True
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
@@ -461,13 +462,13 @@ class _DFSBase(Explorer):
         self.jam.update(info.collided)
 
     def act(self, world: World) -> np.ndarray:
-        known = known_rows(world, self.private)
+        known, per_agent = agent_map_rows(world, self.private)
         draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
         return _dfs_act(
             world.nbr,
             world.open_sides,
             known,
-            self.private,
+            per_agent,
             world.pos,
             world.occupied,
             world.active,
@@ -530,6 +531,20 @@ class CollabDFSExplorer(_DFSBase):
 
     name = "collab-dfs"
     private = False
+
+
+def agent_map_rows(world: World, private: bool) -> tuple[np.ndarray, bool]:
+    """``(known rows, one row per agent)`` a baseline decides from (SPEC section 10).
+
+    ``dfs`` / ``bfs``: the private ``visited`` rows under every range. ``collab-*``: the
+    shared ``explored`` with ``comm_range`` inf; with a finite range each agent's own merged
+    map (``world.known``), read one row per agent - the private rule on that map, which is
+    the collaborative rule restricted to what the agent's group has shared (``R = 0``: the
+    private baseline itself).
+    """
+    if private or world.known is None:
+        return known_rows(world, private), private
+    return world.known.reshape(world.num_mazes * world.num_agents, world.num_cells), True
 
 
 # -- BFS ---------------------------------------------------------------------------------
@@ -955,6 +970,7 @@ class _BFSBase(Explorer):
 
     private = True
     compiled_episodes = True
+    own_maps = True
 
     def reset(self, world: World, keys: np.ndarray) -> None:
         super().reset(world, keys)
@@ -973,14 +989,14 @@ class _BFSBase(Explorer):
         self.jam = JamTracker((b, k))
 
     def act(self, world: World) -> np.ndarray:
-        known = known_rows(world, self.private)
+        known, per_agent = agent_map_rows(world, self.private)
         draws = tie_keys(self.keys, world.t, (world.num_agents, 6))
         return _bfs_act(
             world.nbr,
             self.cube,
             world.open_sides,
             known,
-            self.private,
+            per_agent,
             world.pos,
             world.occupied,
             world.active,

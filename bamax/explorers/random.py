@@ -14,6 +14,7 @@ from bamax.explorers.base import Explorer
 
 class RandomExplorer(Explorer):
     name = "random"
+    own_maps = True  # it reads its own cell's sides only
 
     def __init__(self, open_only: bool = True):
         self.open_only = open_only

@@ -20,6 +20,7 @@ name               shape            meaning
 ``exists``         ``(B, N)``       the maze's shape: cells that exist (SPEC section 9)
 ``open_sides``     ``(B, N, 6)``    the true maze (never shown to explorers whole)
 ``known_open``     ``(B, N, 6)``    open sides revealed so far (sides of explored cells)
+``known``          ``(B, k, N)``    each agent's own map (finite ``comm_range`` only; else None)
 =================  ===============  ==============================================
 
 **Shapes.** ``N`` (``num_cells``) is the bounding grid's ``rows * cols``, the length of every
@@ -50,6 +51,20 @@ changes. Only a chosen move (a direction of an active agent) can stall; ``P = 0`
 nothing (today's world, bit for bit). The per-maze row ``stall_rows[b]`` (uint64) holds the
 threshold (:func:`bamax.core.rng.stall_cut`), the mixed key and each agent's stall count:
 one array that the move loop takes, whatever the path.
+
+**Communication range** (SPEC section 10). With ``comm_range=R`` finite each agent holds
+its own map, ``known`` ``(B, k, N)``: the cells it knows are explored (standing on a cell
+adds it; the sides it knows are the sides of those cells, so the cells are the whole map).
+At the end of every step (and once at the start, step 0) the surviving agents of each
+running maze are grouped by "hex distance <= R", closed transitively (``merge_maps``:
+union-find over the agents, compiled), and every group's members then hold the union of
+their maps. ``R = 0`` groups no two agents (distinct cells). Explorers act on the maps as
+they were after the previous step. ``known_by_all`` ``(B,)`` is the first step after which
+every surviving agent's map holds every reachable cell (-1: not yet). With ``record``, the
+step's groups are kept (``merge_labels``: per step a ``(B, k)`` int16 row, each agent's
+group named by its smallest member, -1 for a failed agent or a finished maze).
+With ``comm_range="inf"`` (the default) none of this exists: ``known`` is None and every
+agent reads the one shared map ``explored``, the paper's world bit for bit.
 """
 
 from __future__ import annotations
@@ -61,10 +76,10 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from bamax.core.conditions import check_stall
+from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range, check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.rng import splitmix64, stall_cut, stall_keys, tie_draw
-from bamax.maze.hexgrid import neighbour_table, to_rowcol
+from bamax.maze.hexgrid import cube_coords, neighbour_table, to_rowcol
 from bamax.maze.types import Maze, check_agents
 
 STAY = -1
@@ -99,6 +114,7 @@ class World:
         fail_at: np.ndarray | None = None,
         stall: float = 0.0,
         stall_keys: np.ndarray | None = None,
+        comm_range: int | str = UNLIMITED_RANGE,
     ):
         if not mazes:
             raise BamaxError("a world needs at least one maze")
@@ -152,8 +168,58 @@ class World:
         self.coverage = CoverageRows(self.explored_count.copy())
         self.history = [self.pos.copy()] if record else None
         self._start_stalls(stall, stall_keys)
+        self._start_maps(comm_range, record)
         self._apply_failures()
+        self._merge()
         self._finish_if_complete()
+
+    def _start_maps(self, comm_range: object, record: bool) -> None:
+        """Per-agent maps for a finite ``comm_range`` (nothing at all for ``inf``)."""
+        self.comm_range = check_comm_range(comm_range)
+        self.shared_map = self.comm_range == UNLIMITED_RANGE
+        self.known: np.ndarray | None = None
+        self.known_by_all: np.ndarray | None = None
+        self.merge_labels: list[np.ndarray] | None = None
+        if self.shared_map:
+            return
+        self.known = self.visited.copy()
+        self.known_by_all = np.full(self.num_mazes, -1, dtype=np.int64)
+        self.merge_labels = [] if record else None
+        self._cube = cube_coords(self.rows, self.cols).astype(np.int64)
+        self._labels = np.full((self.num_mazes, self.num_agents), -1, dtype=np.int16)
+
+    def _merge(self) -> None:
+        """End of a step with a finite range: stand, group, merge, and note ``known_by_all``."""
+        if self.known is None or self.known_by_all is None:
+            return
+        _merge_maps(
+            self._cube,
+            self.pos,
+            self.failed,
+            self.done,
+            self.known,
+            self._labels,
+            int(self.comm_range),
+            self.reachable,
+            self.known_by_all,
+            self.t,
+        )
+        if self.merge_labels is not None:
+            self.merge_labels.append(self._labels.copy())
+
+    def agent_maps(self) -> np.ndarray:
+        """``(B, k, N)``: the map each agent decides from (shared ``explored``, broadcast, with ``inf``)."""
+        if self.known is None:
+            return np.broadcast_to(self.explored[:, None, :], (self.num_mazes, self.num_agents, self.num_cells))
+        return self.known
+
+    def merge_groups(self, maze: int) -> list:
+        """Per step ``0..steps``, maze ``maze``'s merge groups of two or more agents (lists of
+        agent indices, by smallest member); needs ``record`` and a finite range."""
+        if self.merge_labels is None:
+            raise BamaxError("merge groups are kept only with a finite comm_range and record=True")
+        steps = self.metrics(maze)["steps"]
+        return [_groups_of(row[maze]) for row in self.merge_labels[: steps + 1]]
 
     def _start_stalls(self, stall: float, keys: np.ndarray | None) -> None:
         """``stall_rows``: threshold, mixed key and zero counts; ``keys`` default to
@@ -261,6 +327,7 @@ class World:
             stalled,
         )
         collided = acting & ~moved & ~stalled
+        self._merge()
         self.collisions += collided
         self.explored_count += new_cell.sum(1)
         self.coverage.append(self.explored_count.copy())
@@ -335,7 +402,14 @@ class World:
             "coverage": self.coverage.of_maze(maze, steps + 1),
             "end_reason": END_REASONS[self.end_reason[maze]],
             "unreachable_cells": int(self.cell_counts[maze] - self.reachable_count[maze]),
-        }
+        } | self._map_metrics(maze)
+
+    def _map_metrics(self, maze: int) -> dict:
+        """``known_by_all_steps`` with a finite range (None: not reached before the end)."""
+        if self.known_by_all is None:
+            return {}
+        step = int(self.known_by_all[maze])
+        return {"known_by_all_steps": step if step >= 0 else None}
 
     def positions(self, maze: int) -> list:
         """``positions[t][i] = [row, col]`` of agent ``i`` after step ``t`` (needs ``record``)."""
@@ -540,6 +614,80 @@ def _move_agents_batch(
         )
 
 
+# -- the communication range ---------------------------------------------------------------
+@njit(cache=True)
+def _merge_maps(cube, pos, failed, done, known, labels, comm_range, reachable, known_by_all, t):
+    """SPEC section 10's merge for every running maze: union-find over the surviving agents
+    (hex distance <= ``comm_range``), each group's maps OR-ed together, ``labels[b, i]`` the
+    smallest member of ``i``'s group (-1: failed, or the maze had finished), then
+    ``known_by_all[b] = t`` the first time every survivor's map holds every reachable cell."""
+    b_count, k = pos.shape
+    n = known.shape[2]
+    for b in range(b_count):
+        if done[b]:
+            labels[b, :] = -1
+            continue
+        for i in range(k):
+            labels[b, i] = -1 if failed[b, i] else i
+            known[b, i, pos[b, i]] = True  # standing on a cell: it and its six sides
+        for i in range(k):
+            if failed[b, i]:
+                continue
+            for j in range(i + 1, k):
+                if failed[b, j] or _hex_gap(cube, pos[b, i], pos[b, j]) > comm_range:
+                    continue
+                ri, rj = _root(labels[b], i), _root(labels[b], j)
+                if ri != rj:
+                    labels[b, max(ri, rj)] = min(ri, rj)
+        for i in range(k):
+            if labels[b, i] >= 0:
+                labels[b, i] = _root(labels[b], i)
+        for i in range(k):  # OR every member into its root's row, then copy the root's row back
+            r = labels[b, i]
+            if r >= 0 and r != i:
+                for c in range(n):
+                    known[b, r, c] |= known[b, i, c]
+        for i in range(k):
+            r = labels[b, i]
+            if r >= 0 and r != i:
+                known[b, i, :] = known[b, r, :]
+        if known_by_all[b] < 0 and _all_know(known[b], labels[b], reachable[b]):
+            known_by_all[b] = t
+
+
+@njit(cache=True)
+def _hex_gap(cube, a, b):
+    return max(abs(cube[a, 0] - cube[b, 0]), abs(cube[a, 1] - cube[b, 1]), abs(cube[a, 2] - cube[b, 2]))
+
+
+@njit(cache=True)
+def _root(parent, i):
+    while parent[i] != i:
+        i = parent[i]
+    return i
+
+
+@njit(cache=True)
+def _all_know(known_b, labels_b, reachable_b):
+    """Whether every surviving agent's map holds every reachable cell."""
+    for i in range(known_b.shape[0]):
+        if labels_b[i] < 0:
+            continue
+        for c in range(reachable_b.shape[0]):
+            if reachable_b[c] and not known_b[i, c]:
+                return False
+    return True
+
+
+def _groups_of(labels: np.ndarray) -> list:
+    """Groups of two or more agents from one maze's ``(k,)`` labels, by smallest member."""
+    groups: dict[int, list[int]] = {}
+    for i, label in enumerate(labels.tolist()):
+        if label >= 0:
+            groups.setdefault(label, []).append(i)
+    return [members for _, members in sorted(groups.items()) if len(members) > 1]
+
+
 # -- whole episodes in compiled code ---------------------------------------------------------
 # Explorers whose decisions are numba kernels (the classical baselines) run many steps per
 # kernel call: each maze's episode advances on its own (mazes never interact), through
@@ -581,6 +729,8 @@ def run_compiled(world: World, stop: int, kernel: Callable[..., np.ndarray], *ex
     failures need :meth:`World.fail_agents`). Coverage and position history of mazes that
     end early are held at their last value, as :meth:`World.step` leaves them.
     """
+    if not world.shared_map:
+        raise BamaxError("compiled episodes play the shared map only (comm_range inf); step by step otherwise")
     t0, b, k = world.t, world.num_mazes, world.num_agents
     # ``goal`` (world.cell_counts below: each maze's existing cells) is the explored count
     # at which _finish_if_complete calls a maze complete: the two must change together.

@@ -1,0 +1,151 @@
+"""Communication range (SPEC section 10): per-agent maps, merge groups, and the methods that use them."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from bamax.core.conditions import check_comm_range
+from bamax.core.errors import BamaxError
+from bamax.core.rng import method_keys
+from bamax.explorers import check_comm_range_method, make_explorer
+from bamax.maze.hexgrid import hex_distance
+from bamax.runner import run_method, run_world
+from bamax.world.lockstep import World
+
+SEEDS = list(range(5))
+
+
+def _metrics(world: World) -> list[dict]:
+    return [world.metrics(b) for b in range(world.num_mazes)]
+
+
+def _without_known(records: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "known_by_all_steps"} for r in records]
+
+
+def _random_world(rng: np.random.Generator, comm_range: int, k: int = 5) -> World:
+    """A recorded random-walk episode on a small maze, some agents failing on the way."""
+    seeds = rng.integers(0, 1000, size=3).tolist()
+    fail_at = np.where(rng.random((3, k)) < 0.3, rng.integers(1, 40, size=(3, k)), np.iinfo(np.int64).max)
+    world = World.from_seeds(7, 8, seeds, k, record=True, comm_range=comm_range, fail_at=fail_at, max_steps=80)
+    run_world(world, make_explorer("random"), method_keys(0, np.array(seeds), "random"))
+    return world
+
+
+def _oracle_groups(world: World, maze: int, step: int, cells: np.ndarray) -> list:
+    """Groups of two or more surviving agents by networkx connected components of "within R"."""
+    alive = [i for i in range(world.num_agents) if world.fail_at[maze, i] > step]
+    graph = nx.Graph()
+    graph.add_nodes_from(alive)
+    for a in alive:
+        for b in alive:
+            gap = hex_distance(np.array(cells[a]), np.array(cells[b]), world.rows, world.cols)
+            if a < b and gap <= int(world.comm_range):
+                graph.add_edge(a, b)
+    return sorted(sorted(c) for c in nx.connected_components(graph) if len(c) > 1)
+
+
+@pytest.mark.parametrize("comm_range", [0, 1, 2, 4])
+def test_merge_groups_are_the_connected_components_of_within_r(comm_range):
+    world = _random_world(np.random.default_rng(comm_range), comm_range)
+    for b in range(world.num_mazes):
+        groups = world.merge_groups(b)
+        assert len(groups) == world.metrics(b)["steps"] + 1  # step 0 (the start) included
+        for t, found in enumerate(groups):
+            cells = world.history[t][b]
+            assert found == _oracle_groups(world, b, t, cells), (b, t)
+    if comm_range == 0:
+        assert all(g == [] for b in range(world.num_mazes) for g in world.merge_groups(b))
+    if comm_range == 4:  # the check can fail: some groups did form
+        assert any(g for b in range(world.num_mazes) for g in world.merge_groups(b))
+
+
+def _replay_maps(world: World, maze: int) -> tuple[np.ndarray, int | None]:
+    """Every agent's map rebuilt from positions and merge groups alone (what an episode file holds)."""
+    k, n = world.num_agents, world.num_cells
+    known = np.zeros((k, n), dtype=bool)
+    reachable = world.reachable[maze]
+    known_by_all = None
+    for t, groups in enumerate(world.merge_groups(maze)):
+        cells = world.history[t][maze]
+        known[np.arange(k), cells] = True
+        for group in groups:
+            known[group] = known[group].any(0)
+        alive = [i for i in range(k) if world.fail_at[maze, i] > t]
+        if known_by_all is None and all(known[i][reachable].all() for i in alive):
+            known_by_all = t
+    return known, known_by_all
+
+
+@pytest.mark.parametrize("comm_range", [0, 2, 3])
+def test_every_agent_map_rebuilds_from_positions_and_groups(comm_range):
+    world = _random_world(np.random.default_rng(10 + comm_range), comm_range, k=4)
+    for b in range(world.num_mazes):
+        known, known_by_all = _replay_maps(world, b)
+        np.testing.assert_array_equal(known, world.known[b])
+        assert world.metrics(b)["known_by_all_steps"] == known_by_all
+    assert (world.known >= world.visited).all()
+    assert (world.known.any(1) == world.explored).all()  # the union of the maps is the true map
+
+
+def test_known_by_all_is_reached_when_everyone_talks():
+    world = run_method("collab-dfs", 8, 8, SEEDS, 3, comm_range=20)  # 20 spans the grid: one group
+    for b in range(world.num_mazes):
+        record = world.metrics(b)
+        assert record["known_by_all_steps"] == record["steps"]  # every map is the shared map
+
+
+def test_unlimited_range_allocates_nothing_and_records_nothing():
+    world = run_method("collab-dfs", 8, 8, SEEDS, 3)
+    assert world.comm_range == "inf" and world.shared_map
+    assert world.known is None and world.known_by_all is None and world.merge_labels is None
+    assert all("known_by_all_steps" not in r for r in _metrics(world))
+    with pytest.raises(BamaxError, match="finite comm_range"):
+        world.merge_groups(0)
+
+
+@pytest.mark.parametrize("private, collab", [("dfs", "collab-dfs"), ("bfs", "collab-bfs")])
+def test_range_zero_turns_a_collaborative_baseline_into_its_private_one(private, collab):
+    explorer = make_explorer(collab)
+    explorer.name = private  # the same tie-break streams
+    alone = _metrics(run_method(private, 10, 10, SEEDS, 4, comm_range=0))
+    assert _metrics(run_method(explorer, 10, 10, SEEDS, 4, comm_range=0)) == alone
+    assert _metrics(run_method(collab, 10, 10, SEEDS, 4, comm_range=0)) != _metrics(
+        run_method(collab, 10, 10, SEEDS, 4)
+    )
+
+
+def test_a_range_spanning_the_grid_is_the_shared_map_for_collab_dfs():
+    shared = _metrics(run_method("collab-dfs", 10, 10, SEEDS, 4))
+    assert _without_known(_metrics(run_method("collab-dfs", 10, 10, SEEDS, 4, comm_range=19))) == shared
+    assert _without_known(_metrics(run_method("collab-dfs", 10, 10, SEEDS, 4, comm_range=1))) != shared
+
+
+@pytest.mark.parametrize("method", ["dfs", "bfs"])
+def test_private_baselines_ignore_the_range(method):
+    shared = _metrics(run_method(method, 10, 10, SEEDS, 4))
+    assert _without_known(_metrics(run_method(method, 10, 10, SEEDS, 4, comm_range=2))) == shared
+
+
+@pytest.mark.parametrize("method", ["pocket", "nearest-frontier", "minpos", "hungarian", "bamax", "bamax-paper"])
+def test_unconverted_methods_refuse_a_finite_range(method):
+    check_comm_range_method(method, "inf")
+    with pytest.raises(BamaxError, match=f"'{method}' does not support a finite --comm-range"):
+        check_comm_range_method(method, 3)
+    with pytest.raises(BamaxError, match="does not support"):
+        run_method(method, 6, 6, [0], 2, comm_range=0)
+
+
+@pytest.mark.parametrize(
+    "value, expected", [("inf", "inf"), (float("inf"), "inf"), (0, 0), (np.int64(3), 3), ("12", 12), (" 5 ", 5)]
+)
+def test_comm_range_values(value, expected):
+    assert check_comm_range(value) == expected
+
+
+@pytest.mark.parametrize("value", [-1, "-1", 2.0, 2.5, True, "infinite", "", None, "1e3", float("nan")])
+def test_bad_comm_range_values(value):
+    with pytest.raises(BamaxError, match="comm_range must be an integer >= 0 or inf"):
+        check_comm_range(value)
