@@ -90,6 +90,20 @@ def stall_probability(text: str) -> float:
         raise argparse.ArgumentTypeError(f"must be a probability 0 <= P < 1, got {text[:40]!r}") from None
 
 
+def comm_range_value(text: str) -> int | str:
+    """``--comm-range R``: an integer hex distance ``>= 0`` or ``inf`` (SPEC section 10)."""
+    from bamax.core.conditions import check_comm_range
+
+    try:
+        return check_comm_range(text)
+    except BamaxError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0 or inf, got {text[:40]!r}") from None
+
+
+COMM_RANGE_HELP = (
+    "agents share maps only within hex distance R, relayed through agents in range; 0: never; "
+    "default inf (the paper's shared map; SPEC section 10, docs/conditions.md)"
+)
 STALL_HELP = "each chosen move is, with probability P, not executed that step (default 0; SPEC section 10)"
 
 
@@ -174,6 +188,7 @@ def _add_episode(sub) -> None:
     p.add_argument("--method", required=True, help="explorer name (see `bamax benchmark --help`)")
     p.add_argument("--agents", type=agent_count, default=4, help="number of agents (default 4)")
     p.add_argument("--stall", type=stall_probability, default=0.0, metavar="P", help=STALL_HELP)
+    p.add_argument("--comm-range", type=comm_range_value, default="inf", metavar="R", help=COMM_RANGE_HELP)
     p.add_argument("--run-seed", type=nonnegative_int, default=0, help="tie-break and stall seed (default 0)")
     p.add_argument("--max-steps", type=step_cap, help=f"step cap (default 4 * cells, at most {MAX_STEPS})")
     p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
@@ -248,6 +263,7 @@ def _add_benchmark(sub) -> None:
         help="agents per maze; several values sweep the team size (default 4)",
     )
     p.add_argument("--stall", type=stall_probability, default=0.0, metavar="P", help=STALL_HELP)
+    p.add_argument("--comm-range", type=comm_range_value, default="inf", metavar="R", help=COMM_RANGE_HELP)
     add_maze_kind_arguments(p, several=True)
     add_sweep_arguments(p, "results")
     p.add_argument("--no-plots", action="store_true", help="skip the coverage plots")
@@ -282,6 +298,7 @@ def _add_generalise(sub) -> None:
     p.add_argument("--shape", help="comma-separated shapes (default: all built-in)")
     p.add_argument("--agents", type=agent_count, nargs="+", default=[1, 4, 16], help="team sizes (default 1 4 16)")
     p.add_argument("--stall", type=stall_probability, default=0.0, metavar="P", help=STALL_HELP)
+    p.add_argument("--comm-range", type=comm_range_value, default="inf", metavar="R", help=COMM_RANGE_HELP)
     p.add_argument("--size", type=positive_int, default=20, help="square grid G_D (default 20)")
     p.add_argument("--mazes", type=int_in(1, 100_000), default=20, help="mazes per cell (default 20)")
     add_sweep_arguments(p, "generalisation")

@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+import json
+import re
+
 import networkx as nx
 import numpy as np
 import pytest
 
+from bamax.cli import main
 from bamax.core.conditions import check_comm_range
 from bamax.core.errors import BamaxError
 from bamax.core.rng import method_keys
+from bamax.experiments import benchmark, report
 from bamax.explorers import check_comm_range_method, make_explorer
 from bamax.maze.hexgrid import hex_distance
 from bamax.runner import run_method, run_world
+from bamax.world.episode_file import EpisodeCheckError, check_episode, episode_record, load_episode
 from bamax.world.lockstep import World
 
 SEEDS = list(range(5))
@@ -149,3 +155,101 @@ def test_comm_range_values(value, expected):
 def test_bad_comm_range_values(value):
     with pytest.raises(BamaxError, match="comm_range must be an integer >= 0 or inf"):
         check_comm_range(value)
+
+
+# -- records, files, command line --------------------------------------------------------------
+def _fails_cleanly(capsys, args, words):
+    code = main(args)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), (args, lines)
+    assert words in lines[0]
+
+
+@pytest.mark.parametrize("value", ["-1", "2.5", "infinite", "", "1e3"])
+def test_bad_comm_range_flags_exit_2(tmp_path, capsys, value):
+    _fails_cleanly(capsys, ["episode", "--size", "5", "--method", "dfs", "--comm-range", value], "--comm-range")
+    out = ["--out", str(tmp_path / "b")]
+    _fails_cleanly(capsys, ["benchmark", "--sizes", "5", "--comm-range", value, *out], "--comm-range")
+    _fails_cleanly(capsys, ["generalise", "--size", "5", "--comm-range", value, *out], "--comm-range")
+    assert not (tmp_path / "b").exists()
+
+
+def test_unconverted_method_is_refused_on_every_command(tmp_path, capsys):
+    words = "'pocket' does not support a finite --comm-range"
+    _fails_cleanly(capsys, ["episode", "--size", "5", "--method", "pocket", "--comm-range", "2"], words)
+    out = ["--out", str(tmp_path / "b")]
+    _fails_cleanly(capsys, ["benchmark", "--sizes", "5", "--methods", "pocket", "--comm-range", "2", *out], words)
+    _fails_cleanly(capsys, ["generalise", "--size", "5", "--methods", "pocket", "--comm-range", "0", *out], words)
+    assert not (tmp_path / "b").exists()
+
+
+def test_episode_file_carries_the_groups_and_replays(tmp_path, capsys):
+    first, again = tmp_path / "a.json", tmp_path / "b.json"
+    args = ["episode", "--size", "9", "--seed", "4", "--method", "collab-bfs", "--agents", "4", "--run-seed", "1"]
+    assert main(args + ["--comm-range", "3", "--fail", "2@30", "--out", str(first)]) == 0
+    assert "comm range 3" in capsys.readouterr().out
+    record = load_episode(first)
+    check_episode(record)
+    assert record["comm_range"] == 3 and len(record["merge_groups"]) == record["steps"] + 1
+    assert any(record["merge_groups"])
+    (tmp_path / "maze.json").write_text(json.dumps(record["maze"]))
+    replay = ["episode", "--maze", str(tmp_path / "maze.json"), "--method", "collab-bfs", "--agents", "4"]
+    assert main(replay + ["--run-seed", "1", "--comm-range", "3", "--fail", "2@30", "--out", str(again)]) == 0
+    assert load_episode(again) == record
+    tampered = [list(g) for g in record["merge_groups"]]
+    t = next(i for i, g in enumerate(tampered) if g)
+    tampered[t] = []
+    for change, words in (
+        ({"merge_groups": tampered}, f"merge_groups[{t}]"),
+        ({"merge_groups": record["merge_groups"][:-1]}, "merge_groups must list"),
+        ({"comm_range": -3}, "comm_range must be"),
+        ({"comm_range": "inf"}, "merge_groups belong to a finite comm_range"),
+    ):
+        with pytest.raises(EpisodeCheckError, match=re.escape(words)):
+            check_episode({**record, **change})
+
+
+def test_episode_checker_recounts_known_by_all():
+    world = run_method("collab-dfs", 6, 6, [2], 3, record=True, comm_range=12)
+    record = episode_record(world, 0, "collab-dfs")
+    check_episode(record)
+    assert record["metrics"]["known_by_all_steps"] == record["steps"]
+    wrong = {**record, "metrics": {**record["metrics"], "known_by_all_steps": None}}
+    with pytest.raises(EpisodeCheckError, match="known_by_all_steps"):
+        check_episode(wrong)
+
+
+def _sweep(tmp_path, *extra):
+    args = ["benchmark", "--methods", "collab-dfs,dfs", "--sizes", "6", "--mazes", "3", "--agents", "3"]
+    return main(args + ["--workers", "1", "--no-plots", "--out", str(tmp_path), *extra])
+
+
+def test_benchmark_records_carry_the_range_and_resume_keys(tmp_path, capsys):
+    assert _sweep(tmp_path, "--comm-range", "2") == 0
+    records = benchmark.read_results(tmp_path / benchmark.RESULTS)
+    assert len(records) == 6 and {r["comm_range"] for r in records} == {2}
+    assert all("known_by_all_steps" in r for r in records)
+    for r in records:
+        again = run_method(r["method"], 6, 6, [r["maze_seed"]], 3, comm_range=2).metrics(0)
+        assert (again["steps"], again["known_by_all_steps"]) == (r["steps"], r["known_by_all_steps"])
+    assert "Communication range R = 2" in (tmp_path / "table.md").read_text()
+    assert json.loads((tmp_path / "summary.json").read_text())["comm_range"] == 2
+    one = records[0]
+    assert report.episode_key(one) != report.episode_key({**one, "comm_range": "inf"})
+    assert report.episode_key(one) != report.episode_key({**one, "comm_range": 3})
+    capsys.readouterr()
+    _fails_cleanly(capsys, ["benchmark", "--methods", "collab-dfs,dfs", "--sizes", "6", "--mazes", "3",
+                            "--agents", "3", "--resume", "--out", str(tmp_path)], "comm_range 2")  # fmt: skip
+    assert _sweep(tmp_path, "--comm-range", "2", "--resume") == 0
+    assert "0 to run" in capsys.readouterr().err
+    for field, value in (("comm_range", -1), ("comm_range", "2"), ("known_by_all_steps", -1)):
+        with pytest.raises(BamaxError, match=field):
+            benchmark.check_record({**one, field: value}, "line 1")
+
+
+def test_default_benchmark_methods_under_a_range_keep_the_converted_ones(tmp_path, capsys):
+    args = ["benchmark", "--sizes", "5", "--mazes", "1", "--agents", "2", "--workers", "1", "--no-plots"]
+    assert main(args + ["--comm-range", "1", "--out", str(tmp_path)]) == 0
+    methods = {r["method"] for r in benchmark.read_results(tmp_path / benchmark.RESULTS)}
+    assert methods == {"dfs", "bfs", "collab-dfs", "collab-bfs"}
+    assert "skipping pocket" in capsys.readouterr().err

@@ -65,7 +65,7 @@ from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bamax.core.conditions import UNLIMITED_RANGE, check_stall
+from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range, check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text, check_output_folder, ensure_dir
 from bamax.core.seeds import evaluation_seeds
@@ -127,6 +127,7 @@ class Unit:
     mask: MaskSource | None = field(default=None, hash=False, compare=False)
     max_steps: int | None = None  # None: SPEC's 4 * rows * cols
     stall: float = 0.0  # SPEC section 10: the probability that a chosen move is not executed
+    comm_range: int | str = UNLIMITED_RANGE  # SPEC section 10: hex distance of map sharing
 
     @property
     def cost(self) -> float:
@@ -152,6 +153,7 @@ def run_unit(unit: Unit) -> list[dict]:
         max_steps=unit.max_steps,
         mask=None if unit.mask is None else unit.mask.mask,
         stall=unit.stall,
+        comm_range=unit.comm_range,
         **unit.options,
     )
     wall = (time.perf_counter() - start) / len(unit.maze_seeds)
@@ -169,7 +171,7 @@ def run_unit(unit: Unit) -> list[dict]:
             "run_seed": unit.run_seed,
             "family": unit.family,
             "shape": unit.shape,
-            "comm_range": UNLIMITED_RANGE,
+            "comm_range": unit.comm_range,
             "stall": unit.stall,
         }
         if unit.mask is not None:
@@ -351,17 +353,18 @@ def check_same_cap(records: list[dict], max_steps: int | None) -> None:
             )
 
 
-def check_same_condition(records: list[dict], stall: float) -> None:
-    """Refuse to resume when recorded episodes ran under another condition (``--stall``): one
+def check_same_condition(records: list[dict], stall: float, comm_range: int | str = UNLIMITED_RANGE) -> None:
+    """Refuse to resume when recorded episodes ran under another condition (``--stall``,
+    ``--comm-range``): one
     folder holds one condition, as one cap (its records would not resume this run's anyway,
     ``stall`` being part of an episode's key, and its report would mix the two)."""
     for record in records:
-        comm_range, recorded = report.condition(record)
-        if recorded != stall or comm_range != UNLIMITED_RANGE:
+        recorded_range, recorded = report.condition(record)
+        if recorded != stall or recorded_range != comm_range:
             raise BamaxError(
-                f"the results in this folder ran with stall {recorded} and comm_range {comm_range} "
+                f"the results in this folder ran with stall {recorded} and comm_range {recorded_range} "
                 f"({record['method']}, G{record['rows']}), this run with stall {stall} and comm_range "
-                f"{UNLIMITED_RANGE}; use a new --out or the same --stall"
+                f"{comm_range}; use a new --out or the same --stall and --comm-range"
             )
 
 
@@ -412,17 +415,26 @@ def explorer_options(method: str, args) -> dict:
 OPT_IN_METHODS = ("random", "bamax-no-backtrack", "pocket-assigned", "random-assigned")
 
 
+def comm_range_of(args) -> int | str:
+    """``--comm-range`` of a sweep's arguments (absent or None: ``inf``), checked."""
+    value = getattr(args, "comm_range", None)
+    return check_comm_range(UNLIMITED_RANGE if value is None else value)
+
+
 def choose_methods(args) -> list[str]:
     """The requested methods, each checked to build; default: every available one but
-    :data:`OPT_IN_METHODS`."""
-    from bamax.explorers import _REGISTRY, make_explorer
+    :data:`OPT_IN_METHODS`. With a finite ``--comm-range`` a named method that cannot play
+    it is refused; the default list keeps only the methods that can (a note names the rest)."""
+    from bamax.explorers import _REGISTRY, check_comm_range_method, make_explorer
 
+    comm_range = comm_range_of(args)
     if args.methods:
         names = list(dict.fromkeys(n.strip() for n in args.methods.split(",") if n.strip()))
         if not names:
             raise BamaxError("--methods names no method")
         for name in names:
             make_explorer(name, **explorer_options(name, args))  # unknown/unavailable -> BamaxError
+            check_comm_range_method(name, comm_range)
         return names
     names = []
     for name in _REGISTRY:
@@ -430,6 +442,7 @@ def choose_methods(args) -> list[str]:
             continue
         try:
             make_explorer(name, **explorer_options(name, args))
+            check_comm_range_method(name, comm_range)
         except BamaxError as exc:
             note(f"skipping {name}: {exc}")
             continue
@@ -514,14 +527,25 @@ def choose_agents(agents, kinds: list[MazeKind]) -> list[int]:
 
 
 def plan_units(
-    methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies=None, max_steps=None, stall=0.0
+    methods,
+    kinds,
+    seeds,
+    agent_counts,
+    run_seed,
+    workers,
+    done,
+    options,
+    policies=None,
+    max_steps=None,
+    stall=0.0,
+    comm_range=UNLIMITED_RANGE,
 ) -> list[Unit]:
     """Units for every (method, maze kind, team size) episode not in ``done``, longest first."""
     units = []
     for method in methods:
         for kind in kinds:
             for agents in agent_counts:
-                key = (method, kind.rows, kind.cols, agents, run_seed, kind.family, kind.shape, UNLIMITED_RANGE, stall)
+                key = (method, kind.rows, kind.cols, agents, run_seed, kind.family, kind.shape, comm_range, stall)
                 todo = [s for s in seeds if report.make_key(*key[:3], s, *key[3:]) not in done]
                 if not todo:
                     continue
@@ -543,6 +567,7 @@ def plan_units(
                             kind.mask,
                             max_steps,
                             stall,
+                            comm_range,
                         )
                     )
     return sorted(units, key=lambda u: -u.cost)
@@ -626,7 +651,8 @@ def run_sweep(args) -> list[dict]:
     check_same_cap(kept, max_steps)
     check_same_masks(kept, kinds)
     stall = check_stall(getattr(args, "stall", None) or 0.0)
-    check_same_condition(kept, stall)
+    comm_range = comm_range_of(args)
+    check_same_condition(kept, stall, comm_range)
     ray = _ray(args)  # connect (or fail) before anything is written
     out = ensure_dir(args.out)
     if not args.resume:
@@ -635,7 +661,7 @@ def run_sweep(args) -> list[dict]:
     workers = args.workers or (ray_runner.cluster_cpus(ray) if ray else os.cpu_count() or 1)
     options = {m: explorer_options(m, args) for m in methods}
     units = plan_units(
-        methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies, max_steps, stall
+        methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies, max_steps, stall, comm_range
     )
     episodes = sum(len(u.maze_seeds) for u in units)
     if done:

@@ -62,12 +62,13 @@ def run_episode(
     max_steps: int | None = None,
     failures: dict[int, list[int]] | None = None,
     stall: float = 0.0,
+    comm_range: int | str = "inf",
     **explorer_options,
 ):
     """Run ``method`` on one maze exactly as the benchmark does; the recording world.
 
     Starts and tie-break keys come from the maze's seed (0 for a seedless maze file),
-    so a benchmark episode ``(rows, cols, maze_seed, k, method, run_seed, stall)`` is rebuilt
+    so a benchmark episode ``(rows, cols, maze_seed, k, method, run_seed, stall, comm_range)`` is rebuilt
     exactly: tie and stall streams are per maze, so running it alone changes nothing.
     """
     from bamax.runner import run_method
@@ -85,6 +86,7 @@ def run_episode(
         mazes=[maze],
         fail_at=failure_schedule(failures or {}, num_agents),
         stall=stall,
+        comm_range=comm_range,
         **explorer_options,
     )
 
@@ -119,7 +121,10 @@ def main(args: argparse.Namespace) -> int:
     if args.checkpoint is not None and args.method not in LEARNED:
         raise BamaxError(f"--checkpoint is for learned methods ({', '.join(LEARNED)}), not {args.method}")
     stall = getattr(args, "stall", 0.0)
-    world = run_episode(maze, args.method, args.agents, args.run_seed, args.max_steps, failures, stall, **options)
+    comm_range = getattr(args, "comm_range", "inf")
+    world = run_episode(
+        maze, args.method, args.agents, args.run_seed, args.max_steps, failures, stall, comm_range, **options
+    )
     record = episode_record(world, 0, args.method, run_seed=args.run_seed)
     if failures:
         record["metrics"]["failures"] = sorted([a, s] for s, agents in failures.items() for a in agents)
@@ -133,9 +138,15 @@ def main(args: argparse.Namespace) -> int:
         f"{args.agents} agents: {state}; coverage {m['coverage'][-1]}/{maze.cell_count}, collisions {m['collisions']}, "
         f"backtracks {m['backtracks']}, backtrack moves {m['backtrack_moves']}"
         + (f", stalls {m['stalls']} (stall {stall})" if stall else "")
+        + (f", comm range {comm_range}, {_known_by_all(m)}" if "known_by_all_steps" in m else "")
         + (f"; wrote {', '.join(written)}" if written else "")
     )
     return 0
+
+
+def _known_by_all(metrics: dict) -> str:
+    step = metrics["known_by_all_steps"]
+    return "no step with every map complete" if step is None else f"every map complete after step {step}"
 
 
 def _write_outputs(record: dict, maze: Maze, args: argparse.Namespace) -> list[str]:

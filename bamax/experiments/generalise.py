@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bamax.core.conditions import UNLIMITED_RANGE
 from bamax.core.files import atomic_write_bytes, atomic_write_text, check_output_folder, ensure_dir
 from bamax.experiments import report
 from bamax.experiments.benchmark import OUTPUT_NAMES, run_sweep
@@ -228,6 +229,7 @@ def main(args) -> int:
         mask=None,
         max_steps=args.max_steps,
         stall=getattr(args, "stall", None),
+        comm_range=getattr(args, "comm_range", UNLIMITED_RANGE),
     )
     records = run_sweep(sweep)
     out = ensure_dir(args.out)

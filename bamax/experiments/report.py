@@ -320,6 +320,14 @@ def summarize(records) -> dict:
     }
     if _stalled(records):  # (absent at P = 0: the summary of the paper's world is what it was)
         summary["stall"] = condition(records[0])[1]
+    comm_range = condition(records[0])[0] if records else KEY_DEFAULTS["comm_range"]
+    if comm_range != KEY_DEFAULTS["comm_range"]:  # (absent with inf, as stall at 0)
+        summary["comm_range"] = comm_range
+        reached = [r["known_by_all_steps"] for r in records if r.get("known_by_all_steps") is not None]
+        summary["known_by_all"] = {
+            "episodes": len(reached),
+            "mean_steps": _round(np.mean(reached)) if reached else None,
+        }
     return summary
 
 
@@ -477,6 +485,11 @@ def to_markdown(summary: dict) -> str:
     if summary.get("stall"):
         lines[2:3] = [f"{summary['episodes']} episodes with unreliable moves: each chosen move is not executed with "
                       f"probability stall = {summary['stall']} (SPEC section 10; docs/conditions.md)."]  # fmt: skip
+    if "comm_range" in summary:
+        known = summary["known_by_all"]
+        lines[2:3] = [lines[2] + f" Communication range R = {summary['comm_range']}: agents merge maps only "
+                      f"within hex distance R (relayed; SPEC section 10, docs/conditions.md); every agent's "
+                      f"map complete in {known['episodes']} episodes (mean step {known['mean_steps']})."]  # fmt: skip
     sections = defaultdict(list)
     for g in summary["groups"]:
         sections[(g["agents"],) + maze_kind(g)].append(g)

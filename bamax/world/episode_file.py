@@ -10,9 +10,13 @@ there shows up as a disagreement here.
 
 The file also carries SPEC section 10's conditions, ``comm_range`` (``"inf"``) and
 ``stall`` (P), and the ``run_seed`` of the tie-break and stall draws, so that
-``bamax episode --maze FILE --method M --agents K --run-seed S --stall P`` (with the maze
-file written from ``maze``) plays it again, move for move. Files without them (bamax 0.3
-and older) hold the defaults.
+``bamax episode --maze FILE --method M --agents K --run-seed S --stall P --comm-range R``
+(with the maze file written from ``maze``) plays it again, move for move. Files without them
+(bamax 0.3 and older) hold the defaults. With a finite ``comm_range`` the file also holds
+``merge_groups``: per step ``0..steps`` the groups of two or more agents whose maps merged at
+its end; the checker recomputes them from the positions (and ``metrics.failures``) with its
+own hex distance and union-find, rebuilds every agent's map from positions and groups, and
+compares ``metrics.known_by_all_steps`` (when no agent failed).
 
 What the replay can and cannot see: a collision, a stall and a deliberate stay all leave an
 agent where it was, so ``collisions`` and ``stalls`` are only checked to be non-negative
@@ -42,7 +46,7 @@ EPISODE_FORMAT = "bamax-episode/1"
 METRIC_KEYS = ("steps", "completed", "backtracks", "backtrack_moves", "collisions", "coverage")
 RECORD_KEYS = ("format", "maze", "method", "agents", "starts", "positions", "steps", "completed", "metrics")
 #: Optional keys (SPEC section 10 and the draws' seed), written after the required ones.
-CONDITION_KEYS = ("run_seed", "comm_range", "stall")
+CONDITION_KEYS = ("run_seed", "comm_range", "stall", "merge_groups")
 #: How many problems a failed check lists before saying "and N more".
 _MAX_LISTED = 12
 
@@ -82,17 +86,20 @@ def episode_record(world: World, b: int, method: str, run_seed: int = 0) -> dict
         "completed": metrics["completed"],
         "metrics": metrics,
         "run_seed": int(run_seed),
-        "comm_range": UNLIMITED_RANGE,
+        "comm_range": world.comm_range,
         "stall": float(world.stall),
-    }
+    } | ({} if world.shared_map else {"merge_groups": world.merge_groups(b)})
 
 
 def episode_to_json(record: dict) -> str:
     """Compact JSON with one line per step, so long episodes stay readable and diffable."""
-    head = {key: record[key] for key in RECORD_KEYS + CONDITION_KEYS if key != "positions" and key in record}
-    steps = ",\n  ".join(json.dumps(step, separators=(",", ":")) for step in record["positions"])
+    lists = ("positions", "merge_groups")
+    head = {key: record[key] for key in RECORD_KEYS + CONDITION_KEYS if key not in lists and key in record}
     body = json.dumps(head)[:-1]
-    return body + ',\n "positions": [\n  ' + steps + "\n ]\n}\n"
+    for key in (k for k in lists if k in record):
+        steps = ",\n  ".join(json.dumps(step, separators=(",", ":")) for step in record[key])
+        body += f',\n "{key}": [\n  ' + steps + "\n ]"
+    return body + "\n}\n"
 
 
 def save_episode(record: dict, path: str | Path) -> None:
@@ -156,6 +163,9 @@ def check_episode(record: object, seeded_starts: bool = True) -> None:
     replay = _replay(maze, positions, problems)
     _compare_metrics(record, replay, problems)
     _check_conditions(record, problems)
+    comm_range = record.get("comm_range", UNLIMITED_RANGE)
+    if isinstance(comm_range, int) and not isinstance(comm_range, bool) and comm_range >= 0:
+        _check_merge_groups(record, maze, positions, comm_range, problems)
     if problems:
         raise EpisodeCheckError(problems)
 
@@ -279,8 +289,13 @@ def _check_conditions(record: dict, problems: list[str]) -> None:
     run_seed = record.get("run_seed", 0)
     if isinstance(run_seed, bool) or not isinstance(run_seed, int) or not 0 <= run_seed <= MAX_SEED:
         problems.append(f"run_seed must be an integer 0..{MAX_SEED}, got {_shown(run_seed)}")
-    if record.get("comm_range", UNLIMITED_RANGE) != UNLIMITED_RANGE:
-        problems.append(f"comm_range must be {UNLIMITED_RANGE!r}, got {_shown(record.get('comm_range'))}")
+    comm_range = record.get("comm_range", UNLIMITED_RANGE)
+    if comm_range != UNLIMITED_RANGE and (
+        isinstance(comm_range, bool) or not isinstance(comm_range, int) or comm_range < 0
+    ):
+        problems.append(f"comm_range must be {UNLIMITED_RANGE!r} or an integer >= 0, got {_shown(comm_range)}")
+    if comm_range == UNLIMITED_RANGE and "merge_groups" in record:
+        problems.append("merge_groups belong to a finite comm_range only")
     stall = record.get("stall", 0.0)
     if isinstance(stall, bool) or not isinstance(stall, (int, float)) or not 0 <= stall < 1:
         problems.append(f"stall must be a number 0 <= P < 1, got {_shown(stall)}")
@@ -291,6 +306,76 @@ def _check_conditions(record: dict, problems: list[str]) -> None:
         problems.append(f"metrics.stalls must be a non-negative integer, got {_shown(stalls)}")
     elif stall == 0 and stalls:
         problems.append(f"metrics.stalls is {stalls}, but with stall 0 no move stalls")
+
+
+def _check_merge_groups(record: dict, maze: Maze, positions: list, comm_range: int, problems: list[str]) -> None:
+    """``merge_groups`` against the groups the positions give, then ``known_by_all_steps``."""
+    groups = record.get("merge_groups")
+    if not isinstance(groups, list) or len(groups) != len(positions):
+        problems.append(f"merge_groups must list the groups of each of the {len(positions)} steps")
+        return
+    k = len(positions[0])
+    fail_at = _failure_steps(record.get("metrics"), k)
+    for t, cells in enumerate(positions):
+        alive = [i for i in range(k) if fail_at[i] > t]
+        expected = _groups_within(cells, alive, comm_range)
+        if not _same(groups[t], expected):
+            problems.append(f"merge_groups[{t}] is {_shown(groups[t])}, the positions give {expected}")
+            return
+    metrics = record.get("metrics")
+    if not isinstance(metrics, dict) or any(s < len(positions) for s in fail_at):
+        return  # with failures, which cells count as reachable is not in the file
+    replayed = _known_by_all(maze, positions, groups)
+    if not _same(metrics.get("known_by_all_steps"), replayed):
+        problems.append(
+            f"metrics.known_by_all_steps is {_shown(metrics.get('known_by_all_steps'))}, the replay gives {replayed}"
+        )
+
+
+def _failure_steps(metrics: object, k: int) -> list:
+    """Each agent's failure step from ``metrics.failures`` (``[agent, step]`` pairs); huge if none."""
+    fail_at = [1 << 62] * k
+    pairs = metrics.get("failures", []) if isinstance(metrics, dict) else []
+    for pair in pairs if isinstance(pairs, list) else []:
+        if isinstance(pair, list) and len(pair) == 2 and all(type(x) is int for x in pair) and 0 <= pair[0] < k:
+            fail_at[pair[0]] = min(fail_at[pair[0]], pair[1])
+    return fail_at
+
+
+def _hex_gap(a: tuple, b: tuple) -> int:
+    """Hex distance of two ``(row, col)`` cells, odd rows shifted right (SPEC section 1)."""
+    (ra, ca), (rb, cb) = a, b
+    xa, xb = ca - (ra - (ra & 1)) // 2, cb - (rb - (rb & 1)) // 2
+    return max(abs(xa - xb), abs(ra - rb), abs((xa + ra) - (xb + rb)))
+
+
+def _groups_within(cells: list, alive: list, comm_range: int) -> list:
+    """Groups (two or more members) of ``alive`` agents chained by "within ``comm_range``"."""
+    group = {i: i for i in alive}
+    for a in alive:
+        for b in alive:
+            if a < b and _hex_gap(cells[a], cells[b]) <= comm_range:
+                old, new = max(group[a], group[b]), min(group[a], group[b])
+                group = {i: new if g == old else g for i, g in group.items()}
+    members: dict[int, list] = {}
+    for i in alive:
+        members.setdefault(group[i], []).append(i)
+    return [m for _, m in sorted(members.items()) if len(m) > 1]
+
+
+def _known_by_all(maze: Maze, positions: list, groups: list) -> int | None:
+    """The first step after which every agent's rebuilt map holds every cell of the maze."""
+    maps: list[set] = [set() for _ in positions[0]]
+    for t, cells in enumerate(positions):
+        for i, cell in enumerate(cells):
+            maps[i].add(cell)
+        for members in groups[t]:
+            union = set().union(*(maps[i] for i in members))
+            for i in members:
+                maps[i] = set(union)
+        if all(len(m) == maze.cell_count for m in maps):
+            return t
+    return None
 
 
 def _same(recorded: object, replayed: object) -> bool:
