@@ -123,10 +123,45 @@ def test_range_zero_turns_a_collaborative_baseline_into_its_private_one(private,
     )
 
 
-def test_a_range_spanning_the_grid_is_the_shared_map_for_collab_dfs():
-    shared = _metrics(run_method("collab-dfs", 10, 10, SEEDS, 4))
-    assert _without_known(_metrics(run_method("collab-dfs", 10, 10, SEEDS, 4, comm_range=19))) == shared
-    assert _without_known(_metrics(run_method("collab-dfs", 10, 10, SEEDS, 4, comm_range=1))) != shared
+@pytest.mark.parametrize("method", ["collab-dfs", "nearest-frontier", "pocket", "minpos", "hungarian"])
+def test_a_range_spanning_the_grid_is_the_shared_map(method):
+    """One group always: every map is the shared map, so step-by-step play on the agents' own
+    maps (per-group assignment, per-agent features and searches) gives the paper's episode."""
+    shared = _metrics(run_method(method, 10, 10, SEEDS, 4))
+    assert _without_known(_metrics(run_method(method, 10, 10, SEEDS, 4, comm_range=19))) == shared
+    apart = _metrics(run_method(method, 10, 10, SEEDS, 4, comm_range=1))
+    assert _without_known(apart) != shared  # the range matters (the check can fail)
+    assert all(r["completed"] for r in apart)
+
+
+@pytest.mark.parametrize("method", ["nearest-frontier", "pocket", "minpos", "hungarian"])
+def test_an_agent_alone_explores_its_own_map_to_the_end(method):
+    """``R = 0`` with one agent failing early: the survivors know nothing of each other and each
+    stops only when its own map is complete; the union still covers every reachable cell."""
+    fail_at = np.full((len(SEEDS), 3), np.iinfo(np.int64).max)
+    fail_at[:, 2] = 5
+    world = run_method(method, 8, 8, SEEDS, 3, comm_range=0, fail_at=fail_at, max_steps=1000, record=True)
+    for b, record in enumerate(_metrics(world)):
+        assert record["end_reason"] in ("complete", "unreachable"), record["end_reason"]
+        assert all(g == [] for g in world.merge_groups(b))
+    np.testing.assert_array_equal(world.known, world.visited)  # R = 0: a map is what its agent stood on
+
+
+def test_assignment_is_among_agents_that_can_talk():
+    """Two groups of a maze are matched apart: the same frontier cell may be every group's target."""
+    from bamax.explorers.frontier import HungarianExplorer
+
+    world = World.from_seeds(9, 9, [3], 4, comm_range=1)
+    explorer = HungarianExplorer()
+    explorer.reset(world, method_keys(0, np.array([3]), "hungarian"))
+    blocked = np.zeros((1, world.num_cells), dtype=bool)
+    grouped = explorer._group_targets(world, blocked)
+    for root in np.unique(world.group_of[0]):
+        members = np.flatnonzero(world.group_of[0] == root)
+        alone = explorer.targets(
+            world, world.open_sides, world.known[:, root], world.pos, (world.group_of == root), blocked, explorer.keys
+        )
+        np.testing.assert_array_equal(grouped[0, members], alone[0, members])
 
 
 @pytest.mark.parametrize("method", ["dfs", "bfs"])
@@ -135,7 +170,7 @@ def test_private_baselines_ignore_the_range(method):
     assert _without_known(_metrics(run_method(method, 10, 10, SEEDS, 4, comm_range=2))) == shared
 
 
-@pytest.mark.parametrize("method", ["pocket", "nearest-frontier", "minpos", "hungarian", "bamax", "bamax-paper"])
+@pytest.mark.parametrize("method", ["bamax", "bamax-paper", "pocket-assigned", "random-assigned", "bamax-no-backtrack"])
 def test_unconverted_methods_refuse_a_finite_range(method):
     check_comm_range_method(method, "inf")
     with pytest.raises(BamaxError, match=f"'{method}' does not support a finite --comm-range"):
@@ -175,11 +210,12 @@ def test_bad_comm_range_flags_exit_2(tmp_path, capsys, value):
 
 
 def test_unconverted_method_is_refused_on_every_command(tmp_path, capsys):
-    words = "'pocket' does not support a finite --comm-range"
-    _fails_cleanly(capsys, ["episode", "--size", "5", "--method", "pocket", "--comm-range", "2"], words)
+    words = "'random-assigned' does not support a finite --comm-range"
+    _fails_cleanly(capsys, ["episode", "--size", "5", "--method", "random-assigned", "--comm-range", "2"], words)
     out = ["--out", str(tmp_path / "b")]
-    _fails_cleanly(capsys, ["benchmark", "--sizes", "5", "--methods", "pocket", "--comm-range", "2", *out], words)
-    _fails_cleanly(capsys, ["generalise", "--size", "5", "--methods", "pocket", "--comm-range", "0", *out], words)
+    named = ["--methods", "dfs,random-assigned"]
+    _fails_cleanly(capsys, ["benchmark", "--sizes", "5", *named, "--comm-range", "2", *out], words)
+    _fails_cleanly(capsys, ["generalise", "--size", "5", *named, "--comm-range", "0", *out], words)
     assert not (tmp_path / "b").exists()
 
 
@@ -251,5 +287,5 @@ def test_default_benchmark_methods_under_a_range_keep_the_converted_ones(tmp_pat
     args = ["benchmark", "--sizes", "5", "--mazes", "1", "--agents", "2", "--workers", "1", "--no-plots"]
     assert main(args + ["--comm-range", "1", "--out", str(tmp_path)]) == 0
     methods = {r["method"] for r in benchmark.read_results(tmp_path / benchmark.RESULTS)}
-    assert methods == {"dfs", "bfs", "collab-dfs", "collab-bfs"}
-    assert "skipping pocket" in capsys.readouterr().err
+    assert methods == {"dfs", "bfs", "collab-dfs", "collab-bfs", "nearest-frontier", "pocket", "minpos", "hungarian"}
+    assert "skipping bamax-paper" in capsys.readouterr().err

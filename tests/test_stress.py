@@ -43,7 +43,8 @@ def cases(draw):
     seeds = tuple(draw(st.lists(st.integers(0, 2**31 - 1), min_size=1, max_size=4)))
     failures, fail_seed = draw(st.booleans()), draw(st.integers(0, 10**6))
     stall = draw(st.sampled_from([0.0, 0.0, 0.1, 0.3, 0.5]))  # SPEC section 10's unreliable moves
-    return stress.Case(rows, cols, k, method, seeds, failures, fail_seed, family, shape, stall)
+    comm_range = draw(st.sampled_from(["inf", 0, 1, 2, 4])) if stress.plays_comm_range(method) else "inf"
+    return stress.Case(rows, cols, k, method, seeds, failures, fail_seed, family, shape, stall, comm_range)
 
 
 @settings(max_examples=120, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

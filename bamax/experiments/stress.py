@@ -25,6 +25,12 @@ probability ``P`` in ``[0.05, 0.5]`` (its own stream: the grids, mazes and failu
 those of the same seed without stalls), the rest run with ``P = 0``. A stall leaves a move
 undone, so an episode takes about ``1 / (1 - P)`` times its steps: the caps above are
 scaled by that factor (the guarantee is still "before the cap, every reachable cell").
+
+Communication range (SPEC section 10): the case groups also draw a range ``R``, ``inf`` a
+third of the time, else an integer ``0..6`` (its own stream again), which the methods that
+decide from their own maps (``Explorer.own_maps``) play; the others play ``inf``. The caps
+stay: with ``R = 0`` every agent explores on its own, but the episode ends when the union
+of what they explored covers the maze, which comes no later than one agent alone would.
 """
 
 from __future__ import annotations
@@ -70,6 +76,7 @@ class Case:
     family: str = "paper"
     shape: str = "rect"
     stall: float = 0.0
+    comm_range: int | str = "inf"
 
     @property
     def cells(self) -> int:
@@ -172,6 +179,7 @@ def run_case(case: Case) -> dict:
         family=case.family,
         shape=case.shape,
         stall=case.stall,
+        comm_range=case.comm_range,
     )
     guaranteed = case.method in GUARANTEED
     result: dict[str, Any] = {
@@ -187,8 +195,10 @@ def run_case(case: Case) -> dict:
         "seconds": 0.0,
     }
     for b, seed in enumerate(case.seeds):
-        where = f"{case.method} {case.family} {case.shape} {case.rows}x{case.cols} k={case.agents} seed={seed}" + (
-            f" stall={case.stall}" if case.stall else ""
+        where = (
+            f"{case.method} {case.family} {case.shape} {case.rows}x{case.cols} k={case.agents} seed={seed}"
+            + (f" stall={case.stall}" if case.stall else "")
+            + (f" comm_range={case.comm_range}" if case.comm_range != "inf" else "")
         )
         metrics = world.metrics(b)
         result["episodes"] += 1
@@ -223,8 +233,12 @@ def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6, 
         seeds = tuple(int(s) for s in rng.integers(0, 2**31, batch))
         failures = bool(rng.random() < 0.6)
         stall = random_stall(seed, group) if stalls else 0.0
+        comm_range = random_comm_range(seed, group)
         for method in methods:
-            cases.append(Case(rows, cols, k, method, seeds, failures, seed * 100_003 + group, family, shape, stall))
+            reach = comm_range if plays_comm_range(method) else "inf"
+            cases.append(
+                Case(rows, cols, k, method, seeds, failures, seed * 100_003 + group, family, shape, stall, reach)
+            )
         group += 1
     return cases
 
@@ -234,6 +248,21 @@ def random_stall(seed: int, group: int) -> float:
     (two decimals), from its own stream so that the other draws do not change."""
     rng = np.random.default_rng([seed, group, 10])
     return 0.0 if rng.random() < 1 / 3 else round(float(rng.uniform(0.05, 0.5)), 2)
+
+
+def random_comm_range(seed: int, group: int) -> int | str:
+    """A case group's communication range: ``inf`` a third of the time, else ``0..6``, from
+    its own stream (the grids, mazes, failures and stalls of a seed stay what they were)."""
+    rng = np.random.default_rng([seed, group, 11])
+    return "inf" if rng.random() < 1 / 3 else int(rng.integers(0, 7))
+
+
+def plays_comm_range(method: str) -> bool:
+    """Whether the stress method decides from its agents' own maps (``Explorer.own_maps``)."""
+    try:
+        return bool(getattr(make_stress_explorer(method), "own_maps", False))
+    except Exception:  # noqa: BLE001 - a method this install cannot build plays nothing
+        return False
 
 
 def random_kind(rng: np.random.Generator, rows: int, cols: int) -> tuple[str, str]:

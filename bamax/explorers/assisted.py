@@ -136,7 +136,7 @@ class ConvoyRule:
     def reset(self, world: World) -> None:
         self.limit = default_stall_limit(world) if self.stall_limit is None else int(self.stall_limit)
         self.stall = np.zeros(world.num_mazes, dtype=np.int64)
-        self.last_count = world.explored_count.copy()
+        self.last_count = self._progress_count(world)
         # each maze's convoy path, path[b, :path_len[b]] (NO_PATH: none planned); arrays, so
         # that compiled episodes (frontier_episodes) carry the plan on where this left it
         self.path = np.zeros((world.num_mazes, world.num_cells), dtype=np.int64)
@@ -176,17 +176,27 @@ class ConvoyRule:
         return moves
 
     @staticmethod
+    def _progress_count(world: World) -> np.ndarray:
+        """``(B,)`` what progress is measured in: explored cells, or with a finite communication
+        range the cells of all the agents' own maps together (a map that grows is progress)."""
+        if world.known is None:
+            return world.explored_count.copy()
+        return world.known.sum((1, 2))
+
+    @staticmethod
     def _plan(world: World, b: int, blocked) -> np.ndarray:
         for i in np.flatnonzero(world.active[b]):
-            path = bfs.nearest_unexplored_path(world, b, int(i), blocked)
+            own = None if world.known is None else world.known[b, i]  # a finite range: its own map
+            path = bfs.nearest_unexplored_path(world, b, int(i), blocked, own)
             if path.size:
                 return path
         return np.zeros(0, dtype=np.int64)
 
     def update(self, world: World) -> None:
-        progress = world.explored_count > self.last_count
+        count = self._progress_count(world)
+        progress = count > self.last_count
         self.stall = np.where(progress, 0, self.stall + 1)
-        self.last_count = world.explored_count.copy()
+        self.last_count = count
         self.path_len[progress] = NO_PATH
 
 

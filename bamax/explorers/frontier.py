@@ -47,6 +47,7 @@ class NearestFrontierExplorer(AssistedExplorer):
     """
 
     name = "nearest-frontier"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):
         super().__init__(first_unexplored_policy(), **options)
@@ -73,15 +74,51 @@ class _AssignmentExplorer(Explorer):
         self.jam.update(info.collided)
         self.convoy.update(world)
 
+    own_maps = True
+
     def act(self, world: World) -> np.ndarray:
         failed = world.failed_cells()
         blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool) if failed is None else failed
-        target = np.where(world.active, self.targets(world, blocked), -1)
-        step = astar.path_step(world, target, blocked=blocked)
+        if world.known is None:
+            target = self.targets(world, world.open_sides, world.explored, world.pos, world.active, blocked, self.keys)
+        else:
+            target = self._group_targets(world, blocked)
+        target = np.where(world.active, target, -1)
+        step = astar.path_step(world, target, blocked=blocked)  # on each agent's own map, if it has one
         return self.convoy.apply(world, give_way.give_way(world, step, self.keys, self.jam.jammed))
 
-    def targets(self, world: World, blocked: np.ndarray) -> np.ndarray:
-        """``(B, k)`` int64 target cell of each active agent (-1: none)."""
+    def _group_targets(self, world: World, blocked: np.ndarray) -> np.ndarray:
+        """A finite communication range: the assignment of each merge group on its own.
+
+        The members of a group hold one map (they merged at the end of the last step), so each
+        group is a maze of its own for :meth:`targets`: that map, only its members active. An
+        agent alone is a group of one and plans on its own map.
+        """
+        assert world.known is not None
+        labels = world.group_of
+        b_of, i_of = np.nonzero(world.active)
+        pairs = np.unique(np.stack([b_of, labels[b_of, i_of]], 1), axis=0)
+        target = np.full((world.num_mazes, world.num_agents), -1, dtype=np.int64)
+        if pairs.size == 0:
+            return target
+        mazes, roots = pairs[:, 0], pairs[:, 1]
+        members = world.active[mazes] & (labels[mazes] == roots[:, None])
+        chosen = self.targets(
+            world,
+            np.ascontiguousarray(world.open_sides[mazes]),
+            np.ascontiguousarray(world.known[mazes, roots]),
+            np.ascontiguousarray(world.pos[mazes]),
+            members,
+            np.ascontiguousarray(blocked[mazes]),
+            self.keys[mazes],
+        )
+        g, i = np.nonzero(members)
+        target[mazes[g], i] = chosen[g, i]
+        return target
+
+    def targets(self, world, open_sides, explored, pos, active, blocked, keys) -> np.ndarray:
+        """``(M, k)`` int64 target cell of each active agent (-1: none) of ``M`` mazes given by
+        their arrays (the world's, or one per merge group); ``world`` gives the grid and step."""
         raise NotImplementedError
 
 
@@ -109,18 +146,10 @@ class MinPosExplorer(_AssignmentExplorer):
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
         run_frontier_episodes(world, stop, self.keys, MINPOS, self.jam, self.convoy)
 
-    def targets(self, world, blocked):
+    def targets(self, world, open_sides, explored, pos, active, blocked, keys):
         cube = cube_coords(world.rows, world.cols).astype(np.int64)
         return minpos.minpos_targets(
-            world.nbr,
-            cube,
-            world.open_sides,
-            world.explored,
-            world.pos,
-            world.active,
-            blocked,
-            splitmix64(self.keys),
-            world.t,
+            world.nbr, cube, open_sides, explored, pos, active, blocked, splitmix64(keys), world.t
         )
 
 
@@ -153,16 +182,9 @@ class HungarianExplorer(_AssignmentExplorer):
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
         run_frontier_episodes(world, stop, self.keys, HUNGARIAN, self.jam, self.convoy)
 
-    def targets(self, world, blocked):
-        candidates = assignment_candidates(
-            world.nbr,
-            world.open_sides,
-            world.explored,
-            world.pos,
-            world.active,
-            blocked,
-        )
-        return match_targets(world.active, *candidates)
+    def targets(self, world, open_sides, explored, pos, active, blocked, keys):
+        candidates = assignment_candidates(world.nbr, open_sides, explored, pos, active, blocked)
+        return match_targets(active, *candidates)
 
 
 __all__ = ["NearestFrontierExplorer", "MinPosExplorer", "HungarianExplorer"]

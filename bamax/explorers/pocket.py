@@ -47,7 +47,13 @@ class pocket_policy(_SeededPolicy):
         return rule_scorer(POCKET_RULE if self.lookahead else POCKET_ONE_STEP)
 
     def rank(self, world) -> np.ndarray:
-        """``(B, k, 6)`` int: lower is better (pocket count, then look-ahead)."""
+        """``(B, k, 6)`` int: lower is better (pocket count, then look-ahead); with a finite
+        communication range each agent's row counts on its own map (``World.as_seen_by``)."""
+        if getattr(world, "known", None) is None:
+            return self._rank(world)
+        return np.stack([self._rank(world.as_seen_by(i))[:, i] for i in range(world.num_agents)], 1)
+
+    def _rank(self, world) -> np.ndarray:
         rank = pocket_counts(world) * (NOTHING_AHEAD + 1)
         return rank + lookahead_values(world) if self.lookahead else rank
 
@@ -69,6 +75,7 @@ class PocketExplorer(AssistedExplorer):
     """``pocket``: the pocket-first rule with the paper's backtrack assistance."""
 
     name = "pocket"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, lookahead: bool = True, **options):
         super().__init__(pocket_policy(lookahead), **options)

@@ -207,9 +207,12 @@ def direction_orders(keys: np.ndarray | None, step: int, batch: int, agents: int
 
 
 def known_rows(world: World, private: bool) -> np.ndarray:
-    """The map searches treat as known: shared ``explored`` or private ``visited`` rows."""
+    """The map searches treat as known: shared ``explored`` or private ``visited`` rows; with
+    a finite communication range, "shared" is each agent's own merged map (``world.known``)."""
     if private:
         return world.visited.reshape(world.num_mazes * world.num_agents, world.num_cells)
+    if world.known is not None:
+        return world.known.reshape(world.num_mazes * world.num_agents, world.num_cells)
     return world.explored
 
 
@@ -342,11 +345,14 @@ def _nearest_path(nbr, open_sides, known, source, blocked, parent, queue, path):
     return length
 
 
-def nearest_unexplored_path(world: World, b: int, agent: int, blocked: np.ndarray | None = None) -> np.ndarray:
+def nearest_unexplored_path(
+    world: World, b: int, agent: int, blocked: np.ndarray | None = None, explored: np.ndarray | None = None
+) -> np.ndarray:
     """Cells of a shortest known path from agent ``agent``'s cell in maze ``b`` to the
     nearest unexplored cell (first entry: its own cell; last: the unexplored cell);
     empty when none is reachable. ``blocked`` ``(N,)`` cells are avoided (failed agents).
     Other agents are not obstacles: the convoy rule pushes them along the path.
+    ``explored`` ``(N,)``: the map to search (default the shared ``world.explored[b]``).
     """
     n = world.num_cells
     mask = np.zeros(n, dtype=bool) if blocked is None else np.ascontiguousarray(blocked, dtype=bool).reshape(n)
@@ -354,6 +360,13 @@ def nearest_unexplored_path(world: World, b: int, agent: int, blocked: np.ndarra
     queue = np.empty(n, dtype=np.int64)
     path = np.empty(n, dtype=np.int64)
     length = _nearest_path(
-        world.nbr, world.open_sides[b], world.explored[b], int(world.pos[b, agent]), mask, parent, queue, path
+        world.nbr,
+        world.open_sides[b],
+        world.explored[b] if explored is None else np.ascontiguousarray(explored, dtype=bool),
+        int(world.pos[b, agent]),
+        mask,
+        parent,
+        queue,
+        path,
     )
     return path[:length].copy()

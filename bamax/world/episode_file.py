@@ -75,7 +75,7 @@ def episode_record(world: World, b: int, method: str, run_seed: int = 0) -> dict
     (``run_seed``: the seed its tie-break and stall draws came from)."""
     metrics = world.metrics(b)
     cols = world.cols
-    return {
+    record = {
         "format": EPISODE_FORMAT,
         "maze": world.mazes[b].to_dict(),
         "method": method,
@@ -89,6 +89,11 @@ def episode_record(world: World, b: int, method: str, run_seed: int = 0) -> dict
         "comm_range": world.comm_range,
         "stall": float(world.stall),
     } | ({} if world.shared_map else {"merge_groups": world.merge_groups(b)})
+    if not world.shared_map and world.failed[b].any():  # the groups leave failed agents out
+        record["metrics"]["failures"] = sorted(
+            [int(i), int(world.fail_at[b, i])] for i in np.flatnonzero(world.failed[b])
+        )
+    return record
 
 
 def episode_to_json(record: dict) -> str:

@@ -62,7 +62,8 @@ their maps. ``R = 0`` groups no two agents (distinct cells). Explorers act on th
 they were after the previous step. ``known_by_all`` ``(B,)`` is the first step after which
 every surviving agent's map holds every reachable cell (-1: not yet). With ``record``, the
 step's groups are kept (``merge_labels``: per step a ``(B, k)`` int16 row, each agent's
-group named by its smallest member, -1 for a failed agent or a finished maze).
+group named by its smallest member, -1 for a failed agent or a finished maze; ``group_of``
+holds the last merge's row).
 With ``comm_range="inf"`` (the default) none of this exists: ``known`` is None and every
 agent reads the one shared map ``explored``, the paper's world bit for bit.
 """
@@ -186,7 +187,7 @@ class World:
         self.known_by_all = np.full(self.num_mazes, -1, dtype=np.int64)
         self.merge_labels = [] if record else None
         self._cube = cube_coords(self.rows, self.cols).astype(np.int64)
-        self._labels = np.full((self.num_mazes, self.num_agents), -1, dtype=np.int16)
+        self.group_of = np.full((self.num_mazes, self.num_agents), -1, dtype=np.int16)
 
     def _merge(self) -> None:
         """End of a step with a finite range: stand, group, merge, and note ``known_by_all``."""
@@ -198,14 +199,24 @@ class World:
             self.failed,
             self.done,
             self.known,
-            self._labels,
+            self.group_of,
             int(self.comm_range),
             self.reachable,
             self.known_by_all,
             self.t,
         )
         if self.merge_labels is not None:
-            self.merge_labels.append(self._labels.copy())
+            self.merge_labels.append(self.group_of.copy())
+
+    def as_seen_by(self, agent: int) -> World:
+        """This world with agent ``agent``'s own map as ``explored`` (a shallow view, to compute
+        features meant for the shared map from one agent's map; the world itself is untouched)."""
+        if self.known is None:
+            return self
+        view = object.__new__(World)
+        view.__dict__.update(self.__dict__)
+        view.explored = self.known[:, agent]
+        return view
 
     def agent_maps(self) -> np.ndarray:
         """``(B, k, N)``: the map each agent decides from (shared ``explored``, broadcast, with ``inf``)."""
@@ -282,8 +293,19 @@ class World:
         return self.open_sides[np.arange(self.num_mazes)[:, None], self.pos]
 
     def open_unexplored_sides(self) -> np.ndarray:
-        """``(B, k, 6)``: open sides of each agent's cell that lead to an unexplored cell."""
+        """``(B, k, 6)``: open sides of each agent's cell that lead to an unexplored cell (in
+        its own map, with a finite communication range: there a failed agent's cell, which
+        the agent sees taken, counts as explored - it is an obstacle, as in the searches,
+        and the shared map always holds it)."""
         rows = np.arange(self.num_mazes)[:, None, None]
+        if self.known is not None:
+            agents = np.arange(self.num_agents)[None, :, None]
+            cells = np.maximum(self.nbr[self.pos], 0)
+            behind = self.known[rows, agents, cells]
+            failed = self.failed_cells()
+            if failed is not None:
+                behind |= failed[rows, cells]
+            return self.own_open_sides() & ~behind
         behind = self.explored[rows, np.maximum(self.nbr[self.pos], 0)]
         return self.own_open_sides() & ~behind  # open sides never face outside the grid
 
