@@ -288,6 +288,11 @@ CASES: list[tuple[str, list[str]]] = [
     ("non-integer agents", ["episode", "--size", "5", "--method", "nearest-frontier", "--agents", "two"]),
     ("--max-steps 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--max-steps", "0"]),
     ("--stall 1", ["episode", "--size", "5", "--method", "nearest-frontier", "--stall", "1"]),
+    ("--comm-range -1", ["episode", "--size", "5", "--method", "nearest-frontier", "--comm-range", "-1"]),
+    (
+        "--comm-range for a method not converted",
+        ["episode", "--size", "5", "--method", "random-assigned", "--comm-range", "2"],
+    ),
     ("--fail not AGENT@STEP", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "zero@one"]),
     ("--fail agent out of range", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "4@3"]),
     ("--fail at step 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "0@0"]),
@@ -364,6 +369,11 @@ CASES: list[tuple[str, list[str]]] = [
     ("benchmark: --max-steps 0", ["benchmark", "--methods", "dfs", "--max-steps", "0", "--out", "results"]),
     ("benchmark: negative --stall", ["benchmark", "--methods", "dfs", "--stall", "-0.1", "--out", "results"]),
     ("generalise: non-number --stall", ["generalise", "--methods", "dfs", "--stall", "abc", "--out", "results"]),
+    ("benchmark: --comm-range 2.5", ["benchmark", "--methods", "dfs", "--comm-range", "2.5", "--out", "results"]),
+    (
+        "generalise: --comm-range for bamax",
+        ["generalise", "--methods", "dfs,bamax", "--comm-range", "0", "--out", "results"],
+    ),
     (
         "generalise: non-integer --max-steps",
         ["generalise", "--methods", "dfs", "--max-steps", "many", "--out", "results"],

@@ -158,7 +158,7 @@ def test_assignment_is_among_agents_that_can_talk():
     grouped = explorer._group_targets(world, blocked)
     for root in np.unique(world.group_of[0]):
         members = np.flatnonzero(world.group_of[0] == root)
-        alone = explorer.targets(
+        alone = explorer.targets_of(
             world, world.open_sides, world.known[:, root], world.pos, (world.group_of == root), blocked, explorer.keys
         )
         np.testing.assert_array_equal(grouped[0, members], alone[0, members])

@@ -80,7 +80,7 @@ class _AssignmentExplorer(Explorer):
         failed = world.failed_cells()
         blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool) if failed is None else failed
         if world.known is None:
-            target = self.targets(world, world.open_sides, world.explored, world.pos, world.active, blocked, self.keys)
+            target = self.targets(world, blocked)
         else:
             target = self._group_targets(world, blocked)
         target = np.where(world.active, target, -1)
@@ -91,7 +91,7 @@ class _AssignmentExplorer(Explorer):
         """A finite communication range: the assignment of each merge group on its own.
 
         The members of a group hold one map (they merged at the end of the last step), so each
-        group is a maze of its own for :meth:`targets`: that map, only its members active. An
+        group is a maze of its own for :meth:`targets_of`: that map, only its members active. An
         agent alone is a group of one and plans on its own map.
         """
         assert world.known is not None
@@ -103,7 +103,7 @@ class _AssignmentExplorer(Explorer):
             return target
         mazes, roots = pairs[:, 0], pairs[:, 1]
         members = world.active[mazes] & (labels[mazes] == roots[:, None])
-        chosen = self.targets(
+        chosen = self.targets_of(
             world,
             np.ascontiguousarray(world.open_sides[mazes]),
             np.ascontiguousarray(world.known[mazes, roots]),
@@ -116,7 +116,11 @@ class _AssignmentExplorer(Explorer):
         target[mazes[g], i] = chosen[g, i]
         return target
 
-    def targets(self, world, open_sides, explored, pos, active, blocked, keys) -> np.ndarray:
+    def targets(self, world: World, blocked: np.ndarray) -> np.ndarray:
+        """``(B, k)`` int64 target cell of each active agent (-1: none), on the shared map."""
+        return self.targets_of(world, world.open_sides, world.explored, world.pos, world.active, blocked, self.keys)
+
+    def targets_of(self, world, open_sides, explored, pos, active, blocked, keys) -> np.ndarray:
         """``(M, k)`` int64 target cell of each active agent (-1: none) of ``M`` mazes given by
         their arrays (the world's, or one per merge group); ``world`` gives the grid and step."""
         raise NotImplementedError
@@ -146,7 +150,7 @@ class MinPosExplorer(_AssignmentExplorer):
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
         run_frontier_episodes(world, stop, self.keys, MINPOS, self.jam, self.convoy)
 
-    def targets(self, world, open_sides, explored, pos, active, blocked, keys):
+    def targets_of(self, world, open_sides, explored, pos, active, blocked, keys):
         cube = cube_coords(world.rows, world.cols).astype(np.int64)
         return minpos.minpos_targets(
             world.nbr, cube, open_sides, explored, pos, active, blocked, splitmix64(keys), world.t
@@ -182,7 +186,7 @@ class HungarianExplorer(_AssignmentExplorer):
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
         run_frontier_episodes(world, stop, self.keys, HUNGARIAN, self.jam, self.convoy)
 
-    def targets(self, world, open_sides, explored, pos, active, blocked, keys):
+    def targets_of(self, world, open_sides, explored, pos, active, blocked, keys):
         candidates = assignment_candidates(world.nbr, open_sides, explored, pos, active, blocked)
         return match_targets(active, *candidates)
 
