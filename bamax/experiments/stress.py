@@ -191,6 +191,7 @@ def run_case(case: Case) -> dict:
         "failed_agents": int(world.failed.sum()),
         "stalled": int(case.stall > 0) * len(case.seeds),
         "stalls": int(world.stalls.sum()),
+        "ranged": int(case.comm_range != "inf") * len(case.seeds),
         "problems": [],
         "seconds": 0.0,
     }
@@ -218,11 +219,14 @@ def run_case(case: Case) -> dict:
     return result
 
 
-def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6, stalls: bool = True) -> list[Case]:
+def random_cases(
+    count: int, methods: list[str], seed: int = 0, batch: int = 6, stalls: bool = True, comm_ranges: bool = True
+) -> list[Case]:
     """``count`` episodes' worth of cases: random grids 1x2..60x60 (square and not), a
     random family and a random shape that fits the grid (``rect`` half the time),
     k = 1..min(8, cells), every method on the same mazes, failure and stall draws
-    (``stalls``: :func:`random_stall`; else none)."""
+    (``stalls``: :func:`random_stall`; else none) and communication ranges (``comm_ranges``:
+    :func:`random_comm_range`, for the methods that play one; else ``inf``)."""
     rng = np.random.default_rng(seed)
     cases: list[Case] = []
     group = 0
@@ -233,7 +237,7 @@ def random_cases(count: int, methods: list[str], seed: int = 0, batch: int = 6, 
         seeds = tuple(int(s) for s in rng.integers(0, 2**31, batch))
         failures = bool(rng.random() < 0.6)
         stall = random_stall(seed, group) if stalls else 0.0
-        comm_range = random_comm_range(seed, group)
+        comm_range = random_comm_range(seed, group) if comm_ranges else "inf"
         for method in methods:
             reach = comm_range if plays_comm_range(method) else "inf"
             cases.append(
@@ -303,12 +307,14 @@ def summarise(results: list[dict]) -> dict:
                 "failed_agents": 0,
                 "stalled": 0,
                 "stalls": 0,
+                "ranged": 0,
                 "failures": 0,
                 "seconds": 0.0,
             },
         )
-        for key in ("episodes", "complete", "unreachable", "capped", "failed_agents", "stalled", "stalls", "seconds"):
+        for key in ("episodes", "complete", "unreachable", "capped", "failed_agents", "stalled", "stalls", "ranged"):
             row[key] += r[key]
+        row["seconds"] += r["seconds"]
         row["failures"] += len(r["problems"])
     problems = [p for r in results for p in r["problems"]]
     return {"methods": table, "problems": problems, "episodes": sum(r["episodes"] for r in results)}
