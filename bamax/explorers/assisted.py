@@ -207,20 +207,26 @@ def claimed_choices(world: World, scores: np.ndarray, deciding: np.ndarray):
     takes its best open unexplored side whose cell no lower-index agent chose this step
     (it would only collide there); an agent whose every such cell is claimed is no longer
     deciding this step and gets backtrack assistance instead. Returns ``(actions, deciding)``.
+
+    With a finite communication range a claim binds only the claimer's merge group (the
+    agents that can talk to it, ``World.group_of``): each group keeps its own claimed cells.
     """
     b_count, k = deciding.shape
     rows = np.arange(b_count)
     options = world.open_unexplored_sides() & deciding[..., None]
     cells = np.maximum(world.nbr[world.pos], 0)  # (B, k, 6); off-grid sides are never options
-    claimed = np.zeros((b_count, world.num_cells), dtype=bool)
+    # one set of claimed cells per maze (shared map) or per merge group, named by its root
+    group = np.zeros((b_count, k), dtype=np.int64) if world.known is None else np.maximum(world.group_of, 0)
+    claimed = np.zeros((b_count, k if world.known is not None else 1, world.num_cells), dtype=bool)
     actions = np.full((b_count, k), STAY, dtype=np.int64)
     still = deciding.copy()
     for i in range(k):
-        free = options[:, i] & ~claimed[rows[:, None], cells[:, i]]
+        mine = claimed[rows, group[:, i]]  # (B, N): the cells claimed in agent i's group
+        free = options[:, i] & ~mine[rows[:, None], cells[:, i]]
         choose = free.any(-1)
         best = np.where(free, scores[:, i], -np.inf).argmax(-1)
         actions[choose, i] = best[choose]
-        claimed[rows[choose], cells[rows[choose], i, best[choose]]] = True
+        claimed[rows[choose], group[choose, i], cells[rows[choose], i, best[choose]]] = True
         still[:, i] &= choose
     return actions, still
 
@@ -244,27 +250,71 @@ def assigned_targets(world: World, assisted: np.ndarray, deciding: np.ndarray) -
     agent next to it will most likely take it); only the cells that can be in an
     optimal matching are columns (:func:`bamax.search.candidates.assisted_candidates`).
     With fewer frontier cells than assisted agents, the unmatched ones head to their
-    cheapest cell.
+    cheapest cell. With a finite communication range the same is done per merge group
+    (:func:`_group_assigned_targets`).
     """
     failed = world.failed_cells()
     blocked = np.zeros((world.num_mazes, world.num_cells), dtype=bool) if failed is None else failed
-    reserved = np.zeros((world.num_mazes, world.num_cells), dtype=bool)
-    b, i, d = np.nonzero(world.open_unexplored_sides() & deciding[..., None])
-    reserved[b, world.nbr[world.pos[b, i], d]] = True
+    if world.known is not None:
+        return _group_assigned_targets(world, assisted, deciding, blocked)
+    reserved = _reserved_cells(world, deciding, np.arange(world.num_mazes))
+    return _matched(world.nbr, world.open_sides, world.explored, world.pos, assisted, blocked, reserved)
+
+
+def _reserved_cells(world: World, deciding: np.ndarray, maze_of: np.ndarray) -> np.ndarray:
+    """``(M, N)``: the cells behind the open unexplored sides of the ``deciding`` ``(M, k)`` agents
+    of rows ``maze_of`` ``(M,)`` of the world (each agent's sides on its own map)."""
+    reserved = np.zeros((maze_of.size, world.num_cells), dtype=bool)
+    g, i, d = np.nonzero(world.open_unexplored_sides()[maze_of] & deciding[..., None])
+    reserved[g, world.nbr[world.pos[maze_of[g], i], d]] = True
+    return reserved
+
+
+def _matched(nbr, open_sides, explored, pos, assisted, blocked, reserved) -> np.ndarray:
+    """``(M, k)`` the matching of :func:`assigned_targets` on ``M`` maps given by their arrays."""
     candidates: tuple[np.ndarray, np.ndarray, np.ndarray] = assisted_candidates(
-        world.nbr, world.open_sides, world.explored, world.pos, assisted, blocked, reserved, RESERVED_COST
-    )
-    return match_targets(
-        assisted, *candidates, full_costs=lambda b, agents: _full_costs(world, b, agents, blocked[b], reserved[b])
+        nbr, open_sides, explored, pos, assisted, blocked, reserved, RESERVED_COST
     )
 
+    def full_costs(b: int, agents: np.ndarray):
+        return _full_costs(nbr, open_sides[b], explored[b], pos[b, agents], blocked[b], reserved[b])
 
-def _full_costs(world: World, b: int, agents: np.ndarray, blocked: np.ndarray, reserved: np.ndarray):
-    """Every frontier cell of maze ``b`` and the assisted agents' costs to it (the slow path)."""
+    return match_targets(assisted, *candidates, full_costs=full_costs)
+
+
+def _group_assigned_targets(world: World, assisted: np.ndarray, deciding: np.ndarray, blocked: np.ndarray):
+    """A finite communication range: the matching of each merge group with an assisted member
+    on its own, on the group's (merged) map, among its members only (the deciding members'
+    cells are the reserved ones); an agent alone is matched alone on its own map."""
+    assert world.known is not None
+    labels = world.group_of.astype(np.int64)
+    target = np.full(assisted.shape, -1, dtype=np.int64)
+    b_of, i_of = np.nonzero(assisted)
+    if b_of.size == 0:
+        return target
+    pairs = np.unique(np.stack([b_of, labels[b_of, i_of]], 1), axis=0)
+    mazes, roots = pairs[:, 0], pairs[:, 1]
+    members = labels[mazes] == roots[:, None]
+    chosen = _matched(
+        world.nbr,
+        np.ascontiguousarray(world.open_sides[mazes]),
+        np.ascontiguousarray(world.known[mazes, roots]),
+        np.ascontiguousarray(world.pos[mazes]),
+        assisted[mazes] & members,
+        np.ascontiguousarray(blocked[mazes]),
+        _reserved_cells(world, deciding[mazes] & members, mazes),
+    )
+    g, i = np.nonzero(assisted[mazes] & members)
+    target[mazes[g], i] = chosen[g, i]
+    return target
+
+
+def _full_costs(nbr, open_sides, explored, sources, blocked, reserved):
+    """Every frontier cell of one map and the costs of agents at ``sources`` to it (the slow path)."""
     from bamax.search.frontier import FAR
 
-    cells = np.flatnonzero(bfs.frontier_mask(world)[b] & ~blocked)
-    dist = bfs.known_distances(world, b, world.pos[b, agents], blocked)[:, cells].astype(np.int64)
+    cells = np.flatnonzero(bfs.map_frontier(nbr, open_sides[None], explored[None])[0] & ~blocked)
+    dist = bfs.map_distances(nbr, open_sides, explored, sources, blocked)[:, cells].astype(np.int64)
     return cells, np.where(dist < 0, FAR, dist) + RESERVED_COST * reserved[cells]
 
 

@@ -239,8 +239,26 @@ class NetworkPolicy:
 
     def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
         actions = np.full(deciding.shape, STAY, dtype=np.int64)
-        actions[deciding] = greedy_actions(self.network, world, deciding, self.mask, self.wall_bytes)
+        for view, which in own_views(world, deciding):
+            actions[which] = greedy_actions(self.network, view, which, self.mask, self.wall_bytes)
         return actions
+
+
+def own_views(world, which: np.ndarray):
+    """``(view, which)`` pairs that make a shared-map computation read each agent's own map.
+
+    With the shared map (``comm_range`` inf): the world itself and ``which``, once. With a
+    finite communication range: per agent ``i``, the world as ``i`` sees it
+    (``World.as_seen_by``: ``explored`` is its own map, so the known sides are those of the
+    cells it knows) and ``which`` restricted to agent ``i``; agents without a decision are skipped.
+    """
+    if getattr(world, "known", None) is None:
+        yield world, which
+        return
+    for i in np.flatnonzero(which.any(0)):
+        only = np.zeros_like(which)
+        only[:, i] = which[:, i]
+        yield world.as_seen_by(int(i)), only
 
 
 class MovePolicy:
@@ -264,8 +282,14 @@ class MovePolicy:
         return Scorer(NETWORK, self.weights)
 
     def scores(self, world, deciding: np.ndarray) -> np.ndarray:
-        """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere)."""
-        return move_scores(world, deciding, self.weights)
+        """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere), each
+        agent's features on its own map with a finite communication range (:func:`own_views`)."""
+        if getattr(world, "known", None) is None:
+            return move_scores(world, deciding, self.weights)
+        scores = np.zeros((world.num_mazes, world.num_agents, 6), dtype=np.float32)
+        for view, which in own_views(world, deciding):
+            scores[which] = move_scores(view, which, self.weights)[which]
+        return scores
 
     def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
         allowed = world.open_unexplored_sides()
@@ -333,6 +357,7 @@ class BamaxPaperExplorer(AssistedExplorer):
     """
 
     name = "bamax-paper"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(
         self,
@@ -356,6 +381,7 @@ class BamaxExplorer(AssistedExplorer):
     """
 
     name = "bamax"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(
         self,
@@ -379,6 +405,7 @@ class PocketAssignedExplorer(AssistedExplorer):
     """``pocket-assigned``: ``bamax`` with its network replaced by the pocket rule."""
 
     name = "pocket-assigned"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):
         from bamax.explorers.pocket import pocket_policy
@@ -390,6 +417,7 @@ class RandomAssignedExplorer(AssistedExplorer):
     """``random-assigned``: ``bamax`` with its network replaced by a seeded random choice."""
 
     name = "random-assigned"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):
         from bamax.explorers.assisted import first_unexplored_policy
@@ -401,6 +429,7 @@ class BamaxNoBacktrackExplorer(Explorer):
     """BAMAX without the A* assistance: the network decides every move (capped)."""
 
     name = "bamax-no-backtrack"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1):
         self.policy, self.config = _policy_setup(checkpoint, network, mask, threads)

@@ -262,10 +262,19 @@ def known_distances(world: World, b: int, source_cells: np.ndarray, blocked: np.
     Unexplored cells behind known open sides get distances (they are reachable
     targets) but are never passed through; ``blocked`` ``(N,)`` cells are avoided.
     """
+    return map_distances(world.nbr, world.open_sides[b], world.explored[b], source_cells, blocked)
+
+
+def map_distances(
+    nbr: np.ndarray, open_sides: np.ndarray, known: np.ndarray, source_cells: np.ndarray, blocked: np.ndarray | None
+) -> np.ndarray:
+    """:func:`known_distances` on one map given by its arrays (``open_sides`` ``(N, 6)``, ``known``
+    ``(N,)``): a merge group's map with a finite communication range, or a maze's shared one."""
     sources = np.asarray(source_cells, dtype=np.int64).reshape(1, -1)
-    mask = np.zeros((1, world.num_cells), bool) if blocked is None else np.asarray(blocked, bool).reshape(1, -1)
+    n_cells = known.shape[0]
+    mask = np.zeros((1, n_cells), bool) if blocked is None else np.asarray(blocked, bool).reshape(1, -1)
     never = np.full(1, -1, dtype=np.int64)
-    return _distances_batch(world.nbr, world.open_sides[b : b + 1], world.explored[b : b + 1], sources, mask, never)[0]
+    return _distances_batch(nbr, open_sides[None], known[None], sources, mask, never)[0]
 
 
 def known_distances_batch(
@@ -287,7 +296,12 @@ def known_distances_batch(
 
 def frontier_mask(world: World) -> np.ndarray:
     """``(B, N)`` bool: unexplored cells adjacent to an explored cell through a known open side."""
-    return _frontier_kernel(world.nbr, world.open_sides, world.explored)
+    return map_frontier(world.nbr, world.open_sides, world.explored)
+
+
+def map_frontier(nbr: np.ndarray, open_sides: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """:func:`frontier_mask` of maps given by their arrays (``known`` ``(M, N)``: one map a row)."""
+    return _frontier_kernel(nbr, np.ascontiguousarray(open_sides), np.ascontiguousarray(known))
 
 
 @njit(cache=True)
