@@ -170,13 +170,17 @@ def test_private_baselines_ignore_the_range(method):
     assert _without_known(_metrics(run_method(method, 10, 10, SEEDS, 4, comm_range=2))) == shared
 
 
-@pytest.mark.parametrize("method", ["bamax", "bamax-paper", "pocket-assigned", "random-assigned", "bamax-no-backtrack"])
-def test_unconverted_methods_refuse_a_finite_range(method):
-    check_comm_range_method(method, "inf")
-    with pytest.raises(BamaxError, match=f"'{method}' does not support a finite --comm-range"):
-        check_comm_range_method(method, 3)
+def test_a_method_without_own_maps_is_refused():
+    """Every registered method plays a finite range; an explorer that reads the shared map only
+    (here an adversary of the stress test, ``own_maps`` false) is still refused."""
+    from bamax.explorers.assisted import adversarial_explorer
+
+    explorer = adversarial_explorer("worst")
+    check_comm_range_method(explorer, "inf")
+    with pytest.raises(BamaxError, match="'assisted-worst' does not support a finite --comm-range"):
+        check_comm_range_method(explorer, 3)
     with pytest.raises(BamaxError, match="does not support"):
-        run_method(method, 6, 6, [0], 2, comm_range=0)
+        run_method(explorer, 6, 6, [0], 2, comm_range=0)
 
 
 @pytest.mark.parametrize(
@@ -209,7 +213,10 @@ def test_bad_comm_range_flags_exit_2(tmp_path, capsys, value):
     assert not (tmp_path / "b").exists()
 
 
-def test_unconverted_method_is_refused_on_every_command(tmp_path, capsys):
+def test_unconverted_method_is_refused_on_every_command(tmp_path, capsys, monkeypatch):
+    from bamax.explorers.learned import RandomAssignedExplorer
+
+    monkeypatch.setattr(RandomAssignedExplorer, "own_maps", False)  # as if it read the shared map
     words = "'random-assigned' does not support a finite --comm-range"
     _fails_cleanly(capsys, ["episode", "--size", "5", "--method", "random-assigned", "--comm-range", "2"], words)
     out = ["--out", str(tmp_path / "b")]
@@ -283,9 +290,16 @@ def test_benchmark_records_carry_the_range_and_resume_keys(tmp_path, capsys):
             benchmark.check_record({**one, field: value}, "line 1")
 
 
-def test_default_benchmark_methods_under_a_range_keep_the_converted_ones(tmp_path, capsys):
+def test_default_benchmark_methods_under_a_range_keep_the_converted_ones(tmp_path, capsys, monkeypatch):
+    from bamax.explorers.learned import BamaxPaperExplorer
+
     args = ["benchmark", "--sizes", "5", "--mazes", "1", "--agents", "2", "--workers", "1", "--no-plots"]
-    assert main(args + ["--comm-range", "1", "--out", str(tmp_path)]) == 0
-    methods = {r["method"] for r in benchmark.read_results(tmp_path / benchmark.RESULTS)}
-    assert methods == {"dfs", "bfs", "collab-dfs", "collab-bfs", "nearest-frontier", "pocket", "minpos", "hungarian"}
+    assert main(args + ["--comm-range", "1", "--out", str(tmp_path / "all")]) == 0
+    methods = {r["method"] for r in benchmark.read_results(tmp_path / "all" / benchmark.RESULTS)}
+    assert {"bamax", "bamax-paper", "pocket", "hungarian"} <= methods
+    assert "skipping" not in capsys.readouterr().err
+    monkeypatch.setattr(BamaxPaperExplorer, "own_maps", False)  # a method that cannot play a range is skipped
+    assert main(args + ["--comm-range", "1", "--out", str(tmp_path / "some")]) == 0
+    kept = {r["method"] for r in benchmark.read_results(tmp_path / "some" / benchmark.RESULTS)}
+    assert kept == methods - {"bamax-paper"}
     assert "skipping bamax-paper" in capsys.readouterr().err
