@@ -289,10 +289,7 @@ CASES: list[tuple[str, list[str]]] = [
     ("--max-steps 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--max-steps", "0"]),
     ("--stall 1", ["episode", "--size", "5", "--method", "nearest-frontier", "--stall", "1"]),
     ("--comm-range -1", ["episode", "--size", "5", "--method", "nearest-frontier", "--comm-range", "-1"]),
-    (
-        "--comm-range for a method not converted",
-        ["episode", "--size", "5", "--method", "random-assigned", "--comm-range", "2"],
-    ),
+    ("--comm-range not a number", ["episode", "--size", "5", "--method", "bamax", "--comm-range", "infinite"]),
     ("--fail not AGENT@STEP", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "zero@one"]),
     ("--fail agent out of range", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "4@3"]),
     ("--fail at step 0", ["episode", "--size", "5", "--method", "nearest-frontier", "--fail", "0@0"]),
@@ -371,8 +368,8 @@ CASES: list[tuple[str, list[str]]] = [
     ("generalise: non-number --stall", ["generalise", "--methods", "dfs", "--stall", "abc", "--out", "results"]),
     ("benchmark: --comm-range 2.5", ["benchmark", "--methods", "dfs", "--comm-range", "2.5", "--out", "results"]),
     (
-        "generalise: --comm-range for bamax",
-        ["generalise", "--methods", "dfs,bamax", "--comm-range", "0", "--out", "results"],
+        "generalise: negative --comm-range",
+        ["generalise", "--methods", "bamax", "--comm-range", "-2", "--out", "results"],
     ),
     (
         "generalise: non-integer --max-steps",

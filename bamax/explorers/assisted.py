@@ -85,7 +85,10 @@ random preference) with claims and assigned assistance, default patience and sta
 :mod:`bamax.explorers.assigned_episodes`). Both give the same results as ``act`` step by
 step (``tests/test_frontier_episodes.py``, ``tests/test_assigned_episodes.py``); every
 other configuration (the paper's network, the adversaries, other patience) runs step by
-step. The training hooks of the claimed explorers (``override``, ``recorder``: forced
+step. With a finite communication range every rule reads the agent's own map (searches,
+``open_unexplored_sides``, the convoy), claims bind only the claimer's merge group and the
+assigned assistance matches each group on its own map; such worlds always play step by step.
+The training hooks of the claimed explorers (``override``, ``recorder``: forced
 moves and recorded decisions, :func:`bamax.explorers.learned.assigned_explorer`) act the
 same on both paths.
 """

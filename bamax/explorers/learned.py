@@ -8,6 +8,12 @@ nearest unexplored cell. It is :class:`~bamax.explorers.assisted.AssistedExplore
 with the network as its policy, so it shares the stuck, give-way and convoy rules of
 ``nearest-frontier`` and ``pocket`` and their coverage guarantee for any weights.
 
+**A finite communication range** (SPEC section 10, docs/conditions.md): every learned
+method decides from each agent's own map. The network's inputs (images, local
+observation, move features) are computed on ``World.as_seen_by(i)`` per agent
+(:func:`own_views`); the searches read the agent's own row; ``bamax``'s claims and
+coordinated assistance stay within a merge group (:mod:`bamax.explorers.assisted`).
+
 ``bamax``: the move scorer :class:`~bamax.models.move_scorer.MoveQNetwork` (egocentric,
 rotation-aligned views of each move, :mod:`bamax.features.moves`; trained by
 counterfactual rollouts, :mod:`bamax.learner.rollouts`) picks among the open unexplored
