@@ -197,3 +197,33 @@ def test_paper_network_observes_the_own_map():
             if only.any():
                 own = greedy_actions(explorer.network, world.as_seen_by(i), only, explorer.mask)
                 np.testing.assert_array_equal(actions[only], own)
+
+
+def test_recorded_decisions_read_the_own_map():
+    """The training hook (``record=True``) records each decision's features on the deciding
+    agent's own map, the features its scores were computed from."""
+    from bamax.explorers.learned import assigned_explorer
+    from bamax.features.moves import move_features
+
+    seeds = [5, 6]
+    world = World.from_seeds(9, 9, seeds, 4, comm_range=1)
+    explorer = assigned_explorer("pocket", record=True)
+    explorer.reset(world, method_keys(0, np.array(seeds), "bamax"))
+    recorder = explorer.recorder
+    seen: list = []
+    recorder_add = recorder.add
+
+    def add(b, t, i, options, features):
+        for row, (bb, ii) in enumerate(zip(b, i)):
+            only = np.zeros((world.num_mazes, world.num_agents), dtype=bool)
+            only[bb, ii] = True
+            seen.append((features[row], move_features(world.as_seen_by(int(ii)), only)[0]))
+        recorder_add(b, t, i, options, features)
+
+    recorder.add = add
+    for _ in range(20):
+        info = world.step(explorer.act(world))
+        explorer.update(world, info)
+    assert seen
+    for got, expected in seen:
+        np.testing.assert_array_equal(got, expected)

@@ -470,7 +470,7 @@ def _overridden(world: World, scores: np.ndarray, deciding: np.ndarray, override
 def _record_decisions(world: World, deciding: np.ndarray, actions: np.ndarray, recorder: Recorder) -> None:
     """Record the decisions with two or more open unexplored sides free of lower-index agents'
     claims (``RecordingPolicy.record`` without its subsampling)."""
-    from bamax.features.moves import move_features
+    from bamax.features.moves import NUM_FEATURES, move_features
 
     cells = world.nbr[world.pos]  # (B, k, 6)
     chosen = np.where(actions >= 0, np.take_along_axis(cells, np.maximum(actions, 0)[..., None], -1)[..., 0], -1)
@@ -480,7 +480,30 @@ def _record_decisions(world: World, deciding: np.ndarray, actions: np.ndarray, r
     which = deciding & (options.sum(-1) >= 2)
     if which.any():
         b, i = np.nonzero(which)
-        recorder.add(b, world.t, i, options[b, i], move_features(world, which))
+        if world.known is None:
+            features = move_features(world, which)
+        else:  # a finite communication range: each agent's features on its own map
+            features = np.zeros((b.size, 6, NUM_FEATURES), dtype=np.float32)
+            for view, only in own_views(world, which):
+                features[np.flatnonzero(only[b, i])] = move_features(view, only)
+        recorder.add(b, world.t, i, options[b, i], features)
+
+
+def own_views(world: World, which: np.ndarray):
+    """``(view, which)`` pairs that make a shared-map computation read each agent's own map.
+
+    With the shared map (``comm_range`` inf): the world itself and ``which``, once. With a
+    finite communication range: per agent ``i``, the world as ``i`` sees it
+    (``World.as_seen_by``: ``explored`` is its own map, so the known sides are those of the
+    cells it knows) and ``which`` restricted to agent ``i``; agents without a decision are skipped.
+    """
+    if getattr(world, "known", None) is None:
+        yield world, which
+        return
+    for i in np.flatnonzero(which.any(0)):
+        only = np.zeros_like(which)
+        only[:, i] = which[:, i]
+        yield world.as_seen_by(int(i)), only
 
 
 # -- policies --------------------------------------------------------------------------

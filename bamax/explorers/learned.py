@@ -11,8 +11,9 @@ with the network as its policy, so it shares the stuck, give-way and convoy rule
 **A finite communication range** (SPEC section 10, docs/conditions.md): every learned
 method decides from each agent's own map. The network's inputs (images, local
 observation, move features) are computed on ``World.as_seen_by(i)`` per agent
-(:func:`own_views`); the searches read the agent's own row; ``bamax``'s claims and
-coordinated assistance stay within a merge group (:mod:`bamax.explorers.assisted`).
+(:func:`bamax.explorers.assisted.own_views`); the searches read the agent's own row;
+``bamax``'s claims and coordinated assistance stay within a merge group
+(:mod:`bamax.explorers.assisted`).
 
 ``bamax``: the move scorer :class:`~bamax.models.move_scorer.MoveQNetwork` (egocentric,
 rotation-aligned views of each move, :mod:`bamax.features.moves`; trained by
@@ -56,7 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from bamax.explorers.assigned_episodes import NETWORK, Recorder, Scorer
-from bamax.explorers.assisted import PATIENCE, AssistedExplorer
+from bamax.explorers.assisted import PATIENCE, AssistedExplorer, own_views
 from bamax.explorers.base import Explorer
 from bamax.models.move_weights import as_weights, move_scores
 from bamax.search.bfs import STAY, nearest_unexplored_step
@@ -250,23 +251,6 @@ class NetworkPolicy:
         return actions
 
 
-def own_views(world, which: np.ndarray):
-    """``(view, which)`` pairs that make a shared-map computation read each agent's own map.
-
-    With the shared map (``comm_range`` inf): the world itself and ``which``, once. With a
-    finite communication range: per agent ``i``, the world as ``i`` sees it
-    (``World.as_seen_by``: ``explored`` is its own map, so the known sides are those of the
-    cells it knows) and ``which`` restricted to agent ``i``; agents without a decision are skipped.
-    """
-    if getattr(world, "known", None) is None:
-        yield world, which
-        return
-    for i in np.flatnonzero(which.any(0)):
-        only = np.zeros_like(which)
-        only[:, i] = which[:, i]
-        yield world.as_seen_by(int(i)), only
-
-
 class MovePolicy:
     """``bamax``'s move scorer as a policy: the best-scored open unexplored side of ``deciding`` agents.
 
@@ -289,7 +273,8 @@ class MovePolicy:
 
     def scores(self, world, deciding: np.ndarray) -> np.ndarray:
         """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere), each
-        agent's features on its own map with a finite communication range (:func:`own_views`)."""
+        agent's features on its own map with a finite communication range
+        (:func:`bamax.explorers.assisted.own_views`)."""
         if getattr(world, "known", None) is None:
             return move_scores(world, deciding, self.weights)
         scores = np.zeros((world.num_mazes, world.num_agents, 6), dtype=np.float32)
