@@ -8,6 +8,13 @@ nearest unexplored cell. It is :class:`~bamax.explorers.assisted.AssistedExplore
 with the network as its policy, so it shares the stuck, give-way and convoy rules of
 ``nearest-frontier`` and ``pocket`` and their coverage guarantee for any weights.
 
+**A finite communication range** (SPEC section 10, docs/conditions.md): every learned
+method decides from each agent's own map. The network's inputs (images, local
+observation, move features) are computed on ``World.as_seen_by(i)`` per agent
+(:func:`bamax.explorers.assisted.own_views`); the searches read the agent's own row;
+``bamax``'s claims and coordinated assistance stay within a merge group
+(:mod:`bamax.explorers.assisted`).
+
 ``bamax``: the move scorer :class:`~bamax.models.move_scorer.MoveQNetwork` (egocentric,
 rotation-aligned views of each move, :mod:`bamax.features.moves`; trained by
 counterfactual rollouts, :mod:`bamax.learner.rollouts`) picks among the open unexplored
@@ -50,7 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from bamax.explorers.assigned_episodes import NETWORK, Recorder, Scorer
-from bamax.explorers.assisted import PATIENCE, AssistedExplorer
+from bamax.explorers.assisted import PATIENCE, AssistedExplorer, own_views
 from bamax.explorers.base import Explorer
 from bamax.models.move_weights import as_weights, move_scores
 from bamax.search.bfs import STAY, nearest_unexplored_step
@@ -239,7 +246,8 @@ class NetworkPolicy:
 
     def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
         actions = np.full(deciding.shape, STAY, dtype=np.int64)
-        actions[deciding] = greedy_actions(self.network, world, deciding, self.mask, self.wall_bytes)
+        for view, which in own_views(world, deciding):
+            actions[which] = greedy_actions(self.network, view, which, self.mask, self.wall_bytes)
         return actions
 
 
@@ -264,8 +272,15 @@ class MovePolicy:
         return Scorer(NETWORK, self.weights)
 
     def scores(self, world, deciding: np.ndarray) -> np.ndarray:
-        """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere)."""
-        return move_scores(world, deciding, self.weights)
+        """``(B, k, 6)`` float32: Q of every move of the ``deciding`` agents (0 elsewhere), each
+        agent's features on its own map with a finite communication range
+        (:func:`bamax.explorers.assisted.own_views`)."""
+        if getattr(world, "known", None) is None:
+            return move_scores(world, deciding, self.weights)
+        scores = np.zeros((world.num_mazes, world.num_agents, 6), dtype=np.float32)
+        for view, which in own_views(world, deciding):
+            scores[which] = move_scores(view, which, self.weights)[which]
+        return scores
 
     def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
         allowed = world.open_unexplored_sides()
@@ -333,6 +348,7 @@ class BamaxPaperExplorer(AssistedExplorer):
     """
 
     name = "bamax-paper"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(
         self,
@@ -356,6 +372,7 @@ class BamaxExplorer(AssistedExplorer):
     """
 
     name = "bamax"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(
         self,
@@ -379,6 +396,7 @@ class PocketAssignedExplorer(AssistedExplorer):
     """``pocket-assigned``: ``bamax`` with its network replaced by the pocket rule."""
 
     name = "pocket-assigned"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):
         from bamax.explorers.pocket import pocket_policy
@@ -390,6 +408,7 @@ class RandomAssignedExplorer(AssistedExplorer):
     """``random-assigned``: ``bamax`` with its network replaced by a seeded random choice."""
 
     name = "random-assigned"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):
         from bamax.explorers.assisted import first_unexplored_policy
@@ -401,6 +420,7 @@ class BamaxNoBacktrackExplorer(Explorer):
     """BAMAX without the A* assistance: the network decides every move (capped)."""
 
     name = "bamax-no-backtrack"
+    own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, checkpoint=None, network=None, mask: str | None = None, threads: int | None = 1):
         self.policy, self.config = _policy_setup(checkpoint, network, mask, threads)
