@@ -61,8 +61,8 @@ def test_a_mixed_recipe_trains_on_every_size_kind_and_team_and_validates_against
     )  # fmt: skip
     summary = train(config, tmp_path / "mix", progress=False)
     assert summary["decisions"] > 0 and len(summary["evals"]) == 1
-    baseline = {"steps": validation_steps(config, None, config.maze_kinds, [1, 3])}
-    assert baseline["steps"].shape == (4,) and (baseline["steps"] > 0).all()
+    baseline = validation_steps(config, None, config.maze_kinds, [1, 3])
+    assert baseline.shape == (4,) and (baseline > 0).all()
     assert validate(config, None, baseline) == 1.0  # the rule against itself
     net, sidecar = load_policy(tmp_path / "mix" / "best.safetensors")
     assert net.features == 13 and sidecar["config"]["sizes"] == "6,7"

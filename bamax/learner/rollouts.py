@@ -272,7 +272,7 @@ def centred_targets(lengths: np.ndarray, options: np.ndarray, scale: np.ndarray 
     return targets if scale is None else targets / scale[:, None]
 
 
-def validate(config: RolloutConfig, params: ScorerParams | None, baseline: dict | None = None) -> float:
+def validate(config: RolloutConfig, params: ScorerParams | None, baseline: np.ndarray | None = None) -> float:
     """Step 4, the checkpoint choice (lower is better): ``validation="paper"``, the mean steps on the
     ``paper`` validation mazes with the first team size; ``"mix"``, the mean over every trained
     family x shape and ``validation_agents`` team size of mean steps / the pocket rule's
@@ -281,7 +281,7 @@ def validate(config: RolloutConfig, params: ScorerParams | None, baseline: dict 
         return float(validation_steps(config, params, [("paper", "rect")], config.team_sizes[:1])[0])
     steps = validation_steps(config, params, config.maze_kinds, config.validation_team_sizes)
     assert baseline is not None
-    return float(np.mean(steps / baseline["steps"]))
+    return float(np.mean(steps / baseline))
 
 
 def validation_steps(config: RolloutConfig, params: ScorerParams | None, kinds, team_sizes) -> np.ndarray:
@@ -416,7 +416,7 @@ def train(
     bar = tqdm(total=config.rounds, initial=state.rounds_done, unit="round", disable=not progress, dynamic_ncols=True)
     baseline = None
     if config.validation == "mix":  # the pocket rule's steps on the validation cells: computed, not saved
-        baseline = {"steps": validation_steps(config, None, config.maze_kinds, config.validation_team_sizes)}
+        baseline = validation_steps(config, None, config.maze_kinds, config.validation_team_sizes)
     combos = list(itertools.product(config.training_sizes, config.maze_kinds, config.team_sizes))
     for round_index in range(state.rounds_done, config.rounds if stop_after is None else stop_after):
         playing = None if round_index == 0 else params
