@@ -156,7 +156,7 @@ def run_assigned_episodes(world, stop, keys, scorer: Scorer, jam, convoy, idle, 
 
 
 def _run_segment(world, stop, keys, scorer, jam, convoy, idle, patience, override, tables, recorder, active):
-    nbr, cube, patch, ring = tables
+    nbr, cube, patch, ring, _ = tables  # (the signal is 0: compiled episodes play the shared map)
     run_compiled(
         world,
         stop,
@@ -238,11 +238,13 @@ def _claimed_turn(
         forced = override_b[0] == t and override_b[1] == i and 0 <= move < 6 and free[move]
         scored = False
         if n_free >= 2 and (recorder[0] or kind == NETWORK) and not forced:
-            agent_features(nbr, cube, patch, ring, explored_b, exists_b, open_b, occupied_b, pos_b, i, features, 0)
+            agent_features(nbr, cube, patch, ring, 0.0, explored_b, exists_b, open_b, occupied_b, pos_b, i, features, 0)
             scored = True
         if n_free >= 2 and recorder[0]:
             if not scored:
-                agent_features(nbr, cube, patch, ring, explored_b, exists_b, open_b, occupied_b, pos_b, i, features, 0)
+                agent_features(
+                    nbr, cube, patch, ring, 0.0, explored_b, exists_b, open_b, occupied_b, pos_b, i, features, 0
+                )
             _record(recorder[1], recorder[2], recorder[3], recorder[4], b, t, i, free, features)
         best = -1
         if forced:

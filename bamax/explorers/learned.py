@@ -321,6 +321,7 @@ def assigned_explorer(scorer, override: np.ndarray | None = None, record: bool =
             raise ValueError(f"override must be (B, 3) rows (step, agent, move), got shape {override.shape}")
     explorer.override = override
     explorer.recorder = Recorder() if record else None
+    explorer.own_maps = True  # as bamax: every rule reads the agent's own map
     return explorer
 
 

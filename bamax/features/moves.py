@@ -23,10 +23,14 @@ index  feature of the move to cell ``c``
 10     1 / team size (1 for a lone agent): what the other-agent columns mean
 11     sides of ``c`` known to be closed (walls seen from explored cells, grid edges, holes), / 6
 12     open sides of the agent's own cell, / 6 (how walled the maze is around it)
+13     communication: 1 / (1 + R) under a finite communication range R, 0 with the shared map
 =====  =========================================================================
 
 A network reads the first ``F`` columns (its checkpoint's ``features``): the 0.3 model
-reads the first 10, so appending columns never changes an older model's moves.
+reads the first 10 and the shipped model the first 13, so appending columns never changes
+an older model's moves. Column 13 is the same for every move and agent of a world: it
+tells a network trained under several communication ranges which one it plays
+(docs/conditions.md, "Training with a communication range").
 
 Only the known state is read: which cells are explored, where the agents are, which
 cells exist, the sides of explored cells. Counts of "unexplored" never include cells outside the maze's shape.
@@ -49,7 +53,7 @@ from numba import njit
 from bamax.maze.hexgrid import cube_coords
 from bamax.world.lockstep import step_kernel
 
-NUM_FEATURES = 13
+NUM_FEATURES = 14
 #: The columns of the 0.3 release's model (the first ``LEGACY_FEATURES`` of the table).
 LEGACY_FEATURES = 10
 #: Radius of the neighbourhood counts around a move's cell.
@@ -105,16 +109,25 @@ def move_features(world, which: np.ndarray) -> np.ndarray:
     return _features_batch(*feature_tables(world), *feature_state(world), which)
 
 
+def comm_signal(world) -> float:
+    """Feature 13: ``1 / (1 + R)`` under a finite communication range ``R``, 0 with the shared map."""
+    from bamax.core.conditions import UNLIMITED_RANGE
+
+    comm_range = getattr(world, "comm_range", UNLIMITED_RANGE)
+    return 0.0 if comm_range == UNLIMITED_RANGE else 1.0 / (1.0 + int(comm_range))
+
+
 def feature_state(world) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(explored, exists, open_sides, occupied, pos)``: the per-maze state :func:`agent_features` reads
     (of ``open_sides`` only the rows of explored cells, which the agents know)."""
     return world.explored, world_exists(world), world.open_sides, world.occupied, world.pos
 
 
-def feature_tables(world) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(nbr, cube, patch, ring)``: the constant tables :func:`agent_features` reads."""
+def feature_tables(world) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(nbr, cube, patch, ring, signal)``: the constant tables :func:`agent_features` reads, and
+    the world's :func:`comm_signal`."""
     cube = cube_coords(world.rows, world.cols).astype(np.int64)
-    return world.nbr, cube, patch_table(world.rows, world.cols), _ring(RADIUS).astype(np.int64)
+    return world.nbr, cube, patch_table(world.rows, world.cols), _ring(RADIUS).astype(np.int64), comm_signal(world)
 
 
 @step_kernel
@@ -165,7 +178,7 @@ def _agent_at(pos_b, cell):
 
 
 @step_kernel
-def agent_features(nbr, cube, patch, ring, explored_b, exists_b, open_b, occupied_b, pos_b, i, out, row):
+def agent_features(nbr, cube, patch, ring, signal, explored_b, exists_b, open_b, occupied_b, pos_b, i, out, row):
     """The features of agent ``i``'s six moves (module table) into ``out[row]`` ``(6, F)`` float32.
 
     The one implementation of the table: counts in integers, divisions in float64, one
@@ -211,6 +224,7 @@ def agent_features(nbr, cube, patch, ring, explored_b, exists_b, open_b, occupie
         out[row, d, 10] = np.float32(1.0 / pos_b.shape[0])
         out[row, d, 11] = np.float32(_known_closed(nbr, explored_b, exists_b, open_b, c) / 6.0) if target >= 0 else 0
         out[row, d, 12] = np.float32(own_open / 6.0)
+        out[row, d, 13] = np.float32(signal)
 
 
 @step_kernel
@@ -226,7 +240,7 @@ def _known_closed(nbr, explored_b, exists_b, open_b, c):
 
 
 @njit(cache=True)
-def _features_batch(nbr, cube, patch, ring, explored, exists, open_sides, occupied, pos, which):
+def _features_batch(nbr, cube, patch, ring, signal, explored, exists, open_sides, occupied, pos, which):
     b_count, k = which.shape
     out = np.zeros((which.sum(), 6, NUM_FEATURES), dtype=np.float32)
     row = 0
@@ -234,8 +248,9 @@ def _features_batch(nbr, cube, patch, ring, explored, exists, open_sides, occupi
         for i in range(k):
             if which[b, i]:
                 agent_features(
-                    nbr, cube, patch, ring, explored[b], exists[b], open_sides[b], occupied[b], pos[b], i, out, row
-                )
+                    nbr, cube, patch, ring, signal, explored[b], exists[b], open_sides[b], occupied[b], pos[b], i, out,
+                    row,
+                )  # fmt: skip
                 row += 1
     return out
 

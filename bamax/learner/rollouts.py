@@ -89,9 +89,20 @@ class RolloutConfig:
     """Adam learning rate."""
     hidden: int = 32
     """Width of the network's two hidden layers."""
-    features: int = NUM_FEATURES
+    features: int = 13
     """Input columns of the network: the first ``features`` of :mod:`bamax.features.moves`'s table
-    (10: the 0.3 release's inputs)."""
+    (10: the 0.3 release's inputs; 14 adds the communication signal, for ``comm_range`` training)."""
+    comm_range: str = "inf"
+    """Communication ranges played, comma-separated (integers >= 0 and ``inf``, SPEC section 10):
+    every round plays ``mazes_per_round`` mazes of each kind, team size and range, and the ``mix``
+    validation covers every range. A finite range plays step by step (about 10x slower)."""
+    stall: float = 0.0
+    """Probability that a chosen move is not executed (SPEC section 10), in every episode played."""
+    init: str = ""
+    """A ``bamax`` checkpoint to start from (``shipped``: the shipped model; empty: fresh weights,
+    round 0 plays the pocket rule):
+    round 0 plays it, and the fit goes on from its weights; columns it does not read start at 0,
+    so the started network plays exactly as the checkpoint."""
     target_scale: str = "steps"
     """``steps``: targets in steps of the team's episode; ``relative``: divided by the played
     episode's length (percent), so that every maze kind and team size weighs alike in the fit."""
@@ -119,6 +130,12 @@ class RolloutConfig:
         return _integers("sizes", self.sizes) if str(self.sizes).strip() else [self.size]
 
     @property
+    def comm_ranges(self) -> list[int | str]:
+        from bamax.core.conditions import check_comm_range
+
+        return [check_comm_range(r.strip()) for r in str(self.comm_range).split(",")]
+
+    @property
     def maze_kinds(self) -> list[tuple[str, str]]:
         """Every ``(family, shape)`` trained on."""
         from bamax.maze.families import check_family
@@ -137,7 +154,7 @@ class RolloutConfig:
 
         check_number("size", self.size, 1, 200, True)
         check_shape(self.size, self.size)
-        for name in ("agents", "family", "shape"):
+        for name in ("agents", "family", "shape", "comm_range"):
             if not isinstance(getattr(self, name), str) or not getattr(self, name).strip():
                 raise BamaxError(f"{name} must name at least one value, got {getattr(self, name)!r}")
         ranges = {  # field: (low, high, integer[, low excluded])
@@ -154,6 +171,12 @@ class RolloutConfig:
             "eval_mazes": (1, 100_000, True),
         }
         check_numbers(self, ranges)
+        from bamax.core.conditions import check_stall
+
+        check_stall(self.stall)
+        self.comm_ranges  # noqa: B018  (checks every range)
+        if not isinstance(self.init, str):
+            raise BamaxError(f"init must be a checkpoint path or empty, got {type(self.init).__name__}")
         for name, allowed in (("target_scale", ("steps", "relative")), ("validation", ("paper", "mix"))):
             if getattr(self, name) not in allowed:
                 raise BamaxError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
@@ -190,9 +213,10 @@ def play(
     family: str = "paper",
     shape: str = "rect",
     size: int | None = None,
+    comm_range: int | str = "inf",
 ):
     """Step 1: play ``seeds`` (grid ``size``, default ``config.size``) with ``agents`` agents and the
-    current policy; returns (world, keys, records).
+    current policy, under ``comm_range`` and ``config.stall``; returns (world, keys, records).
 
     ``records`` ``(maze, step, agent, options, views)``: each decision with two or more open
     unexplored sides free of lower-index agents' claims, kept with probability ``record_prob``.
@@ -202,7 +226,9 @@ def play(
     from bamax.world.lockstep import World
 
     size = config.size if size is None else size
-    world = World.from_seeds(size, size, seeds.tolist(), agents, family, shape)
+    world = World.from_seeds(
+        size, size, seeds.tolist(), agents, family, shape, comm_range=comm_range, stall=config.stall
+    )
     keys = method_keys(config.seed, seeds, "bamax")
     world, found = play_assigned(world, keys, _scorer(params), record=True)
     keep = rng.random(len(found.maze)) < config.record_prob
@@ -230,7 +256,9 @@ def rollouts(config: RolloutConfig, params: ScorerParams | None, world, keys, re
 
     def play_batch(part: slice) -> np.ndarray:
         dec, mv = d_index[part], move[part]
-        copy = World([world.mazes[j] for j in b[dec]], world.starts[b[dec]])
+        copy = World(  # the same mazes, starts and conditions (the stall draws follow the maze seeds)
+            [world.mazes[j] for j in b[dec]], world.starts[b[dec]], comm_range=world.comm_range, stall=world.stall
+        )
         override = np.stack([step[dec], agent[dec], mv], axis=1)
         play_assigned(copy, keys[b[dec]], scorer, override=override)
         return copy.steps
@@ -275,27 +303,32 @@ def centred_targets(lengths: np.ndarray, options: np.ndarray, scale: np.ndarray 
 def validate(config: RolloutConfig, params: ScorerParams | None, baseline: np.ndarray | None = None) -> float:
     """Step 4, the checkpoint choice (lower is better): ``validation="paper"``, the mean steps on the
     ``paper`` validation mazes with the first team size; ``"mix"``, the mean over every trained
-    family x shape and ``validation_agents`` team size of mean steps / the pocket rule's
-    (``baseline``, :func:`validation_steps` of ``None``)."""
+    family x shape, ``validation_agents`` team size and communication range of mean steps / the
+    pocket rule's (``baseline``, :func:`validation_steps` of ``None``)."""
     if config.validation == "paper":
         return float(validation_steps(config, params, [("paper", "rect")], config.team_sizes[:1])[0])
-    steps = validation_steps(config, params, config.maze_kinds, config.validation_team_sizes)
+    steps = validation_steps(config, params, config.maze_kinds, config.validation_team_sizes, config.comm_ranges)
     assert baseline is not None
     return float(np.mean(steps / baseline))
 
 
-def validation_steps(config: RolloutConfig, params: ScorerParams | None, kinds, team_sizes) -> np.ndarray:
+def validation_steps(
+    config: RolloutConfig, params: ScorerParams | None, kinds, team_sizes, comm_ranges=("inf",)
+) -> np.ndarray:
     """Mean steps of the greedy policy (``None``: the pocket rule) on the validation mazes of each
-    ``kinds`` x ``team_sizes`` cell, at grid ``size``."""
+    ``kinds`` x ``team_sizes`` x ``comm_ranges`` cell, at grid ``size``, with ``config.stall``."""
     from bamax.core.seeds import validation_seeds
     from bamax.explorers.learned import assigned_explorer
     from bamax.runner import run_method
 
     means = []
-    for (family, shape), agents in itertools.product(kinds, team_sizes):
+    for (family, shape), agents, comm_range in itertools.product(kinds, team_sizes, comm_ranges):
         explorer = assigned_explorer(_scorer(params))
         seeds = validation_seeds(config.eval_mazes)
-        world = run_method(explorer, config.size, config.size, seeds, agents, family=family, shape=shape)
+        world = run_method(
+            explorer, config.size, config.size, seeds, agents, family=family, shape=shape, comm_range=comm_range,
+            stall=config.stall,
+        )  # fmt: skip
         means.append(float(world.steps.mean()))
     return np.array(means)
 
@@ -378,6 +411,27 @@ def load_state(out: Path, config: RolloutConfig) -> RunState:
         raise CheckpointError(f"no complete training state to resume from in {state_dir} ({exc})") from None
 
 
+def initial_params(config: RolloutConfig) -> ScorerParams:
+    """Round 0's weights: drawn from the run's seed, or the ``init`` checkpoint's, widened to
+    ``config.features`` inputs with zero weights on the columns it does not read."""
+    hidden = (config.hidden, config.hidden)
+    if not config.init:
+        return ScorerParams.initial(config.features, hidden, np.random.default_rng([config.seed, INIT_STREAM]))
+    from bamax.explorers.learned import load_move_weights
+
+    weights, _ = load_move_weights(None if config.init == "shipped" else config.init)
+    features, widths = weights.w1.shape[1], (weights.w1.shape[0], weights.w2.shape[0])
+    if widths != hidden or features > config.features:
+        raise BamaxError(
+            f"init {config.init}: its network has {features} inputs and hidden widths {widths}; this run trains "
+            f"{config.features} inputs and hidden {hidden} (set hidden and features to match)"
+        )
+    w1 = np.zeros((config.hidden, config.features))
+    w1[:, :features] = weights.w1
+    parts = [w1, weights.b1, weights.w2, weights.b2, weights.w3, weights.b3]
+    return ScorerParams(config.features, hidden, np.concatenate([np.asarray(p, np.float64).reshape(-1) for p in parts]))
+
+
 def train(
     config: RolloutConfig, out: str | Path, progress: bool = True, resume: bool = False, stop_after: int | None = None
 ) -> dict:
@@ -399,8 +453,7 @@ def train(
     else:  # a run killed before its first round kept nothing: start afresh
         atomic_write_text(out / "config.json", json.dumps(dataclasses.asdict(config), indent=2) + "\n")
         rng = np.random.default_rng(config.seed)
-        init = np.random.default_rng([config.seed, INIT_STREAM])
-        state = RunState(ScorerParams.initial(config.features, (config.hidden, config.hidden), init), rng)
+        state = RunState(initial_params(config), rng)
     rng, params = state.rng, state.params
     writer = SummaryWriter(str(out / "tb"))
     start = time.perf_counter() - state.wall_seconds
@@ -416,15 +469,17 @@ def train(
     bar = tqdm(total=config.rounds, initial=state.rounds_done, unit="round", disable=not progress, dynamic_ncols=True)
     baseline = None
     if config.validation == "mix":  # the pocket rule's steps on the validation cells: computed, not saved
-        baseline = validation_steps(config, None, config.maze_kinds, config.validation_team_sizes)
-    combos = list(itertools.product(config.training_sizes, config.maze_kinds, config.team_sizes))
+        baseline = validation_steps(config, None, config.maze_kinds, config.validation_team_sizes, config.comm_ranges)
+    sizes, ranges = config.training_sizes, config.comm_ranges
+    combos = list(itertools.product(sizes, config.maze_kinds, config.team_sizes, ranges))
     for round_index in range(state.rounds_done, config.rounds if stop_after is None else stop_after):
-        playing = None if round_index == 0 else params
-        for size, (family, shape), agents in combos:
+        playing = None if round_index == 0 and not config.init else params
+        for size, (family, shape), agents, comm_range in combos:
             seeds = training_seeds(rng, config.mazes_per_round)
-            world, keys, records = play(config, playing, seeds, agents, rng, family, shape, size)
+            world, keys, records = play(config, playing, seeds, agents, rng, family, shape, size, comm_range)
             tag = f"k{agents}" if (family, shape) == ("paper", "rect") else f"{family}_{shape}_k{agents}"
-            tag = tag if len(config.training_sizes) == 1 else f"g{size}_{tag}"
+            tag = tag if len(sizes) == 1 else f"g{size}_{tag}"
+            tag = tag if ranges == ["inf"] else f"{tag}_r{comm_range}"
             writer.add_scalar(f"charts/episode_steps_{tag}", float(world.steps.mean()), round_index)
             if records is not None:
                 lengths = rollouts(config, playing, world, keys, records)

@@ -145,7 +145,9 @@ def scores_numpy(features: np.ndarray, weights: MoveWeights) -> np.ndarray:
 
 
 @njit(cache=True)
-def score_agents(nbr, cube, patch, ring, explored, exists, open_sides, occupied, pos, which, w1t, b1, w2t, b2, w3, b3):
+def score_agents(
+    nbr, cube, patch, ring, signal, explored, exists, open_sides, occupied, pos, which, w1t, b1, w2t, b2, w3, b3
+):
     """``(B, k, 6)`` float32: Q of the six moves of each agent of ``which`` (0 elsewhere), from
     :func:`bamax.features.moves.agent_features` and :func:`move_q` - what the compiled episodes
     compute for the same agent in the same state."""
@@ -159,8 +161,9 @@ def score_agents(nbr, cube, patch, ring, explored, exists, open_sides, occupied,
             if not which[b, i]:
                 continue
             agent_features(
-                nbr, cube, patch, ring, explored[b], exists[b], open_sides[b], occupied[b], pos[b], i, features, 0
-            )
+                nbr, cube, patch, ring, signal, explored[b], exists[b], open_sides[b], occupied[b], pos[b], i,
+                features, 0,
+            )  # fmt: skip
             for d in range(6):
                 q[b, i, d] = move_q(features[0, d], w1t, b1, w2t, b2, w3, b3, acc, h1, h2)
     return q
