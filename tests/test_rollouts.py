@@ -8,6 +8,7 @@ import torch
 
 from bamax.cli import main
 from bamax.core.seeds import training_seeds
+from bamax.explorers.learned import assigned_explorer
 from bamax.learner.rollouts import (
     RolloutConfig,
     centred_targets,
@@ -83,6 +84,41 @@ def test_a_rollout_of_the_move_the_policy_takes_replays_the_played_episode():
     assert ((lengths == played[:, None]) & options).any(1).all()
 
 
+def test_under_a_communication_range_and_stalls_a_rollout_replays_the_played_episode():
+    """Training under SPEC section 10's conditions: the rollout copies keep the played world's
+    range and stall draws, so the move the policy chose reproduces the played length."""
+    config = tiny(agents="3", comm_range="1", stall=0.2, features=14)
+    rng = np.random.default_rng(4)
+    world, keys, records = play(config, None, training_seeds(rng, config.mazes_per_round), 3, rng, comm_range=1)
+    assert world.comm_range == 1 and world.stall == 0.2 and world.stalls.sum() > 0
+    assert records[4].shape[2] == 14 and (records[4][..., 13] == 0.5).all()  # 1 / (1 + R)
+    lengths = rollouts(config, None, world, keys, records)
+    assert ((lengths == world.steps[records[0]][:, None]) & records[3]).any(1).all()
+
+
+def test_a_run_started_from_the_shipped_model_plays_it_exactly_at_first():
+    """``init``: the widened network (a zero weight on the communication column) makes every
+    move the shipped model makes, with the shared map and with a finite range."""
+    from bamax.learner.rollouts import initial_params
+    from bamax.runner import run_method
+
+    params = initial_params(tiny(init="shipped", features=14))
+    assert params.features == 14 and (params.weights().w1[:, 13] == 0).all()
+    for comm_range in ("inf", 2):
+        shipped = run_method("bamax", 10, 10, range(4), 4, comm_range=comm_range)
+        started = run_method(assigned_explorer(params.weights()), 10, 10, range(4), 4, comm_range=comm_range)
+        np.testing.assert_array_equal(shipped.steps, started.steps)
+        np.testing.assert_array_equal(shipped.pos, started.pos)
+
+
+def test_training_under_a_communication_range_is_deterministic(tmp_path):
+    config = dict(comm_range="1,inf", stall=0.1, features=14, rounds=1, validation="mix", validation_agents="2")
+    first = train(tiny(**config), tmp_path / "a", progress=False)
+    train(tiny(**config), tmp_path / "b", progress=False)
+    _same_run(tmp_path / "a", tmp_path / "b")
+    assert len(first["evals"]) == 1 and first["decisions"] > 0
+
+
 def test_rollouts_on_threads_give_the_lengths_of_one_thread(monkeypatch):
     config = tiny(agents="3", mazes_per_round=12, rollout_batch=7)
     rng = np.random.default_rng(3)
@@ -119,7 +155,11 @@ def test_training_is_deterministic_and_writes_a_loadable_policy(tmp_path):
         (["--set", "agents=4,x"], "agents must be integers"),
         (["--set", "agents=200"], "agent count"),
         (["--set", "nonsense=1"], "--set expects FIELD=VALUE"),
-        (["--set", "features=14"], "features must be"),
+        (["--set", "features=15"], "features must be"),
+        (["--set", "comm_range=2,far"], "comm_range must be an integer >= 0 or inf"),
+        (["--set", "stall=1.5"], "stall must be a probability"),
+        (["--set", "init=/no/such/model.safetensors"], "no/such/model"),
+        (["--set", "init=shipped", "--set", "hidden=16"], "set hidden and features to match"),
         (["--set", "sizes=10,x"], "sizes must be integers"),
         (["--set", "validation=seed7"], "validation must be one of paper, mix"),
         (["--set", "target_scale=log"], "target_scale must be one of steps, relative"),

@@ -175,8 +175,8 @@ class RolloutConfig:
 
         check_stall(self.stall)
         self.comm_ranges  # noqa: B018  (checks every range)
-        if not isinstance(self.init, str):
-            raise BamaxError(f"init must be a checkpoint path or empty, got {type(self.init).__name__}")
+        if self.init:
+            _init_weights(self)  # a missing, damaged or mismatched checkpoint fails here, before any write
         for name, allowed in (("target_scale", ("steps", "relative")), ("validation", ("paper", "mix"))):
             if getattr(self, name) not in allowed:
                 raise BamaxError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
@@ -417,19 +417,28 @@ def initial_params(config: RolloutConfig) -> ScorerParams:
     hidden = (config.hidden, config.hidden)
     if not config.init:
         return ScorerParams.initial(config.features, hidden, np.random.default_rng([config.seed, INIT_STREAM]))
-    from bamax.explorers.learned import load_move_weights
-
-    weights, _ = load_move_weights(None if config.init == "shipped" else config.init)
-    features, widths = weights.w1.shape[1], (weights.w1.shape[0], weights.w2.shape[0])
-    if widths != hidden or features > config.features:
-        raise BamaxError(
-            f"init {config.init}: its network has {features} inputs and hidden widths {widths}; this run trains "
-            f"{config.features} inputs and hidden {hidden} (set hidden and features to match)"
-        )
+    weights = _init_weights(config)
     w1 = np.zeros((config.hidden, config.features))
-    w1[:, :features] = weights.w1
+    w1[:, : weights.w1.shape[1]] = weights.w1
     parts = [w1, weights.b1, weights.w2, weights.b2, weights.w3, weights.b3]
     return ScorerParams(config.features, hidden, np.concatenate([np.asarray(p, np.float64).reshape(-1) for p in parts]))
+
+
+def _init_weights(config: RolloutConfig):
+    """The ``init`` checkpoint's weights (validated as any checkpoint), or a BamaxError when its
+    shape does not fit the run's ``hidden`` and ``features``."""
+    from bamax.explorers.learned import load_move_weights
+
+    if not isinstance(config.init, str):
+        raise BamaxError(f"init must be a checkpoint path, shipped or empty, got {type(config.init).__name__}")
+    weights, _ = load_move_weights(None if config.init == "shipped" else config.init)
+    features, widths = weights.w1.shape[1], (weights.w1.shape[0], weights.w2.shape[0])
+    if widths != (config.hidden, config.hidden) or features > config.features:
+        raise BamaxError(
+            f"init {config.init}: its network has {features} inputs and hidden widths {widths}; this run trains "
+            f"{config.features} inputs and hidden {config.hidden} (set hidden and features to match)"
+        )
+    return weights
 
 
 def train(
