@@ -199,6 +199,7 @@ def numpy_move_features(world, which: np.ndarray) -> np.ndarray:
         np.full(cells.shape, 1.0 / k),
         np.where(target >= 0, known_closed(world, b_idx, cells), 0) / 6.0,
         np.repeat(world.open_sides[b_idx, here].sum(-1)[:, None] / 6.0, 6, axis=1),
+        np.full(cells.shape, 0.0 if world.comm_range == "inf" else 1.0 / (1 + world.comm_range)),
     ]
     return np.stack(columns, axis=-1).astype(np.float32)
 
@@ -213,8 +214,9 @@ def known_closed(world, b_idx, cells):
 
 
 def _mid_episode_worlds():
-    for k, family, shape in [(1, "paper", "rect"), (3, "rooms", "ring"), (4, "braid", "blob"), (8, "open", "rect")]:
-        world = World.from_seeds(11, 9, list(range(6)), k, family=family, shape=shape)
+    cases = [(1, "paper", "rect", "inf"), (3, "rooms", "ring", 2), (4, "braid", "blob", "inf"), (8, "open", "rect", 0)]
+    for k, family, shape, comm_range in cases:
+        world = World.from_seeds(11, 9, list(range(6)), k, family=family, shape=shape, comm_range=comm_range)
         explorer = make_explorer("random-assigned")
         explorer.reset(world, np.arange(6, dtype=np.uint64))
         for _ in range(25):
