@@ -329,6 +329,15 @@ def _add_train(sub) -> None:
     p.add_argument("--family", help="maze families to train on, comma-separated (bamax recipe; default all)")
     p.add_argument("--shape", help="maze shapes to train on, comma-separated (bamax recipe; default all built-in)")
     p.add_argument(
+        "--comm-range",
+        metavar="R[,R...]",
+        help="communication ranges to train under, comma-separated, inf = the shared map (bamax recipe; "
+        "default inf; SPEC section 10, docs/conditions.md)",
+    )
+    p.add_argument(
+        "--stall", type=stall_probability, metavar="P", help="stall probability of every move (bamax recipe; default 0)"
+    )
+    p.add_argument(
         "--set",
         action="append",
         default=[],

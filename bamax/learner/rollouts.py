@@ -539,8 +539,8 @@ def config_from_args(args, size: int, seed: int) -> RolloutConfig:
     config = RolloutConfig(size=size, seed=seed)
     if args.agents is not None:
         config.agents = str(args.agents)
-    for flag in ("family", "shape"):
-        if getattr(args, flag, None):
+    for flag in ("family", "shape", "comm_range", "stall"):
+        if getattr(args, flag, None) is not None:
             setattr(config, flag, getattr(args, flag))
     parse_overrides(config, args.set)
     config.check()

@@ -510,6 +510,10 @@ def config_from_args(args, size: int, seed: int) -> TrainConfig:
     for flag in ("family", "shape"):
         if getattr(args, flag, None) not in (None, "paper", "rect"):
             raise BamaxError(f"--{flag} belongs to the bamax recipe; the paper recipe trains on paper rect mazes")
+    for flag in ("comm_range", "stall"):
+        if getattr(args, flag, None) is not None:
+            name = flag.replace("_", "-")
+            raise BamaxError(f"--{name} belongs to the bamax recipe; the paper recipe trains on the paper's world")
     config = _apply_flags(TrainConfig(size=size, seed=seed), args)
     config.check()
     return config
