@@ -30,10 +30,12 @@ def parallel_env(
     shape="rect",
     mask=None,
     stall=0.0,
+    comm_range="inf",
 ):
     """The PettingZoo ``ParallelEnv`` (see :mod:`bamax.envs.pettingzoo_env` for agents, spaces, rewards) on mazes
     of ``family`` and ``shape`` (or a custom ``mask``: a cell grid, 1 = the cell exists); ``stall``: the
-    probability that a chosen move is not executed (SPEC section 10)."""
+    probability that a chosen move is not executed; ``comm_range``: an integer ``R >= 0`` gives every agent
+    its own map, merged with the agents within ``R`` (SPEC section 10; ``"inf"``: the one shared map)."""
     from bamax.envs.pettingzoo_env import BamaxParallelEnv
 
     return BamaxParallelEnv(
@@ -48,6 +50,7 @@ def parallel_env(
         shape=shape,
         mask=mask,
         stall=stall,
+        comm_range=comm_range,
     )
 
 
@@ -61,11 +64,14 @@ def vector_env(
     copy=True,
     obs_type="dict",
     stall=0.0,
+    comm_range="inf",
 ):
     """``num_envs`` mazes as one batched Gymnasium-style vector env (see :mod:`bamax.envs.vector_env`)."""
     from bamax.envs.vector_env import BamaxVectorEnv
 
-    return BamaxVectorEnv(num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy, obs_type, stall)
+    return BamaxVectorEnv(
+        num_envs, rows, cols, num_agents, max_steps, autoreset_mode, copy, obs_type, stall, comm_range
+    )
 
 
 def aec_env(rows, cols, **kwargs):

@@ -25,6 +25,13 @@ Truncation            ``max_steps`` (default ``4 * rows * cols``) steps without 
 Unreliable moves      ``stall=P`` (SPEC section 10): each chosen move of any agent is, with
                       probability ``P`` drawn from the maze seed, not executed (no collision,
                       reward 0 for the learner's stalled move)
+Communication range   ``comm_range=R`` (an integer ``>= 0``; default ``"inf"``, the shared map):
+                      every agent holds its own map, merged at the end of each step with the
+                      agents within ``R`` (relayed; SPEC section 10). The observation is the
+                      learner's own map; the teammates decide from theirs (``teammates`` must
+                      be a method that plays a finite range: every registered one does). The
+                      rewards stay the true ones (a cell no agent had stood on); the info
+                      adds ``"map_size"``, the cells in the learner's map
 ====================  =========================================================================
 
 ``reset(seed=S)`` puts the env on the maze and starts of ``S`` (as ``bamax.parallel_env``);
@@ -39,7 +46,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from bamax.core.conditions import check_stall
+from bamax.core.conditions import check_comm_range, check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.rng import method_keys
 from bamax.envs import observations as views
@@ -76,6 +83,7 @@ class ExploreEnv(gymnasium.Env):
         render_mode: str | None = None,
         team_reward: bool = False,
         stall: float = 0.0,
+        comm_range: int | str = "inf",
     ):
         self.rows, self.cols = _grid(size, rows, cols)
         self.num_agents = check_agents(num_agents, self.rows * self.cols)
@@ -88,6 +96,11 @@ class ExploreEnv(gymnasium.Env):
             raise BamaxError(f"team_reward must be True or False, got {team_reward!r}")
         self.team_reward = bool(team_reward)
         self.teammates = _teammate_method(teammates)
+        self.comm_range = check_comm_range(comm_range)
+        if self.num_agents > 1:
+            from bamax.explorers import check_comm_range_method
+
+            check_comm_range_method(self.teammates, self.comm_range)
         self._explorer: Explorer | None = None
         self.action_space = spaces.Discrete(6)
         space = views.observation_space(self.obs_type, self.rows, self.cols, self.num_agents)
@@ -106,7 +119,14 @@ class ExploreEnv(gymnasium.Env):
         self.maze_seed = maze_seed
         self.maze = generate_maze(self.rows, self.cols, maze_seed)
         starts = start_cells(self.rows, self.cols, maze_seed, self.num_agents)
-        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True, stall=self.stall)
+        self.world = World(
+            [self.maze],
+            starts[None, :],
+            max_steps=self.max_steps,
+            record=True,
+            stall=self.stall,
+            comm_range=self.comm_range,
+        )
         if self.num_agents > 1:
             from bamax.explorers import make_explorer
 
@@ -149,7 +169,11 @@ class ExploreEnv(gymnasium.Env):
         return obs["observation"] if self.obs_type in BOX_OBS_TYPES else obs
 
     def _info(self) -> dict:
-        return {"action_mask": self.action_masks().astype(np.int8), "maze_seed": self.maze_seed}
+        info = {"action_mask": self.action_masks().astype(np.int8), "maze_seed": self.maze_seed}
+        assert self.world is not None  # reset() made it
+        if self.world.known is not None:
+            info["map_size"] = int(self.world.known[0, LEARNER].sum())
+        return info
 
     def action_masks(self) -> np.ndarray:
         """``(6,)`` bool: the open sides of the learner's cell (sb3-contrib's MaskablePPO hook)."""

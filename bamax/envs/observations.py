@@ -3,7 +3,12 @@
 :mod:`bamax.envs.pettingzoo_env` (PettingZoo) and :mod:`bamax.envs.gym_env` (Gymnasium) share these
 builders. Every builder reads one maze of a :class:`~bamax.world.World` and returns one
 entry per agent. Only what the team has seen is shown: walls of explored cells (an
-unexplored cell reads as "no walls, not explored"). Maps are ``rows x cols`` arrays in
+unexplored cell reads as "no walls, not explored"). With a finite communication range
+(``comm_range=R``, SPEC section 10) "the team" is the agent itself and those it has merged
+maps with: each agent's ``explored``, walls and the maps of every mode come from its own map
+(``World.known``); positions (``agent_positions``, the ``others`` channels) stay every agent's
+true cell, as the move rule lets every agent see them, and the action mask is the open sides
+of the agent's own cell, which every map holds. Maps are ``rows x cols`` arrays in
 the odd-r offset layout (odd rows are shifted half a cell right on the hexagon grid;
 the array does not shift them).
 
@@ -143,7 +148,20 @@ def action_masks(world, maze_index: int = 0) -> np.ndarray:
 
 
 def observations(obs_type: str, world, maze, agents: list[int], maze_index: int = 0) -> list:
-    """One observation per agent index in ``agents`` (the current state of the maze)."""
+    """One observation per agent index in ``agents`` (the current state of the maze).
+
+    With a finite ``comm_range`` (``world.known`` set) each agent's observation is built from
+    its own map: the same builders on ``world.as_seen_by(i)``, whose ``explored`` is agent
+    ``i``'s map (one builder call per agent: every mode reads the map only through
+    ``explored``, so one code path serves both conditions). With ``inf`` nothing changes.
+    """
+    if world.known is not None:
+        return [_observations(obs_type, world.as_seen_by(i), maze, [i], maze_index)[0] for i in agents]
+    return _observations(obs_type, world, maze, agents, maze_index)
+
+
+def _observations(obs_type: str, world, maze, agents: list[int], maze_index: int) -> list:
+    """:func:`observations` on the map that ``world.explored`` holds (shared, or one agent's view)."""
     if obs_type == "image":
         obs = images(world, maze, maze_index)
         masks = action_masks(world, maze_index).astype(np.int8)

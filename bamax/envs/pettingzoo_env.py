@@ -1,7 +1,8 @@
 """A PettingZoo ``ParallelEnv`` over one bamax hexagonal maze.
 
 ``bamax.parallel_env(rows, cols, num_agents=4, max_steps=None, render_mode=None,
-obs_type="dict", max_cycles=None, family="paper", shape="rect", mask=None, stall=0.0)`` builds it
+obs_type="dict", max_cycles=None, family="paper", shape="rect", mask=None, stall=0.0,
+comm_range="inf")`` builds it
 (:func:`env` gives the AEC form). It wraps
 a single :class:`~bamax.world.World`, so its step rule, coverage and metrics are
 exactly those of ``bamax benchmark``.
@@ -42,17 +43,26 @@ Observation space     by ``obs_type`` (all built once: ``observation_space(a)`` 
                       ``local`` ``(18,)``, ``action_mask``
 
                       Only what the team has seen: walls of unexplored cells read 0.
+                      With ``comm_range=R`` finite (SPEC section 10) each agent's map is its
+                      own (``World.known``: the cells it stood on, merged at the end of each
+                      step with the agents within ``R``, relayed): ``explored``, walls and
+                      every mode's map channels come from it; positions stay every
+                      agent's true cell
                       ``action_mask``: 1 = that side of the agent's cell is open (a side may
                       be open but occupied); also ``env.action_masks()``
 State space           ``Box(0, 1, (8 + k, rows, cols), float32)``: explored, the six **true**
                       wall sides, cells that exist, one channel per agent (``state()``)
 Rewards               per agent per step: ``+1`` if its move explored a new cell, ``-1`` if it
-                      collided, else ``0``
+                      collided, else ``0``. "New" is the true map's (no agent had stood
+                      there), whatever ``comm_range``: SPEC section 10 leaves true coverage
+                      unchanged, and a cell new only to the agent's own map earns nothing
 Termination           every agent terminates at the step after which every cell is explored
 Truncation            every agent is truncated when ``max_steps`` (alias ``max_cycles``,
                       default ``4 * rows * cols``) steps pass without full coverage
 Infos                 ``{"moved": bool, "collided": bool, "new_cell": bool, "stalled": bool}``
-                      per agent after a step; ``{}`` after reset
+                      per agent after a step; ``{}`` after reset. With a finite
+                      ``comm_range`` every info (after reset too) adds ``"map_size"``: the
+                      cells in the agent's own map
 Render                ``"rgb_array"``: ``render()`` returns an ``(H, W, 3)`` uint8 picture
                       (:mod:`bamax.viz.render`: legend, step and coverage counter, seen walls).
                       ``"human"``: the same picture in a matplotlib window; where no window
@@ -79,7 +89,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from bamax.core.conditions import check_stall
+from bamax.core.conditions import check_comm_range, check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.seeds import TRAINING_END
 from bamax.core.untrusted import MAX_STEPS
@@ -116,6 +126,7 @@ class BamaxParallelEnv(ParallelEnv):
         shape: str = "rect",
         mask=None,
         stall: float = 0.0,
+        comm_range: int | str = "inf",
     ):
         from bamax.maze.families import make_generator
 
@@ -125,6 +136,7 @@ class BamaxParallelEnv(ParallelEnv):
         self._k = check_agents(num_agents, int(self._generator.mask_of(0).sum()))
         self.max_steps = step_cap(max_steps, max_cycles)
         self.stall = check_stall(stall)
+        self.comm_range = check_comm_range(comm_range)
         self._display = Display(render_mode, f"bamax {self.rows}x{self.cols}", self.metadata["render_fps"])
         self.render_mode = render_mode
         self.obs_type = views.check_obs_type(obs_type)
@@ -170,9 +182,16 @@ class BamaxParallelEnv(ParallelEnv):
         self.maze_seed = maze_seed
         self.maze = self._generator(maze_seed)
         starts = self.maze.starts(self._k)
-        self.world = World([self.maze], starts[None, :], max_steps=self.max_steps, record=True, stall=self.stall)
+        self.world = World(
+            [self.maze],
+            starts[None, :],
+            max_steps=self.max_steps,
+            record=True,
+            stall=self.stall,
+            comm_range=self.comm_range,
+        )
         self.agents = list(self.possible_agents)
-        return self._observations(), {agent: {} for agent in self.agents}
+        return self._observations(), {agent: self._map_info(i) for agent, i in self._live()}
 
     def step(self, actions: dict):
         if self.world is None:
@@ -197,6 +216,7 @@ class BamaxParallelEnv(ParallelEnv):
                 "new_cell": bool(new_cell[i]),
                 "stalled": bool(stalled[i]),
             }
+            | self._map_info(i)
             for a, i in self._live()
         }
         if done:
@@ -204,6 +224,13 @@ class BamaxParallelEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
+
+    def _map_info(self, agent: int) -> dict:
+        """``{"map_size": cells in the agent's own map}`` with a finite range; ``{}`` with ``inf``."""
+        assert self.world is not None  # reset() made it
+        if self.world.known is None:
+            return {}
+        return {"map_size": int(self.world.known[0, agent].sum())}
 
     def _live(self):
         return [(agent, self._index[agent]) for agent in self.agents]

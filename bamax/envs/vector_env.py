@@ -1,11 +1,11 @@
 """A batched multi-agent env for RL users: ``num_envs`` mazes stepped in lockstep, arrays in and out.
 
 ``bamax.vector_env(num_envs, rows, cols, num_agents=4, max_steps=None, autoreset_mode="next_step",
-copy=True, obs_type="dict", stall=0.0)`` builds it (``copy=False``: ``explored`` is the live map, changed
-by the next ``step``). One :class:`~bamax.world.World` holds every env's maze (``B = num_envs``), so one
-``step`` call moves all agents of all envs through the world's compiled move loop - the
-same step rule, rewards, termination and seeding as :func:`bamax.parallel_env`, without a
-Python dict per agent. It follows Gymnasium's ``VectorEnv`` conventions (``reset`` /
+copy=True, obs_type="dict", stall=0.0, comm_range="inf")`` builds it (``copy=False``: ``explored`` is the
+live map, changed by the next ``step``). One :class:`~bamax.world.World` holds every env's maze
+(``B = num_envs``), so one ``step`` call moves all agents of all envs through the world's
+compiled move loop - the same step rule, rewards, termination and seeding as
+:func:`bamax.parallel_env`, without a Python dict per agent. It follows Gymnasium's ``VectorEnv`` conventions (``reset`` /
 ``step`` return batched arrays, ``single_*_space`` / ``*_space``, sub-envs reset
 automatically); the agent axis is simply one more array axis.
 
@@ -27,12 +27,21 @@ Observations          ``obs_type="dict"`` (default): a dict of arrays, one entry
                       ``action_mask``      ``(E, k, 6)`` int8, 1 = that side of the agent's cell is
                                            open
 
+                      With ``comm_range=R`` finite the map is each agent's own: ``explored``
+                      and ``walls`` gain the agent axis, ``(E, k, rows, cols)`` (row ``[e, i]``
+                      = ``agent_i``'s map, ``World.known``)
+
                       ``obs_type="image"``, ``"ego"`` or ``"paper"``: every field of that mode of
                       :func:`bamax.parallel_env` (:mod:`bamax.envs.observations`) with two leading
                       axes ``(E, k, ...)`` -- e.g. ``observation (E, k, 10, rows, cols)`` float32
                       and ``action_mask (E, k, 6)`` for ``"image"``; built per env, so slower
-                      than ``"dict"``
-Rewards               ``(E, k)`` float32: ``+1`` for a move into a new cell, ``-1`` for a collision
+                      than ``"dict"`` (with a finite range: one build per agent, each from
+                      that agent's own map)
+Communication range   ``comm_range=R`` (an integer ``>= 0``, default ``"inf"``): SPEC section 10's
+                      own maps, merged at the end of each step within ``R``; a restarted env's
+                      maps are its start cells, merged as at step 0 (``World.restart_maps``)
+Rewards               ``(E, k)`` float32: ``+1`` for a move into a new cell (new to the true map,
+                      whatever ``comm_range``), ``-1`` for a collision
 Termination           ``(E,)`` bool: the env's last cell was explored this step
 Truncation            ``(E,)`` bool: ``max_steps`` (default ``4 * rows * cols``) steps without
                       full coverage
@@ -42,7 +51,9 @@ Auto-reset            ``"next_step"`` (Gymnasium's default): the ``step`` after 
                       already returns the next episode's first observation and puts the last
                       one in ``infos["final_obs"]`` (with ``infos["_final_obs"]``, the ``(E,)``
                       mask of envs that ended)
-Infos                 ``infos["maze_seed"]``: ``(E,)`` the maze seed of each env's episode
+Infos                 ``infos["maze_seed"]``: ``(E,)`` the maze seed of each env's episode; with a
+                      finite range ``infos["map_size"]``: ``(E, k)`` int64, the cells in each
+                      agent's own map
 ====================  =========================================================================
 
 Relation to ``parallel_env`` (a test holds it): env ``e`` after ``reset(seed=S)`` plays
@@ -50,7 +61,8 @@ exactly the episodes of ``parallel_env(rows, cols, k)`` after ``reset(seed=S + e
 followed by ``reset()`` at each episode end: the same mazes, starts, moves and rewards.
 Per agent, ``parallel_env``'s ``observations[f"agent_{i}"]`` is ``explored[e]``,
 ``walls[e]``, ``position = agent_positions[e, i]``, ``agent_positions[e]`` and
-``action_mask[e, i]``. Use ``parallel_env`` for PettingZoo tooling and one maze at a
+``action_mask[e, i]`` (``explored[e, i]`` and ``walls[e, i]`` with a finite range; the same
+``comm_range`` on both envs). Use ``parallel_env`` for PettingZoo tooling and one maze at a
 time; use this env to train on many mazes at once.
 
 Seeding: ``reset(seed=S)`` seeds env ``e`` with ``S + e`` (a list gives each env its own
@@ -66,7 +78,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from bamax.core.conditions import check_stall
+from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range, check_stall
 from bamax.core.errors import BamaxError
 from bamax.core.rng import splitmix64, stall_keys
 from bamax.envs import observations as views
@@ -121,6 +133,7 @@ class BamaxVectorEnv(VectorEnv):
         copy: bool = True,
         obs_type: str = "dict",
         stall: float = 0.0,
+        comm_range: int | str = "inf",
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise BamaxError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -136,6 +149,7 @@ class BamaxVectorEnv(VectorEnv):
             raise BamaxError(f"autoreset_mode must be one of {', '.join(_MODES)}, got {autoreset_mode!r}")
         self.autoreset_mode = _MODES[autoreset_mode]
         self.stall = check_stall(stall)
+        self.comm_range = check_comm_range(comm_range)
         self.metadata = {"autoreset_mode": self.autoreset_mode}
         self.copy = copy
         self._generator = MazeGenerator(self.rows, self.cols)
@@ -145,10 +159,11 @@ class BamaxVectorEnv(VectorEnv):
         high = np.broadcast_to(np.array([r - 1, c - 1]), (k, 2)).astype(np.int64)
         self.obs_type = views.check_obs_type(obs_type)
         if self.obs_type == "dict":
+            maps = (r, c) if self.comm_range == UNLIMITED_RANGE else (k, r, c)  # one map, or one per agent
             self.single_observation_space = spaces.Dict(
                 {
-                    "explored": spaces.Box(0, 1, (r, c), np.int8),
-                    "walls": spaces.Box(0, 63, (r, c), np.uint8),
+                    "explored": spaces.Box(0, 1, maps, np.int8),
+                    "walls": spaces.Box(0, 63, maps, np.uint8),
                     "agent_positions": spaces.Box(np.zeros((k, 2), np.int64), high, (k, 2), np.int64),
                     "action_mask": spaces.Box(0, 1, (k, 6), np.int8),
                 }
@@ -181,7 +196,7 @@ class BamaxVectorEnv(VectorEnv):
         self._walls = np.stack([m.walls.reshape(-1) for m in mazes])
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._ended = np.zeros(self.num_envs, dtype=bool)
-        return self._observations(), {"maze_seed": self.maze_seeds.copy()}
+        return self._observations(), self._infos()
 
     def step(self, actions):
         if self.world is None:
@@ -204,14 +219,22 @@ class BamaxVectorEnv(VectorEnv):
         terminated = stepped & self.world.completed
         truncated = stepped & ~terminated & (self._elapsed >= self.max_steps)
         self._ended = terminated | truncated
-        infos = {"maze_seed": self.maze_seeds.copy()}
+        infos = self._infos()
         if self.autoreset_mode == AutoresetMode.SAME_STEP and self._ended.any():
             infos["final_obs"] = self._observations()
             infos["_final_obs"] = self._ended.copy()
             self._restart(np.flatnonzero(self._ended))
             self._ended[:] = False
-            infos["maze_seed"] = self.maze_seeds.copy()
+            infos |= self._infos()  # the new episodes' seeds (and maps)
         return self._observations(), rewards, terminated, truncated, infos
+
+    def _infos(self) -> dict:
+        """``maze_seed`` ``(E,)``, and ``map_size`` ``(E, k)`` (cells in each agent's own map) with a finite range."""
+        infos: dict = {"maze_seed": self.maze_seeds.copy()}
+        assert self.world is not None  # called by reset() and step(), once a world exists
+        if self.world.known is not None:
+            infos["map_size"] = self.world.known.sum(-1, dtype=np.int64)
+        return infos
 
     def _draw_seed(self, e: int) -> int:
         return int(self._rngs[e].integers(0, MAX_DRAWN_SEED))
@@ -219,9 +242,10 @@ class BamaxVectorEnv(VectorEnv):
     def _new_world(self, mazes, maze_seeds) -> World:
         starts = np.stack([start_cells(self.rows, self.cols, s, self.num_agents) for s in maze_seeds])
         # The env truncates by its own per-env step count: the shared world never caps.
-        world = World(mazes, starts, max_steps=NEVER, stall=self.stall)
+        world = World(mazes, starts, max_steps=NEVER, stall=self.stall, comm_range=self.comm_range)
         # A fresh one-maze world: what every per-maze row holds at an episode's start that
         # does not depend on the maze's walls, starts or seed (all mazes are rect, of one size).
+        # It keeps the shared map: the own maps of a restarted row are rebuilt (restart_maps).
         self._template = World(mazes[:1], starts[:1], max_steps=NEVER, stall=self.stall)
         return world
 
@@ -250,6 +274,7 @@ class BamaxVectorEnv(VectorEnv):
             cells[slots, starts] = True
         world.visited[envs] = False
         world.visited[slots, np.arange(self.num_agents)[None, :], starts] = True
+        world.restart_maps(envs)  # a finite range: the start cells, merged as at step 0
         for e, maze in zip(envs, mazes):
             world.mazes[e] = maze
         self._walls[envs] = np.stack([m.walls.reshape(-1) for m in mazes])
@@ -260,10 +285,15 @@ class BamaxVectorEnv(VectorEnv):
     def _observations(self) -> dict:
         if self.obs_type != "dict":
             return self._mode_observations()
-        world, shape = self.world, (self.num_envs, self.rows, self.cols)
+        world = self.world
         assert world is not None  # called by reset() and step(), once a world exists
-        explored = world.explored.view(np.int8).reshape(shape)
-        walls = np.where(world.explored, self._walls, 0).astype(np.uint8).reshape(shape)
+        if world.known is not None:  # a finite range: one map per agent
+            maps, walls_of_maps = world.known, self._walls[:, None, :]
+        else:
+            maps, walls_of_maps = world.explored, self._walls
+        shape = maps.shape[:-1] + (self.rows, self.cols)
+        explored = maps.view(np.int8).reshape(shape)
+        walls = np.where(maps, walls_of_maps, 0).astype(np.uint8).reshape(shape)
         rows = np.arange(self.num_envs)[:, None]
         positions = np.stack(np.divmod(world.pos, self.cols), axis=-1)
         masks = world.open_sides[rows, world.pos].view(np.int8)

@@ -208,6 +208,19 @@ class World:
         if self.merge_labels is not None:
             self.merge_labels.append(self.group_of.copy())
 
+    def restart_maps(self, mazes: np.ndarray) -> None:
+        """Maps of the mazes ``mazes`` as a new ``World`` starts them: each agent's start cell,
+        then step 0's merge. For ``bamax.vector_env``, which starts a slot's next episode in
+        place (its ``pos``, ``visited``, ``failed`` and ``done`` rows already rewritten)."""
+        if self.known is None or self.known_by_all is None:
+            return
+        rows = np.asarray(mazes, dtype=np.int64)
+        known, labels = self.visited[rows].copy(), np.full((len(rows), self.num_agents), -1, dtype=np.int16)
+        known_by_all = np.full(len(rows), -1, dtype=np.int64)
+        pos, failed, done, reachable = self.pos[rows], self.failed[rows], self.done[rows], self.reachable[rows]
+        _merge_maps(self._cube, pos, failed, done, known, labels, int(self.comm_range), reachable, known_by_all, 0)
+        self.known[rows], self.group_of[rows], self.known_by_all[rows] = known, labels, known_by_all
+
     def as_seen_by(self, agent: int) -> World:
         """This world with agent ``agent``'s own map as ``explored`` (a shallow view, to compute
         features meant for the shared map from one agent's map; the world itself is untouched)."""
