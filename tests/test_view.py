@@ -17,7 +17,7 @@ import pytest
 
 from bamax.runner import run_method
 from bamax.viz.viewer import backtrack_moves, page_data, render_page
-from bamax.world.episode_file import episode_record, save_episode
+from bamax.world.episode_file import check_episode, episode_record, rebuilt_maps, save_episode
 
 
 def expect(locator):
@@ -239,3 +239,87 @@ def test_script_data_cannot_close_its_element():
     text = script_json({"s": "</script><!--\u2028\u2029&"})
     assert not re.search(r"[<>&\u2028\u2029]", text)
     assert json.loads(text) == {"s": "</script><!--\u2028\u2029&"}
+
+
+# -- a finite communication range: each agent's own map ----------------------------------------
+def _ranged_record(comm_range=1, method="nearest-frontier", size=7, agents=3, seed=4):
+    world = run_method(method, size, size, [seed], agents, record=True, comm_range=comm_range)
+    return world, episode_record(world, 0, method)
+
+
+def test_a_ranged_page_carries_each_agents_map_as_the_checker_rebuilds_it():
+    world, record = _ranged_record()
+    check_episode(record)
+    data = page_data(record)
+    assert data["comm_range"] == 1 and data["merge_groups"] == record["merge_groups"]
+    first = np.array(data["maps"])
+    steps, cols = record["steps"], world.cols
+    assert first.shape == (3, world.num_cells) and first.min() == 0 and first.max() <= steps + 1
+    positions = [[tuple(p) for p in step] for step in record["positions"]]
+    for t, (maps, _) in enumerate(rebuilt_maps(positions, record["merge_groups"])):
+        for i, cells in enumerate(maps):
+            assert {divmod(int(c), cols) for c in np.flatnonzero(first[i] <= t)} == cells, (t, i)
+    np.testing.assert_array_equal(first <= steps, world.known[0])  # and the world's own maps at the end
+    assert (first[np.arange(3), world.starts[0]] == 0).all()  # each map starts with its agent's cell
+    page = render_page(record)
+    assert '<select id="map">' in page and 'id="map-choice" hidden' in page  # shown by the page's script
+    blob = re.search(r'<script id="episode-data" type="application/json">(.*?)</script>', page, re.S).group(1)
+    assert json.loads(blob)["maps"] == data["maps"]
+    assert "maps" not in page_data(episode_record(run_method("nearest-frontier", 7, 7, [4], 3, record=True), 0, "x"))
+
+
+def test_the_map_selector_shades_what_one_agent_does_not_know(tmp_path, browser):
+    world, record = _ranged_record()
+    episode, out = tmp_path / "ranged.json", tmp_path / "ranged.html"
+    save_episode(record, episode)
+    run = subprocess.run(
+        [sys.executable, "-m", "bamax.cli", "view", str(episode), "--out", str(out)], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr
+    data = page_data(record)
+    first, explored = np.array(data["maps"]), np.array(data["cells"])
+    shared = np.array([min([t for t, row in enumerate(explored) if c in row] or [len(explored)]) for c in range(49)])
+    # The step and agent with the most explored cells missing from the agent's map: what to shade.
+    missing = np.array([[((shared <= t) & (first[i] > t)).sum() for i in range(3)] for t in range(len(explored))])
+    step, agent = map(int, np.unravel_index(missing.argmax(), missing.shape))
+    assert missing[step, agent] >= 3
+
+    page = browser.new_page()
+    problems = _watch(page)
+    page.goto(out.as_uri())
+    assert page.locator("#map-choice").is_visible()
+    assert page.locator("#map option").all_inner_texts() == ["shared"] + [f"agent {i}" for i in range(3)]
+    page.eval_on_selector("#step", f"s => {{ s.value = '{step}'; s.dispatchEvent(new Event('input')); }}")
+    shared_shot = page.locator("#maze").screenshot()
+    page.select_option("#map", str(agent))
+    known = int((first[agent] <= step).sum())
+    others = [i for g in record["merge_groups"][step] if agent in g for i in g if i != agent]
+    merged = ", ".join(map(str, others)) or "nobody"
+    expected = f"agent {agent}'s map {known} / 49 cells, merged at step {step} with {merged}"
+    assert page.inner_text("#map-label") == expected
+    agent_shot = page.locator("#maze").screenshot()
+    page.close()
+    assert problems == []
+
+    import imageio.v3 as iio
+
+    def pixels(shot, colour):
+        image = iio.imread(io.BytesIO(shot))[..., :3].reshape(-1, 3).astype(int)
+        rgb = tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))
+        return int((np.abs(image - rgb).sum(1) <= 6).sum())
+
+    assert pixels(shared_shot, "#cdbf94") == 0 and pixels(agent_shot, "#cdbf94") > 20  # the shaded cells
+    assert pixels(agent_shot, "#faf4de") < pixels(shared_shot, "#faf4de")
+
+
+def test_a_shared_map_page_has_no_map_selector(tmp_path, browser):
+    episode, _ = _episode_file(tmp_path)
+    out = tmp_path / "view.html"
+    run = subprocess.run(
+        [sys.executable, "-m", "bamax.cli", "view", str(episode), "--out", str(out)], capture_output=True
+    )
+    assert run.returncode == 0, run.stderr
+    page = browser.new_page()
+    page.goto(out.as_uri())
+    assert not page.locator("#map-choice").is_visible() and not page.locator("#map-label").is_visible()
+    page.close()

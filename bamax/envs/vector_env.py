@@ -5,8 +5,8 @@ copy=True, obs_type="dict", stall=0.0, comm_range="inf")`` builds it (``copy=Fal
 live map, changed by the next ``step``). One :class:`~bamax.world.World` holds every env's maze
 (``B = num_envs``), so one ``step`` call moves all agents of all envs through the world's
 compiled move loop - the same step rule, rewards, termination and seeding as
-:func:`bamax.parallel_env`, without a Python dict per agent. It follows Gymnasium's ``VectorEnv`` conventions (``reset`` /
-``step`` return batched arrays, ``single_*_space`` / ``*_space``, sub-envs reset
+:func:`bamax.parallel_env`, without a Python dict per agent. It follows Gymnasium's
+``VectorEnv`` conventions (``reset`` / ``step`` return batched arrays, ``single_*_space`` / ``*_space``, sub-envs reset
 automatically); the agent axis is simply one more array axis.
 
 ====================  =========================================================================

@@ -7,8 +7,17 @@ beside it. It has play/pause, a step slider, agent trails, backtrack trips highl
 coverage curve with the current step marked. The walls shown are those the team has
 seen by that step (a checkbox shows the true maze).
 
+An episode of a finite communication range (SPEC section 10: the file has ``comm_range``
+and ``merge_groups``) adds a selector "map: shared / agent 0 / agent 1 ...": with an agent
+chosen, the page draws that agent's own map at the current step -- cells explored by the
+team but missing from its map are shaded, the walls are those it has seen -- and says
+whom it merged with at that step.
+
 What the page needs is computed here, once, from the checked record: per step the
-agents' cells, whether each move was a backtrack move, and which trip it belongs to.
+agents' cells, whether each move was a backtrack move, and which trip it belongs to; with a
+finite range, per agent and cell the first step the cell is in the agent's map (maps only
+grow, so one number per cell gives every step), from the checker's own rebuild
+(:func:`bamax.world.episode_file.rebuilt_maps`).
 """
 
 from __future__ import annotations
@@ -24,11 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
+from bamax.core.conditions import UNLIMITED_RANGE
 from bamax.core.errors import BamaxError
 from bamax.core.files import atomic_write_text
 from bamax.maze.types import Maze
 from bamax.viz.render import agent_colour
-from bamax.world.episode_file import check_episode, load_episode, positions_to_cells
+from bamax.world.episode_file import check_episode, load_episode, positions_to_cells, rebuilt_maps
 
 TEMPLATE = "viewer.html"
 DATA_MARK = "/*EPISODE_DATA*/null"
@@ -67,6 +77,29 @@ def backtrack_moves(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return flags, trips
 
 
+def map_first_steps(record: dict, maze: Maze) -> list[list[int]]:
+    """``[agent][cell]``: the first step at which the cell is in the agent's own map
+    (``steps + 1``: never), rebuilt from positions and merge groups as the checker does."""
+    positions = [[(int(r), int(c)) for r, c in step] for step in record["positions"]]
+    never = len(positions)
+    cols = maze.cols
+    first = [[never] * (maze.rows * cols) for _ in positions[0]]
+    for t, (_, gained) in enumerate(rebuilt_maps(positions, record["merge_groups"])):
+        for i, cells in enumerate(gained):
+            for r, c in cells:
+                first[i][r * cols + c] = t
+    return first
+
+
+def _range_data(record: dict, maze: Maze) -> dict:
+    """With a finite ``comm_range``: the range, each step's merge groups and the agents' maps."""
+    comm_range = record.get("comm_range", UNLIMITED_RANGE)
+    if comm_range == UNLIMITED_RANGE or "merge_groups" not in record:
+        return {}
+    groups = [[[int(i) for i in members] for members in step] for step in record["merge_groups"]]
+    return {"comm_range": int(comm_range), "merge_groups": groups, "maps": map_first_steps(record, maze)}
+
+
 def page_data(record: dict) -> dict:
     """The JSON the page draws: maze, colours, cells per step, backtrack flags, coverage."""
     maze = Maze.from_dict(record["maze"])
@@ -89,7 +122,7 @@ def page_data(record: dict) -> dict:
         "metrics": {key: record["metrics"][key] for key in ("steps", "backtracks", "backtrack_moves", "collisions")}
         | {"stalls": int(record["metrics"].get("stalls", 0))},
         "stall": float(record.get("stall", 0.0)),  # SPEC section 10 (checked by check_episode: a number)
-    }
+    } | _range_data(record, maze)
 
 
 def html_text(text: object) -> str:

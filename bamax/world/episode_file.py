@@ -15,8 +15,9 @@ The file also carries SPEC section 10's conditions, ``comm_range`` (``"inf"``) a
 (bamax 0.3 and older) hold the defaults. With a finite ``comm_range`` the file also holds
 ``merge_groups``: per step ``0..steps`` the groups of two or more agents whose maps merged at
 its end; the checker recomputes them from the positions (and ``metrics.failures``) with its
-own hex distance and union-find, rebuilds every agent's map from positions and groups, and
-compares ``metrics.known_by_all_steps`` (when no agent failed).
+own hex distance and union-find, rebuilds every agent's map from positions and groups
+(:func:`rebuilt_maps`, which ``bamax view`` draws too), and compares
+``metrics.known_by_all_steps`` (when no agent failed).
 
 What the replay can and cannot see: a collision, a stall and a deliberate stay all leave an
 agent where it was, so ``collisions`` and ``stalls`` are only checked to be non-negative
@@ -28,6 +29,7 @@ recomputed and compared.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -368,16 +370,35 @@ def _groups_within(cells: list, alive: list, comm_range: int) -> list:
     return [m for _, m in sorted(members.items()) if len(m) > 1]
 
 
-def _known_by_all(maze: Maze, positions: list, groups: list) -> int | None:
-    """The first step after which every agent's rebuilt map holds every cell of the maze."""
+def rebuilt_maps(positions: list, groups: list) -> Iterator[tuple[list[set], list[set]]]:
+    """Every agent's map rebuilt from the file alone (SPEC section 10), step by step.
+
+    For each step ``t = 0..T``: ``(maps, gained)``, each a list with one set of cells per
+    agent -- the map after step ``t``'s merge, and the cells it gained at step ``t`` (the
+    cell stood on, then what its merge group brought). ``positions[t]`` holds hashable cells
+    (``(row, col)`` tuples), ``groups[t]`` the merge groups of step ``t`` (lists of agent
+    indices, as the checker has verified them). The one rebuild: the checker's
+    ``known_by_all_steps`` and ``bamax view``'s per-agent maps both read it. ``maps`` is
+    updated in place by the next step: copy what you keep.
+    """
     maps: list[set] = [set() for _ in positions[0]]
     for t, cells in enumerate(positions):
+        gained: list[set] = [set() for _ in cells]
         for i, cell in enumerate(cells):
-            maps[i].add(cell)
+            if cell not in maps[i]:
+                maps[i].add(cell)
+                gained[i].add(cell)
         for members in groups[t]:
             union = set().union(*(maps[i] for i in members))
             for i in members:
+                gained[i] |= union - maps[i]
                 maps[i] = set(union)
+        yield maps, gained
+
+
+def _known_by_all(maze: Maze, positions: list, groups: list) -> int | None:
+    """The first step after which every agent's rebuilt map holds every cell of the maze."""
+    for t, (maps, _) in enumerate(rebuilt_maps(positions, groups)):
         if all(len(m) == maze.cell_count for m in maps):
             return t
     return None
