@@ -665,6 +665,9 @@ API_CASES = [
         "g = gymnasium.make('bamax/Explore-v0', size=5).unwrapped; g.reset(seed=0); g.step(None)",
     ),
     ("7: max_steps=2**40", "bamax.parallel_env(5, 5, max_steps=2**40)"),
+    ("7: parallel_env comm_range=-1", "bamax.parallel_env(5, 5, comm_range=-1)"),
+    ("7: vector_env comm_range=2.5", "bamax.vector_env(2, 5, 5, comm_range=2.5)"),
+    ("7: gym env comm_range=None", "gymnasium.make('bamax/Explore-v0', size=5, comm_range=None)"),
 ]
 
 
