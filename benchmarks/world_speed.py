@@ -9,6 +9,7 @@ step count so that no maze finishes early and every timed step does full work.
 
     python benchmarks/world_speed.py [--mazes 100] [--size 60] [--agents 4] [--steps 1000]
                                      [--vector-envs 256] [--vector-size 10] [--vector-steps 2000]
+                                     [--comm-range R]
 
 An agent-step is one agent's action in one maze in one step (``B * k`` per world step).
 
@@ -19,6 +20,10 @@ the timing covers drawing the actions, ``step`` (observations, rewards, auto-res
 their maze generation) - everything after ``reset`` (one untimed step first loads the
 compiled kernels); the time in auto-resets, and in the
 maze generation within them, is reported too.
+
+``--comm-range R`` (default ``inf``) runs everything under SPEC section 10's communication
+range: each agent's own map, merged at the end of every step (the vector env's ``dict``
+observations then hold one map per agent).
 """
 
 from __future__ import annotations
@@ -33,24 +38,24 @@ from bamax.maze import generate_maze, start_cells
 from bamax.world import World
 
 
-def make_worlds(mazes, starts, batched: bool, max_steps: int) -> list[World]:
+def make_worlds(mazes, starts, batched: bool, max_steps: int, comm_range="inf") -> list[World]:
     if batched:
-        return [World(mazes, starts, max_steps=max_steps)]
-    return [World([m], s[None, :], max_steps=max_steps) for m, s in zip(mazes, starts)]
+        return [World(mazes, starts, max_steps=max_steps, comm_range=comm_range)]
+    return [World([m], s[None, :], max_steps=max_steps, comm_range=comm_range) for m, s in zip(mazes, starts)]
 
 
-def time_lockstep(mazes, starts, actions: np.ndarray) -> float:
+def time_lockstep(mazes, starts, actions: np.ndarray, comm_range="inf") -> float:
     """Seconds to step all mazes as one batched world."""
-    (world,) = make_worlds(mazes, starts, True, len(actions) + 1)
+    (world,) = make_worlds(mazes, starts, True, len(actions) + 1, comm_range)
     began = time.perf_counter()
     for step_actions in actions:
         world.step(step_actions)
     return time.perf_counter() - began
 
 
-def time_one_at_a_time(mazes, starts, actions: np.ndarray) -> float:
+def time_one_at_a_time(mazes, starts, actions: np.ndarray, comm_range="inf") -> float:
     """Seconds to step every maze as its own ``B = 1`` world, one after another."""
-    worlds = make_worlds(mazes, starts, False, len(actions) + 1)
+    worlds = make_worlds(mazes, starts, False, len(actions) + 1, comm_range)
     began = time.perf_counter()
     for b, world in enumerate(worlds):
         for step_actions in actions[:, b : b + 1]:
@@ -58,14 +63,16 @@ def time_one_at_a_time(mazes, starts, actions: np.ndarray) -> float:
     return time.perf_counter() - began
 
 
-def time_vector_env(num_envs: int, size: int, agents: int, steps: int) -> tuple[float, float, float, int]:
+def time_vector_env(
+    num_envs: int, size: int, agents: int, steps: int, comm_range="inf"
+) -> tuple[float, float, float, int]:
     """Seconds for ``steps`` random masked steps of a vector env, seconds of that spent in
     auto-resets, seconds of those spent generating their mazes, and the number of episodes
     that ended."""
     import bamax
     from bamax.maze import MazeGenerator
 
-    env = bamax.vector_env(num_envs, size, size, agents)
+    env = bamax.vector_env(num_envs, size, size, agents, comm_range=comm_range)
     generate, restart = env._generator, env._restart
     generating, restarting = [0.0], [0.0]
 
@@ -107,7 +114,11 @@ def main() -> None:
     parser.add_argument("--vector-envs", type=int, default=256)
     parser.add_argument("--vector-size", type=int, default=10)
     parser.add_argument("--vector-steps", type=int, default=2000)
+    parser.add_argument("--comm-range", default="inf", help="an integer >= 0 or inf (SPEC section 10)")
     args = parser.parse_args()
+    from bamax.core.conditions import check_comm_range
+
+    comm_range = check_comm_range(args.comm_range)
 
     seeds = range(10_000_000, 10_000_000 + args.mazes)
     mazes = [generate_maze(args.size, args.size, s) for s in seeds]
@@ -115,18 +126,18 @@ def main() -> None:
     actions = np.random.default_rng(0).integers(0, 6, size=(args.steps, args.mazes, args.agents))
     agent_steps = args.steps * args.mazes * args.agents
 
-    lockstep = min(time_lockstep(mazes, starts, actions) for _ in range(args.repeats))
-    single = min(time_one_at_a_time(mazes, starts, actions) for _ in range(max(1, args.repeats - 1)))
+    lockstep = min(time_lockstep(mazes, starts, actions, comm_range) for _ in range(args.repeats))
+    single = min(time_one_at_a_time(mazes, starts, actions, comm_range) for _ in range(max(1, args.repeats - 1)))
     print(
-        f"{args.mazes} G{args.size} mazes x {args.agents} agents x {args.steps} random steps "
-        f"({agent_steps:,} agent-steps; best of {args.repeats} lockstep, {max(1, args.repeats - 1)} loop)"
+        f"{args.mazes} G{args.size} mazes x {args.agents} agents x {args.steps} random steps, comm range "
+        f"{comm_range} ({agent_steps:,} agent-steps; best of {args.repeats} lockstep, {max(1, args.repeats - 1)} loop)"
     )
     print(f"lockstep world (B={args.mazes}):      {agent_steps / lockstep:12,.0f} agent-steps/s  ({lockstep:.2f} s)")
     print(f"one maze at a time (B=1 loop): {agent_steps / single:12,.0f} agent-steps/s  ({single:.2f} s)")
     print(f"lockstep speed-up:             {single / lockstep:12.1f} x")
 
     wall, restarting, generating, ended = time_vector_env(
-        args.vector_envs, args.vector_size, args.agents, args.vector_steps
+        args.vector_envs, args.vector_size, args.agents, args.vector_steps, comm_range
     )
     vector_steps = args.vector_steps * args.vector_envs * args.agents
     print(
