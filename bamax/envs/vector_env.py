@@ -6,8 +6,8 @@ live map, changed by the next ``step``). One :class:`~bamax.world.World` holds e
 (``B = num_envs``), so one ``step`` call moves all agents of all envs through the world's
 compiled move loop - the same step rule, rewards, termination and seeding as
 :func:`bamax.parallel_env`, without a Python dict per agent. It follows Gymnasium's
-``VectorEnv`` conventions (``reset`` / ``step`` return batched arrays, ``single_*_space`` / ``*_space``, sub-envs reset
-automatically); the agent axis is simply one more array axis.
+``VectorEnv`` conventions (``reset`` / ``step`` return batched arrays, ``single_*_space`` /
+``*_space``, sub-envs reset automatically); the agent axis is simply one more array axis.
 
 ====================  =========================================================================
 Envs / agents         ``num_envs`` mazes (``E``) with ``num_agents`` (``k``) agents each; agent ``i``
