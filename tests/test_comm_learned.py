@@ -13,7 +13,7 @@ import pytest
 from bamax.core.rng import method_keys
 from bamax.explorers import make_explorer
 from bamax.explorers.assisted import assigned_targets, claimed_choices
-from bamax.explorers.learned import greedy_actions
+from bamax.explorers.learned import RANGE_MODEL, SHIPPED_MODEL, greedy_actions
 from bamax.models.move_weights import move_scores
 from bamax.runner import run_method
 from bamax.world.lockstep import World
@@ -35,9 +35,11 @@ def test_a_range_spanning_the_grid_is_the_shared_map(method):
     """One group always: own maps are the shared map, so the step-by-step own-map play (per-agent
     features, per-group claims and assignment) gives the episode of ``inf`` (compiled for the
     assigned explorers), and a short range gives another one."""
-    shared = _metrics(run_method(method, 8, 8, SEEDS, 4))
-    assert _without_known(_metrics(run_method(method, 8, 8, SEEDS, 4, comm_range=15))) == shared
-    apart = _metrics(run_method(method, 8, 8, SEEDS, 4, comm_range=1))
+    # one network under every range (by default ``bamax`` plays its range model under a finite range)
+    options = {"checkpoint": SHIPPED_MODEL} if method == "bamax" else {}
+    shared = _metrics(run_method(method, 8, 8, SEEDS, 4, **options))
+    assert _without_known(_metrics(run_method(method, 8, 8, SEEDS, 4, comm_range=15, **options))) == shared
+    apart = _metrics(run_method(method, 8, 8, SEEDS, 4, comm_range=1, **options))
     assert _without_known(apart) != shared  # the range matters (the check can fail)
 
 
@@ -227,3 +229,32 @@ def test_recorded_decisions_read_the_own_map():
     assert seen
     for got, expected in seen:
         np.testing.assert_array_equal(got, expected)
+
+
+def test_bamax_plays_its_range_model_under_a_finite_range():
+    """The shipped pair: ``bamax_g12`` with the shared map, ``bamax_g12_comm`` (trained under
+    ranges, reading the communication column) with a finite range; ``--checkpoint`` plays one
+    file under every range, and the benchmark's policy fingerprint follows the model played."""
+    from argparse import Namespace
+
+    from bamax.experiments.benchmark import policy_fingerprint
+
+    for comm_range, model in (("inf", SHIPPED_MODEL), (2, RANGE_MODEL)):
+        default = run_method("bamax", 10, 10, SEEDS, 4, comm_range=comm_range)
+        chosen = run_method("bamax", 10, 10, SEEDS, 4, comm_range=comm_range, checkpoint=model)
+        np.testing.assert_array_equal(default.steps, chosen.steps)
+        np.testing.assert_array_equal(default.pos, chosen.pos)
+    other = run_method("bamax", 10, 10, SEEDS, 4, comm_range=2, checkpoint=SHIPPED_MODEL)
+    assert not np.array_equal(other.steps, default.steps)  # the two models play differently
+    prints = {r: policy_fingerprint("bamax", Namespace(comm_range=r, checkpoint=None)) for r in ("inf", 2, 0)}
+    assert prints["inf"] != prints[2] == prints[0]
+
+
+def test_the_range_model_records_its_recipe():
+    import json
+
+    sidecar = json.loads(RANGE_MODEL.with_suffix(".json").read_text())
+    config = sidecar["config"]
+    assert sidecar["architecture"]["name"] == "bamax-move-q" and sidecar["architecture"]["features"] == 14
+    assert config["recipe"] == "bamax" and config["init"] == "shipped" and config["features"] == 14
+    assert "inf" in config["comm_range"].split(",") and "0" in config["comm_range"].split(",")

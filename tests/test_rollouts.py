@@ -8,7 +8,7 @@ import torch
 
 from bamax.cli import main
 from bamax.core.seeds import training_seeds
-from bamax.explorers.learned import assigned_explorer
+from bamax.explorers.learned import SHIPPED_MODEL, assigned_explorer
 from bamax.learner.rollouts import (
     RolloutConfig,
     centred_targets,
@@ -105,7 +105,7 @@ def test_a_run_started_from_the_shipped_model_plays_it_exactly_at_first():
     params = initial_params(tiny(init="shipped", features=14))
     assert params.features == 14 and (params.weights().w1[:, 13] == 0).all()
     for comm_range in ("inf", 2):
-        shipped = run_method("bamax", 10, 10, range(4), 4, comm_range=comm_range)
+        shipped = run_method("bamax", 10, 10, range(4), 4, comm_range=comm_range, checkpoint=SHIPPED_MODEL)
         started = run_method(assigned_explorer(params.weights()), 10, 10, range(4), 4, comm_range=comm_range)
         np.testing.assert_array_equal(shipped.steps, started.steps)
         np.testing.assert_array_equal(shipped.pos, started.pos)

@@ -321,7 +321,7 @@ def policy_fingerprint(method: str, args) -> str | None:
     from bamax.explorers.learned import checkpoint_for
     from bamax.models.checkpoint import config_path
 
-    path = checkpoint_for(method, getattr(args, "checkpoint", None))
+    path = checkpoint_for(method, getattr(args, "checkpoint", None), comm_range_of(args))
     if path is None:
         return None
     digest = hashlib.sha256(path.read_bytes())
@@ -398,14 +398,14 @@ def check_checkpoint_used(methods: list[str], args) -> None:
     from bamax.explorers.learned import checkpoint_for
 
     given = getattr(args, "checkpoint", None)
-    if given and not any(checkpoint_for(m, given) == Path(given) for m in methods):
+    if given and not any(checkpoint_for(m, given, comm_range_of(args)) == Path(given) for m in methods):
         raise BamaxError(f"--checkpoint {given} fits none of the methods run ({', '.join(methods)})")
 
 
 def explorer_options(method: str, args) -> dict:
     from bamax.explorers.learned import checkpoint_for
 
-    path = checkpoint_for(method, getattr(args, "checkpoint", None))
+    path = checkpoint_for(method, getattr(args, "checkpoint", None), comm_range_of(args))
     return {} if path is None else {"checkpoint": str(path)}
 
 

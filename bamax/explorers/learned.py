@@ -53,6 +53,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -66,6 +67,8 @@ MASKS = ("unexplored", "open", "none")
 MODELS = Path(__file__).resolve().parent.parent / "models"
 #: ``bamax``'s shipped move scorer and ``bamax-paper``'s shipped network (both trained on G10).
 SHIPPED_MODEL = MODELS / "bamax_g12.safetensors"
+#: ``bamax``'s shipped move scorer for a finite communication range (trained under ranges 0-8 and inf).
+RANGE_MODEL = MODELS / "bamax_g12_comm.safetensors"
 PAPER_MODEL = MODELS / "bamax_paper_g10.safetensors"
 
 
@@ -156,13 +159,16 @@ LEARNED = {
 }
 
 
-def checkpoint_for(method: str, checkpoint=None) -> Path | None:
+def checkpoint_for(method: str, checkpoint=None, comm_range: object = "inf") -> Path | None:
     """The checkpoint ``method`` runs on: ``checkpoint`` if it holds that method's kind of
-    network (``--checkpoint`` serves every learned method it fits), else the shipped one;
-    None for a method that learns nothing. An unreadable file is a CheckpointError."""
+    network (``--checkpoint`` serves every learned method it fits), else the shipped one
+    (``bamax`` under a finite ``comm_range``: :data:`RANGE_MODEL`); None for a method that
+    learns nothing. An unreadable file is a CheckpointError."""
     if method not in LEARNED:
         return None
     default, architecture = LEARNED[method]
+    if method == "bamax" and comm_range != "inf":
+        default = RANGE_MODEL
     if checkpoint is None:
         return default
     found = _architecture_name(checkpoint)
@@ -368,8 +374,11 @@ class BamaxPaperExplorer(AssistedExplorer):
 class BamaxExplorer(AssistedExplorer):
     """``bamax``: the move scorer explores, coordinated backtrack assistance gets agents unstuck.
 
-    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g12.safetensors``),
-    ``network=`` uses an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
+    ``checkpoint=None`` loads the shipped models: ``bamax/models/bamax_g12.safetensors`` plays
+    the shared map (``comm_range`` inf), ``bamax/models/bamax_g12_comm.safetensors``, trained
+    under communication ranges, a world with a finite range (chosen at ``reset``;
+    docs/conditions.md). ``checkpoint=`` plays that file under every condition, ``network=``
+    an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
     """
 
     name = "bamax"
@@ -384,6 +393,8 @@ class BamaxExplorer(AssistedExplorer):
         stall_limit: int | None = None,
     ):
         self.config: dict = {}
+        #: whether the model follows the world's condition (the shipped pair, ``reset``)
+        self.by_condition = network is None and checkpoint is None
         if network is None:
             network, self.config = load_move_weights(checkpoint)
         # (``threads``: kept for the command line; inference is compiled and single-threaded)
@@ -391,6 +402,13 @@ class BamaxExplorer(AssistedExplorer):
             MovePolicy(network), patience=patience, stall_limit=stall_limit, assistance="assigned", claims=True
         )
         self.network = network
+
+    def reset(self, world, keys) -> None:
+        if self.by_condition:
+            finite = getattr(world, "known", None) is not None
+            network, self.config = load_move_weights(RANGE_MODEL if finite else None)
+            self.network = cast(MovePolicy, self.policy).network = network
+        super().reset(world, keys)
 
 
 class PocketAssignedExplorer(AssistedExplorer):
