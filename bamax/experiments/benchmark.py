@@ -627,8 +627,28 @@ def execute(units: list[Unit], pool, on_done) -> None:
         pool.join()
 
 
-def run_sweep(args) -> list[dict]:
-    """Validate everything, run the missing episodes, and return all records to report."""
+@dataclass
+class SweepPlan:
+    """A checked sweep, ready to run: its folder, the records kept by ``--resume`` and the
+    units still to run (:func:`plan_sweep`). ``bamax conditions`` runs many at once."""
+
+    out: Path
+    kept: list[dict]
+    units: list[Unit]
+    workers: int
+    ray: object = None
+
+    @property
+    def partial_path(self) -> Path:
+        return self.out / PARTIAL
+
+    @property
+    def episodes(self) -> int:
+        return sum(len(u.maze_seeds) for u in self.units)
+
+
+def plan_sweep(args) -> SweepPlan:
+    """Validate everything, create ``--out`` and plan the missing episodes (nothing runs yet)."""
     methods = choose_methods(args)
     check_checkpoint_used(methods, args)
     kinds = choose_kinds(args)
@@ -663,40 +683,57 @@ def run_sweep(args) -> list[dict]:
     units = plan_units(
         methods, kinds, seeds, agent_counts, run_seed, workers, done, options, policies, max_steps, stall, comm_range
     )
-    episodes = sum(len(u.maze_seeds) for u in units)
-    if done:
-        note(f"resuming: {len(done)} episodes already recorded, {episodes} to run")
-
-    new = []
+    plan = SweepPlan(out, kept, units, workers, ray)
     prepare_partial(partial_path, args.resume)
+    return plan
+
+
+def finish_sweep(plan: SweepPlan, new: list[dict]) -> list[dict]:
+    """Merge the kept and the new records into ``results.jsonl``; the partial file goes."""
+    records = merge_records(plan.kept, new)
+    write_results(plan.out / RESULTS, records)
+    plan.partial_path.unlink(missing_ok=True)
+    return records
+
+
+def record_sink(partial, new: list[dict], bar):
+    """``on_done`` of :func:`execute`: append a unit's records to the partial file (flushed and
+    synced: a killed run resumes from it), keep them, advance the progress bar."""
+
+    def on_done(records: list[dict]) -> None:
+        partial.write("".join(report.record_line(r) for r in records))
+        partial.flush()
+        os.fsync(partial.fileno())
+        new.extend(records)
+        bar.update(len(records))
+
+    return on_done
+
+
+def run_sweep(args) -> list[dict]:
+    """Validate everything, run the missing episodes, and return all records to report."""
+    plan = plan_sweep(args)
+    if plan.kept:
+        note(f"resuming: {len(plan.kept)} episodes already recorded, {plan.episodes} to run")
+    new: list[dict] = []
     from tqdm import tqdm
 
-    pool = None if ray else start_pool(min(workers, len(units)))
+    pool = None if plan.ray else start_pool(min(plan.workers, len(plan.units)))
     _import_in_background("scipy.stats")  # the report's bootstrap: imported while the episodes run
     with (
-        open(partial_path, "a") as partial,
-        tqdm(total=episodes, unit="episode", file=sys.stderr, desc="benchmark") as bar,
+        open(plan.partial_path, "a") as partial,
+        tqdm(total=plan.episodes, unit="episode", file=sys.stderr, desc="benchmark") as bar,
     ):
-
-        def on_done(records: list[dict]) -> None:
-            partial.write("".join(report.record_line(r) for r in records))
-            partial.flush()
-            os.fsync(partial.fileno())
-            new.extend(records)
-            bar.update(len(records))
-
+        on_done = record_sink(partial, new, bar)
         try:
-            if ray:
-                ray_runner.run_tasks(ray, run_unit, units, on_done)
+            if plan.ray:
+                ray_runner.run_tasks(plan.ray, run_unit, plan.units, on_done)
             else:
-                execute(units, pool, on_done)
+                execute(plan.units, pool, on_done)
         except KeyboardInterrupt:
-            note(f"interrupted: finished episodes are in {partial_path}; rerun with --resume")
+            note(f"interrupted: finished episodes are in {plan.partial_path}; rerun with --resume")
             raise
-    records = merge_records(kept, new)
-    write_results(results_path, records)
-    partial_path.unlink(missing_ok=True)
-    return records
+    return finish_sweep(plan, new)
 
 
 def set_aside_partial(partial_path: Path) -> Path | None:
