@@ -304,6 +304,30 @@ def _add_generalise(sub) -> None:
     add_sweep_arguments(p, "generalisation")
 
 
+# -- conditions -------------------------------------------------------------------------
+def _add_conditions(sub) -> None:
+    # The defaults live in bamax.experiments.conditions (not imported here: `bamax --help` stays light).
+    p = sub.add_parser(
+        "conditions", help="every method under every communication range x stall probability; one table and plot"
+    )
+    p.add_argument("--sizes", type=positive_int, nargs="+", help="square grid sizes (default 20 40)")
+    p.add_argument(
+        "--ranges", help="comma-separated communication ranges R, integers >= 0 or inf (default 0,1,2,4,8,inf)"
+    )
+    p.add_argument("--stalls", help="comma-separated stall probabilities 0 <= P < 1 (default 0,0.1,0.3)")
+    p.add_argument("--mazes", type=int_in(1, 100_000), help="mazes per size (default 20: the study in 15 minutes)")
+    p.add_argument(
+        "--methods", help="comma-separated method names (default: every default benchmark method and pocket-assigned)"
+    )
+    p.add_argument("--agents", type=agent_count, default=4, help="agents per maze (default 4)")
+    p.add_argument("--seed", type=sweep_seed, help="derive maze seeds from S (default: the documented evaluation set)")
+    p.add_argument("--out", default="results/conditions", help="output folder (default results/conditions/)")
+    p.add_argument("--workers", type=int_in(1, 1024), help="worker processes (default: CPU cores)")
+    p.add_argument("--checkpoint", help="policy checkpoint for learned methods (default: shipped model)")
+    p.add_argument("--resume", action="store_true", help="skip the conditions and episodes already in --out")
+    p.add_argument("--no-plots", action="store_true", help="skip conditions.png")
+
+
 # -- train ------------------------------------------------------------------------------
 def _add_train(sub) -> None:
     p = sub.add_parser("train", help="train a learned policy: bamax (rollouts) or bamax-paper (the paper's DQN)")
@@ -376,6 +400,7 @@ _COMMANDS = {
     "episode": (_add_episode, "bamax.experiments.episode:main"),
     "benchmark": (_add_benchmark, "bamax.experiments.benchmark:main"),
     "generalise": (_add_generalise, "bamax.experiments.generalise:main"),
+    "conditions": (_add_conditions, "bamax.experiments.conditions:main"),
     "train": (_add_train, "bamax.learner.recipes:main"),
     "view": (_add_view, "bamax.viz.viewer:main"),
     "train-seeds": (_add_train_seeds, "bamax.experiments.train_seeds:main"),
