@@ -73,7 +73,12 @@ def range_rank(comm_range: int | str) -> float:
 
 def parse_ranges(text: str) -> list[int | str]:
     """``--ranges``: integers ``>= 0`` and ``inf`` (SPEC section 10), sorted, each once."""
-    values = {check_comm_range(item) for item in _items(text, "--ranges")}
+    values = set()
+    for item in _items(text, "--ranges"):
+        try:
+            values.add(check_comm_range(item))
+        except BamaxError as exc:
+            raise BamaxError(f"--ranges: {exc}") from None
     return sorted(values, key=range_rank)
 
 
@@ -85,7 +90,10 @@ def parse_stalls(text: str) -> list[float]:
             number = float(item)
         except ValueError:
             raise BamaxError(f"--stalls: {item[:40]!r} is not a number 0 <= P < 1") from None
-        values.add(check_stall(number))
+        try:
+            values.add(check_stall(number))
+        except BamaxError as exc:
+            raise BamaxError(f"--stalls: {exc}") from None
     return sorted(values)
 
 
