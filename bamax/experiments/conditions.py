@@ -354,10 +354,32 @@ def range_positions(ranges: list) -> dict:
     return {r: (top + gap if r == UNLIMITED_RANGE else float(r)) for r in ranges}
 
 
+def _plot_method(ax, method: str, points: list[tuple]) -> None:
+    """One method's line: solid over the finite ranges, dotted on to ``inf`` (no range lies
+    between the largest finite one and ``inf``: the segment is no interpolation)."""
+    if not points:
+        return
+    style = {"lw": 2.4, "color": "black", "zorder": 3} if method == report.FOCUS else {"lw": 1.2}
+    finite = [(px, y) for px, y, r in points if r != UNLIMITED_RANGE]
+    xs, ys = zip(*(finite or [points[0][:2]]))
+    (line,) = ax.plot(xs, ys, marker="o", ms=3, label=report._label(method), **style)
+    if points[-1][2] == UNLIMITED_RANGE:
+        tail = points[-2:] if finite else points[-1:]
+        style |= {"color": line.get_color()}
+        ax.plot([p[0] for p in tail], [p[1] for p in tail], ls=":", marker="o", ms=3, **style)
+
+
+def _minor_label(value: float, _position) -> str:
+    """Label the log axis's 2s and 5s too (the study's steps span less than two decades)."""
+    mantissa = round(value / 10 ** math.floor(math.log10(value))) if value > 0 else 0
+    return f"{value:g}" if mantissa in (2, 5) else ""
+
+
 def save_plot(study: dict, path: Path) -> None:
     """Mean steps against R (log scale), one line per method, one panel per size x P."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter
 
     from bamax.experiments.plots import _save_figure
 
@@ -371,13 +393,11 @@ def save_plot(study: dict, path: Path) -> None:
         for j, stall in enumerate(stalls):
             ax = axes[i, j]
             for method in study["methods"]:
-                points = [(x[r], cells.get((rows, cols, method, r, stall))) for r in ranges]
-                points = [(px, c["steps"]["mean"]) for px, c in points if c is not None]
-                if points:
-                    xs, ys = zip(*points)
-                    style = {"lw": 2.4, "color": "black"} if method == report.FOCUS else {"lw": 1.2}
-                    ax.plot(xs, ys, marker="o", ms=3, label=report._label(method), **style)
+                points = [(r, cells.get((rows, cols, method, r, stall))) for r in ranges]
+                _plot_method(ax, method, [(x[r], c["steps"]["mean"], r) for r, c in points if c is not None])
             ax.set_yscale("log")
+            ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+            ax.yaxis.set_minor_formatter(FuncFormatter(_minor_label))
             ax.set_xticks([x[r] for r in ranges], [str(r) for r in ranges], fontsize=8)
             ax.set_title(f"{report.grid_label(rows, cols)}, P = {stall:g}", fontsize=9)
             ax.set_xlabel("communication range R", fontsize=8)
