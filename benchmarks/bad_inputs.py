@@ -375,6 +375,9 @@ CASES: list[tuple[str, list[str]]] = [
         "generalise: non-integer --max-steps",
         ["generalise", "--methods", "dfs", "--max-steps", "many", "--out", "results"],
     ),
+    ("conditions: negative range", ["conditions", "--methods", "dfs", "--ranges", "0,-1,inf", "--out", "results"]),
+    ("conditions: empty item in --ranges", ["conditions", "--methods", "dfs", "--ranges", "0,,2", "--out", "results"]),
+    ("conditions: stall 1", ["conditions", "--methods", "dfs", "--stalls", "0,1", "--out", "results"]),
     (
         "benchmark: unknown family in a list",
         ["benchmark", "--methods", "dfs", "--family", "paper,spiral", "--out", "results"],
