@@ -109,3 +109,8 @@ def test_lists_are_sorted_and_deduplicated():
     assert conditions.parse_ranges("inf, 4,0,4") == [0, 4, "inf"]
     assert conditions.parse_stalls("0.3,0,0.30") == [0.0, 0.3]
     assert conditions.range_positions([0, 8, "inf"])["inf"] > 8
+
+
+def test_two_close_stalls_get_two_folders():
+    names = {conditions.condition_folder(2, p) for p in conditions.parse_stalls("0.1,0.10000001,0")}
+    assert names == {"R2-P0.1", "R2-P0.10000001", "R2-P0"}

@@ -97,9 +97,16 @@ def parse_stalls(text: str) -> list[float]:
     return sorted(values)
 
 
+def stall_text(stall: float) -> str:
+    """``P`` as written in folder names and tables: the shortest text that reads back as the
+    same float (``0``, ``0.1``, ``0.10000001``: two probabilities never share a folder)."""
+    text = repr(float(stall))
+    return text[:-2] if text.endswith(".0") else text
+
+
 def condition_folder(comm_range: int | str, stall: float) -> str:
     """The subfolder of one condition: ``R2-P0.1``, ``Rinf-P0``."""
-    return f"R{comm_range}-P{stall:g}"
+    return f"R{comm_range}-P{stall_text(stall)}"
 
 
 def study_methods(args) -> list[str]:
@@ -278,7 +285,7 @@ def _size_section(rows: int, cols: int, study: dict) -> list[str]:
     grid = report.grid_label(rows, cols)
     out = [f"## {grid}", ""]
     for stall in stalls:
-        out += [f"### {grid}: mean steps, P = {stall:g}", ""]
+        out += [f"### {grid}: mean steps, P = {stall_text(stall)}", ""]
         body = [[report._label(m)] + [_steps_cell(cells.get((m, r, stall))) for r in ranges] for m in methods]
         out += report._table(["Method"] + [f"R = {r}" for r in ranges], body) + [""]
     out += [
@@ -292,7 +299,7 @@ def _size_section(rows: int, cols: int, study: dict) -> list[str]:
         for stall in stalls:
             row = [cells.get((m, r, stall)) for r in ranges]
             body.append(
-                [f"{report._label(m)}, P = {stall:g}"]
+                [f"{report._label(m)}, P = {stall_text(stall)}"]
                 + ["—" if c is None else f"{c['complete']}/{c['unreachable']}/{c['capped']}" for c in row]
             )
     out += report._table(["Method"] + [f"R = {r}" for r in ranges], body) + [""]
@@ -312,7 +319,9 @@ def _leader_section(grid: str, rows: int, cols: int, study: dict) -> list[str]:
     for x in leaders:
         f = x["focus"]
         if f is None:
-            body.append([str(x["comm_range"]), f"{x['stall']:g}", x["best"], report._fmt(x["best_steps"])] + ["—"] * 4)
+            body.append(
+                [str(x["comm_range"]), stall_text(x["stall"]), x["best"], report._fmt(x["best_steps"])] + ["—"] * 4
+            )
             continue
         p = f["paired"]
         diff = "—"
@@ -320,7 +329,7 @@ def _leader_section(grid: str, rows: int, cols: int, study: dict) -> list[str]:
             stat = {"mean": p["mean_difference"], "ci_low": p["ci_low"], "ci_high": p["ci_high"]}
             diff = f"{report._cell(stat)} ({p['faster']}/{p['slower']})"
         body.append(
-            [str(x["comm_range"]), f"{x['stall']:g}", x["best"], report._fmt(x["best_steps"]), str(f["rank"])]
+            [str(x["comm_range"]), stall_text(x["stall"]), x["best"], report._fmt(x["best_steps"]), str(f["rank"])]
             + [report._fmt(f["steps"]), f"{f['best_other']} ({report._fmt(f['best_other_steps'])})", diff]
         )
     header = ["R", "P", "best", "its steps", f"{report.FOCUS} rank", f"{report.FOCUS} steps", "best other", "Δ"]
@@ -335,7 +344,7 @@ def to_markdown(study: dict) -> str:
         f"{study['episodes']} episodes: {len(study['methods'])} methods, {study['agents']} agents, "
         f"{study['mazes']} mazes per size ({seeds}), communication range R in "
         f"{', '.join(map(str, study['ranges']))} and stall probability P in "
-        f"{', '.join(f'{p:g}' for p in study['stalls'])} (SPEC section 10; docs/conditions.md). "
+        f"{', '.join(stall_text(p) for p in study['stalls'])} (SPEC section 10; docs/conditions.md). "
         "Mean steps [95% bootstrap CI]; `>` marks a mean with capped episodes (a lower estimate). "
         "Each condition's own benchmark report is in its subfolder (`R2-P0.1/table.md`).",
         "",
@@ -399,7 +408,7 @@ def save_plot(study: dict, path: Path) -> None:
             ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
             ax.yaxis.set_minor_formatter(FuncFormatter(_minor_label))
             ax.set_xticks([x[r] for r in ranges], [str(r) for r in ranges], fontsize=8)
-            ax.set_title(f"{report.grid_label(rows, cols)}, P = {stall:g}", fontsize=9)
+            ax.set_title(f"{report.grid_label(rows, cols)}, P = {stall_text(stall)}", fontsize=9)
             ax.set_xlabel("communication range R", fontsize=8)
             ax.set_ylabel("mean steps", fontsize=8)
             ax.grid(alpha=0.3, which="both")
