@@ -114,3 +114,12 @@ def test_lists_are_sorted_and_deduplicated():
 def test_two_close_stalls_get_two_folders():
     names = {conditions.condition_folder(2, p) for p in conditions.parse_stalls("0.1,0.10000001,0")}
     assert names == {"R2-P0.1", "R2-P0.10000001", "R2-P0"}
+
+
+def test_help_states_the_module_defaults(capsys):
+    with pytest.raises(SystemExit):
+        main(["conditions", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"(default {conditions.DEFAULT_MAZES}:" in text
+    assert f"(default {' '.join(map(str, conditions.DEFAULT_SIZES))})" in text
+    assert f"(default {conditions.DEFAULT_RANGES})" in text and f"(default {conditions.DEFAULT_STALLS})" in text
