@@ -232,22 +232,22 @@ def test_recorded_decisions_read_the_own_map():
 
 
 def test_bamax_plays_its_range_model_under_a_finite_range():
-    """The shipped pair: ``bamax_g12`` with the shared map, ``bamax_g12_comm`` (trained under
-    ranges, reading the communication column) with a finite range; ``--checkpoint`` plays one
+    """The shipped pair: ``bamax_g12`` with the shared map and ``R = 0``, ``bamax_g12_comm``
+    (trained under ranges, reading the communication column) with ``1 <= R < inf``; ``--checkpoint`` plays one
     file under every range, and the benchmark's policy fingerprint follows the model played."""
     from argparse import Namespace
 
     from bamax.experiments.benchmark import policy_fingerprint
 
-    for comm_range, model in (("inf", SHIPPED_MODEL), (2, RANGE_MODEL)):
+    for comm_range, model in (("inf", SHIPPED_MODEL), (0, SHIPPED_MODEL), (2, RANGE_MODEL)):
         default = run_method("bamax", 10, 10, SEEDS, 4, comm_range=comm_range)
         chosen = run_method("bamax", 10, 10, SEEDS, 4, comm_range=comm_range, checkpoint=model)
         np.testing.assert_array_equal(default.steps, chosen.steps)
         np.testing.assert_array_equal(default.pos, chosen.pos)
     other = run_method("bamax", 10, 10, SEEDS, 4, comm_range=2, checkpoint=SHIPPED_MODEL)
     assert not np.array_equal(other.steps, default.steps)  # the two models play differently
-    prints = {r: policy_fingerprint("bamax", Namespace(comm_range=r, checkpoint=None)) for r in ("inf", 2, 0)}
-    assert prints["inf"] != prints[2] == prints[0]
+    prints = {r: policy_fingerprint("bamax", Namespace(comm_range=r, checkpoint=None)) for r in ("inf", 0, 1, 8)}
+    assert prints["inf"] == prints[0] != prints[1] == prints[8]
 
 
 def test_the_range_model_records_its_recipe():

@@ -67,8 +67,18 @@ MASKS = ("unexplored", "open", "none")
 MODELS = Path(__file__).resolve().parent.parent / "models"
 #: ``bamax``'s shipped move scorer and ``bamax-paper``'s shipped network (both trained on G10).
 SHIPPED_MODEL = MODELS / "bamax_g12.safetensors"
-#: ``bamax``'s shipped move scorer for a finite communication range (trained under ranges 0-8 and inf).
+#: ``bamax``'s shipped move scorer for a communication range ``1 <= R < inf`` (trained under
+#: ranges 0-8 and inf; docs/conditions.md, "Training with a communication range").
 RANGE_MODEL = MODELS / "bamax_g12_comm.safetensors"
+
+
+def uses_range_model(comm_range: object) -> bool:
+    """Whether ``bamax``'s default model under ``comm_range`` is :data:`RANGE_MODEL`: a finite
+    range of at least 1. With ``R = 0`` nobody ever merges, and the shipped model, whose agents
+    keep apart, explores faster than the range model (measured; docs/conditions.md)."""
+    return comm_range != "inf" and int(cast(int, comm_range)) >= 1
+
+
 PAPER_MODEL = MODELS / "bamax_paper_g10.safetensors"
 
 
@@ -167,7 +177,7 @@ def checkpoint_for(method: str, checkpoint=None, comm_range: object = "inf") -> 
     if method not in LEARNED:
         return None
     default, architecture = LEARNED[method]
-    if method == "bamax" and comm_range != "inf":
+    if method == "bamax" and uses_range_model(comm_range):
         default = RANGE_MODEL
     if checkpoint is None:
         return default
@@ -375,10 +385,10 @@ class BamaxExplorer(AssistedExplorer):
     """``bamax``: the move scorer explores, coordinated backtrack assistance gets agents unstuck.
 
     ``checkpoint=None`` loads the shipped models: ``bamax/models/bamax_g12.safetensors`` plays
-    the shared map (``comm_range`` inf), ``bamax/models/bamax_g12_comm.safetensors``, trained
-    under communication ranges, a world with a finite range (chosen at ``reset``;
-    docs/conditions.md). ``checkpoint=`` plays that file under every condition, ``network=``
-    an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
+    the shared map (``comm_range`` inf) and ``R = 0``, ``bamax/models/bamax_g12_comm.safetensors``,
+    trained under communication ranges, a world with a range ``1 <= R < inf`` (chosen at
+    ``reset``: :func:`uses_range_model`; docs/conditions.md). ``checkpoint=`` plays that file
+    under every condition, ``network=`` an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
     """
 
     name = "bamax"
@@ -405,8 +415,7 @@ class BamaxExplorer(AssistedExplorer):
 
     def reset(self, world, keys) -> None:
         if self.by_condition:
-            finite = getattr(world, "known", None) is not None
-            network, self.config = load_move_weights(RANGE_MODEL if finite else None)
+            network, self.config = load_move_weights(RANGE_MODEL if uses_range_model(world.comm_range) else None)
             self.network = cast(MovePolicy, self.policy).network = network
         super().reset(world, keys)
 
