@@ -11,6 +11,7 @@ import argparse
 import sys
 from importlib import import_module
 
+from bamax.core import startup
 from bamax.core.errors import BamaxError
 from bamax.core.untrusted import MAX_STEPS as UNTRUSTED_MAX_STEPS
 from bamax.maze.flags import maze_kind_from_args, shape_from_args
@@ -394,19 +395,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    own_process = argv is None  # the console script or python -m bamax.cli (bamax/core/startup.py)
+    if own_process:
+        startup.hold_collector()
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:
             raise BamaxError("give a command: " + ", ".join(_COMMANDS))
         check_nonempty(args)
         module, function = _COMMANDS[args.command][1].split(":")
-        return int(getattr(import_module(module), function)(args) or 0)
+        command = getattr(import_module(module), function)
+        if own_process:
+            startup.release_collector()
+        return int(command(args) or 0)
     except BamaxError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if own_process:
+            startup.skip_final_collections()
 
 
 if __name__ == "__main__":
