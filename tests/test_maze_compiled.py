@@ -139,7 +139,8 @@ def test_importing_the_maze_package_compiles_nothing():
     import sys
 
     code = (
-        "import sys, bamax.maze\n"
+        "import sys\n"
+        "from bamax.maze import *  # every name the package offers, so every module of it\n"
         "from numba.core.registry import CPUDispatcher\n"
         "kernels = [f for name, m in list(sys.modules.items()) if name.startswith('bamax.maze')\n"
         "           for f in vars(m).values() if isinstance(f, CPUDispatcher)]\n"

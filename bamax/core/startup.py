@@ -34,6 +34,9 @@ def release_collector() -> None:
 
 
 def skip_final_collections() -> None:
-    """At exit: every live object to the permanent generation, so the interpreter's last
-    collections do not walk (and tear down) start-up's objects one by one."""
+    """At the end: every live object to the permanent generation, so the interpreter's last
+    collections do not walk (and tear down) start-up's objects one by one. The collector is
+    left on, as it was before :func:`hold_collector` (a command that failed during its
+    imports never reached :func:`release_collector`)."""
     gc.freeze()
+    gc.enable()

@@ -11,12 +11,53 @@
 
 A new family is one generator class in ``families.py`` (a new shape: one mask function
 in ``shapes.py``); nothing above this package changes.
+
+The names below are loaded on first use: importing one module of the package (the CLI
+imports ``flags``) does not import numpy and numba with the generators (docs/architecture.md,
+"Start-up").
 """
 
-from bamax.maze.families import FAMILIES, check_family, generate_maze, make_generator
-from bamax.maze.generator import MazeGenerator
-from bamax.maze.shapes import SHAPES, load_mask_file, shape_mask
-from bamax.maze.types import MAZE_FORMAT, Maze, check_agents, start_cells
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from bamax.maze.families import FAMILIES, check_family, generate_maze, make_generator
+    from bamax.maze.generator import MazeGenerator
+    from bamax.maze.shapes import SHAPES, load_mask_file, shape_mask
+    from bamax.maze.types import MAZE_FORMAT, Maze, check_agents, start_cells
+
+#: Each re-exported name -> the module that defines it.
+_HOMES = {
+    "FAMILIES": "families",
+    "check_family": "families",
+    "generate_maze": "families",
+    "make_generator": "families",
+    "MazeGenerator": "generator",
+    "SHAPES": "shapes",
+    "load_mask_file": "shapes",
+    "shape_mask": "shapes",
+    "MAZE_FORMAT": "types",
+    "Maze": "types",
+    "check_agents": "types",
+    "start_cells": "types",
+}
+
+
+def __getattr__(name: str) -> object:
+    """``bamax.maze.Maze`` and the other names: import their module the first time one is asked for."""
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'bamax.maze' has no attribute {name!r}")
+    value = getattr(import_module(f"bamax.maze.{home}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOMES))
+
 
 __all__ = [
     "FAMILIES",
