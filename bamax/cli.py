@@ -137,8 +137,8 @@ def add_shape_arguments(parser: argparse.ArgumentParser, required: bool = True) 
 
 def add_maze_kind_arguments(parser: argparse.ArgumentParser, several: bool = False) -> None:
     """``--family``, ``--shape`` and ``--mask FILE`` (SPEC section 9)."""
-    from bamax.maze.families import FAMILIES
-    from bamax.maze.shapes import SHAPES
+    from bamax.maze.names import FAMILY_NAMES as FAMILIES
+    from bamax.maze.names import SHAPE_NAMES as SHAPES
 
     many = " (comma-separated list: a sweep)" if several else ""
     parser.add_argument("--family", help=f"maze family{many}: {', '.join(FAMILIES)} (default paper)")

@@ -53,10 +53,23 @@ def test_the_command_line_module_imports_no_numerics():
     """``bamax --help``, a bad flag and the parser need neither numpy nor numba (nor torch)."""
     code = (
         "import sys, bamax.cli, bamax.maze, bamax.maze.flags\n"
+        "bamax.cli.build_parser()\n"
+        "assert bamax.cli.main(['episode', '--size', '0']) == 2\n"
         "heavy = [m for m in ('numpy', 'numba', 'scipy', 'torch') if m in sys.modules]\n"
         "print(','.join(heavy) or 'none')\n"
     )
     assert _python("-c", code).strip() == "none"
+
+
+def test_the_help_texts_names_are_the_generators_and_shapes():
+    from bamax.maze.families import FAMILIES
+    from bamax.maze.names import FAMILY_NAMES, SHAPE_NAMES
+    from bamax.maze.shapes import SHAPES, shape_mask
+
+    assert FAMILIES == FAMILY_NAMES
+    assert SHAPES == SHAPE_NAMES
+    for shape in SHAPE_NAMES:
+        assert shape_mask(shape, 8, 8, 0).any()
 
 
 def test_the_maze_package_loads_its_names_on_first_use():

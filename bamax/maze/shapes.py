@@ -33,9 +33,10 @@ from numba import njit
 
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import cube_coords, neighbour_table
+from bamax.maze.names import SHAPE_NAMES
 from bamax.maze.pcg import next_double, stream_state
 
-SHAPES = ("rect", "hexagon", "ring", "lshape", "blob")
+SHAPES = SHAPE_NAMES
 #: The paper's shape, the default of every maze: every cell of the grid.
 RECT = "rect"
 CUSTOM = "custom"

@@ -25,6 +25,7 @@ import numpy as np
 
 from bamax.core.errors import MazeError
 from bamax.maze.hexgrid import NUM_DIRECTIONS, neighbour_table, opposite
+from bamax.maze.names import FAMILY_NAMES as NAMES_OF_FAMILIES
 from bamax.maze.pcg import permutation, stream_state
 from bamax.maze.shapes import CUSTOM, RECT, SHAPES, check_mask, check_shape, shape_mask
 
@@ -36,9 +37,9 @@ PAPER = "paper"
 #: Stream tag of the starts of a seed (the maze draws from its own, ``generator._MAZE_STREAM``).
 _STARTS_STREAM = 1
 ALL_WALLS = (1 << NUM_DIRECTIONS) - 1
-#: The families a maze file may name: :data:`bamax.maze.families.FAMILIES`, restated here
-#: because the reader sits below the generators (a test holds the two equal).
-FAMILY_NAMES = ("paper", "perfect", "braid", "rooms", "open")
+#: The families a maze file may name (:data:`bamax.maze.families.FAMILIES`; the reader sits
+#: below the generators, so the names come from :mod:`bamax.maze.names`).
+FAMILY_NAMES = NAMES_OF_FAMILIES
 #: Largest seed: seeds feed numpy's int64 arrays (``vector_env``'s ``maze_seeds``).
 MAX_SEED = 2**63 - 1
 
