@@ -1,17 +1,17 @@
 """A ``bamax`` command's own process: its cyclic garbage collector during start-up and at exit.
 
-Start-up allocates a few hundred thousand objects that live as long as the process (numpy's,
+Start-up allocates about 120 000 tracked objects that live as long as the process (numpy's,
 numba's and bamax's modules, numba's typing registries, the loaded kernels) and frees almost
 none of them in cycles. Python's cyclic collector still walks them: each full collection
 during the imports and each of the interpreter's last collections at exit visits every one.
 For ``bamax episode --size 10 --method bamax`` that was about 0.25 s of collections during
-start-up and 0.2-0.5 s of teardown after the output was written, out of about 1.5 s
-(docs/architecture.md, "Start-up").
+start-up and 0.6-0.7 s of wall time from the end of the command to the exit of the process
+on a loaded machine (0.1 s now), out of 1.5-3 s (docs/architecture.md, "Start-up").
 
 So a command's own process (the ``bamax`` console script, ``python -m bamax.cli``; not a
 test or a program calling :func:`bamax.cli.main` with arguments) holds the collector while it
 imports, moves what the imports made to the permanent generation (:func:`gc.freeze`, which
-later collections skip, and which forked benchmark workers share without copying), and
+later collections skip, and which ``fork``-started benchmark workers share without copying), and
 freezes again before it exits. Objects are still freed by reference counting all along; only
 the search for unreachable cycles among start-up objects is skipped. Nothing here changes
 what a command computes or writes.
