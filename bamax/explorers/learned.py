@@ -53,6 +53,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -66,6 +67,18 @@ MASKS = ("unexplored", "open", "none")
 MODELS = Path(__file__).resolve().parent.parent / "models"
 #: ``bamax``'s shipped move scorer and ``bamax-paper``'s shipped network (both trained on G10).
 SHIPPED_MODEL = MODELS / "bamax_g12.safetensors"
+#: ``bamax``'s shipped move scorer for a communication range ``1 <= R < inf`` (trained under
+#: ranges 0-8 and inf; docs/conditions.md, "Training with a communication range").
+RANGE_MODEL = MODELS / "bamax_g12_comm.safetensors"
+
+
+def uses_range_model(comm_range: object) -> bool:
+    """Whether ``bamax``'s default model under ``comm_range`` is :data:`RANGE_MODEL`: a finite
+    range of at least 1. With ``R = 0`` nobody ever merges, and the shipped model, whose agents
+    keep apart, explores faster than the range model (measured; docs/conditions.md)."""
+    return comm_range != "inf" and int(cast(int, comm_range)) >= 1
+
+
 PAPER_MODEL = MODELS / "bamax_paper_g10.safetensors"
 
 
@@ -156,13 +169,16 @@ LEARNED = {
 }
 
 
-def checkpoint_for(method: str, checkpoint=None) -> Path | None:
+def checkpoint_for(method: str, checkpoint=None, comm_range: object = "inf") -> Path | None:
     """The checkpoint ``method`` runs on: ``checkpoint`` if it holds that method's kind of
-    network (``--checkpoint`` serves every learned method it fits), else the shipped one;
-    None for a method that learns nothing. An unreadable file is a CheckpointError."""
+    network (``--checkpoint`` serves every learned method it fits), else the shipped one
+    (``bamax`` under a finite ``comm_range``: :data:`RANGE_MODEL`); None for a method that
+    learns nothing. An unreadable file is a CheckpointError."""
     if method not in LEARNED:
         return None
     default, architecture = LEARNED[method]
+    if method == "bamax" and uses_range_model(comm_range):
+        default = RANGE_MODEL
     if checkpoint is None:
         return default
     found = _architecture_name(checkpoint)
@@ -321,6 +337,7 @@ def assigned_explorer(scorer, override: np.ndarray | None = None, record: bool =
             raise ValueError(f"override must be (B, 3) rows (step, agent, move), got shape {override.shape}")
     explorer.override = override
     explorer.recorder = Recorder() if record else None
+    explorer.own_maps = True  # as bamax: every rule reads the agent's own map
     return explorer
 
 
@@ -367,8 +384,11 @@ class BamaxPaperExplorer(AssistedExplorer):
 class BamaxExplorer(AssistedExplorer):
     """``bamax``: the move scorer explores, coordinated backtrack assistance gets agents unstuck.
 
-    ``checkpoint=None`` loads the shipped model (``bamax/models/bamax_g12.safetensors``),
-    ``network=`` uses an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
+    ``checkpoint=None`` loads the shipped models: ``bamax/models/bamax_g12.safetensors`` plays
+    the shared map (``comm_range`` inf) and ``R = 0``, ``bamax/models/bamax_g12_comm.safetensors``,
+    trained under communication ranges, a world with a range ``1 <= R < inf`` (chosen at
+    ``reset``: :func:`uses_range_model`; docs/conditions.md). ``checkpoint=`` plays that file
+    under every condition, ``network=`` an in-memory :class:`~bamax.models.move_scorer.MoveQNetwork`.
     """
 
     name = "bamax"
@@ -383,6 +403,8 @@ class BamaxExplorer(AssistedExplorer):
         stall_limit: int | None = None,
     ):
         self.config: dict = {}
+        #: whether the model follows the world's condition (the shipped pair, ``reset``)
+        self.by_condition = network is None and checkpoint is None
         if network is None:
             network, self.config = load_move_weights(checkpoint)
         # (``threads``: kept for the command line; inference is compiled and single-threaded)
@@ -390,6 +412,12 @@ class BamaxExplorer(AssistedExplorer):
             MovePolicy(network), patience=patience, stall_limit=stall_limit, assistance="assigned", claims=True
         )
         self.network = network
+
+    def reset(self, world, keys) -> None:
+        if self.by_condition:
+            network, self.config = load_move_weights(RANGE_MODEL if uses_range_model(world.comm_range) else None)
+            self.network = cast(MovePolicy, self.policy).network = network
+        super().reset(world, keys)
 
 
 class PocketAssignedExplorer(AssistedExplorer):
