@@ -313,9 +313,17 @@ def _add_conditions(sub) -> None:
     )
     p.add_argument("--sizes", type=positive_int, nargs="+", help="square grid sizes (default 20 40)")
     p.add_argument(
-        "--ranges", help="comma-separated communication ranges R, integers >= 0 or inf (default 0,1,2,4,8,inf)"
+        "--ranges",
+        "--comm-range",
+        dest="ranges",
+        help="comma-separated communication ranges R, integers >= 0 or inf (default 0,1,2,4,8,inf)",
     )
-    p.add_argument("--stalls", help="comma-separated stall probabilities 0 <= P < 1 (default 0,0.1,0.3)")
+    p.add_argument(
+        "--stalls",
+        "--stall",
+        dest="stalls",
+        help="comma-separated stall probabilities 0 <= P < 1 (default 0,0.1,0.3)",
+    )
     p.add_argument("--mazes", type=int_in(1, 100_000), help="mazes per size (default 20: the study in 15 minutes)")
     p.add_argument(
         "--methods", help="comma-separated method names (default: every default benchmark method and pocket-assigned)"
@@ -380,6 +388,8 @@ def _add_train_seeds(sub) -> None:
     p.add_argument("--episodes", type=int_in(1, 100_000_000), help="training episodes")
     p.add_argument("--reward", help="reward function (see bamax train --help)")
     p.add_argument("--agents", type=agent_count, help="agents per maze")
+    p.add_argument("--comm-range", metavar="R[,R...]", help="as bamax train --comm-range (bamax recipe)")
+    p.add_argument("--stall", type=stall_probability, metavar="P", help="as bamax train --stall (bamax recipe)")
     p.add_argument(
         "--set",
         action="append",

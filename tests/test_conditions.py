@@ -123,3 +123,23 @@ def test_help_states_the_module_defaults(capsys):
     assert f"(default {conditions.DEFAULT_MAZES}:" in text
     assert f"(default {' '.join(map(str, conditions.DEFAULT_SIZES))})" in text
     assert f"(default {conditions.DEFAULT_RANGES})" in text and f"(default {conditions.DEFAULT_STALLS})" in text
+
+
+def test_the_spec_flags_name_one_condition():
+    """SPEC section 10: ``--comm-range R`` and ``--stall P`` wherever ``--agents`` is accepted;
+    here they are the one-item spellings of ``--ranges`` / ``--stalls``."""
+    from bamax.cli import build_parser
+
+    args = build_parser().parse_args(["conditions", "--comm-range", "2", "--stall", "0.1"])
+    assert conditions.parse_ranges(args.ranges) == [2] and conditions.parse_stalls(args.stalls) == [0.1]
+
+
+def test_train_seeds_passes_the_conditions_to_each_run():
+    from bamax.cli import build_parser
+    from bamax.experiments.train_seeds import train_arguments
+
+    args = build_parser().parse_args(["train-seeds", "--seeds", "3", "--out", "o", "--comm-range", "1,inf"])
+    args.stall = 0.2
+    argv = train_arguments(args, 3)
+    assert argv[argv.index("--comm-range") + 1] == "1,inf" and argv[argv.index("--stall") + 1] == "0.2"
+    assert build_parser().parse_args(argv).comm_range == "1,inf"

@@ -21,7 +21,7 @@ from pathlib import Path
 from bamax.core.errors import BamaxError
 from bamax.experiments import ray_runner
 
-PASSED_FLAGS = ("recipe", "size", "episodes", "reward", "agents")
+PASSED_FLAGS = ("recipe", "size", "episodes", "reward", "agents", "comm_range", "stall")
 
 
 def train_arguments(args, seed: int) -> list[str]:
@@ -30,7 +30,7 @@ def train_arguments(args, seed: int) -> list[str]:
     for flag in PASSED_FLAGS:
         value = getattr(args, flag, None)
         if value is not None:
-            argv += [f"--{flag}", str(value)]
+            argv += [f"--{flag.replace('_', '-')}", str(value)]
     for override in getattr(args, "set", None) or []:
         argv += ["--set", override]
     return argv
