@@ -258,3 +258,14 @@ def test_the_range_model_records_its_recipe():
     assert sidecar["architecture"]["name"] == "bamax-move-q" and sidecar["architecture"]["features"] == 14
     assert config["recipe"] == "bamax" and config["init"] == "shipped" and config["features"] == 14
     assert "inf" in config["comm_range"].split(",") and "0" in config["comm_range"].split(",")
+
+
+@pytest.mark.parametrize("method", ["bamax", "pocket-assigned", "nearest-frontier"])
+def test_two_agents_that_never_talk_do_not_block_each_other_in_a_dead_end(method):
+    """Found by the stress test: at ``R = 0`` each agent wants the cell the other stands on (it
+    is unexplored in its own map), one of them in a dead end; the convoy's path onto that cell
+    stalled for good. The convoy now plans around the other agents' cells first."""
+    world = run_method(
+        method, 6, 9, [1127821338], 2, family="perfect", shape="ring", stall=0.45, comm_range=0, max_steps=393
+    )
+    assert world.metrics(0)["end_reason"] == "complete"

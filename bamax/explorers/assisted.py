@@ -188,11 +188,21 @@ class ConvoyRule:
 
     @staticmethod
     def _plan(world: World, b: int, blocked) -> np.ndarray:
-        for i in np.flatnonzero(world.active[b]):
-            own = None if world.known is None else world.known[b, i]  # a finite range: its own map
-            path = bfs.nearest_unexplored_path(world, b, int(i), blocked, own)
-            if path.size:
-                return path
+        """The convoy path: the lowest-index active agent's shortest path to the nearest cell
+        unexplored in its map. With own maps (a finite range) a plan that avoids the other
+        agents' cells is tried first, for every agent in turn: a cell another agent stands on
+        can be unexplored in this agent's map (they never met), and a path onto it stalls
+        for good when that agent cannot move on (a dead end: two agents that never talk, each
+        wanting the other's cell). The plain plan follows (others pushed along the path)."""
+        agents = np.flatnonzero(world.active[b])
+        tries = [blocked] if world.known is None else [_with_agents(world, b, blocked), blocked]
+        for avoid in tries:
+            for i in agents:
+                own = None if world.known is None else world.known[b, i]  # a finite range: its own map
+                cells = avoid[int(i)] if isinstance(avoid, list) else avoid
+                path = bfs.nearest_unexplored_path(world, b, int(i), cells, own)
+                if path.size:
+                    return path
         return np.zeros(0, dtype=np.int64)
 
     def update(self, world: World) -> None:
@@ -201,6 +211,16 @@ class ConvoyRule:
         self.stall = np.where(progress, 0, self.stall + 1)
         self.last_count = count
         self.path_len[progress] = NO_PATH
+
+
+def _with_agents(world: World, b: int, blocked) -> list[np.ndarray]:
+    """Per agent ``i`` of maze ``b``: ``blocked`` and the cells of every other agent."""
+    out = []
+    for i in range(world.num_agents):
+        cells = np.zeros(world.num_cells, dtype=bool) if blocked is None else np.array(blocked, dtype=bool)
+        cells[world.pos[b, np.arange(world.num_agents) != i]] = True
+        out.append(cells)
+    return out
 
 
 def claimed_choices(world: World, scores: np.ndarray, deciding: np.ndarray):
