@@ -318,10 +318,9 @@ def policy_fingerprint(method: str, args) -> str | None:
     Recorded with each episode so that ``--resume`` and ``--merge`` never mix episodes
     of two different policies under one method name.
     """
-    from bamax.explorers.learned import checkpoint_for
     from bamax.models.checkpoint import config_path
 
-    path = checkpoint_for(method, getattr(args, "checkpoint", None), comm_range_of(args))
+    path = method_checkpoint(method, args)
     if path is None:
         return None
     digest = hashlib.sha256(path.read_bytes())
@@ -395,17 +394,21 @@ def check_same_masks(records: list[dict], kinds: list[MazeKind]) -> None:
 
 def check_checkpoint_used(methods: list[str], args) -> None:
     """``--checkpoint`` must fit at least one learned method of the run (else it is a mistake)."""
-    from bamax.explorers.learned import checkpoint_for
-
     given = getattr(args, "checkpoint", None)
-    if given and not any(checkpoint_for(m, given, comm_range_of(args)) == Path(given) for m in methods):
+    if given and not any(method_checkpoint(m, args) == Path(given) for m in methods):
         raise BamaxError(f"--checkpoint {given} fits none of the methods run ({', '.join(methods)})")
 
 
-def explorer_options(method: str, args) -> dict:
+def method_checkpoint(method: str, args) -> Path | None:
+    """The checkpoint ``method`` plays in this sweep (``--checkpoint`` or the shipped one for its
+    ``--comm-range``; :func:`bamax.explorers.learned.checkpoint_for`), None if it learns nothing."""
     from bamax.explorers.learned import checkpoint_for
 
-    path = checkpoint_for(method, getattr(args, "checkpoint", None), comm_range_of(args))
+    return checkpoint_for(method, getattr(args, "checkpoint", None), comm_range_of(args))
+
+
+def explorer_options(method: str, args) -> dict:
+    path = method_checkpoint(method, args)
     return {} if path is None else {"checkpoint": str(path)}
 
 

@@ -194,13 +194,11 @@ class ConvoyRule:
         can be unexplored in this agent's map (they never met), and a path onto it stalls
         for good when that agent cannot move on (a dead end: two agents that never talk, each
         wanting the other's cell). The plain plan follows (others pushed along the path)."""
-        agents = np.flatnonzero(world.active[b])
-        tries = [blocked] if world.known is None else [_with_agents(world, b, blocked), blocked]
-        for avoid in tries:
-            for i in agents:
+        for around_others in (True, False) if world.known is not None else (False,):
+            for i in np.flatnonzero(world.active[b]):
                 own = None if world.known is None else world.known[b, i]  # a finite range: its own map
-                cells = avoid[int(i)] if isinstance(avoid, list) else avoid
-                path = bfs.nearest_unexplored_path(world, b, int(i), cells, own)
+                avoid = _and_other_agents(world, b, int(i), blocked) if around_others else blocked
+                path = bfs.nearest_unexplored_path(world, b, int(i), avoid, own)
                 if path.size:
                     return path
         return np.zeros(0, dtype=np.int64)
@@ -213,14 +211,11 @@ class ConvoyRule:
         self.path_len[progress] = NO_PATH
 
 
-def _with_agents(world: World, b: int, blocked) -> list[np.ndarray]:
-    """Per agent ``i`` of maze ``b``: ``blocked`` and the cells of every other agent."""
-    out = []
-    for i in range(world.num_agents):
-        cells = np.zeros(world.num_cells, dtype=bool) if blocked is None else np.array(blocked, dtype=bool)
-        cells[world.pos[b, np.arange(world.num_agents) != i]] = True
-        out.append(cells)
-    return out
+def _and_other_agents(world: World, b: int, agent: int, blocked) -> np.ndarray:
+    """``(N,)``: ``blocked`` (or nothing) and the cells of maze ``b``'s agents other than ``agent``."""
+    cells = np.zeros(world.num_cells, dtype=bool) if blocked is None else np.array(blocked, dtype=bool)
+    cells[np.delete(world.pos[b], agent)] = True
+    return cells
 
 
 def claimed_choices(world: World, scores: np.ndarray, deciding: np.ndarray):

@@ -415,7 +415,7 @@ class BamaxExplorer(AssistedExplorer):
 
     def reset(self, world, keys) -> None:
         if self.by_condition:
-            network, self.config = load_move_weights(RANGE_MODEL if uses_range_model(world.comm_range) else None)
+            network, self.config = load_move_weights(checkpoint_for("bamax", comm_range=world.comm_range))
             self.network = cast(MovePolicy, self.policy).network = network
         super().reset(world, keys)
 

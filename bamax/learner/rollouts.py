@@ -95,14 +95,13 @@ class RolloutConfig:
     comm_range: str = "inf"
     """Communication ranges played, comma-separated (integers >= 0 and ``inf``, SPEC section 10):
     every round plays ``mazes_per_round`` mazes of each kind, team size and range, and the ``mix``
-    validation covers every range. A finite range plays step by step (about 10x slower)."""
+    validation covers every range. A finite range plays step by step (several times slower)."""
     stall: float = 0.0
     """Probability that a chosen move is not executed (SPEC section 10), in every episode played."""
     init: str = ""
-    """A ``bamax`` checkpoint to start from (``shipped``: the shipped model; empty: fresh weights,
-    round 0 plays the pocket rule):
-    round 0 plays it, and the fit goes on from its weights; columns it does not read start at 0,
-    so the started network plays exactly as the checkpoint."""
+    """A ``bamax`` checkpoint to start from (``shipped``: the shipped model): round 0 plays it and
+    the fit goes on from its weights; columns it does not read start at 0, so the started network
+    plays exactly as the checkpoint. Empty: fresh weights, round 0 plays the pocket rule."""
     target_scale: str = "steps"
     """``steps``: targets in steps of the team's episode; ``relative``: divided by the played
     episode's length (percent), so that every maze kind and team size weighs alike in the fit."""
