@@ -75,7 +75,11 @@ def test_writes_every_episode_and_recomputable_report(reference, capsys):
         assert r["agents"] == 3 and r["run_seed"] == 0
         assert r["lower_bound"] <= r["steps"] == len(r["coverage"]) - 1
         assert r["coverage"][0] == 3 and r["wall_s"] >= 0
-    # Every number of summary.json and table.md follows from the records alone.
+    # The lines of results.jsonl (the partial file's, reused) are the records' own encoding.
+    assert (reference / "results.jsonl").read_text() == "".join(report.record_line(r) for r in records)
+    # Every number of summary.json and table.md follows from the records alone (computed
+    # afresh: the sweep summarised each finished cell early and remembered the intervals).
+    report.forget_intervals()
     summary = report.summarize(records)
     assert summary == json.loads((reference / "summary.json").read_text())
     assert report.to_markdown(summary) == (reference / "table.md").read_text()
@@ -368,3 +372,14 @@ def test_warm_up_runs_one_short_unit_per_method_before_the_pool_starts():
     ]
     warm = benchmark.warm_up_units(units)
     assert [(u.method, u.rows, u.maze_seeds) for u in warm] == [("dfs", 10, (4,)), ("pocket", 40, (6,))]
+
+
+def test_remembered_intervals_are_those_computed_afresh():
+    values = [float((7 * i * i) % 23) + i / 7 for i in range(30)]
+    first = report.mean_ci(values, "steps|x")
+    first["ci_low"] = -1.0  # a caller's change stays in its own copy
+    report.forget_intervals()
+    fresh = report.mean_ci(values, "steps|x")
+    assert report.mean_ci(values, "steps|x") == fresh and fresh["ci_low"] != -1.0
+    assert report.mean_ci(values[::-1], "steps|x")["mean"] == fresh["mean"]  # another key, same mean
+    assert report.mean_ci(values, "steps|y") != fresh  # the label seeds the bootstrap

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bamax.core.errors import BamaxError
-from bamax.experiments.lower_bound import lower_bound, lower_bounds
+from bamax.experiments.lower_bound import layered_bound, lower_bound, lower_bounds
 from bamax.explorers import make_explorer
 from bamax.maze import generate_maze, start_cells
 from bamax.maze.hexgrid import neighbour_table
@@ -66,6 +66,17 @@ def test_equals_brute_force(rows, cols, k):
         maze = generate_maze(rows, cols, seed)
         starts = start_cells(rows, cols, seed, k)
         assert lower_bound(maze, starts) == brute_force_bound(maze, starts)
+
+
+def test_layered_bound_of_any_distances_follows_its_definition():
+    # Missing cells (-1) do not count; gaps in the distances and one agent per cell too.
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        dist = rng.integers(-1, int(rng.integers(1, 40)), size=int(rng.integers(1, 120)))
+        k = int(rng.integers(1, 12))
+        cells = dist[dist >= 0]
+        expected = max((r + math.ceil((cells > r).sum() / k) for r in range(cells.max(initial=0))), default=0)
+        assert layered_bound(dist, k) == expected
 
 
 def test_equals_brute_force_for_clustered_starts():

@@ -60,6 +60,7 @@ import math
 import os
 import sys
 import time
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
@@ -302,8 +303,10 @@ def merge_records(*sources: list[dict]) -> list[dict]:
     return report.sort_records(merged.values())
 
 
-def write_results(path: Path, records: list[dict]) -> None:
-    atomic_write_text(path, "".join(report.record_line(r) for r in records))
+def write_results(path: Path, records: list[dict], lines: dict[int, str] | None = None) -> None:
+    """``records`` as JSON lines; ``lines`` (``id(record)`` -> line) holds lines already encoded."""
+    lines = lines or {}
+    atomic_write_text(path, "".join(lines.get(id(r)) or report.record_line(r) for r in records))
 
 
 # -- the plan ---------------------------------------------------------------------------
@@ -691,26 +694,58 @@ def plan_sweep(args) -> SweepPlan:
     return plan
 
 
-def finish_sweep(plan: SweepPlan, new: list[dict]) -> list[dict]:
+def finish_sweep(plan: SweepPlan, sink: RecordSink) -> list[dict]:
     """Merge the kept and the new records into ``results.jsonl``; the partial file goes."""
-    records = merge_records(plan.kept, new)
-    write_results(plan.out / RESULTS, records)
+    records = merge_records(plan.kept, sink.new)
+    write_results(plan.out / RESULTS, records, sink.lines)
     plan.partial_path.unlink(missing_ok=True)
     return records
 
 
-def record_sink(partial, new: list[dict], bar):
-    """``on_done`` of :func:`execute`: append a unit's records to the partial file (flushed and
-    synced: a killed run resumes from it), keep them, advance the progress bar."""
+class RecordSink:
+    """``on_done`` of :func:`execute`: appends a unit's records to the partial file (flushed
+    and synced: a killed run resumes from it), keeps them and their lines (``results.jsonl``
+    reuses the lines), advances the progress bar.
 
-    def on_done(records: list[dict]) -> None:
-        partial.write("".join(report.record_line(r) for r in records))
-        partial.flush()
-        os.fsync(partial.fileno())
-        new.extend(records)
-        bar.update(len(records))
+    It also summarises each cell (maze kind, team, grid) as soon as its last planned
+    episode arrives, while the other units run: :func:`bamax.experiments.report.summarize`
+    remembers the bootstrap intervals, so the report at the end only looks them up. A
+    cell's records are all there by then, in the order the report sorts them, so the
+    intervals are the report's own.
+    """
 
-    return on_done
+    def __init__(self, plan: SweepPlan, partial, bar):
+        self.new: list[dict] = []
+        self.lines: dict[int, str] = {}  # id(record) -> its line, for the records in ``new``
+        self.partial, self.bar = partial, bar
+        self.missing: Counter = Counter()  # cell -> episodes still to come
+        for unit in plan.units:
+            self.missing[(unit.family, unit.shape, unit.agents, unit.rows, unit.cols)] += len(unit.maze_seeds)
+        self.cells: dict[tuple, list[dict]] = defaultdict(list)
+        for record in plan.kept:
+            self.cells[report.group_key(record)[:-1]].append(record)
+
+    def __call__(self, records: list[dict]) -> None:
+        lines = [report.record_line(r) for r in records]
+        self.partial.write("".join(lines))
+        self.partial.flush()
+        os.fsync(self.partial.fileno())
+        self.lines.update(zip(map(id, records), lines))
+        self.new.extend(records)
+        self.bar.update(len(records))
+        for record in records:
+            cell = report.group_key(record)[:-1]
+            self.cells[cell].append(record)
+            self.missing[cell] -= 1
+            if self.missing[cell] == 0:
+                self._summarize(self.cells[cell])
+
+    @staticmethod
+    def _summarize(records: list[dict]) -> None:
+        try:
+            report.summarize(records)
+        except BamaxError:
+            pass  # (the report at the end says what is wrong with them)
 
 
 def run_sweep(args) -> list[dict]:
@@ -718,7 +753,6 @@ def run_sweep(args) -> list[dict]:
     plan = plan_sweep(args)
     if plan.kept:
         note(f"resuming: {len(plan.kept)} episodes already recorded, {plan.episodes} to run")
-    new: list[dict] = []
     from tqdm import tqdm
 
     pool = None if plan.ray else start_pool(min(plan.workers, len(plan.units)))
@@ -727,16 +761,16 @@ def run_sweep(args) -> list[dict]:
         open(plan.partial_path, "a") as partial,
         tqdm(total=plan.episodes, unit="episode", file=sys.stderr, desc="benchmark") as bar,
     ):
-        on_done = record_sink(partial, new, bar)
+        sink = RecordSink(plan, partial, bar)
         try:
             if plan.ray:
-                ray_runner.run_tasks(plan.ray, run_unit, plan.units, on_done)
+                ray_runner.run_tasks(plan.ray, run_unit, plan.units, sink)
             else:
-                execute(plan.units, pool, on_done)
+                execute(plan.units, pool, sink)
         except KeyboardInterrupt:
             note(f"interrupted: finished episodes are in {plan.partial_path}; rerun with --resume")
             raise
-    return finish_sweep(plan, new)
+    return finish_sweep(plan, sink)
 
 
 def set_aside_partial(partial_path: Path) -> Path | None:

@@ -164,13 +164,12 @@ def run_conditions(args, conditions: list[Condition], methods: list[str]) -> dic
     episodes = sum(plan.episodes for plan in plans.values())
     if kept:
         benchmark.note(f"resuming: {kept} episodes already recorded, {episodes} to run")
-    new: dict[Condition, list[dict]] = {c: [] for c in conditions}
     workers = args.workers or os.cpu_count() or 1
     pool = benchmark.start_pool(min(workers, len(units)))
     with ExitStack() as stack:
         bar = stack.enter_context(tqdm(total=episodes, unit="episode", file=sys.stderr, desc="conditions"))
         sinks = {
-            c: benchmark.record_sink(stack.enter_context(open(plan.partial_path, "a")), new[c], bar)
+            c: benchmark.RecordSink(plan, stack.enter_context(open(plan.partial_path, "a")), bar)
             for c, plan in plans.items()
         }
         try:
@@ -178,7 +177,7 @@ def run_conditions(args, conditions: list[Condition], methods: list[str]) -> dic
         except KeyboardInterrupt:
             benchmark.note(f"interrupted: finished episodes are in {args.out}/*/{benchmark.PARTIAL}; use --resume")
             raise
-    return {c: benchmark.finish_sweep(plan, new[c]) for c, plan in plans.items()}
+    return {c: benchmark.finish_sweep(plan, sinks[c]) for c, plan in plans.items()}
 
 
 def report_condition(records: list[dict], out: Path) -> dict:

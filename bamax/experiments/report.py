@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import zlib
 from collections import defaultdict
+from functools import lru_cache
 from typing import cast
 
 import numpy as np
@@ -179,8 +180,24 @@ def _round(x: float | np.floating) -> float:
 
 
 def mean_ci(values, label: str) -> dict:
-    """Mean with a seeded 95% bootstrap CI (``ci_low``/``ci_high`` None for one value)."""
+    """Mean with a seeded 95% bootstrap CI (``ci_low``/``ci_high`` None for one value).
+
+    A pure function of ``values`` (in their order) and ``label``, remembered for the last few
+    thousand calls: a sweep summarises each cell whose episodes have all finished while the
+    others run (``benchmark.RecordSink``), and the final :func:`summarize` finds those done.
+    """
     x = np.asarray(values, dtype=np.float64)
+    return dict(_mean_ci(x.tobytes(), label))
+
+
+def forget_intervals() -> None:
+    """Clear :func:`mean_ci`'s memory (for a check that recomputes a summary from scratch)."""
+    _mean_ci.cache_clear()
+
+
+@lru_cache(maxsize=4096)
+def _mean_ci(data: bytes, label: str) -> dict:
+    x = np.frombuffer(data, dtype=np.float64)
     mean = float(x.mean())
     if x.size < 2:
         low = high = None
@@ -221,10 +238,16 @@ def ratio_to_bound(record: dict) -> float:
 
 
 # -- summary ----------------------------------------------------------------------------
+def group_key(record: dict) -> tuple:
+    """``(family, shape, agents, rows, cols, method)``: the summary group of a record (its
+    cell, the groups compared with each other, is the key without the method)."""
+    return maze_kind(record) + (record["agents"], record["rows"], record["cols"], record["method"])
+
+
 def _groups(records) -> dict:
     groups = defaultdict(list)
     for r in sort_records(records):
-        groups[maze_kind(r) + (r["agents"], r["rows"], r["cols"], r["method"])].append(r)
+        groups[group_key(r)].append(r)
     return groups
 
 
