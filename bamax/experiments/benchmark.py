@@ -58,6 +58,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import queue
 import sys
 import time
 from collections import Counter, defaultdict
@@ -621,9 +622,7 @@ def execute(units: list[Unit], pool, on_done) -> None:
             on_done(run_unit(unit))
         return
     try:
-        for _ in pool.imap_unordered(run_unit, warm_up_units(units), chunksize=1):
-            pass  # compiled; the records come again from the units themselves
-        for records in pool.imap_unordered(run_unit, units, chunksize=1):
+        for records in _after_warm_up(pool, units):
             on_done(records)
         pool.close()
     except BaseException:
@@ -631,6 +630,43 @@ def execute(units: list[Unit], pool, on_done) -> None:
         raise
     finally:
         pool.join()
+
+
+def _after_warm_up(pool, units: list[Unit]):
+    """The records of each unit as it ends; a method's units are queued as soon as its
+    warm-up unit (:func:`warm_up_units`) has ended, behind the warm-ups still queued.
+
+    So no worker compiles a method's kernels that another is compiling, and none waits
+    for the slowest compilation while methods already compiled have episodes to run.
+    """
+    ended: queue.SimpleQueue = queue.SimpleQueue()  # (warm-up?, unit, records or error)
+    waiting: dict[str, list[Unit]] = defaultdict(list)
+    for unit in units:
+        waiting[unit.method].append(unit)
+
+    def submit(unit: Unit, warm_up: bool) -> None:
+        pool.apply_async(
+            run_unit,
+            (unit,),
+            callback=lambda records: ended.put((warm_up, unit, records)),
+            error_callback=lambda error: ended.put((None, unit, error)),
+        )
+
+    running = 0
+    for unit in warm_up_units(units):
+        submit(unit, True)
+        running += 1
+    while running:
+        warm_up, unit, result = ended.get()
+        running -= 1
+        if warm_up is None:
+            raise result
+        if warm_up:  # compiled; its records come again from the method's own units
+            for queued in waiting.pop(unit.method):
+                submit(queued, False)
+                running += 1
+        else:
+            yield result
 
 
 @dataclass
