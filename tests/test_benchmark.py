@@ -383,3 +383,70 @@ def test_remembered_intervals_are_those_computed_afresh():
     assert report.mean_ci(values, "steps|x") == fresh and fresh["ci_low"] != -1.0
     assert report.mean_ci(values[::-1], "steps|x")["mean"] == fresh["mean"]  # another key, same mean
     assert report.mean_ci(values, "steps|y") != fresh  # the label seeds the bootstrap
+
+
+class _ShuffledPool:
+    """A stand-in pool: a thread ends the units handed out in a seeded random order and logs
+    ("start" / "end", unit) events; a unit's "records" are the unit itself."""
+
+    def __init__(self, seed: int, fail: str | None = None):
+        import random
+        import threading
+
+        self.random, self.fail, self.log = random.Random(seed), fail, []
+        self.pending: list = []
+        self.changed = threading.Condition()
+        threading.Thread(target=self._work, daemon=True).start()
+
+    def apply_async(self, fn, args, callback, error_callback):
+        with self.changed:
+            self.log.append(("start", args[0]))
+            self.pending.append((args[0], callback, error_callback))
+            self.changed.notify()
+
+    def _work(self):
+        while True:
+            with self.changed:
+                self.changed.wait_for(lambda: self.pending)
+                unit, callback, error_callback = self.pending.pop(self.random.randrange(len(self.pending)))
+                self.log.append(("end", unit))
+            if unit.method == self.fail:
+                error_callback(BamaxError("boom"))
+            else:
+                callback(unit)
+
+
+def _sweep_units():
+    from types import SimpleNamespace
+
+    kinds = benchmark.choose_kinds(SimpleNamespace(sizes=[6, 8]))
+    methods = ["dfs", "collab-dfs", "bfs", "pocket", "nearest-frontier", "random"]
+    return benchmark.plan_units(methods, kinds, list(range(10)), [2], 0, 2, set(), {m: {} for m in methods})
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_schedule_compiles_shared_kernels_once_and_runs_every_unit(seed):
+    from bamax.explorers import compiled_code
+
+    units = _sweep_units()
+    pool = _ShuffledPool(seed)
+    yielded = list(benchmark.Schedule(units, workers=2).run(pool))
+    assert sorted(map(repr, yielded)) == sorted(map(repr, units))  # each unit once, no warm-up
+    running, warmed = [], set()
+    warm_ups = {repr(u) for u in benchmark.warm_up_units(units)}
+    for event, unit in pool.log:
+        if event == "end":
+            running.remove(unit)
+            warmed |= {unit.method} if repr(unit) in warm_ups else set()
+            continue
+        assert len(running) < 2  # one unit per worker at a time
+        if repr(unit) in warm_ups:  # never two workers compiling the same kernels
+            assert compiled_code(unit.method) not in {compiled_code(u.method) for u in running}
+        else:
+            assert unit.method in warmed  # a method's units start once its kernels are compiled
+        running.append(unit)
+
+
+def test_schedule_raises_a_workers_error():
+    with pytest.raises(BamaxError, match="boom"):
+        list(benchmark.Schedule(_sweep_units(), workers=2).run(_ShuffledPool(0, fail="bfs")))

@@ -65,7 +65,7 @@ from collections import Counter, defaultdict
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range, check_stall
 from bamax.core.errors import BamaxError
@@ -594,9 +594,18 @@ def _process_context():
     return get_context("fork")
 
 
-def start_pool(workers: int):
+class WorkerPool(NamedTuple):
+    """A process pool and its number of processes (:class:`Schedule` hands out one unit per process)."""
+
+    pool: Any
+    workers: int
+
+
+def start_pool(workers: int) -> WorkerPool | None:
     """``workers`` processes, or None to run inline. Started before any thread exists (tqdm's)."""
-    return _process_context().Pool(workers, initializer=_worker_init) if workers > 1 else None
+    if workers <= 1:
+        return None
+    return WorkerPool(_process_context().Pool(workers, initializer=_worker_init), workers)
 
 
 def warm_up_units(units: list[Unit]) -> list[Unit]:
@@ -615,14 +624,15 @@ def warm_up_units(units: list[Unit]) -> list[Unit]:
     return [replace(u, maze_seeds=u.maze_seeds[:1]) for u in cheapest.values()]
 
 
-def execute(units: list[Unit], pool, on_done) -> None:
-    """Run ``units`` (inline, or on ``pool``); ``on_done(records)`` as each ends; closes the pool."""
-    if pool is None:
+def execute(units: list[Unit], workers: WorkerPool | None, on_done) -> None:
+    """Run ``units`` (inline, or on the pool); ``on_done(records)`` as each ends; closes the pool."""
+    if workers is None:
         for unit in units:
             on_done(run_unit(unit))
         return
+    pool = workers.pool
     try:
-        for records in _after_warm_up(pool, units):
+        for records in Schedule(units, workers.workers).run(pool):
             on_done(records)
         pool.close()
     except BaseException:
@@ -632,41 +642,66 @@ def execute(units: list[Unit], pool, on_done) -> None:
         pool.join()
 
 
-def _after_warm_up(pool, units: list[Unit]):
-    """The records of each unit as it ends; a method's units are queued as soon as its
-    warm-up unit (:func:`warm_up_units`) has ended, behind the warm-ups still queued.
+class Schedule:
+    """The order a pool runs a sweep's units in: every method's kernels compiled once, and
+    no worker idle while there is work it can do.
 
-    So no worker compiles a method's kernels that another is compiling, and none waits
-    for the slowest compilation while methods already compiled have episodes to run.
+    First each method's warm-up unit (:func:`warm_up_units`): the methods that share
+    compiled code (``Explorer.compiled_code``: ``pocket`` and ``hungarian`` run the kernel of
+    ``nearest-frontier``) one after another, so that no two workers compile the same
+    kernels, the others side by side. A method's own units are ready once its warm-up
+    has ended; a free worker takes a ready warm-up first, else the longest ready unit.
+    At most one unit per worker is handed out at a time, so that these choices are made
+    when a worker is free, not when the sweep starts.
     """
-    ended: queue.SimpleQueue = queue.SimpleQueue()  # (warm-up?, unit, records or error)
-    waiting: dict[str, list[Unit]] = defaultdict(list)
-    for unit in units:
-        waiting[unit.method].append(unit)
 
-    def submit(unit: Unit, warm_up: bool) -> None:
-        pool.apply_async(
-            run_unit,
-            (unit,),
-            callback=lambda records: ended.put((warm_up, unit, records)),
-            error_callback=lambda error: ended.put((None, unit, error)),
-        )
+    def __init__(self, units: list[Unit], workers: int):
+        from bamax.explorers import compiled_code
 
-    running = 0
-    for unit in warm_up_units(units):
-        submit(unit, True)
-        running += 1
-    while running:
-        warm_up, unit, result = ended.get()
-        running -= 1
-        if warm_up is None:
-            raise result
-        if warm_up:  # compiled; its records come again from the method's own units
-            for queued in waiting.pop(unit.method):
-                submit(queued, False)
+        self.workers = workers
+        self.units: dict[str, list[Unit]] = defaultdict(list)  # method -> its units, longest first
+        for unit in units:
+            self.units[unit.method].append(unit)
+        self.warm_ups: list[Unit] = []  # ready, in order
+        self.after: dict[str, list[Unit]] = defaultdict(list)  # code -> warm-ups waiting for it
+        for unit in warm_up_units(units):
+            code = compiled_code(unit.method)
+            (self.after[code] if code in self.after else self.warm_ups).append(unit)
+            self.after.setdefault(code, [])
+        self.ready: list[Unit] = []
+
+    def run(self, pool):
+        """The records of each unit as it ends (warm-ups' records are not kept: their
+        methods' own units run those episodes again)."""
+        ended: queue.SimpleQueue = queue.SimpleQueue()  # (unit, warm-up?, records or error)
+        running = 0
+        while True:
+            while running < self.workers and (self.warm_ups or self.ready):
+                warm_up = bool(self.warm_ups)
+                unit = self.warm_ups.pop(0) if warm_up else self.ready.pop(0)
+                pool.apply_async(
+                    run_unit,
+                    (unit,),
+                    callback=lambda records, u=unit, w=warm_up: ended.put((u, w, records)),
+                    error_callback=lambda error, u=unit: ended.put((u, None, error)),
+                )
                 running += 1
-        else:
-            yield result
+            if not running:
+                return
+            unit, warm_up, result = ended.get()
+            running -= 1
+            if warm_up is None:
+                raise result
+            if warm_up:
+                self._compiled(unit.method)
+            else:
+                yield result
+
+    def _compiled(self, method: str) -> None:
+        from bamax.explorers import compiled_code
+
+        self.warm_ups[:0] = self.after.pop(compiled_code(method), [])  # their kernels are cached now
+        self.ready = sorted(self.ready + self.units.pop(method), key=lambda u: -u.cost)
 
 
 @dataclass

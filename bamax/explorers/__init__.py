@@ -58,6 +58,16 @@ def make_explorer(name: str, **options) -> Explorer:
     return cls(**options)
 
 
+def compiled_code(name: str) -> str:
+    """What compiling ``name``'s episodes compiles (``Explorer.compiled_code``; the method's own
+    name when it shares nothing), without building the explorer."""
+    try:
+        code = getattr(_load(name), "compiled_code", None)
+    except (KeyError, ImportError, AttributeError):
+        code = None
+    return code or name
+
+
 def check_comm_range_method(method: str | Explorer, comm_range: object) -> None:
     """Refuse a finite ``comm_range`` for a method that does not yet decide from each agent's
     own map (``Explorer.own_maps``): it would silently read the shared map."""
@@ -79,4 +89,4 @@ def check_comm_range_method(method: str | Explorer, comm_range: object) -> None:
         )
 
 
-__all__ = ["Explorer", "make_explorer", "available_methods", "check_comm_range_method"]
+__all__ = ["Explorer", "make_explorer", "available_methods", "check_comm_range_method", "compiled_code"]

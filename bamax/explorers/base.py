@@ -27,6 +27,9 @@ class Explorer(ABC):
     #: Whether ``run_until(world, stop)`` plays whole episodes in compiled code, with the
     #: same results as ``act`` / ``update`` step by step (:func:`bamax.runner.run_world`).
     compiled_episodes: bool = False
+    #: The compiled code its episodes run (methods naming the same share their kernels, so
+    #: compiling one compiles the others; ``bamax benchmark`` compiles each once, first).
+    compiled_code: str | None = None
     #: Whether the method decides from each agent's own map, so that it can play a finite
     #: communication range (SPEC section 10); the others refuse one (``check_comm_range_method``).
     own_maps: bool = False

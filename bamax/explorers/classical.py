@@ -442,6 +442,7 @@ class _DFSBase(Explorer):
 
     private = True
     compiled_episodes = True
+    compiled_code = "dfs_episodes"
     own_maps = True
 
     def reset(self, world: World, keys: np.ndarray) -> None:
@@ -970,6 +971,7 @@ class _BFSBase(Explorer):
 
     private = True
     compiled_episodes = True
+    compiled_code = "bfs_episodes"
     own_maps = True
 
     def reset(self, world: World, keys: np.ndarray) -> None:

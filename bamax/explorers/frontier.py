@@ -47,6 +47,7 @@ class NearestFrontierExplorer(AssistedExplorer):
     """
 
     name = "nearest-frontier"
+    compiled_code = "frontier_episodes"
     own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):
@@ -145,6 +146,7 @@ class MinPosExplorer(_AssignmentExplorer):
 
     name = "minpos"
     compiled_episodes = True
+    compiled_code = "frontier_episodes"
 
     def run_until(self, world: World, stop: int) -> None:
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""
@@ -181,6 +183,7 @@ class HungarianExplorer(_AssignmentExplorer):
 
     name = "hungarian"
     compiled_episodes = True
+    compiled_code = "frontier_episodes"
 
     def run_until(self, world: World, stop: int) -> None:
         """Play every maze to its end or step ``stop`` in one kernel call (same moves as ``act``)."""

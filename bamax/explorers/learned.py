@@ -392,6 +392,7 @@ class BamaxExplorer(AssistedExplorer):
     """
 
     name = "bamax"
+    compiled_code = "assigned_episodes"
     own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(
@@ -424,6 +425,7 @@ class PocketAssignedExplorer(AssistedExplorer):
     """``pocket-assigned``: ``bamax`` with its network replaced by the pocket rule."""
 
     name = "pocket-assigned"
+    compiled_code = "assigned_episodes"
     own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):
@@ -436,6 +438,7 @@ class RandomAssignedExplorer(AssistedExplorer):
     """``random-assigned``: ``bamax`` with its network replaced by a seeded random choice."""
 
     name = "random-assigned"
+    compiled_code = "assigned_episodes"
     own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, **options):

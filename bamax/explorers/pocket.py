@@ -75,6 +75,7 @@ class PocketExplorer(AssistedExplorer):
     """``pocket``: the pocket-first rule with the paper's backtrack assistance."""
 
     name = "pocket"
+    compiled_code = "frontier_episodes"
     own_maps = True  # every rule reads the agent's own map (docs/conditions.md)
 
     def __init__(self, lookahead: bool = True, **options):
