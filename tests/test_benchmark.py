@@ -450,3 +450,21 @@ def test_schedule_compiles_shared_kernels_once_and_runs_every_unit(seed):
 def test_schedule_raises_a_workers_error():
     with pytest.raises(BamaxError, match="boom"):
         list(benchmark.Schedule(_sweep_units(), workers=2).run(_ShuffledPool(0, fail="bfs")))
+
+
+def test_the_sweeps_process_checks_bamax_paper_without_torch_and_forks(tmp_path):
+    # Workers fork only from a process without torch (its thread pools do not survive a fork).
+    script = (
+        "import sys; import bamax.experiments.benchmark as b; start = b.start_pool\n"
+        "def spy(n):\n"
+        "    print('torch:', 'torch' in sys.modules, 'start:', b._process_context().get_start_method())\n"
+        "    return start(n)\n"
+        "b.start_pool = spy\n"
+        "from bamax.cli import main\n"
+        f"main(['benchmark', '--methods', 'bamax-paper,dfs', '--sizes', '4', '--mazes', '2', '--workers', '2',"
+        f" '--no-plots', '--out', {str(tmp_path)!r}])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "torch: False start: fork" in done.stdout
+    assert {r["method"] for r in load(tmp_path / "results.jsonl")} == {"bamax-paper", "dfs"}

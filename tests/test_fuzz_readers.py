@@ -278,13 +278,16 @@ def checkpoint_bytes(draw) -> bytes:
 @FUZZ
 @given(data=checkpoint_bytes())
 def test_checkpoint_reader_gives_a_network_or_a_bamax_error(tmp_path_factory, data):
-    from bamax.models.checkpoint import load_policy
+    from bamax.models.checkpoint import check_paper_policy, load_policy
 
     path = _write(tmp_path_factory.getbasetemp(), "fuzz.safetensors", data)
     loaded = _bamax_error_or(load_policy, path)
     if loaded is not None:
         net, _ = loaded
         assert all(bool(p.isfinite().all()) for p in net.parameters())
+    # the torch-free check (bamax benchmark's parent process) accepts exactly the paper networks that load
+    paper = loaded is not None and type(loaded[0]).__name__ == "BamaxQNetwork"
+    assert (_bamax_error_or(check_paper_policy, path) is not None) == paper
 
 
 # -- the fuzzing can fail --------------------------------------------------------------------

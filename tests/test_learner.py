@@ -14,7 +14,7 @@ from bamax.core.errors import CheckpointError
 from bamax.features import observation as obs
 from bamax.learner.paper.replay import ReplayBuffer
 from bamax.learner.paper.rewards import team_reward
-from bamax.models.checkpoint import load_policy, save_policy
+from bamax.models.checkpoint import check_paper_policy, load_policy, save_policy
 from bamax.models.paper_network import BamaxQNetwork, area_weights
 from bamax.world import StepInfo, World
 
@@ -242,9 +242,15 @@ def test_corrupt_truncated_random_and_wrong_checkpoints_are_clear_errors(tmp_pat
         "random": np.random.default_rng(0).bytes(5000),
         "json": b'{"not": "weights"}',
     }
+    nan = {k: v.clone() for k, v in BamaxQNetwork().state_dict().items()}
+    nan["action.bias"][2] = float("nan")
+    cases["non-finite"] = save(
+        nan, metadata={"format": "bamax-policy/1", "architecture": '{"name": "bamax-q", "image_size": 16}'}
+    )
     for name, raw in cases.items():
-        with pytest.raises(CheckpointError):
-            load_policy(_bad_checkpoint(tmp_path, f"{name}.safetensors", raw))
+        for reader in (load_policy, check_paper_policy):  # (the second without torch)
+            with pytest.raises(CheckpointError):
+                reader(_bad_checkpoint(tmp_path, f"{name}.safetensors", raw))
     with pytest.raises(CheckpointError, match="does not exist"):
         load_policy(tmp_path / "missing.safetensors")
     bigger = save_policy(tmp_path / "s32.safetensors", BamaxQNetwork(image_size=32))
@@ -253,13 +259,39 @@ def test_corrupt_truncated_random_and_wrong_checkpoints_are_clear_errors(tmp_pat
     wrong.write_bytes(
         save(tensors, metadata={"format": "bamax-policy/1", "architecture": '{"name": "bamax-q", "image_size": 16}'})
     )
-    with pytest.raises(CheckpointError, match="wrong architecture"):
-        load_policy(wrong)
+    for reader in (load_policy, check_paper_policy):
+        with pytest.raises(CheckpointError, match="wrong architecture"):
+            reader(wrong)
     other = tmp_path / "other.safetensors"
     other.write_bytes(save({"w": torch.zeros(3)}, metadata={"format": "something/1"}))
     with pytest.raises(CheckpointError, match="not a BAMAX policy"):
         load_policy(other)
     assert load_policy(bigger)[0].image_size == 32
+    assert check_paper_policy(bigger) == load_policy(bigger)[1]
+
+
+@pytest.mark.parametrize("size,local", [(16, 18), (16, 24), (32, 18), (48, 24)])
+def test_paper_shapes_are_the_networks_own(size, local):
+    from bamax.models.checkpoint import paper_shapes
+
+    net = BamaxQNetwork(image_size=size, local_size=local)
+    assert paper_shapes(size, local) == {k: tuple(v.shape) for k, v in net.state_dict().items()}
+
+
+def test_bamax_paper_checks_its_options_as_building_it_does(tmp_path):
+    from bamax.core.errors import BamaxError
+    from bamax.explorers import check_explorer, make_explorer
+    from bamax.explorers.learned import SHIPPED_MODEL
+
+    check_explorer("bamax-paper")  # the shipped model
+    for options, message in [
+        ({"checkpoint": SHIPPED_MODEL}, "holds a bamax-move-q network"),
+        ({"checkpoint": tmp_path / "missing.safetensors"}, "does not exist"),
+        ({"mask": "sideways"}, "unknown action mask"),
+    ]:
+        for check in (check_explorer, make_explorer):
+            with pytest.raises(BamaxError, match=message):
+                check("bamax-paper", **options)
 
 
 class _Payload:

@@ -432,7 +432,7 @@ def choose_methods(args) -> list[str]:
     """The requested methods, each checked to build; default: every available one but
     :data:`OPT_IN_METHODS`. With a finite ``--comm-range`` a named method that cannot play
     it is refused; the default list keeps only the methods that can (a note names the rest)."""
-    from bamax.explorers import _REGISTRY, check_comm_range_method, make_explorer
+    from bamax.explorers import _REGISTRY, check_comm_range_method, check_explorer
 
     comm_range = comm_range_of(args)
     if args.methods:
@@ -440,7 +440,7 @@ def choose_methods(args) -> list[str]:
         if not names:
             raise BamaxError("--methods names no method")
         for name in names:
-            make_explorer(name, **explorer_options(name, args))  # unknown/unavailable -> BamaxError
+            check_explorer(name, **explorer_options(name, args))  # unknown/unavailable -> BamaxError
             check_comm_range_method(name, comm_range)
         return names
     names = []
@@ -448,7 +448,7 @@ def choose_methods(args) -> list[str]:
         if name in OPT_IN_METHODS:
             continue
         try:
-            make_explorer(name, **explorer_options(name, args))
+            check_explorer(name, **explorer_options(name, args))
             check_comm_range_method(name, comm_range)
         except BamaxError as exc:
             note(f"skipping {name}: {exc}")

@@ -49,13 +49,28 @@ def available_methods() -> list[str]:
 
 def make_explorer(name: str, **options) -> Explorer:
     """A fresh explorer for ``name``; an unknown name is a :class:`BamaxError`."""
+    return _class(name)(**options)
+
+
+def check_explorer(name: str, **options) -> None:
+    """Refuse what :func:`make_explorer` would refuse, building nothing where the method can
+    check its options more cheaply (``check_options``: ``bamax-paper`` checks its checkpoint
+    without torch)."""
+    cls = _class(name)
+    check = getattr(cls, "check_options", None)
+    if check is None:
+        cls(**options)
+    else:
+        check(**options)
+
+
+def _class(name: str):
     if name not in _REGISTRY:
         raise BamaxError(f"unknown method {name!r}; choose from: {', '.join(available_methods())}")
     try:
-        cls = _load(name)
+        return _load(name)
     except (ImportError, AttributeError) as exc:
         raise BamaxError(f"method {name!r} is not available in this install ({exc})") from None
-    return cls(**options)
 
 
 def compiled_code(name: str) -> str:
@@ -89,4 +104,11 @@ def check_comm_range_method(method: str | Explorer, comm_range: object) -> None:
         )
 
 
-__all__ = ["Explorer", "make_explorer", "available_methods", "check_comm_range_method", "compiled_code"]
+__all__ = [
+    "Explorer",
+    "make_explorer",
+    "check_explorer",
+    "available_methods",
+    "check_comm_range_method",
+    "compiled_code",
+]

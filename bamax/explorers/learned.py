@@ -108,12 +108,17 @@ def load_network(checkpoint=None, default: Path = PAPER_MODEL, architecture: str
 
 def _read(path, shipped: bool = False):
     """``(network, config)`` of the checkpoint file ``path``, cached per file and change time."""
+    path = _existing(path, shipped)
+    return _cached_policy(str(path.resolve()), path.stat().st_mtime)
+
+
+def _existing(path, shipped: bool) -> Path:
     from bamax.core.errors import CheckpointError
 
     path = Path(path)
     if not path.exists():
         raise CheckpointError(f"{'the shipped model' if shipped else 'checkpoint'} {path} does not exist")
-    return _cached_policy(str(path.resolve()), path.stat().st_mtime)
+    return path
 
 
 def load_move_weights(checkpoint=None):
@@ -379,6 +384,27 @@ class BamaxPaperExplorer(AssistedExplorer):
         policy, self.config = _policy_setup(checkpoint, network, mask, threads)
         super().__init__(policy, patience=patience, stall_limit=stall_limit)
         self.network, self.mask = policy.network, policy.mask
+
+    @classmethod
+    def check_options(cls, checkpoint=None, mask: str | None = None, **others) -> None:
+        """Refuse what building it would refuse (a missing, corrupt or other network's
+        checkpoint, an unknown mask) without importing torch: ``bamax benchmark`` checks its
+        methods in the process that then forks its workers, which must not hold torch."""
+        from importlib.util import find_spec
+
+        from bamax.core.errors import BamaxError, CheckpointError
+        from bamax.models.checkpoint import architecture_name, check_paper_policy
+
+        if others or find_spec("torch") is None:  # anything else: as building it decides
+            cls(checkpoint=checkpoint, mask=mask, **others)
+            return
+        path = _existing(PAPER_MODEL if checkpoint is None else checkpoint, shipped=checkpoint is None)
+        found = architecture_name(path)
+        if found != "bamax-q":
+            raise CheckpointError(f"checkpoint {path} holds a {found} network (a bamax policy), not bamax-q")
+        mask = mask or check_paper_policy(path).get("config", {}).get("mask", "unexplored")
+        if mask not in MASKS:
+            raise BamaxError(f"unknown action mask {mask!r}; choose from: {', '.join(MASKS)}")
 
 
 class BamaxExplorer(AssistedExplorer):

@@ -156,39 +156,81 @@ def _build(path: Path, arch_text: str) -> torch.nn.Module:
         arch = _architecture_dict(arch_text)
         if arch.get("name") == move_scorer.ARCHITECTURE:
             return move_scorer.build(arch)
-        if arch.get("name") != "bamax-q":
-            raise ValueError(f"architecture {arch.get('name')!r}")
-        size = arch["image_size"]
-        if not isinstance(size, int) or not 16 <= size <= 256:
-            raise ValueError(f"image_size {size!r}")
-        local = arch.get("local_size", 18)
-        if local not in (18, 24):
-            raise ValueError(f"local_size {local!r}")
-        return BamaxQNetwork(image_size=size, local_size=local)
+        return BamaxQNetwork(*_paper_architecture(arch))
     except (ValueError, TypeError, KeyError, AttributeError) as exc:
         shown = str(exc)[:100]
         raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({shown})") from None
 
 
+def _paper_architecture(arch: dict) -> tuple[int, int]:
+    """``(image_size, local_size)`` of a ``bamax-q`` architecture, checked."""
+    if arch.get("name") != "bamax-q":
+        raise ValueError(f"architecture {arch.get('name')!r}")
+    size = arch["image_size"]
+    if not isinstance(size, int) or not 16 <= size <= 256:
+        raise ValueError(f"image_size {size!r}")
+    local = arch.get("local_size", 18)
+    if local not in (18, 24):
+        raise ValueError(f"local_size {local!r}")
+    return size, local
+
+
 def _check_tensors(path: Path, net: torch.nn.Module, tensors: dict[str, torch.Tensor]) -> None:
     import torch
 
-    expected = {k: v.shape for k, v in net.state_dict().items()}
-    missing = sorted(set(expected) - set(tensors))
-    extra = sorted(set(tensors) - set(expected))
+    expected = {k: tuple(v.shape) for k, v in net.state_dict().items()}
+    _check_arrays(path, expected, tensors, torch.float32, lambda t: bool(torch.isfinite(t).all()))
+
+
+def _check_arrays(path: Path, expected: dict[str, tuple], arrays: dict, float32, finite) -> None:
+    """The tensors of a checkpoint (torch or numpy: ``float32`` is that library's dtype,
+    ``finite(x)`` whether all of ``x`` is) are exactly ``expected`` (name -> shape), float32, finite."""
+    missing = sorted(set(expected) - set(arrays))
+    extra = sorted(set(arrays) - set(expected))
     if missing or extra:
         raise CheckpointError(
             f"checkpoint {path} is of the wrong architecture (missing {missing[:3]}, unexpected {extra[:3]})"
         )
     for name, shape in expected.items():
-        tensor = tensors[name]
-        if tensor.shape != shape or tensor.dtype != torch.float32:
+        array = arrays[name]
+        if tuple(array.shape) != shape or array.dtype != float32:
             raise CheckpointError(
-                f"checkpoint {path} is of the wrong architecture: {name} is {tuple(tensor.shape)} "
-                f"{tensor.dtype}, expected {tuple(shape)} float32"
+                f"checkpoint {path} is of the wrong architecture: {name} is {tuple(array.shape)} "
+                f"{array.dtype}, expected {tuple(shape)} float32"
             )
-        if not torch.isfinite(tensor).all():
+        if not finite(array):
             raise CheckpointError(f"checkpoint {path} holds non-finite weights in {name}")
+
+
+def paper_shapes(image_size: int, local_size: int) -> dict[str, tuple]:
+    """The tensor shapes of :class:`~bamax.models.paper_network.BamaxQNetwork` (``state_dict``
+    names), without torch (``tests/test_checkpoint.py`` holds them to the network's own)."""
+    flat = 4 * 32 * (image_size // 2) ** 2 + 64 * (image_size // 4 // 4) ** 2
+    layers: dict[str, tuple[int, ...]] = {"maps": (128, 1, 1, 1), "walls1": (32, 6, 5, 5), "walls2": (64, 32, 5, 5)}
+    layers |= {"local1": (62, local_size), "local2": (32, 62), "aggregate": (32, flat + 32), "action": (6, 32)}
+    shapes: dict[str, tuple[int, ...]] = {}
+    for layer, weight in layers.items():
+        shapes[f"{layer}.weight"], shapes[f"{layer}.bias"] = weight, weight[:1]
+    return shapes
+
+
+def check_paper_policy(path: str | Path) -> dict:
+    """What :func:`load_policy` checks of a ``bamax-q`` file, without torch (the benchmark's
+    process checks its methods before its workers start, and stays free of torch so that
+    they fork): its sidecar config, or a :class:`~bamax.core.errors.CheckpointError`."""
+    path = Path(path)
+    arrays, metadata = read_numpy(path)
+    if metadata.get("format") != POLICY_FORMAT:
+        raise CheckpointError(
+            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
+        )
+    try:
+        size, local = _paper_architecture(_architecture_dict(metadata.get("architecture", "")))
+    except (ValueError, TypeError, KeyError, AttributeError, UntrustedFileError) as exc:
+        shown = str(exc)[:100]
+        raise CheckpointError(f"checkpoint {path} has an unknown or malformed architecture ({shown})") from None
+    _check_arrays(path, paper_shapes(size, local), arrays, np.float32, lambda a: bool(np.isfinite(a).all()))
+    return _sidecar(path)
 
 
 def read_numpy(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
