@@ -75,7 +75,11 @@ def test_writes_every_episode_and_recomputable_report(reference, capsys):
         assert r["agents"] == 3 and r["run_seed"] == 0
         assert r["lower_bound"] <= r["steps"] == len(r["coverage"]) - 1
         assert r["coverage"][0] == 3 and r["wall_s"] >= 0
-    # Every number of summary.json and table.md follows from the records alone.
+    # The lines of results.jsonl (the partial file's, reused) are the records' own encoding.
+    assert (reference / "results.jsonl").read_text() == "".join(report.record_line(r) for r in records)
+    # Every number of summary.json and table.md follows from the records alone (computed
+    # afresh: the sweep summarised each finished cell early and remembered the intervals).
+    report.forget_intervals()
     summary = report.summarize(records)
     assert summary == json.loads((reference / "summary.json").read_text())
     assert report.to_markdown(summary) == (reference / "table.md").read_text()
@@ -368,3 +372,99 @@ def test_warm_up_runs_one_short_unit_per_method_before_the_pool_starts():
     ]
     warm = benchmark.warm_up_units(units)
     assert [(u.method, u.rows, u.maze_seeds) for u in warm] == [("dfs", 10, (4,)), ("pocket", 40, (6,))]
+
+
+def test_remembered_intervals_are_those_computed_afresh():
+    values = [float((7 * i * i) % 23) + i / 7 for i in range(30)]
+    first = report.mean_ci(values, "steps|x")
+    first["ci_low"] = -1.0  # a caller's change stays in its own copy
+    report.forget_intervals()
+    fresh = report.mean_ci(values, "steps|x")
+    assert report.mean_ci(values, "steps|x") == fresh and fresh["ci_low"] != -1.0
+    assert report.mean_ci(values[::-1], "steps|x")["mean"] == fresh["mean"]  # another key, same mean
+    assert report.mean_ci(values, "steps|y") != fresh  # the label seeds the bootstrap
+
+
+class _ShuffledPool:
+    """A stand-in pool: a thread ends the units handed out in a seeded random order and logs
+    ("start" / "end", unit) events; a unit's "records" are the unit itself."""
+
+    def __init__(self, seed: int, fail: str | None = None):
+        import random
+        import threading
+
+        self.random, self.fail, self.log = random.Random(seed), fail, []
+        self.pending: list = []
+        self.changed = threading.Condition()
+        threading.Thread(target=self._work, daemon=True).start()
+
+    def apply_async(self, fn, args, callback, error_callback):
+        with self.changed:
+            self.log.append(("start", args[0]))
+            self.pending.append((args[0], callback, error_callback))
+            self.changed.notify()
+
+    def _work(self):
+        while True:
+            with self.changed:
+                self.changed.wait_for(lambda: self.pending)
+                unit, callback, error_callback = self.pending.pop(self.random.randrange(len(self.pending)))
+                self.log.append(("end", unit))
+            if unit.method == self.fail:
+                error_callback(BamaxError("boom"))
+            else:
+                callback(unit)
+
+
+def _sweep_units():
+    from types import SimpleNamespace
+
+    kinds = benchmark.choose_kinds(SimpleNamespace(sizes=[6, 8]))
+    methods = ["dfs", "collab-dfs", "bfs", "pocket", "nearest-frontier", "random"]
+    return benchmark.plan_units(methods, kinds, list(range(10)), [2], 0, 2, set(), {m: {} for m in methods})
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_schedule_compiles_shared_kernels_once_and_runs_every_unit(seed):
+    from bamax.explorers import compiled_code
+
+    units = _sweep_units()
+    pool = _ShuffledPool(seed)
+    yielded = list(benchmark.Schedule(units, workers=2).run(pool))
+    assert sorted(map(repr, yielded)) == sorted(map(repr, units))  # each unit once, no warm-up
+    running, warmed = [], set()
+    warm_ups = {repr(u) for u in benchmark.warm_up_units(units)}
+    for event, unit in pool.log:
+        if event == "end":
+            running.remove(unit)
+            warmed |= {unit.method} if repr(unit) in warm_ups else set()
+            continue
+        assert len(running) < 2  # one unit per worker at a time
+        if repr(unit) in warm_ups:  # never two workers compiling the same kernels
+            assert compiled_code(unit.method) not in {compiled_code(u.method) for u in running}
+        else:
+            assert unit.method in warmed  # a method's units start once its kernels are compiled
+        running.append(unit)
+
+
+def test_schedule_raises_a_workers_error():
+    with pytest.raises(BamaxError, match="boom"):
+        list(benchmark.Schedule(_sweep_units(), workers=2).run(_ShuffledPool(0, fail="bfs")))
+
+
+def test_the_sweeps_process_checks_bamax_paper_without_torch_and_forks(tmp_path):
+    # Workers fork only from a process without torch (its thread pools do not survive a fork).
+    script = (
+        "import sys; import bamax.experiments.benchmark as b; start = b.start_pool\n"
+        "def spy(n):\n"
+        "    print('torch:', 'torch' in sys.modules, 'start:', b._process_context().get_start_method())\n"
+        "    return start(n)\n"
+        "b.start_pool = spy\n"
+        "from bamax.cli import main\n"
+        f"main(['benchmark', '--methods', 'bamax-paper,dfs', '--sizes', '4', '--mazes', '2', '--workers', '2',"
+        f" '--no-plots', '--out', {str(tmp_path)!r}])\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "torch: False start: fork" in done.stdout
+    assert {r["method"] for r in load(tmp_path / "results.jsonl")} == {"bamax-paper", "dfs"}

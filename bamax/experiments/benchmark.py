@@ -58,12 +58,14 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+import queue
 import sys
 import time
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_all_start_methods, get_context
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range, check_stall
 from bamax.core.errors import BamaxError
@@ -302,8 +304,10 @@ def merge_records(*sources: list[dict]) -> list[dict]:
     return report.sort_records(merged.values())
 
 
-def write_results(path: Path, records: list[dict]) -> None:
-    atomic_write_text(path, "".join(report.record_line(r) for r in records))
+def write_results(path: Path, records: list[dict], lines: dict[int, str] | None = None) -> None:
+    """``records`` as JSON lines; ``lines`` (``id(record)`` -> line) holds lines already encoded."""
+    lines = lines or {}
+    atomic_write_text(path, "".join(lines.get(id(r)) or report.record_line(r) for r in records))
 
 
 # -- the plan ---------------------------------------------------------------------------
@@ -428,7 +432,7 @@ def choose_methods(args) -> list[str]:
     """The requested methods, each checked to build; default: every available one but
     :data:`OPT_IN_METHODS`. With a finite ``--comm-range`` a named method that cannot play
     it is refused; the default list keeps only the methods that can (a note names the rest)."""
-    from bamax.explorers import _REGISTRY, check_comm_range_method, make_explorer
+    from bamax.explorers import _REGISTRY, check_comm_range_method, check_explorer
 
     comm_range = comm_range_of(args)
     if args.methods:
@@ -436,7 +440,7 @@ def choose_methods(args) -> list[str]:
         if not names:
             raise BamaxError("--methods names no method")
         for name in names:
-            make_explorer(name, **explorer_options(name, args))  # unknown/unavailable -> BamaxError
+            check_explorer(name, **explorer_options(name, args))  # unknown/unavailable -> BamaxError
             check_comm_range_method(name, comm_range)
         return names
     names = []
@@ -444,7 +448,7 @@ def choose_methods(args) -> list[str]:
         if name in OPT_IN_METHODS:
             continue
         try:
-            make_explorer(name, **explorer_options(name, args))
+            check_explorer(name, **explorer_options(name, args))
             check_comm_range_method(name, comm_range)
         except BamaxError as exc:
             note(f"skipping {name}: {exc}")
@@ -590,9 +594,18 @@ def _process_context():
     return get_context("fork")
 
 
-def start_pool(workers: int):
+class WorkerPool(NamedTuple):
+    """A process pool and its number of processes (:class:`Schedule` hands out one unit per process)."""
+
+    pool: Any
+    workers: int
+
+
+def start_pool(workers: int) -> WorkerPool | None:
     """``workers`` processes, or None to run inline. Started before any thread exists (tqdm's)."""
-    return _process_context().Pool(workers, initializer=_worker_init) if workers > 1 else None
+    if workers <= 1:
+        return None
+    return WorkerPool(_process_context().Pool(workers, initializer=_worker_init), workers)
 
 
 def warm_up_units(units: list[Unit]) -> list[Unit]:
@@ -611,16 +624,15 @@ def warm_up_units(units: list[Unit]) -> list[Unit]:
     return [replace(u, maze_seeds=u.maze_seeds[:1]) for u in cheapest.values()]
 
 
-def execute(units: list[Unit], pool, on_done) -> None:
-    """Run ``units`` (inline, or on ``pool``); ``on_done(records)`` as each ends; closes the pool."""
-    if pool is None:
+def execute(units: list[Unit], workers: WorkerPool | None, on_done) -> None:
+    """Run ``units`` (inline, or on the pool); ``on_done(records)`` as each ends; closes the pool."""
+    if workers is None:
         for unit in units:
             on_done(run_unit(unit))
         return
+    pool = workers.pool
     try:
-        for _ in pool.imap_unordered(run_unit, warm_up_units(units), chunksize=1):
-            pass  # compiled; the records come again from the units themselves
-        for records in pool.imap_unordered(run_unit, units, chunksize=1):
+        for records in Schedule(units, workers.workers).run(pool):
             on_done(records)
         pool.close()
     except BaseException:
@@ -628,6 +640,68 @@ def execute(units: list[Unit], pool, on_done) -> None:
         raise
     finally:
         pool.join()
+
+
+class Schedule:
+    """The order a pool runs a sweep's units in: every method's kernels compiled once, and
+    no worker idle while there is work it can do.
+
+    First each method's warm-up unit (:func:`warm_up_units`): the methods that share
+    compiled code (``Explorer.compiled_code``: ``pocket`` and ``hungarian`` run the kernel of
+    ``nearest-frontier``) one after another, so that no two workers compile the same
+    kernels, the others side by side. A method's own units are ready once its warm-up
+    has ended; a free worker takes a ready warm-up first, else the longest ready unit.
+    At most one unit per worker is handed out at a time, so that these choices are made
+    when a worker is free, not when the sweep starts.
+    """
+
+    def __init__(self, units: list[Unit], workers: int):
+        from bamax.explorers import compiled_code
+
+        self.workers = workers
+        self.units: dict[str, list[Unit]] = defaultdict(list)  # method -> its units, longest first
+        for unit in units:
+            self.units[unit.method].append(unit)
+        self.warm_ups: list[Unit] = []  # ready, in order
+        self.after: dict[str, list[Unit]] = defaultdict(list)  # code -> warm-ups waiting for it
+        for unit in warm_up_units(units):
+            code = compiled_code(unit.method)
+            (self.after[code] if code in self.after else self.warm_ups).append(unit)
+            self.after.setdefault(code, [])
+        self.ready: list[Unit] = []
+
+    def run(self, pool):
+        """The records of each unit as it ends (warm-ups' records are not kept: their
+        methods' own units run those episodes again)."""
+        ended: queue.SimpleQueue = queue.SimpleQueue()  # (unit, warm-up?, records or error)
+        running = 0
+        while True:
+            while running < self.workers and (self.warm_ups or self.ready):
+                warm_up = bool(self.warm_ups)
+                unit = self.warm_ups.pop(0) if warm_up else self.ready.pop(0)
+                pool.apply_async(
+                    run_unit,
+                    (unit,),
+                    callback=lambda records, u=unit, w=warm_up: ended.put((u, w, records)),
+                    error_callback=lambda error, u=unit: ended.put((u, None, error)),
+                )
+                running += 1
+            if not running:
+                return
+            unit, warm_up, result = ended.get()
+            running -= 1
+            if warm_up is None:
+                raise result
+            if warm_up:
+                self._compiled(unit.method)
+            else:
+                yield result
+
+    def _compiled(self, method: str) -> None:
+        from bamax.explorers import compiled_code
+
+        self.warm_ups[:0] = self.after.pop(compiled_code(method), [])  # their kernels are cached now
+        self.ready = sorted(self.ready + self.units.pop(method), key=lambda u: -u.cost)
 
 
 @dataclass
@@ -691,26 +765,58 @@ def plan_sweep(args) -> SweepPlan:
     return plan
 
 
-def finish_sweep(plan: SweepPlan, new: list[dict]) -> list[dict]:
+def finish_sweep(plan: SweepPlan, sink: RecordSink) -> list[dict]:
     """Merge the kept and the new records into ``results.jsonl``; the partial file goes."""
-    records = merge_records(plan.kept, new)
-    write_results(plan.out / RESULTS, records)
+    records = merge_records(plan.kept, sink.new)
+    write_results(plan.out / RESULTS, records, sink.lines)
     plan.partial_path.unlink(missing_ok=True)
     return records
 
 
-def record_sink(partial, new: list[dict], bar):
-    """``on_done`` of :func:`execute`: append a unit's records to the partial file (flushed and
-    synced: a killed run resumes from it), keep them, advance the progress bar."""
+class RecordSink:
+    """``on_done`` of :func:`execute`: appends a unit's records to the partial file (flushed
+    and synced: a killed run resumes from it), keeps them and their lines (``results.jsonl``
+    reuses the lines), advances the progress bar.
 
-    def on_done(records: list[dict]) -> None:
-        partial.write("".join(report.record_line(r) for r in records))
-        partial.flush()
-        os.fsync(partial.fileno())
-        new.extend(records)
-        bar.update(len(records))
+    It also summarises each cell (maze kind, team, grid) as soon as its last planned
+    episode arrives, while the other units run: :func:`bamax.experiments.report.summarize`
+    remembers the bootstrap intervals, so the report at the end only looks them up. A
+    cell's records are all there by then, in the order the report sorts them, so the
+    intervals are the report's own.
+    """
 
-    return on_done
+    def __init__(self, plan: SweepPlan, partial, bar):
+        self.new: list[dict] = []
+        self.lines: dict[int, str] = {}  # id(record) -> its line, for the records in ``new``
+        self.partial, self.bar = partial, bar
+        self.missing: Counter = Counter()  # cell -> episodes still to come
+        for unit in plan.units:
+            self.missing[(unit.family, unit.shape, unit.agents, unit.rows, unit.cols)] += len(unit.maze_seeds)
+        self.cells: dict[tuple, list[dict]] = defaultdict(list)
+        for record in plan.kept:
+            self.cells[report.group_key(record)[:-1]].append(record)
+
+    def __call__(self, records: list[dict]) -> None:
+        lines = [report.record_line(r) for r in records]
+        self.partial.write("".join(lines))
+        self.partial.flush()
+        os.fsync(self.partial.fileno())
+        self.lines.update(zip(map(id, records), lines))
+        self.new.extend(records)
+        self.bar.update(len(records))
+        for record in records:
+            cell = report.group_key(record)[:-1]
+            self.cells[cell].append(record)
+            self.missing[cell] -= 1
+            if self.missing[cell] == 0:
+                self._summarize(self.cells[cell])
+
+    @staticmethod
+    def _summarize(records: list[dict]) -> None:
+        try:
+            report.summarize(records)
+        except BamaxError:
+            pass  # (the report at the end says what is wrong with them)
 
 
 def run_sweep(args) -> list[dict]:
@@ -718,7 +824,6 @@ def run_sweep(args) -> list[dict]:
     plan = plan_sweep(args)
     if plan.kept:
         note(f"resuming: {len(plan.kept)} episodes already recorded, {plan.episodes} to run")
-    new: list[dict] = []
     from tqdm import tqdm
 
     pool = None if plan.ray else start_pool(min(plan.workers, len(plan.units)))
@@ -727,16 +832,16 @@ def run_sweep(args) -> list[dict]:
         open(plan.partial_path, "a") as partial,
         tqdm(total=plan.episodes, unit="episode", file=sys.stderr, desc="benchmark") as bar,
     ):
-        on_done = record_sink(partial, new, bar)
+        sink = RecordSink(plan, partial, bar)
         try:
             if plan.ray:
-                ray_runner.run_tasks(plan.ray, run_unit, plan.units, on_done)
+                ray_runner.run_tasks(plan.ray, run_unit, plan.units, sink)
             else:
-                execute(plan.units, pool, on_done)
+                execute(plan.units, pool, sink)
         except KeyboardInterrupt:
             note(f"interrupted: finished episodes are in {plan.partial_path}; rerun with --resume")
             raise
-    return finish_sweep(plan, new)
+    return finish_sweep(plan, sink)
 
 
 def set_aside_partial(partial_path: Path) -> Path | None:
