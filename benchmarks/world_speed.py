@@ -19,7 +19,8 @@ agent, drawn from the returned ``action_mask``, as an RL user's untrained policy
 the timing covers drawing the actions, ``step`` (observations, rewards, auto-resets with
 their maze generation) - everything after ``reset`` (one untimed step first loads the
 compiled kernels); the time in auto-resets, and in the
-maze generation within them, is reported too.
+maze generation within them (``_new_episodes``: the new mazes and start cells, one compiled
+call per auto-reset), is reported too.
 
 ``--comm-range R`` (default ``inf``) runs everything under SPEC section 10's communication
 range: each agent's own map, merged at the end of every step (the vector env's ``dict``
@@ -70,25 +71,23 @@ def time_vector_env(
     auto-resets, seconds of those spent generating their mazes, and the number of episodes
     that ended."""
     import bamax
-    from bamax.maze import MazeGenerator
 
     env = bamax.vector_env(num_envs, size, size, agents, comm_range=comm_range)
-    generate, restart = env._generator, env._restart
+    generate, restart = env._new_episodes, env._restart
     generating, restarting = [0.0], [0.0]
 
-    def timed_generate(seed):
+    def timed_generate(seeds):
         began = time.perf_counter()
-        maze = generate(seed)
+        episodes = generate(seeds)
         generating[0] += time.perf_counter() - began
-        return maze
+        return episodes
 
     def timed_restart(envs):
         began = time.perf_counter()
         restart(envs)
         restarting[0] += time.perf_counter() - began
 
-    assert isinstance(generate, MazeGenerator)
-    env._generator = timed_generate
+    env._new_episodes = timed_generate
     env._restart = timed_restart
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)

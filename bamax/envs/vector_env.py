@@ -72,20 +72,24 @@ seed); each env draws its next maze seed from its own generator, as ``parallel_e
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numba import literal_unroll, njit
 
 from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range, check_stall
 from bamax.core.errors import BamaxError
-from bamax.core.rng import splitmix64, stall_keys
+from bamax.core.rng import STALL_TAG, splitmix64_scalar
 from bamax.envs import observations as views
 from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED, check_env_seed
-from bamax.maze.generator import MazeGenerator
-from bamax.maze.shapes import check_shape
-from bamax.maze.types import check_agents, start_cells
+from bamax.maze.generator import MazeGenerator, paper_mazes
+from bamax.maze.pcg import int_words, sequence_word
+from bamax.maze.shapes import RECT, check_shape
+from bamax.maze.types import PAPER, Maze, check_agents, start_cells
 from bamax.world.lockstep import NEVER, STALL_KEY, STAY, World
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
@@ -243,6 +247,7 @@ class BamaxVectorEnv(VectorEnv):
         starts = np.stack([start_cells(self.rows, self.cols, s, self.num_agents) for s in maze_seeds])
         # The env truncates by its own per-env step count: the shared world never caps.
         world = World(mazes, starts, max_steps=NEVER, stall=self.stall, comm_range=self.comm_range)
+        self._mazes = world.mazes = EpisodeMazes(world.mazes, self._maze_of)
         # A fresh one-maze world: what every per-maze row holds at an episode's start that
         # does not depend on the maze's walls, starts or seed (all mazes are rect, of one size).
         # It keeps the shared map: the own maps of a restarted row are rebuilt (restart_maps).
@@ -255,31 +260,38 @@ class BamaxVectorEnv(VectorEnv):
         The slots' rows of every per-maze world array are rewritten in place, as a new
         ``World`` of these mazes would hold them (a test compares the two): copied from
         the fresh template, then the walls, starts and start cells of the new episodes.
-        Building that ``World`` instead cost more than the new mazes themselves.
+        Building that ``World`` instead cost more than the new mazes themselves, so the
+        mazes and starts come from one compiled call (:meth:`_new_episodes`), the rows are
+        written by one more (:func:`_restart_rows`), and each :class:`~bamax.maze.Maze` is
+        only built when ``world.mazes[e]`` is read (:class:`EpisodeMazes`).
         """
-        seeds = [self._draw_seed(e) for e in envs]
-        mazes = [self._generator(s) for s in seeds]
-        starts = np.stack([start_cells(self.rows, self.cols, s, self.num_agents) for s in seeds])
+        seeds = np.array([self._draw_seed(e) for e in envs], dtype=np.int64)
+        open_sides, walls, starts = self._new_episodes(seeds)
         world = self.world
         assert world is not None  # only step() restarts, once a world exists
-        for name in PER_MAZE_FIELDS:
-            getattr(world, name)[envs] = getattr(self._template, name)[0]
-        world.open_sides[envs] = np.stack([m.open_sides for m in mazes])
-        world.stall_rows[envs, STALL_KEY] = splitmix64(stall_keys(0, np.array(seeds, dtype=np.int64)))
-        world.starts[envs] = starts
-        world.pos[envs] = starts
-        slots = envs[:, None]
-        for cells in (world.explored, world.occupied):
-            cells[envs] = False
-            cells[slots, starts] = True
-        world.visited[envs] = False
-        world.visited[slots, np.arange(self.num_agents)[None, :], starts] = True
+        template = self._template
+        _restart_rows(
+            envs,
+            tuple((getattr(world, name), getattr(template, name)) for name in PER_MAZE_FIELDS),
+            (world.open_sides, world.starts, world.pos, world.explored, world.occupied, world.visited),
+            world.stall_rows,
+            (self._walls, self.maze_seeds, self._elapsed),
+            (open_sides, walls, starts, seeds),
+        )
         world.restart_maps(envs)  # a finite range: the start cells, merged as at step 0
-        for e, maze in zip(envs, mazes):
-            world.mazes[e] = maze
-        self._walls[envs] = np.stack([m.walls.reshape(-1) for m in mazes])
-        self.maze_seeds[envs] = seeds
-        self._elapsed[envs] = 0
+        self._mazes.forget(envs)
+
+    def _new_episodes(self, seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The open sides, wall bytes and start cells of the mazes of ``seeds`` (one compiled call)."""
+        return paper_mazes(self.rows, self.cols, seeds, self.num_agents)
+
+    def _maze_of(self, e: int) -> Maze:
+        """Env ``e``'s maze now, from the rows the env wrote: the generator's maze of its seed."""
+        assert self.world is not None  # read through world.mazes, once a world exists
+        walls = self._walls[e].reshape(self.rows, self.cols).copy()
+        mask = self._generator.mask_of(0)
+        open_sides = self.world.open_sides[e].copy()
+        return Maze.trusted(self.rows, self.cols, walls, int(self.maze_seeds[e]), PAPER, RECT, mask, open_sides)
 
     # -- observations --------------------------------------------------------------------
     def _observations(self) -> dict:
@@ -344,3 +356,76 @@ def as_action_array(actions: object, shape: tuple[int, int]) -> np.ndarray:
     if array.dtype == np.uint64:
         return np.where(array > 5, 6, array).astype(np.int64)
     return array.astype(np.int64)
+
+
+class EpisodeMazes(list):
+    """``world.mazes`` of a vector env: each slot's :class:`~bamax.maze.Maze`, built on first read.
+
+    An auto-reset writes the new maze's rows into the world and marks the slot; reading
+    ``world.mazes[e]`` (the observation modes, an episode file) builds the maze from those
+    rows (``build(e)``), equal to the generator's maze of the slot's seed (a test holds it).
+    A ``Maze`` per auto-reset cost about as much as generating the maze.
+    """
+
+    def __init__(self, mazes: list, build: Callable[[int], Maze]):
+        super().__init__(mazes)
+        self._build = build
+
+    def forget(self, slots: np.ndarray) -> None:
+        """Slots whose episode changed: their maze is built again when next read."""
+        for e in slots.tolist():
+            list.__setitem__(self, e, None)
+
+    def __getitem__(self, index):  # a slice is a plain list, as list's
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        maze = list.__getitem__(self, index)
+        if maze is None:
+            maze = self._build(index % len(self))
+            list.__setitem__(self, index, maze)
+        return maze
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
+@njit(cache=True)
+def _restart_rows(envs, fields, cells, stall_rows, env_rows, episodes):
+    """Rows ``envs`` of every per-maze world array as a new ``World`` of the new episodes holds them.
+
+    ``fields``: ``(world array, template array)`` pairs, one per name of
+    :data:`PER_MAZE_FIELDS` (each row copied from the template's row 0); then the new
+    episodes (``episodes``: open sides, walls, starts, seeds; row ``j`` for slot
+    ``envs[j]``) are written over the maze-dependent rows: ``cells`` (open sides, starts,
+    positions, shared map, occupancy, private maps), the stall key
+    (:func:`bamax.core.rng.stall_keys` with run seed 0, mixed), and the env's own rows
+    (``env_rows``: wall bytes, maze seeds, elapsed steps).
+    """
+    for pair in literal_unroll(fields):
+        world_rows, template = pair
+        for e in envs:
+            world_rows[e] = template[0]
+    open_sides, starts, pos, explored, occupied, visited = cells
+    env_walls, maze_seeds, elapsed = env_rows
+    new_open, new_walls, new_starts, seeds = episodes
+    words = np.empty(8, dtype=np.uint32)
+    key = np.zeros(3, dtype=np.int64)
+    key[2] = STALL_TAG
+    for j in range(len(envs)):
+        e = envs[j]
+        open_sides[e] = new_open[j]
+        explored[e] = False
+        occupied[e] = False
+        visited[e] = False
+        for i in range(new_starts.shape[1]):
+            cell = new_starts[j, i]
+            starts[e, i] = cell
+            pos[e, i] = cell
+            explored[e, cell] = True
+            occupied[e, cell] = True
+            visited[e, i, cell] = True
+        key[1] = seeds[j]
+        stall_rows[e, STALL_KEY] = splitmix64_scalar(sequence_word(int_words(key, words)))
+        env_walls[e] = new_walls[j]
+        maze_seeds[e] = seeds[j]
+        elapsed[e] = 0

@@ -20,9 +20,10 @@ import numpy as np
 from numba import njit
 
 from bamax.core.errors import MazeError
-from bamax.maze.pcg import permutation, shuffle, stream_state
+from bamax.maze.hexgrid import neighbour_table
+from bamax.maze.pcg import int_words, permutation, seeded_state, shuffle, stream_state
 from bamax.maze.shapes import CUSTOM, RECT, check_mask, check_shape, shape_mask
-from bamax.maze.types import PAPER, Maze, check_seed, shape_neighbours
+from bamax.maze.types import _STARTS_STREAM, MAX_SEED, PAPER, Maze, check_agents, check_seed, shape_neighbours
 
 #: Directions whose neighbour has a larger flat index: each undirected edge once.
 FORWARD_DIRECTIONS = (0, 4, 5)
@@ -109,6 +110,48 @@ def carve_paper(nbr, state):
     open_spanning_tree(nbr, is_open, u, d, np.zeros(0, dtype=np.bool_), state)
     open_extra_sides(nbr, is_open, state)
     return is_open
+
+
+def paper_mazes(rows: int, cols: int, seeds: np.ndarray, num_agents: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Many ``rect`` paper mazes and their start cells in one compiled call.
+
+    Returns ``open_sides`` ``(M, N, 6)`` bool, ``walls`` ``(M, N)`` uint8 and ``starts``
+    ``(M, k)`` int64 of the ``M`` seeds: bit for bit ``MazeGenerator(rows, cols)(seed)``'s
+    ``open_sides`` and ``walls`` and ``start_cells(rows, cols, seed, k)`` (a test holds it).
+    For ``bamax.vector_env``'s auto-resets, where a Python call, a ``Generator`` state and a
+    :class:`Maze` per maze cost more than carving it.
+    """
+    check_shape(rows, cols)
+    seeds = np.asarray(seeds)
+    if seeds.ndim != 1 or not np.issubdtype(seeds.dtype, np.integer):
+        raise MazeError(f"seeds must be a 1-D integer array, got {seeds.dtype} {seeds.shape}")
+    if seeds.size and (seeds.min() < 0 or seeds.max() > MAX_SEED):
+        check_seed(int(seeds.min() if seeds.min() < 0 else seeds.max()))  # names the bad seed
+    check_agents(num_agents, rows * cols)
+    return _paper_mazes(neighbour_table(rows, cols), seeds.astype(np.int64), int(num_agents))
+
+
+@njit(cache=True)
+def _paper_mazes(nbr, seeds, num_agents):
+    """:func:`paper_mazes`' kernel: per seed, ``carve_paper`` on its maze stream, the wall
+    bytes, and the first ``k`` cells of the permutation of its starts stream."""
+    count, n = len(seeds), len(nbr)
+    is_open = np.zeros((count, n, 6), dtype=np.bool_)
+    walls = np.empty((count, n), dtype=np.uint8)
+    starts = np.empty((count, num_agents), dtype=np.int64)
+    u, d = shape_edges(nbr)
+    none_first = np.zeros(0, dtype=np.bool_)
+    words = np.empty(4, dtype=np.uint32)
+    pair = np.empty(2, dtype=np.int64)
+    for j in range(count):
+        pair[0], pair[1] = seeds[j], _MAZE_STREAM
+        state = seeded_state(int_words(pair, words))
+        open_spanning_tree(nbr, is_open[j], u, d, none_first, state)
+        open_extra_sides(nbr, is_open[j], state)
+        walls[j] = _walls(is_open[j])
+        pair[1] = _STARTS_STREAM
+        starts[j] = permutation(seeded_state(int_words(pair, words)), n)[:num_agents]
+    return is_open, walls, starts
 
 
 @njit(cache=True)

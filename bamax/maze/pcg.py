@@ -120,8 +120,8 @@ def _mask_of(limit):
 
 
 @njit(cache=True)
-def seeded_state(words):
-    """``PCG64(SeedSequence(entropy=words))``'s state (``words``: uint32 entropy words)."""
+def _entropy_pool(words):
+    """``SeedSequence(entropy=words)``'s mixed pool of four 32-bit words (``words``: uint32)."""
     hash_const = np.array([_INIT_A])
     pool = np.zeros(_POOL, dtype=np.uint64)
     for i in range(_POOL):
@@ -133,15 +133,53 @@ def seeded_state(words):
     for src in range(_POOL, len(words)):
         for dst in range(_POOL):
             pool[dst] = _mix(pool[dst], _hashmix(_U(words[src]), hash_const))
-    # generate_state(4, uint64): eight 32-bit words cycling over the pool.
-    seed = np.zeros(4, dtype=np.uint64)
+    return pool
+
+
+@njit(cache=True)
+def _generate_state(pool, count):
+    """``SeedSequence.generate_state(count, np.uint64)`` of the pool: ``2 * count`` 32-bit
+    words cycling over the pool, paired little-endian."""
+    seed = np.zeros(count, dtype=np.uint64)
     hc = _INIT_B
-    for i in range(8):
+    for i in range(2 * count):
         value = (pool[i % _POOL] ^ hc) & _M32
         hc = (hc * _MULT_B) & _M32
         value = (value * hc) & _M32
         value ^= value >> _16
         seed[i // 2] |= value << (_32 * _U(i % 2))
+    return seed
+
+
+@njit(cache=True)
+def sequence_word(words):
+    """``SeedSequence(entropy=words).generate_state(1, np.uint64)[0]`` (``words``: uint32)."""
+    return _generate_state(_entropy_pool(words), 1)[0]
+
+
+@njit(cache=True)
+def int_words(values, out):
+    """Each non-negative int64 of ``values`` as its little-endian 32-bit words (numpy's
+    ``SeedSequence`` entropy of a list of integers; 0 is one word), written to ``out``
+    (room for two words each); returns ``out``'s used prefix."""
+    count = 0
+    for value in values:
+        word = _U(value)
+        out[count] = word & _M32
+        count += 1
+        word >>= _32
+        while word:
+            out[count] = word & _M32
+            count += 1
+            word >>= _32
+    return out[:count]
+
+
+@njit(cache=True)
+def seeded_state(words):
+    """``PCG64(SeedSequence(entropy=words))``'s state (``words``: uint32 entropy words)."""
+    # generate_state(4, uint64): eight 32-bit words cycling over the pool.
+    seed = _generate_state(_entropy_pool(words), 4)
     # pcg64_set_seed: initstate (seed[0], seed[1]), initseq (seed[2], seed[3]) as (hi, lo).
     state = np.zeros(6, dtype=np.uint64)
     state[2] = (seed[2] << _1) | (seed[3] >> _63)
