@@ -299,19 +299,18 @@ class BamaxVectorEnv(VectorEnv):
             return self._mode_observations()
         world = self.world
         assert world is not None  # called by reset() and step(), once a world exists
-        if world.known is not None:  # a finite range: one map per agent
-            maps, walls_of_maps = world.known, self._walls[:, None, :]
-        else:
-            maps, walls_of_maps = world.explored, self._walls
-        shape = maps.shape[:-1] + (self.rows, self.cols)
-        explored = maps.view(np.int8).reshape(shape)
-        walls = np.where(maps, walls_of_maps, 0).astype(np.uint8).reshape(shape)
-        rows = np.arange(self.num_envs)[:, None]
-        positions = np.stack(np.divmod(world.pos, self.cols), axis=-1)
-        masks = world.open_sides[rows, world.pos].view(np.int8)
+        maps = world.explored[:, None, :] if world.known is None else world.known  # (E, 1 or k, N)
+        explored = np.empty(maps.shape, dtype=np.int8) if self.copy else maps.view(np.int8)
+        walls = np.empty(maps.shape, dtype=np.uint8)
+        positions = np.empty((self.num_envs, self.num_agents, 2), dtype=np.int64)
+        masks = np.empty((self.num_envs, self.num_agents, 6), dtype=np.int8)
+        _dict_observations(
+            maps, self._walls, world.pos, world.open_sides, self.cols, self.copy, explored, walls, positions, masks
+        )
+        shape = (self.num_envs,) + (() if world.known is None else (self.num_agents,)) + (self.rows, self.cols)
         return {
-            "explored": explored.copy() if self.copy else explored,
-            "walls": walls,
+            "explored": explored.reshape(shape),
+            "walls": walls.reshape(shape),
             "agent_positions": positions,
             "action_mask": masks,
         }
@@ -429,3 +428,26 @@ def _restart_rows(envs, fields, cells, stall_rows, env_rows, episodes):
         env_walls[e] = new_walls[j]
         maze_seeds[e] = seeds[j]
         elapsed[e] = 0
+
+
+@njit(cache=True)
+def _dict_observations(maps, cell_walls, pos, open_sides, cols, copy, explored, walls, positions, masks):
+    """The ``dict`` observation of every env, into fresh arrays: ``walls`` (the wall bytes
+    ``cell_walls`` of the cells of ``maps``, 0 elsewhere), with ``copy`` ``explored`` (``maps``
+    as int8), ``positions`` (each agent's ``[row, col]``) and ``masks`` (the open sides of its
+    cell). ``maps`` is ``(E, M, N)``: the shared map (``M = 1``) or each agent's own."""
+    for e in range(maps.shape[0]):
+        cell_walls_e = cell_walls[e]
+        for m in range(maps.shape[1]):  # whole rows: the loops over cells vectorise
+            seen, walls_row, explored_row = maps[e, m].view(np.uint8), walls[e, m], explored[e, m]
+            for c in range(len(seen)):
+                walls_row[c] = cell_walls_e[c] * seen[c]
+            if copy:
+                for c in range(len(seen)):
+                    explored_row[c] = seen[c]
+        for i in range(pos.shape[1]):
+            cell = pos[e, i]
+            positions[e, i, 0] = cell // cols
+            positions[e, i, 1] = cell % cols
+            for d in range(6):
+                masks[e, i, d] = open_sides[e, cell, d]

@@ -333,21 +333,27 @@ class World:
 
     # -- the step rule -----------------------------------------------------------------
     def step(self, actions: np.ndarray) -> StepInfo:
-        """Advance every unfinished maze by one simulation step (SPEC section 3)."""
+        """Advance every unfinished maze by one simulation step (SPEC section 3).
+
+        After the due failures, one compiled call (``_step_mazes``) moves every acting agent
+        (of a running maze, not failed, with a direction) and counts the collisions and new
+        cells; another (``_finish_mazes``) applies the end rule.
+        """
         actions = np.asarray(actions).reshape(self.num_mazes, self.num_agents)
-        acting = self.active & (actions >= 0)
         if ((actions > 5) | (actions < STAY)).any():
             raise BamaxError("actions must be directions 0..5 or STAY (-1)")
+        if actions.dtype != np.int64:  # floats, bools, other integers: as the int64 move they make
+            actions = np.where(actions >= 0, actions, STAY).astype(np.int64)
         self.t += 1
-        if self._apply_failures():
-            acting &= ~self.failed
-        moved = np.zeros((self.num_mazes, self.num_agents), dtype=bool)
-        new_cell = np.zeros_like(moved)
-        stalled = np.zeros_like(moved)
-        _move_agents_batch(
+        self._apply_failures()
+        moved = np.empty((self.num_mazes, self.num_agents), dtype=bool)
+        new_cell, stalled, collided = np.empty_like(moved), np.empty_like(moved), np.empty_like(moved)
+        _step_mazes(
             self.nbr,
             self.open_sides,
-            np.where(acting, actions, STAY).astype(np.int64),
+            actions,
+            self.done,
+            self.failed,
             self.pos,
             self.occupied,
             self.explored,
@@ -355,16 +361,13 @@ class World:
             self._in_trip,
             self.backtrack_moves,
             self.backtracks,
-            moved,
-            new_cell,
+            (moved, new_cell, stalled, collided),
             self.stall_rows,
             self.t,
-            stalled,
+            self.collisions,
+            self.explored_count,
         )
-        collided = acting & ~moved & ~stalled
         self._merge()
-        self.collisions += collided
-        self.explored_count += new_cell.sum(1)
         self.coverage.append(self.explored_count.copy())
         if self.history is not None:
             self.history.append(self.pos.copy())
@@ -372,21 +375,21 @@ class World:
         return StepInfo(moved, collided, new_cell, stalled)
 
     def _finish_if_complete(self) -> None:
-        running = ~self.done
-        complete = running & (self.explored_count == self.cell_counts)
-        cut_off = running & ~complete & (self._explored_reachable() == self.reachable_count)
-        capped = running & ~complete & ~cut_off & (self.t >= self.max_steps)
-        ended = complete | cut_off | capped
-        self.completed |= complete
-        self.steps[ended] = self.t
-        self.done |= ended
-        for reason, mask in (("complete", complete), ("unreachable", cut_off), ("cap", capped)):
-            self.end_reason[mask] = END_REASONS.index(reason)
-
-    def _explored_reachable(self) -> np.ndarray:
-        if (self.reachable_count == self.cell_counts).all():
-            return self.explored_count
-        return (self.explored & self.reachable).sum(1)
+        """SPEC section 4's end rule for every running maze (``_finish_mazes``): ``complete``
+        (every cell explored), else ``unreachable`` (every reachable cell), else ``cap``."""
+        _finish_mazes(
+            self.done,
+            self.completed,
+            self.steps,
+            self.end_reason,
+            self.explored_count,
+            self.cell_counts,
+            self.reachable_count,
+            self.explored,
+            self.reachable,
+            self.t,
+            self.max_steps,
+        )
 
     # -- failures ----------------------------------------------------------------------
     def _apply_failures(self) -> bool:
@@ -625,15 +628,23 @@ def _move_agent(
 
 
 @njit(cache=True)
-def _move_agents_batch(
-    nbr, open_sides, actions, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks, moved, new_cell,
-    stall_rows, t, stalled_rows,
+def _step_mazes(
+    nbr, open_sides, actions, done, failed, pos, occupied, explored, visited, in_trip, backtrack_moves, backtracks,
+    outcome, stall_rows, t, collisions, explored_count,
 ):  # fmt: skip
+    """:meth:`World.step`'s moves: in every running maze the agents that act (not failed, an
+    action >= 0) move by ``move_agents``; ``outcome`` = ``(moved, new_cell, stalled,
+    collided)`` ``(B, k)`` is filled, collisions (an acting agent that neither moved nor
+    stalled) and new cells are counted."""
+    moved, new_cell, stalled, collided = outcome
+    chosen = np.empty(pos.shape[1], dtype=np.int64)
     for b in range(pos.shape[0]):
-        move_agents(
+        for i in range(pos.shape[1]):
+            chosen[i] = actions[b, i] if not done[b] and not failed[b, i] and actions[b, i] >= 0 else STAY
+        explored_count[b] += move_agents(
             nbr,
             open_sides[b],
-            actions[b],
+            chosen,
             pos[b],
             occupied[b],
             explored[b],
@@ -645,8 +656,41 @@ def _move_agents_batch(
             new_cell[b],
             stall_rows[b],
             t,
-            stalled_rows[b],
+            stalled[b],
         )
+        for i in range(pos.shape[1]):
+            collided[b, i] = chosen[i] >= 0 and not moved[b, i] and not stalled[b, i]
+            collisions[b, i] += collided[b, i]
+
+
+@njit(cache=True)
+def _finish_mazes(
+    done, completed, steps, end_reason, explored_count, cell_counts, reachable_count, explored, reachable, t, max_steps
+):  # fmt: skip
+    """The end rule of every running maze at step ``t`` (:meth:`World._finish_if_complete`):
+    reason 1 ``complete``, else 2 ``unreachable`` (every cell the survivors can reach is
+    explored), else 3 ``cap`` (``t >= max_steps``); an ended maze records ``t`` in ``steps``."""
+    for b in range(len(done)):
+        if done[b]:
+            continue
+        reason = 0
+        if explored_count[b] == cell_counts[b]:
+            reason = 1
+        else:
+            reached = explored_count[b]
+            if reachable_count[b] != cell_counts[b]:  # a failure cut cells off: count the reachable ones
+                reached = 0
+                for c in range(explored.shape[1]):
+                    reached += explored[b, c] and reachable[b, c]
+            if reached == reachable_count[b]:
+                reason = 2
+            elif t >= max_steps:
+                reason = 3
+        if reason:
+            done[b] = True
+            completed[b] = reason == 1
+            steps[b] = t
+            end_reason[b] = reason
 
 
 # -- the communication range ---------------------------------------------------------------
