@@ -206,22 +206,24 @@ class BamaxVectorEnv(VectorEnv):
         if self.world is None:
             raise BamaxError("call reset() before step()")
         actions = as_action_array(actions, (self.num_envs, self.num_agents))
-        restarting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        if restarting is not None and restarting.any():
-            self._restart(np.flatnonzero(restarting))
-        invalid = (actions < 0) | (actions > 5)
-        chosen = np.where(invalid, STAY, actions)
-        if restarting is not None:
-            chosen[restarting] = STAY
-            invalid[restarting] = False
-        info = self.world.step(chosen)
-        self.world.coverage.clear()  # an endless run: nothing reads the per-step history
-        collided = info.collided | invalid
-        rewards = info.new_cell.astype(np.float32) - collided
-        stepped = ~restarting if restarting is not None else np.ones(self.num_envs, dtype=bool)
-        self._elapsed += stepped
-        terminated = stepped & self.world.completed
-        truncated = stepped & ~terminated & (self._elapsed >= self.max_steps)
+        world = self.world
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            restarting = self._ended  # replaced below, never written in place in this mode
+            if restarting.any():
+                self._restart(np.flatnonzero(restarting))
+        else:
+            restarting = np.zeros(self.num_envs, dtype=bool)
+        chosen = np.empty((self.num_envs, self.num_agents), dtype=np.int64)
+        invalid = np.empty((self.num_envs, self.num_agents), dtype=bool)
+        _choose(actions, restarting, chosen, invalid)
+        info = world.step(chosen)
+        world.coverage.clear()  # an endless run: nothing reads the per-step history
+        rewards = np.empty((self.num_envs, self.num_agents), dtype=np.float32)
+        terminated, truncated = np.empty(self.num_envs, dtype=bool), np.empty(self.num_envs, dtype=bool)
+        outcome = (rewards, terminated, truncated)
+        _outcome(
+            info.new_cell, info.collided, invalid, restarting, world.completed, self._elapsed, self.max_steps, outcome
+        )
         self._ended = terminated | truncated
         infos = self._infos()
         if self.autoreset_mode == AutoresetMode.SAME_STEP and self._ended.any():
@@ -252,6 +254,9 @@ class BamaxVectorEnv(VectorEnv):
         # does not depend on the maze's walls, starts or seed (all mazes are rect, of one size).
         # It keeps the shared map: the own maps of a restarted row are rebuilt (restart_maps).
         self._template = World(mazes[:1], starts[:1], max_steps=NEVER, stall=self.stall)
+        # (world array, template array) per field, for _restart_rows: the world updates its
+        # arrays in place, never rebinds them (the restart test would catch a stale pair).
+        self._row_pairs = tuple((getattr(world, name), getattr(self._template, name)) for name in PER_MAZE_FIELDS)
         return world
 
     def _restart(self, envs: np.ndarray) -> None:
@@ -269,10 +274,9 @@ class BamaxVectorEnv(VectorEnv):
         open_sides, walls, starts = self._new_episodes(seeds)
         world = self.world
         assert world is not None  # only step() restarts, once a world exists
-        template = self._template
         _restart_rows(
             envs,
-            tuple((getattr(world, name), getattr(template, name)) for name in PER_MAZE_FIELDS),
+            self._row_pairs,
             (world.open_sides, world.starts, world.pos, world.explored, world.occupied, world.visited),
             world.stall_rows,
             (self._walls, self.maze_seeds, self._elapsed),
@@ -350,11 +354,11 @@ def as_action_array(actions: object, shape: tuple[int, int]) -> np.ndarray:
         raise BamaxError(
             f"actions must be an integer array of shape {shape}, got a ragged {type(actions).__name__}"
         ) from None
-    if array.shape != shape or not np.issubdtype(array.dtype, np.integer):
+    if array.shape != shape or array.dtype.kind not in "iu":  # signed or unsigned integers
         raise BamaxError(f"actions must be an integer array of shape {shape}, got {array.dtype} {array.shape}")
     if array.dtype == np.uint64:
         return np.where(array > 5, 6, array).astype(np.int64)
-    return array.astype(np.int64)
+    return array.astype(np.int64, copy=False)  # only read
 
 
 class EpisodeMazes(list):
@@ -451,3 +455,30 @@ def _dict_observations(maps, cell_walls, pos, open_sides, cols, copy, explored, 
             positions[e, i, 1] = cell % cols
             for d in range(6):
                 masks[e, i, d] = open_sides[e, cell, d]
+
+
+@njit(cache=True)
+def _choose(actions, restarting, chosen, invalid):
+    """The world's actions of a step: an action outside ``0..5`` is ``invalid`` (the agent
+    stays: a collision), and an env that starts its next episode this step stays whole
+    (``restarting``: its actions are ignored, nothing is invalid)."""
+    for e in range(actions.shape[0]):
+        for i in range(actions.shape[1]):
+            action = actions[e, i]
+            invalid[e, i] = not restarting[e] and (action < 0 or action > 5)
+            chosen[e, i] = STAY if restarting[e] or invalid[e, i] else action
+
+
+@njit(cache=True)
+def _outcome(new_cell, collided, invalid, restarting, completed, elapsed, max_steps, outcome):
+    """``outcome`` = ``(rewards, terminated, truncated)`` of a step: +1 per new cell, -1 per
+    collision or invalid action; an env that did not restart this step counts the step
+    (``elapsed``), terminates when complete, else truncates at ``max_steps``."""
+    rewards, terminated, truncated = outcome
+    for e in range(new_cell.shape[0]):
+        for i in range(new_cell.shape[1]):
+            rewards[e, i] = np.float32(new_cell[e, i]) - np.float32(collided[e, i] or invalid[e, i])
+        stepped = not restarting[e]
+        elapsed[e] += stepped
+        terminated[e] = stepped and completed[e]
+        truncated[e] = stepped and not terminated[e] and elapsed[e] >= max_steps

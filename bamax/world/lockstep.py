@@ -394,9 +394,9 @@ class World:
     # -- failures ----------------------------------------------------------------------
     def _apply_failures(self) -> bool:
         """Fail the agents scheduled for this step; recompute what survivors can reach."""
-        due = (self.fail_at <= self.t) & ~self.failed & ~self.done[:, None]
-        if not due.any():
+        if not _any_due(self.fail_at, self.failed, self.done, self.t):  # one call: most steps fail nobody
             return False
+        due = (self.fail_at <= self.t) & ~self.failed & ~self.done[:, None]
         self.fail_agents(due)
         return True
 
@@ -661,6 +661,17 @@ def _step_mazes(
         for i in range(pos.shape[1]):
             collided[b, i] = chosen[i] >= 0 and not moved[b, i] and not stalled[b, i]
             collisions[b, i] += collided[b, i]
+
+
+@njit(cache=True)
+def _any_due(fail_at, failed, done, t):
+    """Whether an agent of a running maze that has not failed is due to fail at step ``t``."""
+    for b in range(fail_at.shape[0]):
+        if not done[b]:
+            for i in range(fail_at.shape[1]):
+                if fail_at[b, i] <= t and not failed[b, i]:
+                    return True
+    return False
 
 
 @njit(cache=True)
