@@ -13,7 +13,7 @@ from maze_reference import FAMILIES, reference_layout, reference_maze, reference
 
 from bamax.maze import make_generator, pcg, start_cells
 from bamax.maze.families import RoomsGenerator
-from bamax.maze.generator import walls_from_open
+from bamax.maze.generator import paper_mazes, walls_from_open
 from bamax.maze.shapes import SHAPES, shape_fits
 from bamax.maze.types import MAX_SEED
 
@@ -149,3 +149,40 @@ def test_importing_the_maze_package_compiles_nothing():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "0"
+
+
+@pytest.mark.parametrize("rows, cols, k", [(10, 10, 4), (4, 5, 20), (7, 3, 2), (1, 6, 1)])
+def test_batched_paper_mazes_are_the_generators(rows, cols, k):
+    """``paper_mazes`` (vector_env's auto-resets): one call, the mazes and starts of each seed."""
+    seeds = np.array([s for s in ODD_SEEDS if s <= MAX_SEED] + list(range(30)), dtype=np.int64)
+    open_sides, walls, starts = paper_mazes(rows, cols, seeds, k)
+    generate = make_generator("paper", rows, cols)
+    for j, seed in enumerate(seeds.tolist()):
+        maze = generate(seed)
+        np.testing.assert_array_equal(open_sides[j], maze.open_sides, err_msg=str(seed))
+        np.testing.assert_array_equal(walls[j], maze.walls.reshape(-1), err_msg=str(seed))
+        assert starts[j].tolist() == start_cells(rows, cols, seed, k).tolist(), seed
+    assert paper_mazes(rows, cols, seeds[:0], k)[0].shape == (0, rows * cols, 6)
+
+
+def test_batched_paper_mazes_refuse_bad_input():
+    from bamax.core.errors import MazeError
+
+    for bad in ([-1], [2**63], [[1, 2]], [1.5]):
+        with pytest.raises(MazeError):
+            paper_mazes(5, 5, np.array(bad, dtype=np.uint64 if bad == [2**63] else None), 2)
+    with pytest.raises(MazeError):
+        paper_mazes(5, 5, np.array([1]), 26)  # more agents than cells
+
+
+def test_seed_sequence_words_match_numpy():
+    """``int_words`` + ``sequence_word``: ``SeedSequence(list).generate_state(1, uint64)``, the
+    draw of the stall keys (``bamax.core.rng.stall_keys``), on entropy of several words."""
+    rng = np.random.default_rng(5)
+    lists = [[0, s, 7] for s in ODD_SEEDS if s <= MAX_SEED] + [
+        rng.integers(0, 2**62, size=n).tolist() for n in (1, 2, 5)
+    ]
+    for values in lists + [[0], [2**32, 0, 1, 2]]:
+        words = pcg.int_words(np.array(values, dtype=np.int64), np.empty(2 * len(values), dtype=np.uint32))
+        expected = np.random.SeedSequence(values).generate_state(1, np.uint64)[0]
+        assert pcg.sequence_word(words) == expected, values

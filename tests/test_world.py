@@ -133,3 +133,21 @@ def test_start_cells_of_one_maze_must_be_distinct():
     World(mazes, np.array([[0, 1, 2], [2, 0, 1]]))  # the same cells in two mazes are fine
     with pytest.raises(BamaxError, match="distinct"):
         World(mazes, np.array([[0, 1, 2], [3, 4, 3]]))
+
+
+def test_actions_of_any_dtype_make_the_moves_of_their_int64_values():
+    """``World.step`` takes any numeric array: ``2.7`` moves as ``2``, a negative value (``-0.5``
+    too) stays, as ``np.where(acting, actions, STAY).astype(int64)`` always made them."""
+    rng = np.random.default_rng(3)
+    worlds = [World.from_seeds(6, 6, [4, 5], 3) for _ in range(4)]
+    for _ in range(15):
+        moves = rng.integers(-1, 6, size=(2, 3))
+        fractions = np.where(moves >= 0, moves + 0.7 * (moves < 5), -0.5)  # 5.7 is no direction
+        for world, actions in zip(worlds, (moves, moves.astype(np.int32), fractions, moves.astype(np.int8))):
+            info = world.step(actions)
+        assert info.moved.dtype == bool
+    for world in worlds[1:]:
+        np.testing.assert_array_equal(world.pos, worlds[0].pos)
+        np.testing.assert_array_equal(world.collisions, worlds[0].collisions)
+        np.testing.assert_array_equal(world.explored, worlds[0].explored)
+    assert worlds[0].collisions.sum() > 0 and worlds[0].explored.sum() > 6
