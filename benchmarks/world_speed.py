@@ -18,9 +18,9 @@ stepped ``--vector-steps`` times with random *masked* actions (a random open sid
 agent, drawn from the returned ``action_mask``, as an RL user's untrained policy would):
 the timing covers drawing the actions, ``step`` (observations, rewards, auto-resets with
 their maze generation) - everything after ``reset`` (one untimed step first loads the
-compiled kernels); the time in auto-resets, and in the
-maze generation within them (``_new_episodes``: the new mazes and start cells, one compiled
-call per auto-reset), is reported too.
+compiled kernels); the time in auto-resets is reported too, and the time their mazes take to generate (the same
+batches generated again after the run, apart: an auto-reset generates its mazes inside
+the compiled call that writes the world's rows).
 
 ``--comm-range R`` (default ``inf``) runs everything under SPEC section 10's communication
 range: each agent's own map, merged at the end of every step (the vector env's ``dict``
@@ -68,39 +68,43 @@ def time_vector_env(
     num_envs: int, size: int, agents: int, steps: int, comm_range="inf"
 ) -> tuple[float, float, float, int]:
     """Seconds for ``steps`` random masked steps of a vector env, seconds of that spent in
-    auto-resets, seconds of those spent generating their mazes, and the number of episodes
-    that ended."""
+    auto-resets, seconds the mazes of those auto-resets take to generate, and the number of
+    episodes that ended.
+
+    An auto-reset generates its mazes inside the kernel that writes the world's rows, so
+    their share is timed apart: each auto-reset's seeds are kept and, after the run, the
+    same batches are generated again by :func:`bamax.maze.generator.paper_mazes`.
+    """
     import bamax
+    from bamax.maze.generator import paper_mazes
 
     env = bamax.vector_env(num_envs, size, size, agents, comm_range=comm_range)
-    generate, restart = env._new_episodes, env._restart
-    generating, restarting = [0.0], [0.0]
-
-    def timed_generate(seeds):
-        began = time.perf_counter()
-        episodes = generate(seeds)
-        generating[0] += time.perf_counter() - began
-        return episodes
+    restart = env._restart
+    restarting, batches = [0.0], []
 
     def timed_restart(envs):
         began = time.perf_counter()
         restart(envs)
         restarting[0] += time.perf_counter() - began
+        batches.append(env.maze_seeds[envs])
 
-    env._new_episodes = timed_generate
     env._restart = timed_restart
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     env.step(np.zeros((num_envs, agents), dtype=np.int64))  # load the kernels (not the throughput)
     obs, _ = env.reset(seed=0)
-    generating[0] = restarting[0] = 0.0
+    restarting[0], batches = 0.0, []
     ended = 0
     began = time.perf_counter()
     for _ in range(steps):
         actions = (rng.random(obs["action_mask"].shape) * obs["action_mask"]).argmax(-1)
         obs, _, terminated, truncated, _ = env.step(actions)
         ended += int((terminated | truncated).sum())
-    return time.perf_counter() - began, restarting[0], generating[0], ended
+    wall = time.perf_counter() - began
+    began = time.perf_counter()
+    for seeds in batches:
+        paper_mazes(size, size, seeds, agents)
+    return wall, restarting[0], time.perf_counter() - began, ended
 
 
 def main() -> None:
@@ -145,9 +149,9 @@ def main() -> None:
     )
     print(
         f"vector_env:                    {vector_steps / wall:12,.0f} agent-steps/s  ({wall:.2f} s, of which "
-        f"{restarting:.2f} s in auto-resets, {generating:.2f} s of those generating mazes)"
+        f"{restarting:.2f} s in auto-resets; generating their mazes takes {generating:.2f} s)"
     )
-    print(f"vector_env without maze generation: {vector_steps / (wall - generating):12,.0f} agent-steps/s")
+    print(f"vector_env without maze generation (estimate): {vector_steps / (wall - generating):12,.0f} agent-steps/s")
     print(f"load average: {os.getloadavg()[0]:.2f}")
 
 

@@ -86,7 +86,7 @@ from bamax.core.errors import BamaxError
 from bamax.core.rng import STALL_TAG, splitmix64_scalar
 from bamax.envs import observations as views
 from bamax.envs.pettingzoo_env import MAX_DRAWN_SEED, check_env_seed
-from bamax.maze.generator import MazeGenerator, paper_mazes
+from bamax.maze.generator import MazeGenerator, paper_maze_into, shape_edges
 from bamax.maze.pcg import int_words, sequence_word
 from bamax.maze.shapes import RECT, check_shape
 from bamax.maze.types import PAPER, Maze, check_agents, start_cells
@@ -257,6 +257,7 @@ class BamaxVectorEnv(VectorEnv):
         # (world array, template array) per field, for _restart_rows: the world updates its
         # arrays in place, never rebinds them (the restart test would catch a stale pair).
         self._row_pairs = tuple((getattr(world, name), getattr(self._template, name)) for name in PER_MAZE_FIELDS)
+        self._edges = (world.nbr,) + shape_edges(world.nbr)  # the grid's edges, the order mazes draw them in
         return world
 
     def _restart(self, envs: np.ndarray) -> None:
@@ -265,29 +266,25 @@ class BamaxVectorEnv(VectorEnv):
         The slots' rows of every per-maze world array are rewritten in place, as a new
         ``World`` of these mazes would hold them (a test compares the two): copied from
         the fresh template, then the walls, starts and start cells of the new episodes.
-        Building that ``World`` instead cost more than the new mazes themselves, so the
-        mazes and starts come from one compiled call (:meth:`_new_episodes`), the rows are
-        written by one more (:func:`_restart_rows`), and each :class:`~bamax.maze.Maze` is
+        Building that ``World`` instead cost more than the new mazes themselves, so one
+        compiled call (:func:`_restart_rows`) generates the new mazes and their starts
+        straight into the rows and writes the rest, and each :class:`~bamax.maze.Maze` is
         only built when ``world.mazes[e]`` is read (:class:`EpisodeMazes`).
         """
         seeds = np.array([self._draw_seed(e) for e in envs], dtype=np.int64)
-        open_sides, walls, starts = self._new_episodes(seeds)
         world = self.world
         assert world is not None  # only step() restarts, once a world exists
         _restart_rows(
             envs,
+            seeds,
+            self._edges,
             self._row_pairs,
             (world.open_sides, world.starts, world.pos, world.explored, world.occupied, world.visited),
             world.stall_rows,
             (self._walls, self.maze_seeds, self._elapsed),
-            (open_sides, walls, starts, seeds),
         )
         world.restart_maps(envs)  # a finite range: the start cells, merged as at step 0
         self._mazes.forget(envs)
-
-    def _new_episodes(self, seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The open sides, wall bytes and start cells of the mazes of ``seeds`` (one compiled call)."""
-        return paper_mazes(self.rows, self.cols, seeds, self.num_agents)
 
     def _maze_of(self, e: int) -> Maze:
         """Env ``e``'s maze now, from the rows the env wrote: the generator's maze of its seed."""
@@ -393,43 +390,41 @@ class EpisodeMazes(list):
 
 
 @njit(cache=True)
-def _restart_rows(envs, fields, cells, stall_rows, env_rows, episodes):
-    """Rows ``envs`` of every per-maze world array as a new ``World`` of the new episodes holds them.
+def _restart_rows(envs, seeds, edges, fields, cells, stall_rows, env_rows):
+    """Rows ``envs`` of every per-maze world array as a new ``World`` of the mazes of ``seeds`` holds them.
 
     ``fields``: ``(world array, template array)`` pairs, one per name of
-    :data:`PER_MAZE_FIELDS` (each row copied from the template's row 0); then the new
-    episodes (``episodes``: open sides, walls, starts, seeds; row ``j`` for slot
-    ``envs[j]``) are written over the maze-dependent rows: ``cells`` (open sides, starts,
-    positions, shared map, occupancy, private maps), the stall key
-    (:func:`bamax.core.rng.stall_keys` with run seed 0, mixed), and the env's own rows
-    (``env_rows``: wall bytes, maze seeds, elapsed steps).
+    :data:`PER_MAZE_FIELDS` (each row copied from the template's row 0); then each new
+    maze and its start cells are generated into the slot's rows (``paper_maze_into``,
+    ``edges`` = the grid's neighbour table and edges) and the rows that depend on them are
+    written: ``cells`` (open sides, starts, positions, shared map, occupancy, private maps),
+    the stall key (:func:`bamax.core.rng.stall_keys` with run seed 0, mixed), and the env's
+    own rows (``env_rows``: wall bytes, maze seeds, elapsed steps).
     """
     for pair in literal_unroll(fields):
         world_rows, template = pair
         for e in envs:
             world_rows[e] = template[0]
+    nbr, u, d = edges
     open_sides, starts, pos, explored, occupied, visited = cells
     env_walls, maze_seeds, elapsed = env_rows
-    new_open, new_walls, new_starts, seeds = episodes
     words = np.empty(8, dtype=np.uint32)
     key = np.zeros(3, dtype=np.int64)
     key[2] = STALL_TAG
     for j in range(len(envs)):
         e = envs[j]
-        open_sides[e] = new_open[j]
+        paper_maze_into(nbr, u, d, seeds[j], open_sides[e], env_walls[e], starts[e])
         explored[e] = False
         occupied[e] = False
         visited[e] = False
-        for i in range(new_starts.shape[1]):
-            cell = new_starts[j, i]
-            starts[e, i] = cell
+        for i in range(starts.shape[1]):
+            cell = starts[e, i]
             pos[e, i] = cell
             explored[e, cell] = True
             occupied[e, cell] = True
             visited[e, i, cell] = True
         key[1] = seeds[j]
         stall_rows[e, STALL_KEY] = splitmix64_scalar(sequence_word(int_words(key, words)))
-        env_walls[e] = new_walls[j]
         maze_seeds[e] = seeds[j]
         elapsed[e] = 0
 

@@ -133,25 +133,34 @@ def paper_mazes(rows: int, cols: int, seeds: np.ndarray, num_agents: int) -> tup
 
 @njit(cache=True)
 def _paper_mazes(nbr, seeds, num_agents):
-    """:func:`paper_mazes`' kernel: per seed, ``carve_paper`` on its maze stream, the wall
-    bytes, and the first ``k`` cells of the permutation of its starts stream."""
+    """:func:`paper_mazes`' kernel: :func:`paper_maze_into` per seed."""
     count, n = len(seeds), len(nbr)
     is_open = np.zeros((count, n, 6), dtype=np.bool_)
     walls = np.empty((count, n), dtype=np.uint8)
     starts = np.empty((count, num_agents), dtype=np.int64)
     u, d = shape_edges(nbr)
-    none_first = np.zeros(0, dtype=np.bool_)
+    for j in range(count):
+        paper_maze_into(nbr, u, d, seeds[j], is_open[j], walls[j], starts[j])
+    return is_open, walls, starts
+
+
+@njit(cache=True)
+def paper_maze_into(nbr, u, d, seed, is_open, walls, starts):
+    """The ``rect`` paper maze of ``seed`` written into given rows, for kernels that start new
+    episodes in place: ``is_open`` ``(N, 6)`` its open sides, ``walls`` ``(N,)`` its wall bytes,
+    ``starts`` ``(k,)`` its first ``k`` start cells. ``u, d = shape_edges(nbr)``, computed once
+    per grid. ``carve_paper`` on the seed's maze stream, then the permutation of its starts
+    stream, as ``MazeGenerator(rows, cols)(seed)`` and ``start_cells`` draw them."""
+    is_open[:] = False
     words = np.empty(4, dtype=np.uint32)
     pair = np.empty(2, dtype=np.int64)
-    for j in range(count):
-        pair[0], pair[1] = seeds[j], _MAZE_STREAM
-        state = seeded_state(int_words(pair, words))
-        open_spanning_tree(nbr, is_open[j], u, d, none_first, state)
-        open_extra_sides(nbr, is_open[j], state)
-        walls[j] = _walls(is_open[j])
-        pair[1] = _STARTS_STREAM
-        starts[j] = permutation(seeded_state(int_words(pair, words)), n)[:num_agents]
-    return is_open, walls, starts
+    pair[0], pair[1] = seed, _MAZE_STREAM
+    state = seeded_state(int_words(pair, words))
+    open_spanning_tree(nbr, is_open, u, d, np.zeros(0, dtype=np.bool_), state)
+    open_extra_sides(nbr, is_open, state)
+    walls[:] = _walls(is_open)
+    pair[1] = _STARTS_STREAM
+    starts[:] = permutation(seeded_state(int_words(pair, words)), len(nbr))[: len(starts)]
 
 
 @njit(cache=True)
