@@ -18,9 +18,9 @@ stepped ``--vector-steps`` times with random *masked* actions (a random open sid
 agent, drawn from the returned ``action_mask``, as an RL user's untrained policy would):
 the timing covers drawing the actions, ``step`` (observations, rewards, auto-resets with
 their maze generation) - everything after ``reset`` (one untimed step first loads the
-compiled kernels); the time in auto-resets is reported too, and the time their mazes take to generate (the same
-batches generated again after the run, apart: an auto-reset generates its mazes inside
-the compiled call that writes the world's rows).
+compiled kernels); the time in auto-resets is reported too, and the time their mazes take to generate (the same mazes
+generated again after the run, in one call: an auto-reset generates its mazes inside the
+compiled call that writes the world's rows).
 
 ``--comm-range R`` (default ``inf``) runs everything under SPEC section 10's communication
 range: each agent's own map, merged at the end of every step (the vector env's ``dict``
@@ -73,7 +73,7 @@ def time_vector_env(
 
     An auto-reset generates its mazes inside the kernel that writes the world's rows, so
     their share is timed apart: each auto-reset's seeds are kept and, after the run, the
-    same batches are generated again by :func:`bamax.maze.generator.paper_mazes`.
+    same mazes are generated again in one call of :func:`bamax.maze.generator.paper_mazes`.
     """
     import bamax
     from bamax.maze.generator import paper_mazes
@@ -101,9 +101,10 @@ def time_vector_env(
         obs, _, terminated, truncated, _ = env.step(actions)
         ended += int((terminated | truncated).sum())
     wall = time.perf_counter() - began
+    seeds = np.concatenate(batches) if batches else np.zeros(0, dtype=np.int64)
+    paper_mazes(size, size, seeds[:1], agents)  # load the kernel
     began = time.perf_counter()
-    for seeds in batches:
-        paper_mazes(size, size, seeds, agents)
+    paper_mazes(size, size, seeds, agents)  # the same mazes, in one call: their generation alone
     return wall, restarting[0], time.perf_counter() - began, ended
 
 
