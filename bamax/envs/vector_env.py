@@ -200,6 +200,7 @@ class BamaxVectorEnv(VectorEnv):
         self._walls = np.stack([m.walls.reshape(-1) for m in mazes])
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._ended = np.zeros(self.num_envs, dtype=bool)
+        self._restart(np.zeros(0, dtype=np.int64))  # loads the auto-reset's kernel now, not mid-rollout
         return self._observations(), self._infos()
 
     def step(self, actions):
