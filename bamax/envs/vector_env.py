@@ -5,7 +5,10 @@ copy=True, obs_type="dict", stall=0.0, comm_range="inf")`` builds it (``copy=Fal
 live map, changed by the next ``step``). One :class:`~bamax.world.World` holds every env's maze
 (``B = num_envs``), so one ``step`` call moves all agents of all envs through the world's
 compiled move loop - the same step rule, rewards, termination and seeding as
-:func:`bamax.parallel_env`, without a Python dict per agent. It follows Gymnasium's
+:func:`bamax.parallel_env`, without a Python dict per agent. An auto-reset generates the
+new mazes and start cells straight into the world's rows in one compiled call, and the
+``dict`` observation is one more (of the per-env work only the next maze seed, drawn from
+the env's own generator, stays in Python). It follows Gymnasium's
 ``VectorEnv`` conventions (``reset`` / ``step`` return batched arrays, ``single_*_space`` /
 ``*_space``, sub-envs reset automatically); the agent axis is simply one more array axis.
 

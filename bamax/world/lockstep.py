@@ -699,7 +699,8 @@ def _finish_mazes(
                 reason = 3
         if reason:
             done[b] = True
-            completed[b] = reason == 1
+            if reason == 1:
+                completed[b] = True
             steps[b] = t
             end_reason[b] = reason
 
