@@ -82,7 +82,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba import literal_unroll, njit
+from numba import njit
 
 from bamax.core.conditions import UNLIMITED_RANGE, check_comm_range, check_stall
 from bamax.core.errors import BamaxError
@@ -258,9 +258,13 @@ class BamaxVectorEnv(VectorEnv):
         # does not depend on the maze's walls, starts or seed (all mazes are rect, of one size).
         # It keeps the shared map: the own maps of a restarted row are rebuilt (restart_maps).
         self._template = World(mazes[:1], starts[:1], max_steps=NEVER, stall=self.stall)
-        # (world array, template array) per field, for _restart_rows: the world updates its
-        # arrays in place, never rebinds them (the restart test would catch a stale pair).
-        self._row_pairs = tuple((getattr(world, name), getattr(self._template, name)) for name in PER_MAZE_FIELDS)
+        # Each field's rows as bytes, in the world and in the template, for _restart_rows (one
+        # array type for every field: one small kernel). The world updates its arrays in place,
+        # never rebinds them (the restart test would catch a stale view).
+        self._row_bytes = (
+            tuple(_byte_rows(getattr(world, name)) for name in PER_MAZE_FIELDS),
+            tuple(_byte_rows(getattr(self._template, name)) for name in PER_MAZE_FIELDS),
+        )
         self._edges = (world.nbr,) + shape_edges(world.nbr)  # the grid's edges, the order mazes draw them in
         return world
 
@@ -282,7 +286,7 @@ class BamaxVectorEnv(VectorEnv):
             envs,
             seeds,
             self._edges,
-            self._row_pairs,
+            self._row_bytes,
             (world.open_sides, world.starts, world.pos, world.explored, world.occupied, world.visited),
             world.stall_rows,
             (self._walls, self.maze_seeds, self._elapsed),
@@ -393,22 +397,32 @@ class EpisodeMazes(list):
         return (self[i] for i in range(len(self)))
 
 
+def _byte_rows(array: np.ndarray) -> np.ndarray:
+    """``(B, bytes)`` uint8 view of a C-contiguous per-maze array: row ``b`` is maze ``b``'s row."""
+    if not array.flags.c_contiguous:
+        raise BamaxError("a per-maze world array must be C-contiguous")
+    return array.view(np.uint8).reshape(array.shape[0], -1)
+
+
 @njit(cache=True)
 def _restart_rows(envs, seeds, edges, fields, cells, stall_rows, env_rows):
     """Rows ``envs`` of every per-maze world array as a new ``World`` of the mazes of ``seeds`` holds them.
 
-    ``fields``: ``(world array, template array)`` pairs, one per name of
-    :data:`PER_MAZE_FIELDS` (each row copied from the template's row 0); then each new
+    ``fields``: the byte rows (:func:`_byte_rows`) of every array of :data:`PER_MAZE_FIELDS`
+    in the world, then in the template (each row copied from the template's row 0); then each new
     maze and its start cells are generated into the slot's rows (``paper_maze_into``,
     ``edges`` = the grid's neighbour table and edges) and the rows that depend on them are
     written: ``cells`` (open sides, starts, positions, shared map, occupancy, private maps),
     the stall key (:func:`bamax.core.rng.stall_keys` with run seed 0, mixed), and the env's
     own rows (``env_rows``: wall bytes, maze seeds, elapsed steps).
     """
-    for pair in literal_unroll(fields):
-        world_rows, template = pair
+    world_fields, template_fields = fields
+    for f in range(len(world_fields)):
+        world_rows, template = world_fields[f], template_fields[f]
         for e in envs:
-            world_rows[e] = template[0]
+            row = world_rows[e]
+            for c in range(len(row)):
+                row[c] = template[0, c]
     nbr, u, d = edges
     open_sides, starts, pos, explored, occupied, visited = cells
     env_walls, maze_seeds, elapsed = env_rows
@@ -418,9 +432,11 @@ def _restart_rows(envs, seeds, edges, fields, cells, stall_rows, env_rows):
     for j in range(len(envs)):
         e = envs[j]
         paper_maze_into(nbr, u, d, seeds[j], open_sides[e], env_walls[e], starts[e])
-        explored[e] = False
-        occupied[e] = False
-        visited[e] = False
+        for c in range(explored.shape[1]):  # element loops: slice assignments cost seconds to compile
+            explored[e, c] = False
+            occupied[e, c] = False
+            for i in range(visited.shape[1]):
+                visited[e, i, c] = False
         for i in range(starts.shape[1]):
             cell = starts[e, i]
             pos[e, i] = cell

@@ -151,16 +151,22 @@ def paper_maze_into(nbr, u, d, seed, is_open, walls, starts):
     ``starts`` ``(k,)`` its first ``k`` start cells. ``u, d = shape_edges(nbr)``, computed once
     per grid. ``carve_paper`` on the seed's maze stream, then the permutation of its starts
     stream, as ``MazeGenerator(rows, cols)(seed)`` and ``start_cells`` draw them."""
-    is_open[:] = False
+    for cell in range(len(nbr)):  # element loops: slice assignments cost seconds to compile
+        for side in range(6):
+            is_open[cell, side] = False
     words = np.empty(4, dtype=np.uint32)
     pair = np.empty(2, dtype=np.int64)
     pair[0], pair[1] = seed, _MAZE_STREAM
     state = seeded_state(int_words(pair, words))
     open_spanning_tree(nbr, is_open, u, d, np.zeros(0, dtype=np.bool_), state)
     open_extra_sides(nbr, is_open, state)
-    walls[:] = _walls(is_open)
+    bits = _walls(is_open)
+    for cell in range(len(nbr)):
+        walls[cell] = bits[cell]
     pair[1] = _STARTS_STREAM
-    starts[:] = permutation(seeded_state(int_words(pair, words)), len(nbr))[: len(starts)]
+    order = permutation(seeded_state(int_words(pair, words)), len(nbr))
+    for i in range(len(starts)):
+        starts[i] = order[i]
 
 
 @njit(cache=True)
