@@ -20,9 +20,10 @@ import numpy as np
 from numba import njit
 
 from bamax.core.errors import MazeError
-from bamax.maze.pcg import permutation, shuffle, stream_state
+from bamax.maze.hexgrid import neighbour_table
+from bamax.maze.pcg import int_words, permutation, seeded_state, shuffle, stream_state
 from bamax.maze.shapes import CUSTOM, RECT, check_mask, check_shape, shape_mask
-from bamax.maze.types import PAPER, Maze, check_seed, shape_neighbours
+from bamax.maze.types import _STARTS_STREAM, MAX_SEED, PAPER, Maze, check_agents, check_seed, shape_neighbours
 
 #: Directions whose neighbour has a larger flat index: each undirected edge once.
 FORWARD_DIRECTIONS = (0, 4, 5)
@@ -109,6 +110,63 @@ def carve_paper(nbr, state):
     open_spanning_tree(nbr, is_open, u, d, np.zeros(0, dtype=np.bool_), state)
     open_extra_sides(nbr, is_open, state)
     return is_open
+
+
+def paper_mazes(rows: int, cols: int, seeds: np.ndarray, num_agents: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Many ``rect`` paper mazes and their start cells in one compiled call.
+
+    Returns ``open_sides`` ``(M, N, 6)`` bool, ``walls`` ``(M, N)`` uint8 and ``starts``
+    ``(M, k)`` int64 of the ``M`` seeds: bit for bit ``MazeGenerator(rows, cols)(seed)``'s
+    ``open_sides`` and ``walls`` and ``start_cells(rows, cols, seed, k)`` (a test holds it).
+    For ``bamax.vector_env``'s auto-resets, where a Python call, a ``Generator`` state and a
+    :class:`Maze` per maze cost more than carving it.
+    """
+    check_shape(rows, cols)
+    seeds = np.asarray(seeds)
+    if seeds.ndim != 1 or not np.issubdtype(seeds.dtype, np.integer):
+        raise MazeError(f"seeds must be a 1-D integer array, got {seeds.dtype} {seeds.shape}")
+    if seeds.size and (seeds.min() < 0 or seeds.max() > MAX_SEED):
+        check_seed(int(seeds.min() if seeds.min() < 0 else seeds.max()))  # names the bad seed
+    check_agents(num_agents, rows * cols)
+    return _paper_mazes(neighbour_table(rows, cols), seeds.astype(np.int64), int(num_agents))
+
+
+@njit(cache=True)
+def _paper_mazes(nbr, seeds, num_agents):
+    """:func:`paper_mazes`' kernel: :func:`paper_maze_into` per seed."""
+    count, n = len(seeds), len(nbr)
+    is_open = np.zeros((count, n, 6), dtype=np.bool_)
+    walls = np.empty((count, n), dtype=np.uint8)
+    starts = np.empty((count, num_agents), dtype=np.int64)
+    u, d = shape_edges(nbr)
+    for j in range(count):
+        paper_maze_into(nbr, u, d, seeds[j], is_open[j], walls[j], starts[j])
+    return is_open, walls, starts
+
+
+@njit(cache=True)
+def paper_maze_into(nbr, u, d, seed, is_open, walls, starts):
+    """The ``rect`` paper maze of ``seed`` written into given rows, for kernels that start new
+    episodes in place: ``is_open`` ``(N, 6)`` its open sides, ``walls`` ``(N,)`` its wall bytes,
+    ``starts`` ``(k,)`` its first ``k`` start cells. ``u, d = shape_edges(nbr)``, computed once
+    per grid. ``carve_paper`` on the seed's maze stream, then the permutation of its starts
+    stream, as ``MazeGenerator(rows, cols)(seed)`` and ``start_cells`` draw them."""
+    for cell in range(len(nbr)):  # element loops: slice assignments cost seconds to compile
+        for side in range(6):
+            is_open[cell, side] = False
+    words = np.empty(4, dtype=np.uint32)
+    pair = np.empty(2, dtype=np.int64)
+    pair[0], pair[1] = seed, _MAZE_STREAM
+    state = seeded_state(int_words(pair, words))
+    open_spanning_tree(nbr, is_open, u, d, np.zeros(0, dtype=np.bool_), state)
+    open_extra_sides(nbr, is_open, state)
+    bits = _walls(is_open)
+    for cell in range(len(nbr)):
+        walls[cell] = bits[cell]
+    pair[1] = _STARTS_STREAM
+    order = permutation(seeded_state(int_words(pair, words)), len(nbr))
+    for i in range(len(starts)):
+        starts[i] = order[i]
 
 
 @njit(cache=True)
