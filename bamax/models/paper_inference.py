@@ -1,0 +1,185 @@
+"""The paper's Q-network at inference: the numbers of ``forward_parts``, for less work.
+
+``bamax-paper`` calls its network once per step for every deciding agent of every maze
+(:func:`bamax.explorers.learned.greedy_actions`); :meth:`BamaxQNetwork.forward_parts
+<bamax.models.paper_network.BamaxQNetwork.forward_parts>` stays what training
+differentiates, and :func:`q_values` is the same function computed for inference only,
+**bit for bit** (records are pinned: a changed last bit could change a decision).
+
+What makes it equal. Every sum (the Image Reshape Layer's two matrix products, the two
+5x5 convolutions, the dense layers) is the very torch call of ``forward_parts``, on
+operands of the same values, shapes and memory layout. Only exact steps are rewritten,
+compiled (numba) and written into reused buffers instead of torch's temporaries: the
+images built from the maps, the 1x1 branches (2x2 max and min, one float32 product and
+one float32 sum per value, ReLU: :func:`pointwise_relu_pool`) and each convolution's ReLU
+and max-pool (:func:`relu_pool`). Rounding happens at the same steps, so the values are
+the same; only the sign of a zero could differ, which no later step can tell.
+
+The batch. torch's CPU matrix products (MKL) compute a row the same way in any batch of
+at least :data:`MIN_ROWS` rows, but a batch of 1, 2 or 3 rows takes other kernels (other
+rounding; ``tests/test_paper_inference.py`` holds both facts). So a caller may drop rows
+whose Q it does not read (an agent with one allowed move gets it whatever Q says) as long
+as the batch keeps at least :data:`MIN_ROWS` rows, or keeps every row
+(:func:`rows_to_score`); the convolutions are row-independent at any batch size.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from numba import njit
+from torch.nn import functional as F
+
+from bamax.features.observation import NUM_SHARED_CHANNELS
+
+#: The fewest rows of a batch for which torch's matrix products give each row the bits it
+#: has in any bigger batch (measured for every layer of the network; see the module doc).
+MIN_ROWS = 4
+
+
+def rows_to_score(needed: np.ndarray) -> np.ndarray:
+    """Indices of the rows to compute when only ``needed (n,) bool`` rows are read.
+
+    Every row if ``n < MIN_ROWS`` (the batch must stay the one the full computation uses),
+    none if nothing is needed, else the needed rows padded with the first others up to
+    ``MIN_ROWS``: in each case each computed row gets the bits of the full batch.
+    """
+    n = len(needed)
+    if n < MIN_ROWS:
+        return np.arange(n)
+    rows = np.flatnonzero(needed)
+    if 0 < len(rows) < MIN_ROWS:
+        rows = np.sort(np.concatenate([rows, np.flatnonzero(~needed)[: MIN_ROWS - len(rows)]]))
+    return rows
+
+
+class Workspace:
+    """Buffers reused from step to step (a fresh multi-megabyte tensor per step costs page
+    faults, on a loaded machine more than the arithmetic); grown on demand, never shrunk."""
+
+    def __init__(self) -> None:
+        self.buffers: dict[str, torch.Tensor] = {}
+
+    def get(self, name: str, shape: tuple[int, ...]) -> torch.Tensor:
+        """A contiguous float32 tensor of ``shape``, the front of a buffer held by ``name``."""
+        size = int(np.prod(shape))
+        buffer = self.buffers.get(name)
+        if buffer is None or buffer.numel() < size:
+            buffer = self.buffers[name] = torch.empty(max(size, 1), dtype=torch.float32)
+        return buffer[:size].view(shape)
+
+
+@njit(cache=True)
+def shared_images_into(seen, walls, mazes, out):
+    """``out (b, 8, N)`` float32 = :func:`bamax.features.observation.shared_images` of maze
+    ``mazes[i]``'s ``seen (B, N) bool`` cells and wall bytes ``walls (B, N) uint8`` (shown on
+    seen cells only, as :func:`~bamax.features.observation.known_walls`)."""
+    n = seen.shape[1]
+    for i in range(len(mazes)):
+        m = mazes[i]
+        for cell in range(n):
+            out[i, 0, cell] = np.float32(seen[m, cell])
+            out[i, 1, cell] = np.float32(1 - seen[m, cell])
+        for d in range(6):  # one channel at a time: a loop the compiler vectorises
+            for cell in range(n):
+                out[i, 2 + d, cell] = np.float32((walls[m, cell] >> d) & 1 & seen[m, cell])
+
+
+@njit(cache=True)
+def pointwise_relu_pool(x, weight, bias, out):
+    """``out (n, C * K * (S/2)^2)`` = :func:`bamax.models.paper_network.pointwise_conv_relu_pool`
+    of ``x (n, C, S, S)`` with kernels ``weight (C, K)``, ``bias (C, K)``, all float32.
+
+    Per value the same two roundings: ``w * max`` (``w >= 0``) or ``w * min`` of the 2x2
+    window, then ``+ b``; ReLU and the flattening order ``(c, kernel, row, col)`` as torch's.
+    """
+    n, c, h = x.shape[0], x.shape[1], x.shape[2] // 2
+    k = weight.shape[1]
+    hi = np.empty((c, h * h), dtype=np.float32)
+    lo = np.empty((c, h * h), dtype=np.float32)
+    for i in range(n):
+        for ch in range(c):
+            for r in range(h):
+                for q in range(h):
+                    top = x[i, ch, 2 * r, 2 * q]
+                    low = top
+                    for dr in range(2):
+                        for dq in range(2):
+                            v = x[i, ch, 2 * r + dr, 2 * q + dq]
+                            top = max(top, v)
+                            low = min(low, v)
+                    hi[ch, r * h + q] = top
+                    lo[ch, r * h + q] = low
+        for ch in range(c):
+            for j in range(k):
+                w, b = weight[ch, j], bias[ch, j]
+                window = hi[ch] if w >= 0 else lo[ch]
+                start = (ch * k + j) * h * h
+                for p in range(h * h):  # contiguous: the compiler vectorises it
+                    value = w * window[p] + b
+                    out[i, start + p] = value if value > 0 else 0.0
+
+
+@njit(cache=True)
+def relu_pool(x, size, out):
+    """``out (n, C, H/size, W/size)`` = ``max_pool2d(relu(x), size)`` of ``x (n, C, H, W)``:
+    the window's maximum, then ReLU (the same value: ReLU is monotone)."""
+    n, c = x.shape[0], x.shape[1]
+    for i in range(n):
+        for ch in range(c):
+            for r in range(out.shape[2]):
+                for q in range(out.shape[3]):
+                    best = x[i, ch, r * size, q * size]
+                    for dr in range(size):
+                        for dq in range(size):
+                            best = max(best, x[i, ch, r * size + dr, q * size + dq])
+                    out[i, ch, r, q] = best if best > 0 else 0.0
+
+
+def resized_shared(net, seen: np.ndarray, walls: np.ndarray, mazes: np.ndarray, rows: int, cols: int, work):
+    """``(b, 8, S, S)``: the Image Reshape Layer's output of the shared images of ``mazes``
+    (:func:`shared_images_into`, then the layer's own two matrix products)."""
+    images = work.get("images", (len(mazes), NUM_SHARED_CHANNELS, rows * cols))
+    shared_images_into(seen, walls, mazes, images.numpy())
+    return net.reshape(images.view(len(mazes), NUM_SHARED_CHANNELS, rows, cols))
+
+
+def _maps(net, x: torch.Tensor, half: slice, name: str, work) -> torch.Tensor:
+    """The 1x1 branches of ``x (n, 2, S, S)``: ``half`` picks the kernels of its channels."""
+    weight = net.maps.weight.detach()[half].reshape(x.shape[1], -1).numpy()
+    bias = net.maps.bias.detach()[half].reshape(x.shape[1], -1).numpy()
+    out = work.get(name, (x.shape[0], weight.size * (x.shape[-1] // 2) ** 2))
+    pointwise_relu_pool(x.numpy(), weight, bias, out.numpy())
+    return out
+
+
+def _conv_relu_pool(conv, x: torch.Tensor, name: str, work) -> torch.Tensor:
+    """``max_pool2d(relu(conv(x)), 4)``: torch's convolution, then :func:`relu_pool`."""
+    y = conv(x)
+    n, c, h, w = y.shape
+    out = work.get(name, (n, c, h // 4, w // 4))
+    relu_pool(y.numpy(), 4, out.numpy())
+    return out
+
+
+def q_values(
+    net, shared: torch.Tensor, positions: torch.Tensor, local: torch.Tensor, maze: torch.Tensor, work=None
+) -> torch.Tensor:
+    """``forward_parts(shared, positions, local, maze)`` bit for bit (values), at inference.
+
+    The dense part is ``forward_parts``'s own code, on operands of the same layout.
+    Call under ``torch.inference_mode()``.
+    """
+    work = Workspace() if work is None else work
+    half = net.maps.weight.shape[0] // 2  # the kernels of explored, unexplored; then own, other
+    maps_shared = _maps(net, shared[:, :2], slice(0, half), "maps_shared", work)
+    maps_agent = _maps(net, positions, slice(half, 2 * half), "maps_agent", work)
+    walls = _conv_relu_pool(net.walls1, shared[:, 2:], "walls1", work)
+    walls = _conv_relu_pool(net.walls2, walls, "walls2", work).flatten(1)
+    near = F.relu(net.local2(F.relu(net.local1(local))))
+    w_agg = net.aggregate.weight
+    n_maps = maps_shared.shape[1]
+    shared_part = maps_shared @ w_agg[:, :n_maps].T + walls @ w_agg[:, 2 * n_maps : 2 * n_maps + walls.shape[1]].T
+    agent_part = maps_agent @ w_agg[:, n_maps : 2 * n_maps].T + near @ w_agg[:, 2 * n_maps + walls.shape[1] :].T
+    hidden = F.relu(shared_part[maze] + agent_part + net.aggregate.bias)
+    return net.action(hidden)
