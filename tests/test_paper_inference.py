@@ -1,0 +1,149 @@
+"""``bamax-paper``'s inference path gives the decisions of the plain forward pass, bit for bit.
+
+:func:`bamax.models.paper_inference.q_values` must equal ``BamaxQNetwork.forward_parts``
+exactly (not within a tolerance: a last-bit change can flip a near-tie and change a
+record), and :func:`bamax.explorers.learned.greedy_actions`, which computes Q only for
+agents with two or more allowed moves, must choose what the full batch chooses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from torch.nn import functional as F
+
+from bamax.core.seeds import evaluation_seeds
+from bamax.explorers.learned import BamaxPaperExplorer, action_mask, greedy_actions, network_inputs
+from bamax.features import observation as obs
+from bamax.models.paper_inference import (
+    MIN_ROWS,
+    Workspace,
+    pointwise_relu_pool,
+    q_values,
+    relu_pool,
+    rows_to_score,
+    shared_images_into,
+)
+from bamax.models.paper_network import BamaxQNetwork, pointwise_conv_relu_pool
+from bamax.runner import run_method
+
+
+def random_inputs(gen: torch.Generator, b: int, n: int, size: int = 16):
+    """Inputs of ``forward_parts`` with the value ranges of real ones (images in [0, 1],
+    ``other`` positions of either sign, 0/1 local observations) and exact ties (zeros)."""
+    shared = torch.rand(b, 8, size, size, generator=gen) * (torch.rand(b, 8, size, size, generator=gen) < 0.7)
+    positions = torch.rand(n, 2, size, size, generator=gen) - 0.2 * (torch.rand(n, 2, size, size, generator=gen) < 0.1)
+    local = (torch.rand(n, 18, generator=gen) < 0.5).float()
+    maze = torch.randint(0, b, (n,), generator=gen)
+    return shared, positions, local, maze
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_q_values_equal_forward_parts_bit_for_bit(seed):
+    torch.manual_seed(seed)
+    gen = torch.Generator().manual_seed(100 + seed)
+    work = Workspace()  # reused across the calls, as the explorer does
+    for net in (BamaxQNetwork(), BamaxPaperExplorer().network):
+        for b, n in ((1, 1), (2, 3), (3, 7), (5, 4), (17, 60), (40, 150)):
+            inputs = random_inputs(gen, b, n)
+            with torch.inference_mode():
+                want = net.forward_parts(*inputs)
+                got = q_values(net, *inputs, work=work)
+            assert got.shape == (n, 6) and torch.isfinite(got).all()
+            assert torch.equal(got, want), (b, n)
+
+
+def test_the_compiled_steps_equal_torch_for_other_shapes():
+    gen = torch.Generator().manual_seed(7)
+    x = torch.rand(9, 3, 20, 20, generator=gen) - 0.5
+    weight, bias = torch.randn(3, 5, generator=gen), torch.randn(3, 5, generator=gen)
+    out = np.empty((9, 3 * 5 * 100), dtype=np.float32)
+    pointwise_relu_pool(x.numpy(), weight.numpy(), bias.numpy(), out)
+    assert torch.equal(torch.from_numpy(out), pointwise_conv_relu_pool(x, weight.view(-1, 1, 1, 1), bias.view(-1)))
+    pooled = np.empty((9, 3, 5, 5), dtype=np.float32)
+    relu_pool(x.numpy(), 4, pooled)
+    assert torch.equal(torch.from_numpy(pooled), F.max_pool2d(F.relu(x), 4))
+
+
+def test_shared_images_are_those_of_the_observation_module():
+    rng = np.random.default_rng(3)
+    seen = rng.random((6, 35)) < 0.5
+    walls = rng.integers(0, 64, (6, 35)).astype(np.uint8)
+    mazes = np.array([4, 0, 5])
+    out = np.empty((3, 8, 35), dtype=np.float32)
+    shared_images_into(seen, walls, mazes, out)
+    known = np.where(seen, walls, 0).astype(np.uint8)
+    assert np.array_equal(out.reshape(3, 8, 5, 7), obs.shared_images(seen[mazes], known[mazes], 5, 7))
+
+
+def test_rows_to_score_keep_the_full_batch_or_at_least_min_rows():
+    assert rows_to_score(np.array([True, False, False])).tolist() == [0, 1, 2]  # n < MIN_ROWS: all
+    assert rows_to_score(np.zeros(6, bool)).tolist() == []  # no Q is read
+    assert rows_to_score(np.array([False, False, True, False, False, True])).tolist() == [0, 1, 2, 5]
+    needed = np.arange(10) % 3 == 0
+    assert rows_to_score(needed).tolist() == [0, 3, 6, 9]
+    assert len(rows_to_score(np.r_[True, np.zeros(20, bool)])) == MIN_ROWS
+
+
+@pytest.mark.parametrize("rows", [1, MIN_ROWS, 9, 57])
+def test_a_row_of_the_dense_layers_keeps_its_bits_in_any_batch_of_min_rows(rows):
+    """What makes dropping rows exact: torch's CPU matrix products give a row the same bits
+    in every batch of at least MIN_ROWS rows (a smaller batch is only ever computed whole)."""
+    net = BamaxPaperExplorer().network
+    gen = torch.Generator().manual_seed(rows)
+    full_inputs = random_inputs(gen, 12, 80)
+    shared, positions, local, maze = full_inputs
+    with torch.inference_mode():
+        full = net.forward_parts(*full_inputs)
+        keep = torch.randperm(80, generator=gen)[: max(rows, MIN_ROWS)].sort().values
+        mazes, index = torch.unique(maze[keep], return_inverse=True)
+        if len(mazes) < MIN_ROWS:  # as rows_to_score pads the mazes
+            mazes = torch.unique(torch.cat([mazes, torch.arange(MIN_ROWS)]))[:MIN_ROWS]
+            index = torch.searchsorted(mazes, maze[keep])
+        part = net.forward_parts(shared[mazes], positions[keep], local[keep], index)
+    assert torch.equal(part, full[keep])
+
+
+def reference_greedy(net, world, which, mask):
+    """The decisions as first implemented: Q of every row in one batch, then the masked argmax."""
+    with torch.inference_mode():
+        q = net.forward_parts(*network_inputs(net, world, which)).numpy()
+    return np.where(action_mask(world, mask)[which], q, -np.inf).argmax(-1)
+
+
+class CheckedPolicy:
+    """The explorer's policy, asserting at every step that its choices are the reference's."""
+
+    def __init__(self, policy):
+        self.policy, self.calls, self.skipped = policy, 0, 0
+
+    def reset(self, world, keys):
+        self.policy.reset(world, keys)
+
+    def __call__(self, world, deciding):
+        actions = self.policy(world, deciding)
+        want = reference_greedy(self.policy.network, world, deciding, self.policy.mask)
+        assert np.array_equal(actions[deciding], want)
+        self.calls += 1
+        self.skipped += int((action_mask(world, self.policy.mask)[deciding].sum(-1) < 2).sum())
+        return actions
+
+
+@pytest.mark.parametrize("size, mazes", [(10, 12), (24, 3)])
+def test_greedy_actions_choose_what_the_full_batch_chooses_every_step(size, mazes):
+    explorer = BamaxPaperExplorer()
+    checked = explorer.policy = CheckedPolicy(explorer.policy)
+    world = run_method(explorer, size, size, list(evaluation_seeds(mazes)), 4)
+    assert world.completed.all() and checked.calls > 20 and checked.skipped > 0
+
+
+def test_greedy_actions_on_small_batches_and_with_nothing_to_choose():
+    net = BamaxPaperExplorer().network
+    world = run_method("random", 7, 9, [5, 6], 3, max_steps=4)
+    for which in (np.array([[True, False, False], [False, False, False]]), world.active):
+        allowed = action_mask(world, "open")[which]
+        want = reference_greedy(net, world, which, "open")
+        assert np.array_equal(greedy_actions(net, world, which, "open", work=Workspace()), want)
+        assert np.all(allowed[np.arange(len(want)), want])
+    assert greedy_actions(net, world, np.zeros((2, 3), bool), "open").shape == (0,)
