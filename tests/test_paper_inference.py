@@ -19,9 +19,11 @@ from bamax.features import observation as obs
 from bamax.models.paper_inference import (
     MIN_ROWS,
     Workspace,
+    first_product_table,
     pointwise_relu_pool,
     q_values,
     relu_pool,
+    resized_shared,
     rows_to_score,
     shared_images_into,
 )
@@ -147,3 +149,23 @@ def test_greedy_actions_on_small_batches_and_with_nothing_to_choose():
         assert np.array_equal(greedy_actions(net, world, which, "open", work=Workspace()), want)
         assert np.all(allowed[np.arange(len(want)), want])
     assert greedy_actions(net, world, np.zeros((2, 3), bool), "open").shape == (0,)
+
+
+@pytest.mark.parametrize("rows, cols", [(10, 10), (12, 9), (7, 13), (20, 20), (33, 57), (60, 60), (100, 100)])
+def test_the_looked_up_first_product_is_the_layers_own(rows, cols):
+    """The Image Reshape Layer's output from :func:`first_product_table` equals the layer's
+    two products on the images, bit for bit, for random maps of grids smaller and larger
+    than the layer's 16 x 16 (one to seven input rows per output row)."""
+    net = BamaxPaperExplorer().network
+    rng = np.random.default_rng(rows * cols)
+    for fraction in (0.05, 0.5, 0.95):
+        seen = rng.random((9, rows * cols)) < fraction
+        walls = rng.integers(0, 64, (9, rows * cols)).astype(np.uint8)
+        mazes = np.array([8, 0, 3, 4, 5])
+        images = np.empty((5, 8, rows * cols), dtype=np.float32)
+        shared_images_into(seen, walls, mazes, images)
+        with torch.inference_mode():
+            want = net.reshape(torch.from_numpy(images).view(5, 8, rows, cols))
+            got = resized_shared(net, seen, walls, mazes, rows, cols, Workspace())
+        assert torch.equal(got, want)
+    assert first_product_table(net.reshape, 200, 200) is None  # 13 rows per output row: computed

@@ -6,9 +6,12 @@
 differentiates, and :func:`q_values` is the same function computed for inference only,
 **bit for bit** (records are pinned: a changed last bit could change a decision).
 
-What makes it equal. Every sum (the Image Reshape Layer's two matrix products, the two
+What makes it equal. Every sum (the Image Reshape Layer's second matrix product, the two
 5x5 convolutions, the dense layers) is the very torch call of ``forward_parts``, on
-operands of the same values, shapes and memory layout. Only exact steps are rewritten,
+operands of the same values, shapes and memory layout. The layer's first product, of the
+0/1 map images, is looked up in a table of torch's own results for every 0/1 pattern an
+output value can see (:func:`first_product_table`, built by the layer's own call once per
+grid shape; its docstring says why that is exact). Only exact steps are rewritten,
 compiled (numba) and written into reused buffers instead of torch's temporaries: the
 images built from the maps, the 1x1 branches (2x2 max and min, one float32 product and
 one float32 sum per value, ReLU: :func:`pointwise_relu_pool`) and each convolution's ReLU
@@ -16,14 +19,17 @@ and max-pool (:func:`relu_pool`). Rounding happens at the same steps, so the val
 the same; only the sign of a zero could differ, which no later step can tell.
 
 The batch. torch's CPU matrix products (MKL) compute a row the same way in any batch of
-at least :data:`MIN_ROWS` rows, but a batch of 1, 2 or 3 rows takes other kernels (other
-rounding; ``tests/test_paper_inference.py`` holds both facts). So a caller may drop rows
+at least :data:`MIN_ROWS` rows (``tests/test_paper_inference.py``), but a batch of 1, 2 or
+3 rows takes other kernels, with other rounding (measured on this project's machine: every
+layer, batches of 1 to 700 rows). So a caller may drop rows
 whose Q it does not read (an agent with one allowed move gets it whatever Q says) as long
 as the batch keeps at least :data:`MIN_ROWS` rows, or keeps every row
 (:func:`rows_to_score`); the convolutions are row-independent at any batch size.
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 import torch
@@ -124,24 +130,92 @@ def pointwise_relu_pool(x, weight, bias, out):
 def relu_pool(x, size, out):
     """``out (n, C, H/size, W/size)`` = ``max_pool2d(relu(x), size)`` of ``x (n, C, H, W)``:
     the window's maximum, then ReLU (the same value: ReLU is monotone)."""
-    n, c = x.shape[0], x.shape[1]
+    n, c, rows, cols = x.shape[0], x.shape[1], out.shape[2], out.shape[3]
+    best = np.empty(cols, dtype=x.dtype)
     for i in range(n):
         for ch in range(c):
-            for r in range(out.shape[2]):
-                for q in range(out.shape[3]):
-                    best = x[i, ch, r * size, q * size]
-                    for dr in range(size):
+            for r in range(rows):
+                for q in range(cols):
+                    best[q] = x[i, ch, r * size, q * size]
+                for dr in range(size):  # the window's rows in memory order
+                    for q in range(cols):
                         for dq in range(size):
-                            best = max(best, x[i, ch, r * size + dr, q * size + dq])
-                    out[i, ch, r, q] = best if best > 0 else 0.0
+                            best[q] = max(best[q], x[i, ch, r * size + dr, q * size + dq])
+                for q in range(cols):
+                    out[i, ch, r, q] = best[q] if best[q] > 0 else 0.0
+
+
+#: The most input rows an output row of the Image Reshape Layer may cover for its first
+#: product to be looked up (:func:`first_product_table`; 5 at G60, 7 at G100).
+MAX_SUPPORT = 8
+
+
+@lru_cache(maxsize=16)
+def first_product_table(reshape, rows: int, cols: int):
+    """``(start, length, table)`` such that ``(a_rows @ images)[s, c]`` of a 0/1 image is
+    ``table[s, c, p]``, ``p`` the bits of ``images[start[s] : start[s] + length[s], c]``;
+    None where an output row covers more than :data:`MAX_SUPPORT` input rows.
+
+    Why it is exact: the products are weights times 0 or 1, so an output value is the
+    layer's own sum of the weights of the 1s, in its own order; it depends on the 0/1
+    pattern of the rows the weights cover and on nothing else (the other rows add exact
+    zeros). So the table is torch's own first product of every pattern, computed once per
+    grid shape by the layer's own call (``tests/test_paper_inference.py`` checks random
+    images of many grid shapes against the layer).
+    """
+    a_rows, _ = reshape.matrices(rows, cols)
+    covered = (a_rows != 0).numpy()
+    start, length = covered.argmax(1), covered.sum(1)
+    gaps = any(not covered[s, a : a + n].all() for s, (a, n) in enumerate(zip(start, length)))
+    if length.max() > MAX_SUPPORT or gaps:
+        return None
+    patterns = 1 << int(length.max())
+    bits = torch.from_numpy(((np.arange(patterns)[:, None] >> np.arange(length.max())) & 1).astype(np.float32))
+    table = np.empty((len(start), cols, patterns), dtype=np.float32)
+    for s, (a, n) in enumerate(zip(start, length)):
+        images = torch.zeros(1, patterns, rows, cols)
+        images[0, :, a : a + n, :] = bits[:, :n, None]
+        table[s] = (a_rows @ images)[0, :, s, :].T.numpy()
+    return start.astype(np.int64), length.astype(np.int64), table
+
+
+@njit(cache=True)
+def first_product_into(seen, walls, mazes, cols, start, length, table, out):
+    """``out (b, 8, S, cols)`` = ``a_rows @`` the shared images of ``mazes`` (those of
+    :func:`shared_images_into`), looked up in :func:`first_product_table`'s ``table``."""
+    patterns = np.empty((NUM_SHARED_CHANNELS, cols), dtype=np.int64)
+    for i in range(len(mazes)):
+        m = mazes[i]
+        for s in range(len(start)):
+            patterns[:] = 0
+            for j in range(length[s]):  # bit j of a pattern: the cell j rows below start[s]
+                row = (start[s] + j) * cols
+                for c in range(cols):  # branch-free over a row of cells: vectorised
+                    seen_here = np.int64(seen[m, row + c])
+                    wall = np.int64(walls[m, row + c]) * seen_here
+                    patterns[0, c] |= seen_here << j
+                    patterns[1, c] |= (1 - seen_here) << j
+                    for d in range(6):
+                        patterns[2 + d, c] |= ((wall >> d) & 1) << j
+            for ch in range(NUM_SHARED_CHANNELS):
+                for c in range(cols):
+                    out[i, ch, s, c] = table[s, c, patterns[ch, c]]
 
 
 def resized_shared(net, seen: np.ndarray, walls: np.ndarray, mazes: np.ndarray, rows: int, cols: int, work):
-    """``(b, 8, S, S)``: the Image Reshape Layer's output of the shared images of ``mazes``
-    (:func:`shared_images_into`, then the layer's own two matrix products)."""
-    images = work.get("images", (len(mazes), NUM_SHARED_CHANNELS, rows * cols))
-    shared_images_into(seen, walls, mazes, images.numpy())
-    return net.reshape(images.view(len(mazes), NUM_SHARED_CHANNELS, rows, cols))
+    """``(b, 8, S, S)``: the Image Reshape Layer's output of the shared images of ``mazes``:
+    its first product looked up (:func:`first_product_table`) or computed on the images
+    (:func:`shared_images_into`), then its second product, the layer's own call."""
+    b, size = len(mazes), net.reshape.size
+    lookup = first_product_table(net.reshape, rows, cols)
+    if lookup is None:
+        images = work.get("images", (b, NUM_SHARED_CHANNELS, rows * cols))
+        shared_images_into(seen, walls, mazes, images.numpy())
+        return net.reshape(images.view(b, NUM_SHARED_CHANNELS, rows, cols))
+    start, length, table = lookup
+    first = work.get("first", (b, NUM_SHARED_CHANNELS, size, cols))
+    first_product_into(seen, walls, mazes, cols, start, length, table, first.numpy())
+    return first @ net.reshape.matrices(rows, cols)[1].T
 
 
 def _maps(net, x: torch.Tensor, half: slice, name: str, work) -> torch.Tensor:
