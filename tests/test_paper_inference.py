@@ -14,13 +14,14 @@ import torch
 from torch.nn import functional as F
 
 from bamax.core.seeds import evaluation_seeds
-from bamax.explorers.learned import BamaxPaperExplorer, action_mask, greedy_actions, network_inputs
+from bamax.explorers.learned import BamaxPaperExplorer, action_mask, greedy_actions, network_inputs, scored_q
 from bamax.features import observation as obs
 from bamax.models.paper_inference import (
     MIN_ROWS,
     Workspace,
     first_product_table,
     pointwise_relu_pool,
+    position_maps,
     q_values,
     relu_pool,
     resized_shared,
@@ -169,3 +170,39 @@ def test_the_looked_up_first_product_is_the_layers_own(rows, cols):
             got = resized_shared(net, seen, walls, mazes, rows, cols, Workspace())
         assert torch.equal(got, want)
     assert first_product_table(net.reshape, 200, 200) is None  # 13 rows per output row: computed
+
+
+@pytest.mark.parametrize(
+    "rows, cols, agents", [(10, 10, 1), (12, 9, 4), (60, 60, 4), (40, 40, 9), (20, 20, 16), (20, 20, 24)]
+)
+def test_position_maps_are_those_of_the_position_images(rows, cols, agents):
+    """The own / other branches straight from the cells equal the branches of the images
+    (own image, and the sum of every agent's image, in torch's order, less own); with more
+    than SEQUENTIAL_SUM_AGENTS agents they are the branches of torch's images."""
+    net = BamaxPaperExplorer().network
+    rng = np.random.default_rng(agents)
+    pos = rng.integers(0, rows * cols, (7, agents))
+    pos[0, :] = pos[0, 0]  # agents on one cell: the sum of equal images
+    maze, agent = np.repeat(np.arange(7), agents), np.tile(np.arange(agents), 7)
+    with torch.inference_mode():
+        images = net.reshape.point_images(torch.from_numpy(pos), rows, cols)
+        own = images[torch.from_numpy(maze), torch.from_numpy(agent)]
+        other = images.sum(1)[torch.from_numpy(maze)] - own
+        half = net.maps.weight.shape[0] // 2
+        want = pointwise_conv_relu_pool(torch.stack([own, other], 1), net.maps.weight[half:], net.maps.bias[half:])
+        got = position_maps(net, pos, maze, agent, rows, cols, Workspace())
+    assert torch.equal(got, want)
+
+
+@pytest.mark.parametrize("size, agents", [(10, 4), (30, 6)])
+def test_scored_q_gives_the_rows_of_the_full_batch_bit_for_bit(size, agents):
+    net = BamaxPaperExplorer().network
+    world = run_method("random", size, size, list(evaluation_seeds(5)), agents, max_steps=size)
+    rng = np.random.default_rng(size)
+    for _ in range(4):
+        which = world.active & (rng.random(world.active.shape) < 0.7)
+        with torch.inference_mode():
+            full = net.forward_parts(*network_inputs(net, world, which))
+            rows = rows_to_score(rng.random(len(full)) < 0.2)
+            got = scored_q(net, world, which, rows, work=Workspace())
+        assert torch.equal(got, full[torch.from_numpy(rows)])

@@ -200,56 +200,76 @@ def action_mask(world, mask: str) -> np.ndarray:
     return np.where(unexplored.any(-1, keepdims=True), unexplored, sides)
 
 
-def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None = None, rows=None, work=None):
+def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None = None):
     """Inputs of :meth:`BamaxQNetwork.forward_parts` for agents ``which`` ``(B, k)``.
 
     ``shared (b, 8, S, S)`` for the mazes with a deciding agent, ``positions (n, 2, S, S)``
     (own, others), ``local (n, 18)`` and ``maze (n,)`` (row of ``shared``), agents in
-    row-major order of ``which``. ``rows``: only those of the ``n`` agents (indices into
-    them), and ``shared`` only for their mazes, padded to
+    row-major order of ``which``. (The plain path, as training and the tests use it;
+    :func:`greedy_actions` computes the same numbers with less work.)
+    """
+    import torch
+
+    from bamax.features.observation import known_walls, local_observation, seen_cells, shared_images
+
+    mazes = np.nonzero(which.any(1))[0]
+    sub_which = which[mazes]
+    shared = shared_images(seen_cells(world)[mazes], known_walls(world, wall_bytes)[mazes], world.rows, world.cols)
+    shared = net.reshape(torch.from_numpy(shared))
+    b_index, agent = np.nonzero(sub_which)
+    pos = torch.from_numpy(world.pos[mazes].astype(np.int64))
+    own_all = net.reshape.point_images(pos, world.rows, world.cols)  # (b, k, S, S)
+    b_t, a_t = torch.from_numpy(b_index), torch.from_numpy(agent)
+    own = own_all[b_t, a_t]
+    other = own_all.sum(1)[b_t] - own
+    positions = torch.stack([own, other], dim=1)
+    local = torch.from_numpy(local_observation(world, net.local_size > 18)[mazes][sub_which])
+    return shared, positions, local, b_t
+
+
+def scored_q(net, world, which: np.ndarray, rows: np.ndarray, wall_bytes=None, work=None):
+    """``(len(rows), 6)``: Q of rows ``rows`` of the agents ``which`` (row-major order), the
+    values ``forward_parts(*network_inputs(...))`` gives them, bit for bit.
+
+    The shared images are built only for the mazes of ``rows``, padded to
     :data:`~bamax.models.paper_inference.MIN_ROWS` mazes if there are more
-    (:func:`~bamax.models.paper_inference.rows_to_score`: each row's Q keeps its bits).
+    (:func:`~bamax.models.paper_inference.rows_to_score`), straight from the maps
+    (:func:`~bamax.models.paper_inference.resized_shared`); the position branches straight
+    from the agents' cells (:func:`~bamax.models.paper_inference.position_maps`).
     ``work``: a :class:`~bamax.models.paper_inference.Workspace` reused between calls.
+    Call under ``torch.inference_mode()``.
     """
     import torch
 
     from bamax.features.observation import local_observation, maze_wall_bytes, seen_cells
-    from bamax.models.paper_inference import Workspace, resized_shared, rows_to_score
+    from bamax.models import paper_inference as fast
 
+    work = fast.Workspace() if work is None else work
     mazes = np.nonzero(which.any(1))[0]
-    sub_which = which[mazes]
-    b_index, agent = np.nonzero(sub_which)
-    local = local_observation(world, net.local_size > 18)[mazes][sub_which]
-    # the position images of every agent of these mazes: ``other`` is their sum less ``own``
-    pos = torch.from_numpy(world.pos[mazes].astype(np.int64))
-    own_all = net.reshape.point_images(pos, world.rows, world.cols)  # (b, k, S, S)
-    total = own_all.sum(1)
-    used = np.arange(len(mazes))
-    if rows is not None:
-        b_index, agent, local = b_index[rows], agent[rows], local[rows]
-        used = rows_to_score(np.isin(used, b_index))
-    b_t, a_t = torch.from_numpy(b_index), torch.from_numpy(agent)
-    own = own_all[b_t, a_t]
-    positions = torch.stack([own, total[b_t] - own], dim=1)
+    b_index, agent = (index[rows] for index in np.nonzero(which[mazes]))
+    local = local_observation(world, net.local_size > 18)[mazes[b_index], agent]
+    used = fast.rows_to_score(np.isin(np.arange(len(mazes)), b_index))
     walls = maze_wall_bytes(world) if wall_bytes is None else wall_bytes
-    work = Workspace() if work is None else work
-    shared = resized_shared(net, seen_cells(world), walls, mazes[used], world.rows, world.cols, work)
+    shared = fast.resized_shared(net, seen_cells(world), walls, mazes[used], world.rows, world.cols, work)
     row_of = np.zeros(len(mazes), dtype=np.int64)
     row_of[used] = np.arange(len(used))
-    return shared, positions, torch.from_numpy(local), torch.from_numpy(row_of[b_index])
+    pos = world.pos[mazes].astype(np.int64)
+    maps_agent = fast.position_maps(net, pos, b_index, agent, world.rows, world.cols, work)
+    maze = torch.from_numpy(row_of[b_index])
+    return fast.q_from_agent_maps(net, shared, maps_agent, torch.from_numpy(local), maze, work)
 
 
 def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None, work=None) -> np.ndarray:
     """``(n,)`` the masked argmax of Q for agents ``which`` (row-major order of ``which``).
 
     Q is computed only where it is read: an agent with one allowed move takes it (the
-    argmax of one finite value), the others' Q comes from
-    :func:`~bamax.models.paper_inference.q_values` on a batch that gives each of them the
-    bits of the full batch (:func:`~bamax.models.paper_inference.rows_to_score`).
+    argmax of one finite value), the others' Q comes from :func:`scored_q` on a batch that
+    gives each of them the bits of the full batch
+    (:func:`~bamax.models.paper_inference.rows_to_score`).
     """
     import torch
 
-    from bamax.models.paper_inference import q_values, rows_to_score
+    from bamax.models.paper_inference import rows_to_score
 
     if not which.any():
         return np.zeros(0, dtype=np.int64)
@@ -258,8 +278,7 @@ def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None, wo
     rows = rows_to_score(allowed.sum(-1) >= 2)
     if len(rows):
         with torch.inference_mode():
-            shared, positions, local, maze = network_inputs(net, world, which, wall_bytes, rows, work)
-            q = q_values(net, shared, positions, local, maze, work).numpy()
+            q = scored_q(net, world, which, rows, wall_bytes, work).numpy()
         choice[rows] = np.where(allowed[rows], q, -np.inf).argmax(-1)
     return choice
 

@@ -218,12 +218,66 @@ def resized_shared(net, seen: np.ndarray, walls: np.ndarray, mazes: np.ndarray, 
     return first @ net.reshape.matrices(rows, cols)[1].T
 
 
+def _kernels(net, half: slice, channels: int) -> tuple[np.ndarray, np.ndarray]:
+    """The 1x1 branches' weights and biases ``(channels, 32)`` of the kernels ``half``."""
+    weight = net.maps.weight.detach()[half].reshape(channels, -1).numpy()
+    return weight, net.maps.bias.detach()[half].reshape(channels, -1).numpy()
+
+
 def _maps(net, x: torch.Tensor, half: slice, name: str, work) -> torch.Tensor:
     """The 1x1 branches of ``x (n, 2, S, S)``: ``half`` picks the kernels of its channels."""
-    weight = net.maps.weight.detach()[half].reshape(x.shape[1], -1).numpy()
-    bias = net.maps.bias.detach()[half].reshape(x.shape[1], -1).numpy()
+    weight, bias = _kernels(net, half, x.shape[1])
     out = work.get(name, (x.shape[0], weight.size * (x.shape[-1] // 2) ** 2))
     pointwise_relu_pool(x.numpy(), weight, bias, out.numpy())
+    return out
+
+
+@njit(cache=True)
+def position_maps_into(pos_row, pos_col, a_rows, a_cols, maze, agent, weight, bias, out):
+    """``out (n, 2 * K * (S/2)^2)``: the own / other 1x1 branches of agent ``agent[i]`` of
+    maze ``maze[i]``, whose agents stand on ``(pos_row, pos_col) (b, k)``, from the Image
+    Reshape Layer's matrices ``a_rows (S, rows)``, ``a_cols (S, cols)``.
+
+    The images are :meth:`~bamax.models.paper_network.ImageReshape.point_images`' (one
+    float32 product per pixel), ``other`` the maze's sum over agents in agent order (as
+    torch sums up to 17 of them; ``tests/test_paper_inference.py``) less ``own``; then
+    :func:`pointwise_relu_pool`.
+    """
+    size = a_rows.shape[0]
+    images = np.empty((1, 2, size, size), dtype=np.float32)
+    for i in range(len(maze)):
+        m, a = maze[i], agent[i]
+        for s in range(size):
+            for t in range(size):
+                total = a_rows[s, pos_row[m, 0]] * a_cols[t, pos_col[m, 0]]
+                for j in range(1, pos_row.shape[1]):
+                    total += a_rows[s, pos_row[m, j]] * a_cols[t, pos_col[m, j]]
+                own = a_rows[s, pos_row[m, a]] * a_cols[t, pos_col[m, a]]
+                images[0, 0, s, t] = own
+                images[0, 1, s, t] = total - own
+        pointwise_relu_pool(images, weight, bias, out[i : i + 1])
+
+
+#: The most agents a maze may have for :func:`position_maps_into`: torch sums up to 17
+#: images in order, more in another order (measured; ``tests/test_paper_inference.py``).
+SEQUENTIAL_SUM_AGENTS = 16
+
+
+def position_maps(net, pos: np.ndarray, maze: np.ndarray, agent: np.ndarray, rows: int, cols: int, work):
+    """``(n, 4096)``: the own / other 1x1 branches (``forward_parts``' ``maps_agent``) of
+    agent ``agent[i]`` of maze row ``maze[i]`` of ``pos (b, k)`` (flat cells), without
+    building the position images as tensors (:func:`position_maps_into`), or with them
+    (torch's sum) for more than :data:`SEQUENTIAL_SUM_AGENTS` agents."""
+    half = net.maps.weight.shape[0] // 2
+    if pos.shape[1] > SEQUENTIAL_SUM_AGENTS:
+        images = net.reshape.point_images(torch.from_numpy(pos), rows, cols)
+        own = images[torch.from_numpy(maze), torch.from_numpy(agent)]
+        other = images.sum(1)[torch.from_numpy(maze)] - own
+        return _maps(net, torch.stack([own, other], 1), slice(half, 2 * half), "maps_agent", work)
+    a_rows, a_cols = (m.numpy() for m in net.reshape.matrices(rows, cols))
+    weight, bias = _kernels(net, slice(half, 2 * half), 2)
+    out = work.get("maps_agent", (len(maze), weight.size * (net.reshape.size // 2) ** 2))
+    position_maps_into(pos // cols, pos % cols, a_rows, a_cols, maze, agent, weight, bias, out.numpy())
     return out
 
 
@@ -241,13 +295,22 @@ def q_values(
 ) -> torch.Tensor:
     """``forward_parts(shared, positions, local, maze)`` bit for bit (values), at inference.
 
-    The dense part is ``forward_parts``'s own code, on operands of the same layout.
     Call under ``torch.inference_mode()``.
     """
     work = Workspace() if work is None else work
     half = net.maps.weight.shape[0] // 2  # the kernels of explored, unexplored; then own, other
-    maps_shared = _maps(net, shared[:, :2], slice(0, half), "maps_shared", work)
     maps_agent = _maps(net, positions, slice(half, 2 * half), "maps_agent", work)
+    return q_from_agent_maps(net, shared, maps_agent, local, maze, work)
+
+
+def q_from_agent_maps(
+    net, shared: torch.Tensor, maps_agent: torch.Tensor, local: torch.Tensor, maze: torch.Tensor, work
+) -> torch.Tensor:
+    """:func:`q_values` given its agents' 1x1 branches ``maps_agent (n, 4096)`` (of
+    :func:`position_maps`). The dense part is ``forward_parts``'s own code, on operands of
+    the same layout."""
+    half = net.maps.weight.shape[0] // 2
+    maps_shared = _maps(net, shared[:, :2], slice(0, half), "maps_shared", work)
     walls = _conv_relu_pool(net.walls1, shared[:, 2:], "walls1", work)
     walls = _conv_relu_pool(net.walls2, walls, "walls2", work).flatten(1)
     near = F.relu(net.local2(F.relu(net.local1(local))))
