@@ -14,6 +14,7 @@ import torch
 from torch.nn import functional as F
 
 from bamax.core.seeds import evaluation_seeds
+from bamax.explorers.assisted import own_views
 from bamax.explorers.learned import BamaxPaperExplorer, action_mask, greedy_actions, network_inputs, scored_q
 from bamax.features import observation as obs
 from bamax.models.paper_inference import (
@@ -126,18 +127,19 @@ class CheckedPolicy:
 
     def __call__(self, world, deciding):
         actions = self.policy(world, deciding)
-        want = reference_greedy(self.policy.network, world, deciding, self.policy.mask)
-        assert np.array_equal(actions[deciding], want)
+        for view, which in own_views(world, deciding):  # each agent's own map (finite range)
+            want = reference_greedy(self.policy.network, view, which, self.policy.mask)
+            assert np.array_equal(actions[which], want)
         self.calls += 1
         self.skipped += int((action_mask(world, self.policy.mask)[deciding].sum(-1) < 2).sum())
         return actions
 
 
-@pytest.mark.parametrize("size, mazes", [(10, 12), (24, 3)])
-def test_greedy_actions_choose_what_the_full_batch_chooses_every_step(size, mazes):
+@pytest.mark.parametrize("size, mazes, comm_range", [(10, 12, "inf"), (24, 3, "inf"), (12, 4, 2)])
+def test_greedy_actions_choose_what_the_full_batch_chooses_every_step(size, mazes, comm_range):
     explorer = BamaxPaperExplorer()
     checked = explorer.policy = CheckedPolicy(explorer.policy)
-    world = run_method(explorer, size, size, list(evaluation_seeds(mazes)), 4)
+    world = run_method(explorer, size, size, list(evaluation_seeds(mazes)), 4, comm_range=comm_range)
     assert world.completed.all() and checked.calls > 20 and checked.skipped > 0
 
 
