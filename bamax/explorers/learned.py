@@ -43,10 +43,13 @@ run compiled (:mod:`bamax.explorers.assigned_episodes`); the step-by-step path
 test) calls the same compiled features and scorer, so both paths agree exactly. A torch
 ``MoveQNetwork`` (training) is accepted too and turned into arrays
 (:func:`bamax.models.move_weights.weights_from_network`). ``bamax-paper`` runs one batched
-torch forward pass per step over every deciding agent of every maze
-(``torch.inference_mode``); its resized images are built per maze once (explored,
-unexplored, walls are shared by a maze's agents) plus cheap per-agent position images
-(:meth:`~bamax.models.paper_network.ImageReshape.point_images`).
+forward pass per step (``torch.inference_mode``) over the deciding agents that have two or
+more allowed moves (one allowed move is taken whatever Q says), with the numbers of
+:meth:`~bamax.models.paper_network.BamaxQNetwork.forward_parts` bit for bit
+(:func:`scored_q`, :mod:`bamax.models.paper_inference`): the per-maze branches (explored,
+unexplored, walls are shared by a maze's agents) once per maze, the position branches
+straight from the agents' cells, every sum torch's own call on the same operands.
+:func:`network_inputs` is the plain path the tests compare it with.
 """
 
 from __future__ import annotations
