@@ -146,7 +146,7 @@ def test_greedy_actions_choose_what_the_full_batch_chooses_every_step(size, maze
 def test_greedy_actions_on_small_batches_and_with_nothing_to_choose():
     net = BamaxPaperExplorer().network
     world = run_method("random", 7, 9, [5, 6], 3, max_steps=4)
-    for which in (np.array([[True, False, False], [False, False, False]]), world.active):
+    for which in (np.array([[True, False, False], [False, False, False]]), np.ones((2, 3), bool)):
         allowed = action_mask(world, "open")[which]
         want = reference_greedy(net, world, which, "open")
         assert np.array_equal(greedy_actions(net, world, which, "open", work=Workspace()), want)
@@ -208,3 +208,24 @@ def test_scored_q_gives_the_rows_of_the_full_batch_bit_for_bit(size, agents):
             rows = rows_to_score(rng.random(len(full)) < 0.2)
             got = scored_q(net, world, which, rows, work=Workspace())
         assert torch.equal(got, full[torch.from_numpy(rows)])
+
+
+def test_with_several_torch_threads_every_row_is_computed(monkeypatch):
+    """With more than one thread a row's bits depend on the batch size in more ways, so
+    greedy_actions falls back to the plain path's whole batch."""
+    import bamax.explorers.learned as learned
+
+    net = BamaxPaperExplorer().network
+    world = run_method("random", 12, 12, list(evaluation_seeds(4)), 4, max_steps=6)
+    every = np.ones((4, 4), bool)  # every agent's choice (the episode ended: none is active)
+    seen = []
+    real = learned.scored_q
+    monkeypatch.setattr(learned, "scored_q", lambda *args, **kw: seen.append(len(args[3])) or real(*args, **kw))
+    for threads in (1, 2):
+        torch.set_num_threads(threads)
+        try:
+            want = reference_greedy(net, world, every, "unexplored")  # 5 of 16 with one move
+            assert np.array_equal(greedy_actions(net, world, every, "unexplored"), want)
+        finally:
+            torch.set_num_threads(1)
+    assert seen[0] < 16 == seen[1]

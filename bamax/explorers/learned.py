@@ -268,7 +268,8 @@ def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None, wo
     Q is computed only where it is read: an agent with one allowed move takes it (the
     argmax of one finite value), the others' Q comes from :func:`scored_q` on a batch that
     gives each of them the bits of the full batch
-    (:func:`~bamax.models.paper_inference.rows_to_score`).
+    (:func:`~bamax.models.paper_inference.rows_to_score`; with one torch thread, the
+    default: with more, every row is computed).
     """
     import torch
 
@@ -278,7 +279,10 @@ def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None, wo
         return np.zeros(0, dtype=np.int64)
     allowed = action_mask(world, mask)[which]
     choice = allowed.argmax(-1)  # the one allowed move (0 where none: the argmax of all -inf)
-    rows = rows_to_score(allowed.sum(-1) >= 2)
+    # With several torch threads a row's bits depend on the batch size in more ways
+    # (measured): there, every row is computed, the batch of the plain path.
+    needed = allowed.sum(-1) >= 2 if torch.get_num_threads() == 1 else np.ones(len(allowed), dtype=bool)
+    rows = rows_to_score(needed)
     if len(rows):
         with torch.inference_mode():
             q = scored_q(net, world, which, rows, wall_bytes, work).numpy()
