@@ -20,6 +20,7 @@ from bamax.features import observation as obs
 from bamax.models.paper_inference import (
     MIN_ROWS,
     Workspace,
+    dropping_rows_is_exact,
     first_product_table,
     pointwise_relu_pool,
     position_maps,
@@ -93,8 +94,12 @@ def test_rows_to_score_keep_the_full_batch_or_at_least_min_rows():
 @pytest.mark.parametrize("rows", [1, MIN_ROWS, 9, 57])
 def test_a_row_of_the_dense_layers_keeps_its_bits_in_any_batch_of_min_rows(rows):
     """What makes dropping rows exact: torch's CPU matrix products give a row the same bits
-    in every batch of at least MIN_ROWS rows (a smaller batch is only ever computed whole)."""
+    in every batch of at least MIN_ROWS rows (a smaller batch is only ever computed whole),
+    on every machine where the once-per-process check says so (greedy_actions drops rows
+    only there)."""
     net = BamaxPaperExplorer().network
+    if not dropping_rows_is_exact(net.image_size, net.local_size):
+        return  # (nothing is dropped here: test_with_several_torch_threads_... covers the fallback)
     gen = torch.Generator().manual_seed(rows)
     full_inputs = random_inputs(gen, 12, 80)
     shared, positions, local, maze = full_inputs
@@ -221,11 +226,33 @@ def test_with_several_torch_threads_every_row_is_computed(monkeypatch):
     seen = []
     real = learned.scored_q
     monkeypatch.setattr(learned, "scored_q", lambda *args, **kw: seen.append(len(args[3])) or real(*args, **kw))
+    exact = []
     for threads in (1, 2):
         torch.set_num_threads(threads)
         try:
             want = reference_greedy(net, world, every, "unexplored")  # 5 of 16 with one move
             assert np.array_equal(greedy_actions(net, world, every, "unexplored"), want)
+            exact.append(dropping_rows_is_exact(net.image_size, net.local_size))
         finally:
             torch.set_num_threads(1)
-    assert seen[0] < 16 == seen[1]
+    assert [rows < 16 for rows in seen] == exact  # rows are dropped only where that is exact
+
+
+def test_the_exactness_check_notices_rows_whose_bits_follow_the_batch(monkeypatch):
+    """A product whose rows depend on the batch size (as torch's do with two threads here)
+    makes the check say no, and then greedy_actions computes every row."""
+    from bamax.models import paper_inference
+    from bamax.models.paper_network import BamaxQNetwork
+
+    real = BamaxQNetwork.forward_parts
+
+    def batch_dependent(self, shared, positions, local, maze):
+        q = real(self, shared, positions, local, maze)
+        return q + 1e-3 * (len(q) % 7 == 0)  # another rounding in some batch sizes
+
+    monkeypatch.setattr(BamaxQNetwork, "forward_parts", batch_dependent)
+    paper_inference._rows_are_batch_free.cache_clear()
+    try:
+        assert not dropping_rows_is_exact(16, 18)
+    finally:
+        paper_inference._rows_are_batch_free.cache_clear()

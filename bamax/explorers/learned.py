@@ -273,15 +273,16 @@ def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None, wo
     """
     import torch
 
-    from bamax.models.paper_inference import rows_to_score
+    from bamax.models.paper_inference import dropping_rows_is_exact, rows_to_score
 
     if not which.any():
         return np.zeros(0, dtype=np.int64)
     allowed = action_mask(world, mask)[which]
     choice = allowed.argmax(-1)  # the one allowed move (0 where none: the argmax of all -inf)
-    # With several torch threads a row's bits depend on the batch size in more ways
-    # (measured): there, every row is computed, the batch of the plain path.
-    needed = allowed.sum(-1) >= 2 if torch.get_num_threads() == 1 else np.ones(len(allowed), dtype=bool)
+    # Where a row's bits could depend on the batch (checked once per process: several torch
+    # threads do, measured), every row is computed, the batch of the plain path.
+    exact = dropping_rows_is_exact(net.image_size, net.local_size)
+    needed = allowed.sum(-1) >= 2 if exact else np.ones(len(allowed), dtype=bool)
     rows = rows_to_score(needed)
     if len(rows):
         with torch.inference_mode():

@@ -24,12 +24,15 @@ at least :data:`MIN_ROWS` rows (``tests/test_paper_inference.py``), but a batch 
 layer, batches of 1 to 700 rows). So a caller may drop rows
 whose Q it does not read (an agent with one allowed move gets it whatever Q says) as long
 as the batch keeps at least :data:`MIN_ROWS` rows, or keeps every row
-(:func:`rows_to_score`); the convolutions are row-independent at any batch size.
+(:func:`rows_to_score`); the convolutions are row-independent at any batch size. Another
+processor, library or thread count may pick other kernels: each process checks the fact
+once for its network's shapes and its threads (:func:`dropping_rows_is_exact`) and drops
+no row where it does not hold (two threads, here).
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache, lru_cache
 
 import numpy as np
 import torch
@@ -41,6 +44,45 @@ from bamax.features.observation import NUM_SHARED_CHANNELS
 #: The fewest rows of a batch for which torch's matrix products give each row the bits it
 #: has in any bigger batch (measured for every layer of the network; see the module doc).
 MIN_ROWS = 4
+
+
+#: Batch sizes :func:`dropping_rows_is_exact` tries (of a batch of ``_CHECK_ROWS`` rows).
+_CHECK_SIZES = (4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 15, 16, 17, 24, 31, 32, 33, 48, 63, 64, 65, 96, 127, 128)
+_CHECK_ROWS, _CHECK_MAZES = 160, 12
+
+
+def dropping_rows_is_exact(image_size: int, local_size: int) -> bool:
+    """Whether, on this processor, its libraries and torch's current number of threads, the
+    network gives a row the bits of the full batch in batches of :data:`MIN_ROWS` or more rows.
+
+    Checked once per process (a few milliseconds) on seeded random inputs and weights of
+    the network's shapes: which kernels torch picks, and so the order of a row's sums,
+    depends on the shapes, the machine and the threads, not on the values. Where it does not
+    hold (measured here: two threads), :func:`bamax.explorers.learned.greedy_actions`
+    computes every row, as the plain path does.
+    """
+    return _rows_are_batch_free(image_size, local_size, torch.get_num_threads())
+
+
+@cache
+def _rows_are_batch_free(image_size: int, local_size: int, threads: int) -> bool:
+    from bamax.models.paper_network import BamaxQNetwork
+
+    with torch.random.fork_rng(devices=[]), torch.inference_mode():  # (no other draw moves)
+        torch.manual_seed(0)
+        net = BamaxQNetwork(image_size=image_size, local_size=local_size)
+        s, n = image_size, _CHECK_ROWS
+        shared = torch.rand(_CHECK_MAZES, 8, s, s)
+        positions, local = torch.rand(n, 2, s, s), (torch.rand(n, local_size) < 0.5).float()
+        maze = torch.randint(0, _CHECK_MAZES, (n,))
+        full = net.forward_parts(shared, positions, local, maze)
+        for size in _CHECK_SIZES:
+            keep = torch.randperm(n)[:size].sort().values
+            mazes = torch.from_numpy(rows_to_score(np.isin(np.arange(_CHECK_MAZES), maze[keep].numpy())))
+            index = torch.searchsorted(mazes, maze[keep])
+            if not torch.equal(net.forward_parts(shared[mazes], positions[keep], local[keep], index), full[keep]):
+                return False
+    return True
 
 
 def rows_to_score(needed: np.ndarray) -> np.ndarray:
