@@ -43,10 +43,13 @@ run compiled (:mod:`bamax.explorers.assigned_episodes`); the step-by-step path
 test) calls the same compiled features and scorer, so both paths agree exactly. A torch
 ``MoveQNetwork`` (training) is accepted too and turned into arrays
 (:func:`bamax.models.move_weights.weights_from_network`). ``bamax-paper`` runs one batched
-torch forward pass per step over every deciding agent of every maze
-(``torch.inference_mode``); its resized images are built per maze once (explored,
-unexplored, walls are shared by a maze's agents) plus cheap per-agent position images
-(:meth:`~bamax.models.paper_network.ImageReshape.point_images`).
+forward pass per step (``torch.inference_mode``) over the deciding agents that have two or
+more allowed moves (one allowed move is taken whatever Q says), with the numbers of
+:meth:`~bamax.models.paper_network.BamaxQNetwork.forward_parts` bit for bit
+(:func:`scored_q`, :mod:`bamax.models.paper_inference`): the per-maze branches (explored,
+unexplored, walls are shared by a maze's agents) once per maze, the position branches
+straight from the agents' cells, every sum torch's own call on the same operands.
+:func:`network_inputs` is the plain path the tests compare it with.
 """
 
 from __future__ import annotations
@@ -210,7 +213,8 @@ def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None 
 
     ``shared (b, 8, S, S)`` for the mazes with a deciding agent, ``positions (n, 2, S, S)``
     (own, others), ``local (n, 18)`` and ``maze (n,)`` (row of ``shared``), agents in
-    row-major order of ``which``.
+    row-major order of ``which``. (The plain path, as training and the tests use it;
+    :func:`greedy_actions` computes the same numbers with less work.)
     """
     import torch
 
@@ -231,16 +235,65 @@ def network_inputs(net, world, which: np.ndarray, wall_bytes: np.ndarray | None 
     return shared, positions, local, b_t
 
 
-def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None) -> np.ndarray:
-    """``(n,)`` the masked argmax of Q for agents ``which`` (row-major order of ``which``)."""
+def scored_q(net, world, which: np.ndarray, rows: np.ndarray, wall_bytes=None, work=None):
+    """``(len(rows), 6)``: Q of rows ``rows`` of the agents ``which`` (row-major order), the
+    values ``forward_parts(*network_inputs(...))`` gives them, bit for bit.
+
+    The shared images are built only for the mazes of ``rows``, padded to
+    :data:`~bamax.models.paper_inference.MIN_ROWS` mazes if there are more
+    (:func:`~bamax.models.paper_inference.rows_to_score`), straight from the maps
+    (:func:`~bamax.models.paper_inference.resized_shared`); the position branches straight
+    from the agents' cells (:func:`~bamax.models.paper_inference.position_maps`).
+    ``work``: a :class:`~bamax.models.paper_inference.Workspace` reused between calls.
+    Call under ``torch.inference_mode()``.
+    """
     import torch
+
+    from bamax.features.observation import local_observation, maze_wall_bytes, seen_cells
+    from bamax.models import paper_inference as fast
+
+    work = fast.Workspace() if work is None else work
+    mazes = np.nonzero(which.any(1))[0]
+    b_index, agent = (index[rows] for index in np.nonzero(which[mazes]))
+    local = local_observation(world, net.local_size > 18)[mazes[b_index], agent]
+    used = fast.rows_to_score(np.isin(np.arange(len(mazes)), b_index))
+    walls = maze_wall_bytes(world) if wall_bytes is None else wall_bytes
+    shared = fast.resized_shared(net, seen_cells(world), walls, mazes[used], world.rows, world.cols, work)
+    row_of = np.zeros(len(mazes), dtype=np.int64)
+    row_of[used] = np.arange(len(used))
+    pos = world.pos[mazes].astype(np.int64)
+    maps_agent = fast.position_maps(net, pos, b_index, agent, world.rows, world.cols, work)
+    maze = torch.from_numpy(row_of[b_index])
+    return fast.q_from_agent_maps(net, shared, maps_agent, torch.from_numpy(local), maze, work)
+
+
+def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None, work=None) -> np.ndarray:
+    """``(n,)`` the masked argmax of Q for agents ``which`` (row-major order of ``which``).
+
+    Q is computed only where it is read: an agent with one allowed move takes it (the
+    argmax of one finite value), the others' Q comes from :func:`scored_q` on a batch that
+    gives each of them the bits of the full batch
+    (:func:`~bamax.models.paper_inference.rows_to_score`; with one torch thread, the
+    default: with more, every row is computed).
+    """
+    import torch
+
+    from bamax.models.paper_inference import dropping_rows_is_exact, rows_to_score
 
     if not which.any():
         return np.zeros(0, dtype=np.int64)
-    with torch.inference_mode():
-        q = net.forward_parts(*network_inputs(net, world, which, wall_bytes)).numpy()
     allowed = action_mask(world, mask)[which]
-    return np.where(allowed, q, -np.inf).argmax(-1)
+    choice = allowed.argmax(-1)  # the one allowed move (0 where none: the argmax of all -inf)
+    # Where a row's bits could depend on the batch (checked once per process: several torch
+    # threads do, measured), every row is computed, the batch of the plain path.
+    exact = dropping_rows_is_exact(net.image_size, net.local_size)
+    needed = allowed.sum(-1) >= 2 if exact else np.ones(len(allowed), dtype=bool)
+    rows = rows_to_score(needed)
+    if len(rows):
+        with torch.inference_mode():
+            q = scored_q(net, world, which, rows, wall_bytes, work).numpy()
+        choice[rows] = np.where(allowed[rows], q, -np.inf).argmax(-1)
+    return choice
 
 
 def backtrack_steps(world, which: np.ndarray, keys) -> np.ndarray:
@@ -262,13 +315,15 @@ class NetworkPolicy:
 
     def reset(self, world, keys) -> None:
         from bamax.features.observation import maze_wall_bytes
+        from bamax.models.paper_inference import Workspace
 
         self.wall_bytes = maze_wall_bytes(world)
+        self.work = Workspace()  # the inference buffers, reused step after step
 
     def __call__(self, world, deciding: np.ndarray) -> np.ndarray:
         actions = np.full(deciding.shape, STAY, dtype=np.int64)
         for view, which in own_views(world, deciding):
-            actions[which] = greedy_actions(self.network, view, which, self.mask, self.wall_bytes)
+            actions[which] = greedy_actions(self.network, view, which, self.mask, self.wall_bytes, self.work)
         return actions
 
 
