@@ -273,8 +273,9 @@ def greedy_actions(net, world, which: np.ndarray, mask: str, wall_bytes=None, wo
     Q is computed only where it is read: an agent with one allowed move takes it (the
     argmax of one finite value), the others' Q comes from :func:`scored_q` on a batch that
     gives each of them the bits of the full batch
-    (:func:`~bamax.models.paper_inference.rows_to_score`; with one torch thread, the
-    default: with more, every row is computed).
+    (:func:`~bamax.models.paper_inference.rows_to_score`), where this processor and torch's
+    thread count keep a row's bits in any such batch
+    (:func:`~bamax.models.paper_inference.dropping_rows_is_exact`); elsewhere every row.
     """
     import torch
 
