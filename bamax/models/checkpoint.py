@@ -114,6 +114,13 @@ def _architecture_dict(arch_text: object) -> dict:
     return arch
 
 
+def _check_format(path: Path, metadata: dict[str, str]) -> None:
+    if metadata.get("format") != POLICY_FORMAT:
+        raise CheckpointError(
+            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
+        )
+
+
 def _header_metadata(path: Path, data: bytes) -> dict[str, str]:
     if len(data) < 8:
         raise CheckpointError(f"checkpoint {path} is truncated or not a safetensors file ({len(data)} bytes)")
@@ -136,10 +143,7 @@ def load_policy(path: str | Path) -> tuple[torch.nn.Module, dict]:
     """The network stored at ``path`` (eval mode) and its sidecar config (``{}`` if absent)."""
     path = Path(path)
     tensors, metadata = read_safetensors(path)
-    if metadata.get("format") != POLICY_FORMAT:
-        raise CheckpointError(
-            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
-        )
+    _check_format(path, metadata)
     net = _build(path, metadata.get("architecture", ""))
     _check_tensors(path, net, tensors)
     net.load_state_dict(tensors)
@@ -220,10 +224,7 @@ def check_paper_policy(path: str | Path) -> dict:
     they fork): its sidecar config, or a :class:`~bamax.core.errors.CheckpointError`."""
     path = Path(path)
     arrays, metadata = read_numpy(path)
-    if metadata.get("format") != POLICY_FORMAT:
-        raise CheckpointError(
-            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
-        )
+    _check_format(path, metadata)
     try:
         size, local = _paper_architecture(_architecture_dict(metadata.get("architecture", "")))
     except (ValueError, TypeError, KeyError, AttributeError, UntrustedFileError) as exc:
@@ -248,10 +249,7 @@ def load_move_weights(path: str | Path) -> tuple[MoveWeights, dict]:
 
     path = Path(path)
     arrays, metadata = read_numpy(path)
-    if metadata.get("format") != POLICY_FORMAT:
-        raise CheckpointError(
-            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
-        )
+    _check_format(path, metadata)
     try:
         features, hidden = check_architecture(_architecture_dict(metadata.get("architecture", "")))
         weights = check_weights(arrays, features, hidden)
@@ -264,10 +262,7 @@ def architecture_name(path: str | Path) -> str:
     """The ``name`` of the architecture a policy file declares (header only; no torch)."""
     path = Path(path)
     metadata = _header_metadata(path, _checkpoint_bytes(path))
-    if metadata.get("format") != POLICY_FORMAT:
-        raise CheckpointError(
-            f"checkpoint {path} is not a BAMAX policy (format {metadata.get('format')!r}, expected {POLICY_FORMAT!r})"
-        )
+    _check_format(path, metadata)
     try:
         name = _architecture_dict(metadata.get("architecture", "")).get("name")
     except (ValueError, UntrustedFileError):

@@ -37,7 +37,6 @@ from functools import cache, lru_cache
 import numpy as np
 import torch
 from numba import njit
-from torch.nn import functional as F
 
 from bamax.features.observation import NUM_SHARED_CHANNELS
 
@@ -349,16 +348,10 @@ def q_from_agent_maps(
     net, shared: torch.Tensor, maps_agent: torch.Tensor, local: torch.Tensor, maze: torch.Tensor, work
 ) -> torch.Tensor:
     """:func:`q_values` given its agents' 1x1 branches ``maps_agent (n, 4096)`` (of
-    :func:`position_maps`). The dense part is ``forward_parts``'s own code, on operands of
-    the same layout."""
+    :func:`position_maps`). The dense part is ``forward_parts``'s own code
+    (:meth:`~bamax.models.paper_network.BamaxQNetwork.head`), on operands of the same layout."""
     half = net.maps.weight.shape[0] // 2
     maps_shared = _maps(net, shared[:, :2], slice(0, half), "maps_shared", work)
     walls = _conv_relu_pool(net.walls1, shared[:, 2:], "walls1", work)
     walls = _conv_relu_pool(net.walls2, walls, "walls2", work).flatten(1)
-    near = F.relu(net.local2(F.relu(net.local1(local))))
-    w_agg = net.aggregate.weight
-    n_maps = maps_shared.shape[1]
-    shared_part = maps_shared @ w_agg[:, :n_maps].T + walls @ w_agg[:, 2 * n_maps : 2 * n_maps + walls.shape[1]].T
-    agent_part = maps_agent @ w_agg[:, n_maps : 2 * n_maps].T + near @ w_agg[:, 2 * n_maps + walls.shape[1] :].T
-    hidden = F.relu(shared_part[maze] + agent_part + net.aggregate.bias)
-    return net.action(hidden)
+    return net.head(maps_shared, maps_agent, walls, local, maze)

@@ -131,6 +131,13 @@ class BamaxQNetwork(nn.Module):
         maps_agent = pointwise_conv_relu_pool(positions, weight[64:], bias[64:])
         walls = F.max_pool2d(F.relu(self.walls1(shared[:, 2:])), 4)
         walls = F.max_pool2d(F.relu(self.walls2(walls)), 4).flatten(1)
+        return self.head(maps_shared, maps_agent, walls, local, maze)
+
+    def head(
+        self, maps_shared: torch.Tensor, maps_agent: torch.Tensor, walls: torch.Tensor, local: torch.Tensor, maze
+    ) -> torch.Tensor:
+        """The dense layers after the image branches: the local branch, the aggregation and
+        the action layer (``maps_shared``, ``walls`` per maze, the rest per agent)."""
         near = F.relu(self.local2(F.relu(self.local1(local))))
         # The aggregation layer is linear: its shared columns are applied once per maze.
         w_agg = self.aggregate.weight
