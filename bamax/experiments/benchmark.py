@@ -132,6 +132,11 @@ class Unit:
     comm_range: int | str = UNLIMITED_RANGE  # SPEC section 10: hex distance of map sharing
 
     @property
+    def cell(self) -> tuple:
+        """``(family, shape, agents, rows, cols)``: the report's cell of its episodes (``report.cell_key``)."""
+        return (self.family, self.shape, self.agents, self.rows, self.cols)
+
+    @property
     def cost(self) -> float:
         """Rough relative cost (cells x steps ~ cells^2), to start the longest units first."""
         return (self.rows * self.cols) ** 2 * len(self.maze_seeds)
@@ -662,12 +667,16 @@ class Schedule:
         self.units: dict[str, list[Unit]] = defaultdict(list)  # method -> its units, longest first
         for unit in units:
             self.units[unit.method].append(unit)
-        self.warm_ups: list[Unit] = []  # ready, in order
-        self.after: dict[str, list[Unit]] = defaultdict(list)  # code -> warm-ups waiting for it
+        self.code = {method: compiled_code(method) for method in self.units}
+        self.warm_ups: list[Unit] = []  # ready, in order: the first method of each code
+        self.after: dict[str, list[Unit]] = {}  # code -> the warm-ups of its other methods
         for unit in warm_up_units(units):
-            code = compiled_code(unit.method)
-            (self.after[code] if code in self.after else self.warm_ups).append(unit)
-            self.after.setdefault(code, [])
+            code = self.code[unit.method]
+            if code in self.after:
+                self.after[code].append(unit)
+            else:
+                self.after[code] = []
+                self.warm_ups.append(unit)
         self.ready: list[Unit] = []
 
     def run(self, pool):
@@ -698,9 +707,7 @@ class Schedule:
                 yield result
 
     def _compiled(self, method: str) -> None:
-        from bamax.explorers import compiled_code
-
-        self.warm_ups[:0] = self.after.pop(compiled_code(method), [])  # their kernels are cached now
+        self.warm_ups[:0] = self.after.pop(self.code[method], [])  # their kernels are cached now
         self.ready = sorted(self.ready + self.units.pop(method), key=lambda u: -u.cost)
 
 
@@ -791,10 +798,10 @@ class RecordSink:
         self.partial, self.bar = partial, bar
         self.missing: Counter = Counter()  # cell -> episodes still to come
         for unit in plan.units:
-            self.missing[(unit.family, unit.shape, unit.agents, unit.rows, unit.cols)] += len(unit.maze_seeds)
+            self.missing[unit.cell] += len(unit.maze_seeds)
         self.cells: dict[tuple, list[dict]] = defaultdict(list)
         for record in plan.kept:
-            self.cells[report.group_key(record)[:-1]].append(record)
+            self.cells[report.cell_key(record)].append(record)
 
     def __call__(self, records: list[dict]) -> None:
         lines = [report.record_line(r) for r in records]
@@ -805,7 +812,7 @@ class RecordSink:
         self.new.extend(records)
         self.bar.update(len(records))
         for record in records:
-            cell = report.group_key(record)[:-1]
+            cell = report.cell_key(record)
             self.cells[cell].append(record)
             self.missing[cell] -= 1
             if self.missing[cell] == 0:

@@ -244,6 +244,11 @@ def group_key(record: dict) -> tuple:
     return maze_kind(record) + (record["agents"], record["rows"], record["cols"], record["method"])
 
 
+def cell_key(record: dict) -> tuple:
+    """``(family, shape, agents, rows, cols)``: the cell of a record (its group without the method)."""
+    return group_key(record)[:-1]
+
+
 def _groups(records) -> dict:
     groups = defaultdict(list)
     for r in sort_records(records):

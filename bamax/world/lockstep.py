@@ -678,31 +678,17 @@ def _any_due(fail_at, failed, done, t):
 def _finish_mazes(
     done, completed, steps, end_reason, explored_count, cell_counts, reachable_count, explored, reachable, t, max_steps
 ):  # fmt: skip
-    """The end rule of every running maze at step ``t`` (:meth:`World._finish_if_complete`):
-    reason 1 ``complete``, else 2 ``unreachable`` (every cell the survivors can reach is
-    explored), else 3 ``cap`` (``t >= max_steps``); an ended maze records ``t`` in ``steps``."""
+    """:func:`end_rule` of every running maze at step ``t`` (:meth:`World._finish_if_complete`)."""
     for b in range(len(done)):
         if done[b]:
             continue
-        reason = 0
-        if explored_count[b] == cell_counts[b]:
-            reason = 1
-        else:
-            reached = explored_count[b]
-            if reachable_count[b] != cell_counts[b]:  # a failure cut cells off: count the reachable ones
-                reached = 0
-                for c in range(explored.shape[1]):
-                    reached += explored[b, c] and reachable[b, c]
-            if reached == reachable_count[b]:
-                reason = 2
-            elif t >= max_steps:
-                reason = 3
-        if reason:
-            done[b] = True
-            if reason == 1:
-                completed[b] = True
-            steps[b] = t
-            end_reason[b] = reason
+        reached = explored_count[b]
+        if reached != cell_counts[b] and reachable_count[b] != cell_counts[b]:  # cells cut off: count the reachable
+            reached = 0
+            for c in range(explored.shape[1]):
+                reached += explored[b, c] and reachable[b, c]
+        end_rule(b, t, max_steps, explored_count[b], cell_counts[b], reached, reachable_count[b], done, completed,
+                 steps, end_reason)  # fmt: skip
 
 
 # -- the communication range ---------------------------------------------------------------
@@ -983,10 +969,20 @@ def end_step(
     if record:
         for i in range(pos_b.shape[0]):
             history[b, t - t0, i] = pos_b[i]
+    return end_rule(b, t, max_steps, explored_count[b], goal[b], explored_reachable[b], reachable_count[b], done,
+                    completed, steps, end_reason)  # fmt: skip
+
+
+@step_kernel
+def end_rule(b, t, max_steps, explored, goal, reached, reachable, done, completed, steps, end_reason):
+    """SPEC section 4's end rule for running maze ``b`` at step ``t``, from its ``explored``
+    cells (``reached`` of the ``reachable`` ones): ``complete`` (all ``goal`` cells), else
+    ``unreachable``, else ``cap`` (``t >= max_steps``); an ended maze is marked done with its
+    reason and ``t`` in ``steps``. True if it ended. (The reasons are :data:`END_REASONS` 1-3.)"""
     reason = 0
-    if explored_count[b] == goal[b]:
+    if explored == goal:
         reason = 1
-    elif explored_reachable[b] == reachable_count[b]:
+    elif reached == reachable:
         reason = 2
     elif t >= max_steps:
         reason = 3
