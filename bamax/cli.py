@@ -450,6 +450,7 @@ def main(argv: list[str] | None = None) -> int:
         module, function = _COMMANDS[args.command][1].split(":")
         command = getattr(import_module(module), function)
         if own_process:
+            startup.load_compiler_context()
             startup.release_collector()
         return int(command(args) or 0)
     except BamaxError as exc:

@@ -136,3 +136,35 @@ def test_a_bad_command_line_still_ends_with_the_collector_on(monkeypatch, capsys
     assert main() == 2
     assert capsys.readouterr().err.startswith("error: ")
     assert gc.isenabled()
+
+
+#: Run in a fresh interpreter as the console script runs (``main()`` reads ``sys.argv``), then
+#: report whether ``scipy.linalg`` was imported, and check that numba's BLAS and scipy.linalg
+#: still work after the command.
+_OWN_PROCESS_EPISODE = """
+import json, sys
+import numpy as np
+from numba import njit
+from bamax.cli import main
+sys.argv = ["bamax", "episode", "--size", "8", "--agents", "3", "--method", "bamax", "--out", sys.argv[1]]
+assert main() == 0
+linalg_during_command = "scipy.linalg" in sys.modules
+import scipy.linalg
+product = njit(lambda a, b: np.dot(a, b))(np.ones((2, 3)), np.ones((3, 2)))
+norm = njit(lambda a: np.linalg.norm(a))(np.full(4, 2.0))
+print(json.dumps({"linalg": linalg_during_command, "dot": product.tolist(), "norm": norm,
+                  "det": float(scipy.linalg.det(np.eye(3)))}))
+"""
+
+
+def test_a_commands_own_process_loads_numba_without_scipy_linalg(tmp_path):
+    """The console script builds numba's context with its BLAS probe hidden (core/startup.py):
+    scipy.linalg is not imported, the episode file is the one ``main([...])`` writes, and
+    numba's BLAS calls and scipy.linalg work as usual afterwards."""
+    script = tmp_path / "own.py"
+    script.write_text(_OWN_PROCESS_EPISODE)
+    report = json.loads(_python(str(script), str(tmp_path / "own.json")).splitlines()[-1])
+    assert report == {"linalg": False, "dot": [[3.0, 3.0], [3.0, 3.0]], "norm": 4.0, "det": 1.0}
+    argv = ["episode", "--size", "8", "--agents", "3", "--method", "bamax", "--out", str(tmp_path / "call.json")]
+    assert main(argv) == 0
+    assert (tmp_path / "own.json").read_bytes() == (tmp_path / "call.json").read_bytes()
