@@ -656,8 +656,10 @@ class Schedule:
     ``nearest-frontier``) one after another, so that no two workers compile the same
     kernels, the others side by side. A method's own units are ready once its warm-up
     has ended; a free worker takes a ready warm-up first, else the longest ready unit.
-    At most one unit per worker is handed out at a time, so that these choices are made
-    when a worker is free, not when the sweep starts.
+    One unit more than there are workers is handed out at a time: the first worker to end
+    its unit takes that one at once, without waiting for this process to hand it out
+    (meanwhile it may be writing and summarising records); the rest are chosen as units
+    end, not when the sweep starts.
     """
 
     def __init__(self, units: list[Unit], workers: int):
@@ -681,30 +683,35 @@ class Schedule:
 
     def run(self, pool):
         """The records of each unit as it ends (warm-ups' records are not kept: their
-        methods' own units run those episodes again)."""
+        methods' own units run those episodes again); the next unit is handed out before
+        the records are handed on."""
         ended: queue.SimpleQueue = queue.SimpleQueue()  # (unit, warm-up?, records or error)
-        running = 0
-        while True:
-            while running < self.workers and (self.warm_ups or self.ready):
-                warm_up = bool(self.warm_ups)
-                unit = self.warm_ups.pop(0) if warm_up else self.ready.pop(0)
-                pool.apply_async(
-                    run_unit,
-                    (unit,),
-                    callback=lambda records, u=unit, w=warm_up: ended.put((u, w, records)),
-                    error_callback=lambda error, u=unit: ended.put((u, None, error)),
-                )
-                running += 1
-            if not running:
-                return
+        running = self._hand_out(pool, ended, 0)
+        while running:
             unit, warm_up, result = ended.get()
             running -= 1
             if warm_up is None:
                 raise result
             if warm_up:
                 self._compiled(unit.method)
-            else:
+            running = self._hand_out(pool, ended, running)
+            if not warm_up:
                 yield result
+
+    def _hand_out(self, pool, ended: queue.SimpleQueue, running: int) -> int:
+        """Hand out units up to one more than the workers (a ready warm-up first, else the
+        longest ready unit); returns the units now handed out."""
+        while running <= self.workers and (self.warm_ups or self.ready):
+            warm_up = bool(self.warm_ups)
+            unit = self.warm_ups.pop(0) if warm_up else self.ready.pop(0)
+            pool.apply_async(
+                run_unit,
+                (unit,),
+                callback=lambda records, u=unit, w=warm_up: ended.put((u, w, records)),
+                error_callback=lambda error, u=unit: ended.put((u, None, error)),
+            )
+            running += 1
+        return running
 
     def _compiled(self, method: str) -> None:
         self.warm_ups[:0] = self.after.pop(self.code[method], [])  # their kernels are cached now
