@@ -59,12 +59,14 @@ def differences(a: Path, b: Path) -> list[str]:
     ta, tb = load_file(str(a)), load_file(str(b))
     if ta.keys() != tb.keys():
         return [f"names differ: {sorted(ta)} vs {sorted(tb)}"]
-    return [
-        f"{name}: {ta[name].shape} vs {tb[name].shape}, max |diff| "
-        f"{np.abs(ta[name].astype(np.float64) - tb[name].astype(np.float64)).max() if ta[name].shape == tb[name].shape else 'n/a'}"
-        for name in sorted(ta)
-        if ta[name].shape != tb[name].shape or ta[name].tobytes() != tb[name].tobytes()
-    ]
+    out = []
+    for name in sorted(ta):
+        x, y = ta[name], tb[name]
+        if x.shape != y.shape:
+            out.append(f"{name}: shape {x.shape} vs {y.shape}")
+        elif x.tobytes() != y.tobytes():
+            out.append(f"{name}: max |difference| {np.abs(x.astype(np.float64) - y.astype(np.float64)).max():.3g}")
+    return out
 
 
 def main() -> None:
