@@ -600,7 +600,7 @@ def _process_context():
 
 
 class WorkerPool(NamedTuple):
-    """A process pool and its number of processes (:class:`Schedule` hands out one unit per process)."""
+    """A process pool and its number of processes (:class:`Schedule` hands out one unit more than that)."""
 
     pool: Any
     workers: int
