@@ -16,11 +16,14 @@ in each coverage band, their total, and the steps after 99 % coverage.
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+
+from bamax.core.errors import BamaxError
+from bamax.experiments.benchmark import read_results
 
 #: Coverage bands (share of the maze's cells explored before the step).
 BANDS = (0.0, 0.5, 0.8, 0.9, 0.95, 0.99, 1.0)
@@ -42,15 +45,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--size", type=int, help="only grids with this many rows")
     parser.add_argument("--agents", type=int, help="only this team size")
     args = parser.parse_args(argv)
+    try:
+        records = read_results(args.run / "results.jsonl")  # untrusted: checked line by line
+    except BamaxError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     groups: dict[tuple, list] = defaultdict(list)
-    with (args.run / "results.jsonl").open() as lines:
-        for line in lines:
-            r = json.loads(line)
-            if (args.size and r["rows"] != args.size) or (args.agents and r["agents"] != args.agents):
-                continue
-            if r.get("coverage") and r["completed"]:
-                key = (r["method"], r["rows"], r["cols"], r["agents"])
-                groups[key].append(lost_by_band(r["coverage"], r["agents"]))
+    for r in records:
+        if (args.size and r["rows"] != args.size) or (args.agents and r["agents"] != args.agents):
+            continue
+        if r.get("coverage") and r["completed"]:
+            key = (r["method"], r["rows"], r["cols"], r["agents"])
+            groups[key].append(lost_by_band(r["coverage"], r["agents"]))
     bands = [f"{lo:.0%}-{hi:.0%}" for lo, hi in zip(BANDS[:-1], BANDS[1:])]
     print("| method | grid | k | episodes | " + " | ".join(bands) + " | lost moves | steps after 99 % |")
     print("|---" * (6 + len(bands)) + "|")

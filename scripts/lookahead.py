@@ -55,19 +55,15 @@ def unseen_sides(world: World) -> np.ndarray:
 
 def connected(world: World) -> bool:
     """Whether maze 0's open sides join every cell."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import connected_components
+    from bamax.maze.types import _component_count  # the maze checks' own count
 
-    cell, side = np.nonzero(world.open_sides[0] & (world.nbr >= 0))
-    n = world.num_cells
-    graph = csr_matrix((np.ones(cell.size), (cell, world.nbr[cell, side])), shape=(n, n))
-    return connected_components(graph, directed=False)[0] == 1
+    return _component_count(world.open_sides[0], world.nbr) == 1
 
 
 def copies(world: World, walls: str, samples: int, key: int) -> list[World]:
     """The worlds the tries are played in: copies of ``world`` with its unseen sides per ``walls``."""
     if walls == "true":
-        return [copy.deepcopy(world)]
+        return [world]  # (every try plays its own copy)
     hidden = unseen_sides(world)
     out = []
     for j in range(1 if walls == "open" else samples):
